@@ -1,0 +1,1 @@
+"""Planners for the pursuit env: OMPL RRT path sampling, SMC core and nested-reasoning agents."""
