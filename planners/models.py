@@ -119,12 +119,15 @@ class Situation:
 
     ``chaser_past`` holds the chaser's positions ``x^C_0 .. x^C_t`` (the chaser knows its own;
     the runner observes them).  ``runner_start`` is a known runner start (e.g. the paper's
-    scenario) or ``None`` for Uniform(landmarks).
+    scenario) or ``None`` for Uniform(landmarks); ``runner_goal`` and ``chaser_goal`` likewise
+    condition the models on known goals (the paper's Fig. 2 a-c), ``None`` = Uniform.
     """
 
     t: int
     chaser_past: np.ndarray
     runner_start: np.ndarray | None = None
+    runner_goal: np.ndarray | None = None
+    chaser_goal: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         past = np.asarray(self.chaser_past, dtype=np.float64)
@@ -204,7 +207,10 @@ class PlanningModel:
     def naive_chaser(self, sit: Situation, n: int, rng: np.random.Generator) -> ChaserSamples:
         """Level 0 chaser: goal ~ Uniform(landmarks), RRT plan from its current position."""
         T = self.config.horizon
-        goals = self.city.landmark_xy[self._uniform_landmarks(rng, n)]
+        if sit.chaser_goal is None:
+            goals = self.city.landmark_xy[self._uniform_landmarks(rng, n)]
+        else:
+            goals = np.broadcast_to(np.asarray(sit.chaser_goal, dtype=np.float64), (n, 2))
         starts = np.broadcast_to(sit.chaser_position, (n, 2))
         plans = self._plan(starts, goals, T - sit.t + 1, rng)
         past = np.broadcast_to(sit.chaser_past[:-1], (n, sit.t, 2))
@@ -221,13 +227,18 @@ class PlanningModel:
             starts = np.broadcast_to(np.asarray(sit.runner_start, dtype=np.float64), (n, 2))
             d = np.hypot(*(self.city.landmark_xy - starts[0]).T)
             start_idx = np.full(n, int(np.argmin(d)) if d.min() < 1e-9 else -1)
-        if self.config.distinct_runner_goal:
+        if sit.runner_goal is not None:
+            goal_idx = None
+        elif self.config.distinct_runner_goal:
             # uniform over the landmarks other than the start
             goal_idx = rng.integers(0, n_lm - 1, size=n)
             goal_idx = np.where((start_idx >= 0) & (goal_idx >= start_idx), goal_idx + 1, goal_idx)
         else:
             goal_idx = self._uniform_landmarks(rng, n)
-        goals = self.city.landmark_xy[goal_idx]
+        if goal_idx is None:
+            goals = np.broadcast_to(np.asarray(sit.runner_goal, dtype=np.float64), (n, 2))
+        else:
+            goals = self.city.landmark_xy[goal_idx]
         paths = self._plan(starts, goals, T + 1, rng)
         return RunnerSamples(paths, np.zeros(n), None)
 

@@ -1,0 +1,397 @@
+#!/usr/bin/env python
+"""Detection tournament: every chaser level against every runner level, paired restarts.
+
+Two protocols:
+
+``--protocol general`` (default)
+    Restart ``i`` draws the chaser's start and the runner's start and goal (distinct landmarks)
+    from the run's seed; every scenario uses the same draws and agent seeds (paired design), so
+    scenarios differ only by the agents.  T = 28, belief gaze.
+
+``--protocol paper``
+    The scenario of the paper's original code: the chaser starts at I and knows the runner
+    starts at E; the runner goes E -> I along ONE fixed path per runner type, drawn once per
+    ``--runner-path-seeds`` seed and recorded; restarts vary only the chaser.  T = 15, a 40 deg
+    cone, scored with both gaze rules (``oracle``: the original's ground-truth gaze; ``belief``).
+
+How an episode is computed.  Before detection the chaser never observes the runner, and these
+runners plan once from the chaser's start, so neither trajectory depends on the other: the
+script rolls each chaser restart and each runner path out once (detection off) and scores every
+pairing with the env's own detection rule (``pursuit_env.evaluation.first_detection``); the
+tests check this against direct env episodes.  ``--direct`` plays real env episodes instead
+(needed for runners that re-plan, or learned runners that react to the chaser).
+
+Output (all in ``--out``): ``episodes.jsonl`` (one row per episode, appended as it finishes),
+``rollouts/*.npz`` (trajectories), ``summary.json`` and ``summary.md`` (detection rates with
+95% Wilson intervals, exact McNemar tests between scenarios, per-path tables).  Re-running with
+the same arguments resumes: finished rollouts and episodes are neither lost nor run twice.
+
+Example::
+
+    python scripts/tournament.py --protocol paper --restarts 50 --runner-path-seeds 20 \\
+        -K 128 -L 16 --workers 2 --out results/tournament-paper
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from itertools import combinations
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from experiment_utils import JsonlLog, mcnemar_exact, run_units, unit_seed, wilson_interval  # noqa: E402
+
+PAPER = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I", "T": 15, "fov_deg": 40.0}
+
+
+# -- agents --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class AgentSpec:
+    role: str
+    spec: str  # "smart", "2", "ppo:path/model.zip", ...
+
+    @property
+    def name(self) -> str:
+        from planners.agents import LEVEL_NAMES, parse_level
+
+        if self.spec.startswith("ppo:"):
+            return f"ppo({Path(self.spec[4:]).stem})"
+        lvl = parse_level(self.role, self.spec)
+        names = {v: k for k, v in LEVEL_NAMES[self.role].items()}
+        return names.get(lvl, f"level-{lvl}")
+
+    @property
+    def reacts(self) -> bool:
+        """Does this agent react to the other agent's moves (then rollouts are not valid)?"""
+        return self.spec.startswith("ppo:") and self.role == "runner"
+
+
+def build_policy(spec: AgentSpec, city: str, options: dict[str, Any]) -> Any:
+    if spec.spec.startswith("ppo:"):
+        from pursuit_env.sb3_policy import SB3Policy  # optional extra "rl"
+
+        return SB3Policy(spec.spec[4:])
+    from planners import make_agent
+
+    return make_agent(spec.role, spec.spec, city=city, **options)
+
+
+# -- units of work (top level: picklable for process pools and Ray) -------------------------------
+def rollout_unit(
+    role: str, spec: str, key: str, seed: int, options: dict[str, Any], agent_opts: dict[str, Any],
+    env_kwargs: dict[str, Any], out_file: str,
+) -> dict[str, Any]:
+    """Roll one agent out (detection off) and save its trajectory to ``out_file`` (npz)."""
+    from pursuit_env import pursuit_v0
+    from pursuit_env.evaluation import rollout
+
+    policy = build_policy(AgentSpec(role, spec), env_kwargs["city"], agent_opts)
+
+    def record(p: Any) -> dict[str, Any]:
+        d = getattr(p, "diagnostics", {}) or {}
+        return {"log_z_chaser": d.get("log_z", {}).get("chaser", math.nan),
+                "log_z_runner": d.get("log_z", {}).get("runner", math.nan),
+                "fractional_ess": d.get("fractional_ess", math.nan)}
+
+    traj = rollout(lambda **kw: pursuit_v0.parallel_env(**env_kwargs, **kw), policy, role, seed, options, record)
+    if hasattr(policy, "close"):
+        policy.close()
+    extras = {k: np.array([s[k] for s in traj.steps]) for k in ("log_z_chaser", "log_z_runner", "fractional_ess")}
+    tmp = Path(out_file + ".tmp.npz")
+    np.savez(tmp, positions=traj.positions, gazes=traj.gazes, runtime_s=traj.runtime_s, **extras)
+    tmp.replace(out_file)  # atomic: a rollout file is either complete or absent
+    return {"file": out_file, "runtime_s": traj.runtime_s}
+
+
+def direct_unit(
+    chaser: str, runner: str, seed: int, options: dict[str, Any], chaser_opts: dict[str, Any],
+    runner_opts: dict[str, Any], env_kwargs: dict[str, Any],
+) -> dict[str, Any]:
+    """One real env episode."""
+    from pursuit_env import pursuit_v0
+    from pursuit_env.evaluation import run_episode
+
+    c = build_policy(AgentSpec("chaser", chaser), env_kwargs["city"], chaser_opts)
+    r = build_policy(AgentSpec("runner", runner), env_kwargs["city"], runner_opts)
+    res = run_episode(pursuit_v0.parallel_env(**env_kwargs), c, r, seed, options)
+    for p in (c, r):
+        if hasattr(p, "close"):
+            p.close()
+    return {"detected": res.detected, "detection_step": res.detection_step, "runtime_s": res.runtime_s}
+
+
+# -- the run -----------------------------------------------------------------------------------
+def restart_draw(city_name: str, seed: int, restart: int) -> dict[str, str]:
+    """Starts and goal of a general-protocol restart (paired across scenarios)."""
+    from pursuit_env import load_city
+
+    names = list(load_city(city_name).landmark_names)
+    rng = np.random.default_rng(unit_seed(seed, "starts", restart))
+    c, r, g = rng.choice(len(names), size=3, replace=False)
+    return {"chaser_start": names[c], "runner_start": names[r], "runner_goal": names[g]}
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--chasers", nargs="+", default=["smart", "smartest"],
+                   help="chaser levels: ints or names naive/smart/smartest, or ppo:PATH.zip (default: smart smartest)")
+    p.add_argument("--runners", nargs="+", default=["naive", "smarter"],
+                   help="runner levels: ints or names naive/smarter, or ppo:PATH.zip (default: naive smarter)")
+    p.add_argument("--protocol", choices=["general", "paper"], default="general",
+                   help="general: random paired starts/goals; paper: the original code's fixed scenario")
+    p.add_argument("--restarts", type=int, default=50, help="restarts per scenario (chaser restarts for paper)")
+    p.add_argument("-K", type=int, default=128, help="chaser particles")
+    p.add_argument("-L", type=int, default=16, help="runner samples per chaser particle")
+    p.add_argument("-T", type=int, default=None, help="episode length (default: 28 general, 15 paper)")
+    p.add_argument("--runner-candidates", type=int, default=64, help="paths a smarter runner weighs")
+    p.add_argument("--gaze", nargs="+", choices=["belief", "oracle"], default=None,
+                   help="gaze rules to score (default: belief for general, both for paper)")
+    p.add_argument("--runner-path-seeds", type=int, default=20,
+                   help="paper protocol: number of fixed runner paths per runner type")
+    p.add_argument("--fov", type=float, default=None, help="env cone in degrees (default: 45 general, 40 paper)")
+    p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
+    p.add_argument("--seed", type=int, default=0, help="seed of the whole run")
+    p.add_argument("--workers", type=int, default=1, help="parallel processes (local backend) ")
+    p.add_argument("--backend", choices=["local", "ray"], default="local", help="where units run")
+    p.add_argument("--direct", action="store_true", help="play real env episodes instead of scoring rollouts")
+    p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
+    args = p.parse_args(argv)
+    if args.T is None:
+        args.T = PAPER["T"] if args.protocol == "paper" else 28
+    if args.fov is None:
+        args.fov = PAPER["fov_deg"] if args.protocol == "paper" else 45.0
+    if args.gaze is None:
+        args.gaze = ["oracle", "belief"] if args.protocol == "paper" else ["belief"]
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    out: Path = args.out
+    (out / "rollouts").mkdir(parents=True, exist_ok=True)
+    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
+    cfg_file = out / "config.json"
+    if cfg_file.exists():
+        old = json.loads(cfg_file.read_text())
+        keep = ("workers", "backend", "out")
+        if {k: v for k, v in old.items() if k not in keep} != {k: v for k, v in config.items() if k not in keep}:
+            raise SystemExit(f"{out} holds a run with other arguments ({cfg_file}); use another --out")
+    cfg_file.write_text(json.dumps(config, indent=2))
+    chasers = [AgentSpec("chaser", s) for s in args.chasers]
+    runners = [AgentSpec("runner", s) for s in args.runners]
+    env_kwargs = {"city": args.city, "max_cycles": args.T, "fov_deg": args.fov}
+    base_opts = {"max_cycles": args.T}
+    log = JsonlLog(out / "episodes.jsonl", key=lambda r: (r["scenario"], r["restart"], r.get("runner_path"), r["gaze"]))
+    t_start = time.time()
+    if args.direct or any(r.reacts for r in runners):
+        run_direct(args, chasers, runners, env_kwargs, base_opts, log)
+    else:
+        run_scored(args, chasers, runners, env_kwargs, base_opts, log)
+    summary = summarize(log.rows, args)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "summary.md").write_text(summary_markdown(summary))
+    print(summary_markdown(summary))
+    print(f"done in {time.time() - t_start:.0f} s; {len(log.rows)} episodes in {out / 'episodes.jsonl'}")
+    return 0
+
+
+def _chaser_opts(args: argparse.Namespace, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
+    if spec.spec.startswith("ppo:"):
+        return {}
+    opts = dict(base, K=args.K, L=args.L)
+    if args.protocol == "paper":
+        opts["runner_start"] = PAPER["runner_start"]
+    return opts
+
+
+def _runner_opts(args: argparse.Namespace, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
+    return {} if spec.spec.startswith("ppo:") else dict(base, n_candidates=args.runner_candidates)
+
+
+def _episode_list(args: argparse.Namespace) -> list[tuple[int, int | None, dict[str, str], int, int]]:
+    """(restart, runner_path, options, chaser seed, runner seed) of every episode."""
+    if args.protocol == "paper":
+        opts = {k: PAPER[k] for k in ("chaser_start", "runner_start", "runner_goal")}
+        return [
+            (i, j, opts, unit_seed(args.seed, "chaser", i), unit_seed(args.seed, "runner-path", j))
+            for j in range(args.runner_path_seeds)
+            for i in range(args.restarts)
+        ]
+    return [
+        (i, None, restart_draw(args.city, args.seed, i), unit_seed(args.seed, "chaser", i), unit_seed(args.seed, "runner", i))
+        for i in range(args.restarts)
+    ]
+
+
+def run_scored(args: argparse.Namespace, chasers: list[AgentSpec], runners: list[AgentSpec],
+               env_kwargs: dict[str, Any], base: dict[str, Any], log: JsonlLog) -> None:
+    from pursuit_env import load_city
+    from pursuit_env.evaluation import Trajectory, first_detection
+
+    episodes = _episode_list(args)
+    roll = args.out / "rollouts"
+    units: list[tuple[Any, ...]] = []
+    chaser_files: dict[tuple[str, int], Path] = {}
+    runner_files: dict[tuple[str, int], Path] = {}
+    for restart, path, opts, c_seed, r_seed in episodes:
+        for c in chasers:
+            f = roll / f"chaser-{c.name}-restart{restart:04d}.npz"
+            if (c.name, restart) not in chaser_files:
+                chaser_files[(c.name, restart)] = f
+                if not f.exists():
+                    units.append(("chaser", c.spec, str(restart), c_seed, opts, _chaser_opts(args, base, c), env_kwargs, str(f)))
+        rkey = path if path is not None else restart
+        for r in runners:
+            f = roll / f"runner-{r.name}-{'path' if path is not None else 'restart'}{rkey:04d}.npz"
+            if (r.name, rkey) not in runner_files:
+                runner_files[(r.name, rkey)] = f
+                if not f.exists():
+                    units.append(("runner", r.spec, str(rkey), r_seed, opts, _runner_opts(args, base, r), env_kwargs, str(f)))
+    # runners first (cheap), then chasers; rows are scored as soon as both sides exist
+    units.sort(key=lambda u: u[0] != "runner")
+    runtimes: dict[str, float] = {}
+    city = load_city(args.city)
+
+    def load(f: Path) -> Trajectory:
+        z = np.load(f)
+        return Trajectory(z["positions"], z["gazes"], runtime_s=float(z["runtime_s"]))
+
+    def score_ready() -> None:
+        for restart, path, opts, c_seed, _ in episodes:
+            rkey = path if path is not None else restart
+            for c in chasers:
+                cf = chaser_files[(c.name, restart)]
+                if not cf.exists():
+                    continue
+                ct = None
+                for r in runners:
+                    rf = runner_files[(r.name, rkey)]
+                    if not rf.exists():
+                        continue
+                    for gaze in args.gaze:
+                        scen = f"{c.name} chaser vs {r.name} runner"
+                        if (scen, restart, path, gaze) in log:
+                            continue
+                        ct = ct or load(cf)
+                        rt = load(rf)
+                        step = first_detection(city, ct, rt.positions, args.fov, math.inf,
+                                               "oracle" if gaze == "oracle" else "action")
+                        log.append({
+                            "protocol": args.protocol, "scenario": scen, "chaser": c.spec, "runner": r.spec,
+                            "restart": restart, "runner_path": path, "gaze": gaze, "seed": c_seed,
+                            **opts, "detected": step is not None, "detection_step": step,
+                            "K": args.K, "L": args.L, "T": args.T,
+                            "runtime_s": ct.runtime_s + rt.runtime_s, "mode": "scored-rollouts",
+                        })
+
+    score_ready()
+    for unit, res in run_units(rollout_unit, units, args.workers, args.backend, desc="rollouts"):
+        runtimes[unit[-1]] = res["runtime_s"]
+        score_ready()
+
+
+def run_direct(args: argparse.Namespace, chasers: list[AgentSpec], runners: list[AgentSpec],
+               env_kwargs: dict[str, Any], base: dict[str, Any], log: JsonlLog) -> None:
+    units = []
+    meta = {}
+    for gaze in args.gaze:
+        ek = dict(env_kwargs, chaser_gaze="oracle" if gaze == "oracle" else "action")
+        for restart, path, opts, c_seed, _ in _episode_list(args):
+            for c in chasers:
+                for r in runners:
+                    scen = f"{c.name} chaser vs {r.name} runner"
+                    if (scen, restart, path, gaze) in log:
+                        continue
+                    u = (c.spec, r.spec, c_seed, opts, _chaser_opts(args, base, c), _runner_opts(args, base, r), ek)
+                    units.append(u)
+                    meta[id(u)] = (scen, restart, path, gaze, c, r, opts, c_seed)
+    for u, res in run_units(direct_unit, units, args.workers, args.backend, desc="episodes"):
+        scen, restart, path, gaze, c, r, opts, c_seed = meta[id(u)]
+        log.append({
+            "protocol": args.protocol, "scenario": scen, "chaser": c.spec, "runner": r.spec,
+            "restart": restart, "runner_path": path, "gaze": gaze, "seed": c_seed, **opts,
+            "detected": res["detected"], "detection_step": res["detection_step"],
+            "K": args.K, "L": args.L, "T": args.T, "runtime_s": res["runtime_s"], "mode": "direct",
+        })
+
+
+# -- summary -----------------------------------------------------------------------------------
+def summarize(rows: list[dict[str, Any]], args: argparse.Namespace) -> dict[str, Any]:
+    groups: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = {}
+    for r in rows:
+        groups.setdefault((r["protocol"], r["gaze"]), {}).setdefault(r["scenario"], []).append(r)
+    out: dict[str, Any] = {"args": {k: str(v) for k, v in vars(args).items()}, "tables": []}
+    for (protocol, gaze), scen in sorted(groups.items()):
+        views = [("all paths", None)]
+        if protocol == "paper":
+            views = [("first path", 0), ("all paths", None)]
+        for view, only_path in views:
+            table: dict[str, Any] = {"protocol": protocol, "gaze": gaze, "view": view, "rates": [], "mcnemar": []}
+            outcome: dict[str, dict[tuple[int, Any], bool]] = {}
+            for name, rs in sorted(scen.items()):
+                sel = [r for r in rs if only_path is None or r["runner_path"] == only_path]
+                x, n = sum(r["detected"] for r in sel), len(sel)
+                lo, hi = wilson_interval(x, n)
+                table["rates"].append({"scenario": name, "detected": x, "n": n, "rate": x / n if n else math.nan,
+                                       "wilson95": [lo, hi]})
+                outcome[name] = {(r["restart"], r["runner_path"]): bool(r["detected"]) for r in sel}
+            for a, b in combinations(sorted(outcome), 2):
+                keys = sorted(set(outcome[a]) & set(outcome[b]), key=str)
+                if keys:
+                    t = mcnemar_exact([outcome[a][k] for k in keys], [outcome[b][k] for k in keys])
+                    table["mcnemar"].append({"a": a, "b": b, "pairs": len(keys), **t})
+            out["tables"].append(table)
+        if protocol == "paper":
+            per_path: dict[str, dict[int, list[bool]]] = {}
+            for name, rs in scen.items():
+                for r in rs:
+                    per_path.setdefault(name, {}).setdefault(r["runner_path"], []).append(bool(r["detected"]))
+            out.setdefault("per_path", []).append({
+                "gaze": gaze,
+                "rates": {name: {str(j): (sum(v), len(v)) for j, v in sorted(d.items())} for name, d in sorted(per_path.items())},
+            })
+    return out
+
+
+def summary_markdown(summary: dict[str, Any]) -> str:
+    lines = []
+    for t in summary["tables"]:
+        lines.append(f"### {t['protocol']} protocol, {t['gaze']} gaze, {t['view']}\n")
+        lines.append("| scenario | detected | rate | 95% Wilson |")
+        lines.append("|---|---|---|---|")
+        for r in t["rates"]:
+            lo, hi = r["wilson95"]
+            lines.append(f"| {r['scenario']} | {r['detected']}/{r['n']} | {r['rate']:.2f} | [{lo:.2f}, {hi:.2f}] |")
+        if t["mcnemar"]:
+            lines.append("\n| McNemar: A | B | pairs | only A | only B | p |")
+            lines.append("|---|---|---|---|---|---|")
+            for m in t["mcnemar"]:
+                lines.append(f"| {m['a']} | {m['b']} | {m['pairs']} | {m['a_only']} | {m['b_only']} | {m['p_value']:.3g} |")
+        lines.append("")
+    for pp in summary.get("per_path", []):
+        names = sorted(pp["rates"])
+        paths = sorted({j for n in names for j in pp["rates"][n]}, key=int)
+        lines.append(f"### paper protocol, {pp['gaze']} gaze: detection rate per fixed runner path\n")
+        lines.append("| path | " + " | ".join(names) + " |")
+        lines.append("|---|" + "---|" * len(names))
+        for j in paths:
+            cells = []
+            for n in names:
+                x, m = pp["rates"][n].get(j, (0, 0))
+                cells.append(f"{x}/{m}" if m else "")
+            lines.append(f"| {j} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
