@@ -298,7 +298,7 @@ class PlannerAgent:
             pos = np.asarray(info["position"], dtype=np.float64).copy()
         mem.own.append(self._free(pos))
         if self.role == "runner":
-            seen = obs[core.OBS_OTHER_FLAG] > 0.5
+            seen = obs[core.OBS_OTHER_SEEN] > 0.5
             other = obs[core.OBS_OTHER_X : core.OBS_OTHER_Y + 1]
             mem.chaser_seen.append(self._free(other.copy()) if seen else None)
         if t == 0:

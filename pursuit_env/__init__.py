@@ -1,5 +1,58 @@
-"""pursuit_env: a PettingZoo pursuit-evasion environment on polygonal city maps."""
+"""pursuit_env: a PettingZoo pursuit-evasion environment on polygonal city maps.
 
+``from pursuit_env import pursuit_v0; pursuit_v0.parallel_env()`` is the two-agent env;
+importing the package also registers the Gym ids ``pursuit_env/Chaser-v0`` and
+``pursuit_env/Runner-v0`` (see :mod:`pursuit_env.wrappers`).
+"""
+
+from pursuit_env import pursuit_v0
 from pursuit_env.city import City, CityError, bundled_cities, load_city
+from pursuit_env.core import (
+    AGENTS,
+    CHASER,
+    RUNNER,
+    ActionTypeError,
+    Agent,
+    ConfigError,
+    EnvConfig,
+    InvalidActionError,
+    InvalidOptionError,
+    PursuitEnvError,
+    StepOrderError,
+    WorldState,
+)
+from pursuit_env.pursuit_v0 import PursuitParallelEnv
+from pursuit_env.render import Overlay, RenderError, draw_frame
+from pursuit_env.scripted import GreedyAgent, RandomAgent
+from pursuit_env.wrappers import ENV_IDS, SingleAgentEnv, register_envs
 
-__all__ = ["City", "CityError", "bundled_cities", "load_city"]
+__all__ = [
+    "City",
+    "CityError",
+    "bundled_cities",
+    "load_city",
+    "pursuit_v0",
+    "PursuitParallelEnv",
+    "EnvConfig",
+    "WorldState",
+    "AGENTS",
+    "CHASER",
+    "RUNNER",
+    "Agent",
+    "PursuitEnvError",
+    "ConfigError",
+    "InvalidActionError",
+    "ActionTypeError",
+    "InvalidOptionError",
+    "StepOrderError",
+    "Overlay",
+    "RenderError",
+    "draw_frame",
+    "GreedyAgent",
+    "RandomAgent",
+    "SingleAgentEnv",
+    "ENV_IDS",
+    "register_envs",
+]
+
+register_envs()

@@ -87,6 +87,13 @@ class City:
         for arr in (self.edges, self.building_edge_start, self.building_bboxes, self.landmark_xy):
             arr.setflags(write=False)
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # numpy does not pickle the WRITEABLE flag: restore read-only arrays, or every compiled
+        # kernel would be recompiled for writable arrays after unpickling (a new numba type)
+        self.__dict__.update(state)
+        for arr in (self.edges, self.building_edge_start, self.building_bboxes, self.landmark_xy):
+            arr.setflags(write=False)
+
     # -- queries ------------------------------------------------------------------------------
     def landmark(self, name: str) -> np.ndarray:
         """Position of landmark ``name`` as a float64 array ``(2,)``; ``KeyError`` names valid ones."""
@@ -138,10 +145,12 @@ def _validate(city: City) -> None:
             raise CityError(
                 f"building {i} of {city.name!r} is a {type(poly).__name__}, not a Polygon"
             )
-        if poly.is_empty or poly.area <= 0.0:
+        if poly.is_empty:
             raise CityError(f"building {i} of {city.name!r} is an empty polygon")
         if not poly.is_valid:
             raise CityError(f"building {i} of {city.name!r} is invalid: {explain_validity(poly)}")
+        if poly.area <= 0.0:
+            raise CityError(f"building {i} of {city.name!r} is an empty polygon (zero area)")
     x0, y0, x1, y1 = city.bounds
     if not all(np.isfinite(city.bounds)) or not (x0 < x1 and y0 < y1):
         raise CityError(
@@ -237,12 +246,15 @@ def city_from_geojson(data: Any, default_name: str = "city") -> City:
                     f"feature {i}: a building must be a Polygon or MultiPolygon, got {geom.geom_type}"
                 )
             for part in parts:
-                if part.is_empty or part.area <= 0:
+                # validity first: a self-intersecting bow-tie has zero signed area too
+                if part.is_empty:
                     raise CityError(f"feature {i}: building polygon is empty")
                 if not part.is_valid:
                     raise CityError(
                         f"feature {i}: invalid building polygon: {explain_validity(part)}"
                     )
+                if part.area <= 0:
+                    raise CityError(f"feature {i}: building polygon is empty (zero area)")
                 buildings.append(shapely.normalize(part))
         elif kind == "landmark":
             if not isinstance(geom, Point):

@@ -1,0 +1,446 @@
+"""``pursuit_v0``: a chaser and a runner in a polygonal city, PettingZoo parallel API.
+
+Module convention of PettingZoo::
+
+    from pursuit_env import pursuit_v0
+    env = pursuit_v0.parallel_env()      # ParallelEnv (native)
+    aec = pursuit_v0.env()               # AEC, through pettingzoo's parallel_to_aec
+    cls = pursuit_v0.raw_env             # the ParallelEnv class
+
+The specification is the docstring of :class:`PursuitParallelEnv`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from gymnasium import logger, spaces
+from gymnasium.utils import seeding
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from pursuit_env import core, render
+from pursuit_env.city import City
+from pursuit_env.core import (
+    AGENTS,
+    CHASER,
+    RUNNER,
+    EnvConfig,
+    StepOrderError,
+    WorldState,
+)
+from pursuit_env.render import Overlay
+
+__all__ = ["PursuitParallelEnv", "raw_env", "parallel_env", "env"]
+
+
+class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
+    r"""A chaser hunts a runner through a city; it sees only inside an occluded view cone.
+
+    After Seaman, van de Meent & Wingate (2018), "Nested Reasoning About Autonomous Agents
+    Using Probabilistic Programs".  Positions are map coordinates (Bremen: the unit square,
+    y up); angles are radians, 0 along +x, counter-clockwise.
+
+    ## Agents
+
+    ``"chaser_0"`` and ``"runner_0"``; both act every step and both finish together.
+
+    ## Action space (both agents)
+
+    ``Box(-1, 1, (3,), float32)``.  Any real numeric dtype is accepted and converted.
+
+    | index | name   | meaning                                                               |
+    |-------|--------|-----------------------------------------------------------------------|
+    | 0     | ``vx`` | velocity x as a fraction of ``speed``                                 |
+    | 1     | ``vy`` | velocity y as a fraction of ``speed``                                 |
+    | 2     | gaze   | chaser's gaze angle / pi (angle = pi * gaze); ignored for the runner  |
+
+    A velocity of norm > 1 (the box corners) is rescaled to norm 1: the longest step is
+    ``speed``.  **Movement rule**: an agent at ``p`` moves to ``p + speed * v``.  If that
+    straight segment would leave the bounds it is cut at the border; if it would pass strictly
+    inside a building (touching a wall or corner is allowed) the agent moves the largest free
+    fraction of it, stopping :data:`~pursuit_env.core.WALL_BACKOFF` (1e-9) short of the wall
+    (no sliding).  So no agent ever ends inside a building or crosses one.  The runner does not
+    move once within :data:`~pursuit_env.core.GOAL_RADIUS` (1e-6) of its goal, and a move that
+    ends within it lands exactly on the goal (so a planner path's last step lands on it).
+
+    ## Observation space (both agents)
+
+    ``Box(float32, (14,))``; the bounds of positions are the city bounds (widened to contain 0
+    for the entries that are zero when masked), ``t`` is in ``[0, max_cycles]``, the rest in
+    ``[-1, 1]`` or ``{0, 1}``.  Index constants: ``pursuit_env.core.OBS_*``.
+
+    | index | constant                 | meaning                                            |
+    |-------|--------------------------|----------------------------------------------------|
+    | 0, 1  | ``OBS_X, OBS_Y``         | own position                                       |
+    | 2, 3  | ``OBS_GAZE_COS/SIN``     | own gaze (chaser) / heading (runner), cos and sin  |
+    | 4     | ``OBS_T``                | elapsed steps t (0 at reset, integer-valued)       |
+    | 5     | ``OBS_ROLE``             | 0 chaser, 1 runner                                 |
+    | 6, 7  | ``OBS_GOAL_X/Y``         | own goal (runner); 0 for the chaser                |
+    | 8     | ``OBS_HAS_GOAL``         | 1 for the runner, 0 for the chaser                 |
+    | 9     | ``OBS_OTHER_SEEN``       | 1 if the other agent is observed now               |
+    | 10,11 | ``OBS_OTHER_X/Y``        | other agent's position (0 when not observed)       |
+    | 12,13 | ``OBS_OTHER_GAZE_COS/SIN`` | other agent's gaze/heading (0 when not observed) |
+
+    The chaser observes the runner only when it sees it (the detection test below), i.e. in
+    the final observation of a detection; never at reset.  The runner observes the chaser at
+    reset and every step iff ``runner_observes_chaser`` (the paper's worst case).  The runner's
+    "gaze" is its heading: the direction of its last move (previous heading if it did not
+    move; at reset it faces its goal).  At reset the chaser gazes toward the centre of the
+    map's bounds.
+
+    ## Detection, rewards, termination
+
+    After both agents have moved and the chaser's gaze is set, the chaser **detects** the
+    runner when :func:`pursuit_env.geometry.visible` holds: distance <= ``view_range``, angle
+    to the gaze <= ``fov_deg / 2`` (edge included), and the segment between them passes
+    strictly inside no building.
+
+    | event                                   | chaser | runner          | done          |
+    |-----------------------------------------|--------|-----------------|---------------|
+    | detection                               | +1     | -1              | terminated    |
+    | runner first reaches its goal           | 0      | ``goal_reward`` | no            |
+    | ``t == max_cycles`` without detection   | 0      | 0               | truncated     |
+
+    The episode goes on while the runner waits at its goal (it can still be detected there).
+    ``terminated`` and ``truncated`` are never both True.  Done flags are plain ``bool``.
+
+    ## Gaze rule
+
+    ``chaser_gaze="action"``: the gaze is ``pi * action[2]``.  ``"oracle"`` (the original
+    code's ground-truth rule, for reproducing the paper): gaze at the runner's true position
+    when it is within ``oracle_range``, else along the chaser's own motion this step, keeping
+    the previous gaze if the chaser did not move; the gaze action entry is then ignored.
+
+    ## Options (constructor keywords)
+
+    | option                     | default      | meaning                                       |
+    |----------------------------|--------------|-----------------------------------------------|
+    | ``city``                   | ``"bremen"`` | bundled name, GeoJSON path or ``City``        |
+    | ``max_cycles``             | 28           | episode length T (paper)                      |
+    | ``speed``                  | 0.0583       | longest step (paper's code)                   |
+    | ``fov_deg``                | 45.0         | full angle of the view cone (paper)           |
+    | ``view_range``             | ``inf``      | detection distance (paper: unlimited)         |
+    | ``runner_observes_chaser`` | True         | runner always knows the chaser's position     |
+    | ``chaser_gaze``            | ``"action"`` | ``"action"`` or ``"oracle"``                  |
+    | ``oracle_range``           | 0.4          | range of the oracle gaze rule                 |
+    | ``goal_reward``            | 0.0          | runner's bonus on reaching its goal (paper: 0)|
+    | ``render_mode``            | None         | None, ``"rgb_array"`` or ``"human"``          |
+
+    Invalid values raise :class:`~pursuit_env.core.ConfigError` (a ``ValueError``);
+    ``max_cycles`` can also be assigned between episodes (PettingZoo's test does).
+
+    ## Reset
+
+    ``reset(seed=None, options=None)``; ``options`` may name landmarks ``chaser_start``,
+    ``runner_start``, ``runner_goal`` (an unknown name raises
+    :class:`~pursuit_env.core.InvalidOptionError` listing the valid ones; other keys are
+    ignored).  Unnamed ones are drawn from the env's seeded ``np_random``: ``chaser_start``
+    uniformly, ``runner_start`` other than it, ``runner_goal`` other than ``runner_start``.
+    Overlays are cleared.
+
+    ## State
+
+    ``state()`` (float32, ``state_space``): chaser x, y, gaze cos, sin; runner x, y; runner
+    goal x, y; t; detected flag (``pursuit_env.core.ST_*``).  ``env.unwrapped.world`` is the
+    exact float64 :class:`~pursuit_env.core.WorldState` (for planners).
+
+    ## Infos
+
+    A fresh dict per agent and step: ``"position"`` (float64 (2,), own true position),
+    ``"gaze"`` (float, own gaze/heading in radians), ``"step"`` (int t), ``"detected"`` (bool:
+    the chaser saw the runner this step), ``"observed_other"`` (bool, flag 9 of the
+    observation); the runner also ``"goal"`` (landmark name) and ``"at_goal"`` (bool).
+
+    ## Bad input
+
+    ``step`` raises before changing anything: :class:`~pursuit_env.core.InvalidActionError`
+    (ValueError: wrong shape, NaN/inf, outside the box, missing or unknown agent key),
+    :class:`~pursuit_env.core.ActionTypeError` (TypeError: non-numeric dtype) and
+    :class:`~pursuit_env.core.StepOrderError` (RuntimeError: before ``reset`` or after the
+    episode ended, ``step({})`` included).
+
+    ## Rendering
+
+    ``"rgb_array"``: ``render()`` returns an ``H x W x 3`` uint8 frame (buildings, labelled
+    landmarks, both agents with trails, the chaser's isovist, the runner's goal, overlays).
+    ``"human"``: frames are shown in a matplotlib window at every reset/step and ``render()``
+    (raises :class:`~pursuit_env.render.RenderError` at construction if there is no display).
+    Agents draw their beliefs with ``env.unwrapped.set_overlay(key, Overlay(...))``.
+    """
+
+    metadata: dict[str, Any] = {
+        "name": "pursuit_v0",
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 4,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        city: City | str | os.PathLike[str] = "bremen",
+        max_cycles: int = 28,
+        speed: float = core.DEFAULT_SPEED,
+        fov_deg: float = 45.0,
+        view_range: float = math.inf,
+        runner_observes_chaser: bool = True,
+        chaser_gaze: str = "action",
+        oracle_range: float = 0.4,
+        goal_reward: float = 0.0,
+        render_mode: str | None = None,
+        render_size: int = 512,
+    ) -> None:
+        self.config = EnvConfig(
+            city=city,
+            max_cycles=max_cycles,
+            speed=speed,
+            fov_deg=fov_deg,
+            view_range=view_range,
+            runner_observes_chaser=runner_observes_chaser,
+            chaser_gaze=chaser_gaze,  # type: ignore[arg-type]
+            oracle_range=oracle_range,
+            goal_reward=goal_reward,
+            render_mode=render_mode,
+        )
+        self.render_mode = render_mode
+        self.render_size = int(render_size)
+        if render_mode == "human":
+            render.require_display()
+        self.possible_agents = list(AGENTS)
+        self.agents: list[str] = []
+        self._action_space = core.action_space()
+        self._build_spaces()
+        self._np_random: np.random.Generator | None = None
+        self._np_random_seed: int | None = None
+        self._world: WorldState | None = None
+        self._trails: tuple[list[tuple[float, float]], list[tuple[float, float]]] = ([], [])
+        self._overlays: dict[str, Overlay] = {}
+        self._window: render.HumanWindow | None = None
+
+    # -- spaces and attributes ---------------------------------------------------------------
+    def _build_spaces(self) -> None:
+        obs = core.observation_space(self.config)
+        self._observation_spaces = {a: obs for a in AGENTS}
+        self._action_spaces = {a: self._action_space for a in AGENTS}
+        self.state_space = core.state_space(self.config)
+
+    @property
+    def city(self) -> City:
+        """The map."""
+        return self.config.resolved_city
+
+    @property
+    def max_cycles(self) -> int:
+        """Episode length T; assignable between episodes (rebuilds the observation space)."""
+        return self.config.max_cycles
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        if self.agents:
+            raise StepOrderError("max_cycles can only be changed between episodes")
+        cfg = self.config
+        self.config = EnvConfig(
+            city=cfg.resolved_city,
+            max_cycles=value,
+            speed=cfg.speed,
+            fov_deg=cfg.fov_deg,
+            view_range=cfg.view_range,
+            runner_observes_chaser=cfg.runner_observes_chaser,
+            chaser_gaze=cfg.chaser_gaze,
+            oracle_range=cfg.oracle_range,
+            goal_reward=cfg.goal_reward,
+            render_mode=cfg.render_mode,
+        )
+        self._build_spaces()
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The env's Generator (seeded by ``reset(seed)``; from OS entropy if never seeded)."""
+        if self._np_random is None:
+            self._np_random, self._np_random_seed = seeding.np_random()
+        return self._np_random
+
+    @property
+    def world(self) -> WorldState:
+        """The exact current :class:`~pursuit_env.core.WorldState` (after ``reset``)."""
+        if self._world is None:
+            raise StepOrderError("the env has no state before reset(); call reset() first")
+        return self._world
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        try:
+            return self._observation_spaces[agent]
+        except KeyError:
+            raise ValueError(f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}") from None
+
+    def action_space(self, agent: str) -> spaces.Box:
+        try:
+            return self._action_spaces[agent]
+        except KeyError:
+            raise ValueError(f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}") from None
+
+    # -- reset / step ------------------------------------------------------------------------
+    def reset(
+        self, seed: int | None = None, options: Mapping[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        if seed is not None:
+            self._np_random, self._np_random_seed = seeding.np_random(seed)
+        world = core.sample_initial_state(self.config, self.np_random, options)
+        self._world = world
+        self.agents = list(AGENTS)
+        (cx, cy), (rx, ry) = world.positions.tolist()
+        self._trails = ([(cx, cy)], [(rx, ry)])
+        self._overlays = {}
+        runner_sees = self.config.runner_observes_chaser
+        obs_c, obs_r = core.observations(world, False, runner_sees)
+        infos = self._infos(world, False, runner_sees)
+        if self.render_mode == "human":
+            self._show()
+        return {CHASER: obs_c, RUNNER: obs_r}, infos
+
+    def step(
+        self, actions: Mapping[str, Any]
+    ) -> tuple[
+        dict[str, np.ndarray],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        world = self._world
+        if world is None:
+            raise StepOrderError("step() called before reset(); call reset() first")
+        if not self.agents:
+            raise StepOrderError(
+                "step() called after the episode ended (all agents are done); call reset()"
+            )
+        acts = core.validate_actions(actions, AGENTS)
+        out, obs_c, obs_r = core.transition_with_observations(self.config, world, acts)
+        new = out.state
+        self._world = new
+        (cx, cy), (rx, ry) = new.positions.tolist()
+        self._trails[0].append((cx, cy))
+        self._trails[1].append((rx, ry))
+        infos = self._infos(new, out.chaser_sees_runner, out.runner_sees_chaser)
+        term, trunc = out.terminated, out.truncated
+        if term or trunc:
+            self.agents = []
+        if self.render_mode == "human":
+            self._show()
+        return (
+            {CHASER: obs_c, RUNNER: obs_r},
+            {CHASER: out.rewards[0], RUNNER: out.rewards[1]},
+            {CHASER: term, RUNNER: term},
+            {CHASER: trunc, RUNNER: trunc},
+            infos,
+        )
+
+    def _infos(
+        self, world: WorldState, chaser_sees: bool, runner_sees: bool
+    ) -> dict[str, dict[str, Any]]:
+        pos = world.positions
+        gc, gr = world.gaze.tolist()
+        return {
+            CHASER: {
+                "position": pos[0].copy(),
+                "gaze": gc,
+                "step": world.t,
+                "detected": world.detected,
+                "observed_other": chaser_sees,
+            },
+            RUNNER: {
+                "position": pos[1].copy(),
+                "gaze": gr,
+                "step": world.t,
+                "detected": world.detected,
+                "observed_other": runner_sees,
+                "goal": world.goal_name,
+                "at_goal": world.at_goal,
+            },
+        }
+
+    def state(self) -> np.ndarray:
+        return core.state_vector(self.world)
+
+    # -- rendering ---------------------------------------------------------------------------
+    def set_overlay(self, key: str, overlay: Overlay | None) -> None:
+        """Draw ``overlay`` on top of every frame until replaced, removed (None) or reset."""
+        if not isinstance(key, str):
+            raise TypeError(f"overlay key must be a str, got {key!r}")
+        if overlay is None:
+            self._overlays.pop(key, None)
+        elif isinstance(overlay, Overlay):
+            self._overlays[key] = overlay
+        else:
+            raise TypeError(
+                f"overlay must be a pursuit_env.render.Overlay or None, got {overlay!r}"
+            )
+
+    @property
+    def overlays(self) -> dict[str, Overlay]:
+        """A copy of the current overlays by key."""
+        return dict(self._overlays)
+
+    def _frame(self) -> np.ndarray:
+        world = self.world
+        cfg = self.config
+        status = " DETECTED" if world.detected else (" runner at goal" if world.at_goal else "")
+        return render.draw_frame(
+            self.city,
+            world,
+            fov_deg=cfg.fov_deg,
+            view_range=cfg.view_range,
+            trails=(np.array(self._trails[0]), np.array(self._trails[1])),
+            overlays=self._overlays,
+            size=self.render_size,
+            caption=f"t = {world.t}/{cfg.max_cycles}{status}",
+        )
+
+    def _show(self) -> None:
+        if self._window is None:
+            self._window = render.HumanWindow(fps=self.metadata["render_fps"])
+        self._window.show(self._frame())
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            logger.warn(
+                "render() called with render_mode=None; pass render_mode='rgb_array' or 'human'"
+            )
+            return None
+        if self._world is None:
+            raise StepOrderError("render() called before reset(); call reset() first")
+        if self.render_mode == "rgb_array":
+            return self._frame()
+        self._show()
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+
+    # -- pickling ----------------------------------------------------------------------------
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_window"] = None  # matplotlib figures do not pickle
+        return state
+
+    def __str__(self) -> str:
+        return "pursuit_v0"
+
+
+raw_env = PursuitParallelEnv
+
+
+def parallel_env(**kwargs: Any) -> PursuitParallelEnv:
+    """The native parallel env; keywords as in :class:`PursuitParallelEnv`."""
+    return PursuitParallelEnv(**kwargs)
+
+
+def env(**kwargs: Any) -> AECEnv:
+    """The AEC version (chaser acts first, then runner), via ``parallel_to_aec``."""
+    return parallel_to_aec(PursuitParallelEnv(**kwargs))

@@ -1,0 +1,168 @@
+"""A saved Stable-Baselines3 model as a pursuit agent (``reset(seed)``, ``act(obs, info)``).
+
+Optional: needs the ``rl`` extra (``pip install "pursuit[rl]"``: stable-baselines3, supersuit,
+torch).  Nothing is imported from Stable-Baselines3 until the model is first needed, so this
+module imports without it::
+
+    from pursuit_env.sb3_policy import SB3Policy
+    chaser = SB3Policy("runs/ppo-chaser/model.zip")        # deterministic (the mean action)
+    chaser.reset(seed=0)
+    action = chaser.act(observation, info)                 # float32 (3,), inside [-1, 1]
+
+The scripts use it for agent specs ``ppo:PATH.zip`` (``scripts/tournament.py``,
+``scripts/record_video.py``) and ``scripts/train_ppo.py`` writes such models.
+
+Actions are clipped to the env's action box.  PPO's Gaussian policy is unbounded, so a sampled
+(or even the mean) action can leave ``[-1, 1]``; clipping the learned policy's output to the
+action space is what SB3 itself does in ``predict`` and is the usual practice.  (The env,
+by contrast, *rejects* actions outside its box: it never clips a caller's input silently.)
+
+Seeding: with ``deterministic=True`` (default) the action is a function of the observation
+and ``reset(seed)`` changes nothing.  With ``deterministic=False`` the action is sampled from
+the policy's distribution with torch's generator forked and seeded from this agent's own
+``numpy.random.Generator`` (seeded by ``reset(seed)``), so a seeded episode is reproducible
+and torch's global random state is left as it was.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pursuit_env import core
+
+__all__ = ["SB3Policy", "load_sb3_model", "RL_EXTRA_HINT"]
+
+RL_EXTRA_HINT = (
+    'install the optional "rl" extra: pip install torch==2.13.0 && pip install -e ".[rl]" '
+    "(stable-baselines3, supersuit)"
+)
+
+
+def load_sb3_model(path: str | os.PathLike[str], algo: str = "PPO", device: str = "cpu") -> Any:
+    """Load an SB3 model of class ``stable_baselines3.<algo>`` from ``path`` (a ``.zip``).
+
+    Raises ImportError naming the ``rl`` extra when Stable-Baselines3 is missing and
+    FileNotFoundError when the file does not exist.
+    """
+    try:
+        import stable_baselines3
+    except ImportError as exc:
+        raise ImportError(f"loading an SB3 model needs stable-baselines3: {RL_EXTRA_HINT}") from exc
+    p = Path(path)
+    if not p.exists() and p.suffix != ".zip" and p.with_suffix(".zip").exists():
+        p = p.with_suffix(".zip")
+    if not p.exists():
+        raise FileNotFoundError(f"no SB3 model at {str(path)!r}")
+    cls = getattr(stable_baselines3, algo, None)
+    if cls is None:
+        raise ValueError(f"stable_baselines3 has no algorithm {algo!r}")
+    return cls.load(str(p), device=device)
+
+
+class SB3Policy:
+    """A saved SB3 model playing one role of ``pursuit_v0``.
+
+    Parameters
+    ----------
+    path:
+        The model file written by ``model.save(...)`` (``scripts/train_ppo.py`` writes
+        ``OUT/model.zip``).
+    deterministic:
+        True: the policy's mode (the mean for PPO's Gaussian); False: a sample (see the module
+        docstring for seeding).
+    device:
+        Torch device for the network (``"cpu"`` by default: these MLPs are tiny).
+    algo:
+        The SB3 algorithm class the file was saved from (``"PPO"``, ``"SAC"``, ...).
+
+    The model is loaded on first use (:meth:`load`, :meth:`act`), checked against the env's
+    spaces (observation ``(14,)``, action ``(3,)``).  Pickling keeps the path and options, not
+    the network: a copy in another process loads the file again (so the file must be
+    readable there).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        deterministic: bool = True,
+        device: str = "cpu",
+        algo: str = "PPO",
+    ) -> None:
+        self.path = Path(path)
+        self.deterministic = bool(deterministic)
+        self.device = device
+        self.algo = algo
+        self.diagnostics: dict[str, Any] = {}
+        self._model: Any = None
+        self._rng = np.random.default_rng()
+        self._action_space = core.action_space()
+
+    # -- loading -----------------------------------------------------------------------------
+    @property
+    def model(self) -> Any:
+        """The SB3 model (loaded on first access)."""
+        if self._model is None:
+            self.load()
+        return self._model
+
+    def load(self) -> SB3Policy:
+        """Load the model now (raises ImportError / FileNotFoundError / ValueError)."""
+        model = load_sb3_model(self.path, self.algo, self.device)
+        obs_shape = tuple(getattr(model.observation_space, "shape", ()) or ())
+        act_shape = tuple(getattr(model.action_space, "shape", ()) or ())
+        if obs_shape != (core.OBS_DIM,) or act_shape != self._action_space.shape:
+            raise ValueError(
+                f"{self.path} was trained on observations {obs_shape} and actions {act_shape}; "
+                f"pursuit_v0 has observations ({core.OBS_DIM},) and actions "
+                f"{self._action_space.shape}"
+            )
+        self._model = model
+        return self
+
+    # -- the agent interface -----------------------------------------------------------------
+    def reset(self, seed: int | np.random.SeedSequence | None = None) -> None:
+        """Start an episode; ``seed`` fixes the samples of a stochastic policy."""
+        self._rng = np.random.default_rng(seed)
+        self.diagnostics = {}
+
+    def act(self, observation: np.ndarray, info: dict[str, Any] | None = None) -> np.ndarray:
+        """The action for ``observation``: float32 ``(3,)``, clipped to ``[-1, 1]``."""
+        obs = np.asarray(observation, dtype=np.float32)
+        if obs.shape != (core.OBS_DIM,):
+            raise ValueError(f"observation must have shape ({core.OBS_DIM},), got {obs.shape}")
+        model = self.model
+        if self.deterministic:
+            action, _ = model.predict(obs, deterministic=True)
+        else:
+            import torch
+
+            with torch.random.fork_rng(devices=[]):
+                torch.manual_seed(int(self._rng.integers(0, 2**63 - 1)))
+                action, _ = model.predict(obs, deterministic=False)
+        space = self._action_space
+        out = np.asarray(action, dtype=np.float32).reshape(space.shape)
+        return np.clip(out, space.low, space.high).astype(np.float32)
+
+    def overlays(self) -> dict[str, Any]:
+        """A learned policy has no beliefs to draw (same interface as the planners)."""
+        return {}
+
+    def close(self) -> None:
+        """Drop the network (it is loaded again if the policy acts again)."""
+        self._model = None
+
+    # -- pickling ----------------------------------------------------------------------------
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_model"] = None  # reloaded from `path` on first use
+        return state
+
+    def __repr__(self) -> str:
+        return (
+            f"SB3Policy({str(self.path)!r}, deterministic={self.deterministic}, "
+            f"device={self.device!r}, algo={self.algo!r})"
+        )

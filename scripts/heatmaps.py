@@ -1,0 +1,479 @@
+#!/usr/bin/env python
+"""Path-density heat maps of the nested models (Fig. 2 of the paper, Section 7.1).
+
+Panels (start and goal are the landmarks ``--start`` and ``--goal``; "fixed" means known to
+both agents, as in the paper's Fig. 2 a-c):
+
+(a) **naive chaser** (innermost model, level 0): ``--samples`` RRT plans from the start to the
+    fixed goal, unweighted.
+(b) **runner** (middlemost model, level 1): ``--samples`` runner paths in the opposite
+    direction (goal -> start), each weighted ``exp(-alpha T_vis^R)`` against one imagined
+    naive chaser that goes start -> goal, the chaser's position fixed at its start; the paths
+    are *importance-resampled* by these weights (systematic resampling, ``--samples`` draws).
+(c) **chaser** (outermost model, level 2) at ``(K, L)``: K chaser plans start -> goal, each
+    weighted by L level-1 runner samples going goal -> start; ``--batches`` independent
+    batches, each resampled K times by the particle weights.
+(d), (e) a **smartest chaser after t >= 3 steps** (``--t``), only the starts conditioned (the
+    chaser starts at the start, its model knows the runner starts at the goal; goals are
+    Uniform(landmarks)): the agent plays ``t`` steps (detection off, runner standing still),
+    then at step ``t`` ONE particle k is drawn in proportion to its weight; (d) shows the
+    density of its L imagined naive-chaser futures (weight 1 each), (e) of its L runner paths
+    weighted by their runner weights ``w^R``.
+
+Density: every path is cut into points half a grid cell apart, each carrying the path's weight
+times the length it stands for, accumulated on a ``--grid`` x ``--grid`` histogram over the
+map, smoothed with a Gaussian of ``--smooth`` cells; log colour scale.  Buildings are drawn on
+top; starts are circled in red (solid), goals in red (dashed).
+
+Output (``--out``): ``fig2_heatmaps.png`` (all panels), ``fig2<panel>_<name>.png`` (each panel
+alone), ``panels/<panel>.npz`` (the density and the paths, written as each panel finishes) and
+``config.json``.  Re-running with the same arguments re-uses finished panels (resume).
+
+Example (the paper's setting)::
+
+    python scripts/heatmaps.py --start J --goal B -K 128 -L 16 --samples 2048 \\
+        --out results/heatmaps
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from experiment_utils import unit_seed  # noqa: E402
+
+PANELS = {
+    "a": "naive_chaser",
+    "b": "runner",
+    "c": "chaser",
+    "d": "particle_naive_chasers",
+    "e": "particle_runners",
+}
+IDENTITY = ("start", "goal", "K", "L", "T", "samples", "batches", "t", "seed", "city", "alpha")
+
+
+# -- density ---------------------------------------------------------------------------------
+def path_points(
+    paths: np.ndarray, weights: np.ndarray, spacing: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Points along polylines ``(N, H, 2)`` at most ``spacing`` apart, with weights
+    ``weight * length represented`` (standing still contributes nothing)."""
+    a = paths[:, :-1].reshape(-1, 2)
+    b = paths[:, 1:].reshape(-1, 2)
+    w = np.repeat(np.asarray(weights, dtype=np.float64), paths.shape[1] - 1)
+    seg = np.hypot(*(b - a).T)
+    moving = seg > 1e-12
+    a, b, w, seg = a[moving], b[moving], w[moving], seg[moving]
+    n = np.maximum(1, np.ceil(seg / spacing).astype(np.int64))
+    idx = np.repeat(np.arange(len(seg)), n)
+    first = np.repeat(np.cumsum(n) - n, n)
+    frac = (np.arange(len(idx)) - first + 0.5) / n[idx]
+    pts = a[idx] + frac[:, None] * (b[idx] - a[idx])
+    return pts, (w * seg / n)[idx]
+
+
+def density(
+    paths: np.ndarray,
+    weights: np.ndarray | None,
+    bounds: tuple[float, float, float, float],
+    grid: int,
+    smooth: float,
+) -> np.ndarray:
+    """Weighted path-length density on a ``grid x grid`` histogram (``[ix, iy]``), normalised to
+    sum 1 (all zeros when no path moves)."""
+    x0, y0, x1, y1 = bounds
+    if weights is None:
+        weights = np.ones(len(paths))
+    spacing = 0.5 * min(x1 - x0, y1 - y0) / grid
+    pts, w = path_points(np.asarray(paths, dtype=np.float64), weights, spacing)
+    h, _, _ = np.histogram2d(pts[:, 0], pts[:, 1], bins=grid, range=[[x0, x1], [y0, y1]], weights=w)
+    if smooth > 0:
+        r = max(1, int(math.ceil(3 * smooth)))
+        k = np.exp(-0.5 * (np.arange(-r, r + 1) / smooth) ** 2)
+        k /= k.sum()
+        h = np.apply_along_axis(np.convolve, 0, h, k, mode="same")
+        h = np.apply_along_axis(np.convolve, 1, h, k, mode="same")
+    total = h.sum()
+    return h / total if total > 0 else h
+
+
+# -- the panels --------------------------------------------------------------------------------
+def _model(args: argparse.Namespace) -> Any:
+    from planners import make_agent
+
+    return make_agent(
+        "chaser", 2, city=args.city, K=args.K, L=args.L, max_cycles=args.T, alpha=args.alpha
+    )
+
+
+def panel_a(args: argparse.Namespace, agent: Any, rng: np.random.Generator) -> dict[str, Any]:
+    from planners.models import Situation
+
+    city = agent.city
+    s, g = city.landmark(args.start), city.landmark(args.goal)
+    sit = Situation(0, s[None], chaser_goal=g)
+    paths = agent.model.naive_chaser(sit, args.samples, rng).paths
+    return {
+        "paths": paths,
+        "weights": np.ones(len(paths)),
+        "title": f"(a) naive chaser {args.start}→{args.goal}: {len(paths)} RRT paths",
+        "starts": [args.start],
+        "goals": [args.goal],
+    }
+
+
+def _fixed_situation(args: argparse.Namespace, city: Any) -> Any:
+    """Fig. 2 a-c: chaser start -> goal, runner goal -> start, both known to both agents."""
+    from planners.models import Situation
+
+    s, g = city.landmark(args.start), city.landmark(args.goal)
+    return Situation(0, s[None], runner_start=g, runner_goal=s, chaser_goal=g)
+
+
+def panel_b(args: argparse.Namespace, agent: Any, rng: np.random.Generator) -> dict[str, Any]:
+    from planners.inference import ess, systematic_resample
+
+    r = agent.model.runner(_fixed_situation(args, agent.city), 1, args.samples, rng)
+    idx = systematic_resample(rng, r.log_weights, args.samples)
+    counts = np.bincount(idx, minlength=len(r.paths)).astype(np.float64)
+    return {
+        "paths": r.paths,
+        "weights": counts,
+        "log_weights": r.log_weights,
+        "title": (
+            f"(b) level-1 runner {args.goal}→{args.start}: {args.samples} paths\n"
+            f"importance-resampled by exp(-α T_vis) (ESS {ess(r.log_weights):.0f})"
+        ),
+        "starts": [args.goal, args.start],
+        "goals": [args.start],
+    }
+
+
+def panel_c(
+    args: argparse.Namespace, agent: Any, rng: np.random.Generator, bar: Any
+) -> dict[str, Any]:
+    from planners.inference import ess, systematic_resample
+
+    sit = _fixed_situation(args, agent.city)
+    paths, weights, esss = [], [], []
+    for _ in range(args.batches):
+        c = agent.model.chaser(sit, 2, args.K, args.L, rng)
+        idx = systematic_resample(rng, c.log_weights, args.K)
+        paths.append(c.paths)
+        weights.append(np.bincount(idx, minlength=args.K).astype(np.float64))
+        esss.append(ess(c.log_weights))
+        bar.update(1)
+    return {
+        "paths": np.concatenate(paths),
+        "weights": np.concatenate(weights),
+        "title": (
+            f"(c) level-2 chaser {args.start}→{args.goal}, (K, L) = ({args.K}, {args.L}):\n"
+            f"{args.batches}×{args.K} plans resampled by particle weight "
+            f"(mean ESS {np.mean(esss):.0f}/{args.K})"
+        ),
+        "starts": [args.start, args.goal],
+        "goals": [args.goal],
+    }
+
+
+def _env(args: argparse.Namespace) -> Any:
+    from pursuit_env import pursuit_v0
+
+    try:
+        return pursuit_v0.parallel_env(city=args.city, max_cycles=args.T, detection=False)
+    except TypeError:  # an env without the switch: the runner stands still far enough away
+        return pursuit_v0.parallel_env(city=args.city, max_cycles=args.T)
+
+
+def panels_de(
+    args: argparse.Namespace, rng: np.random.Generator, seed: int, bar: Any
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Play ``t`` steps of a smartest chaser, then draw one particle at step ``t``."""
+    from planners import make_agent
+    from planners.inference import multinomial_resample
+    from pursuit_env.evaluation import CHASER, RUNNER, StandStill
+
+    agent = make_agent(
+        "chaser",
+        2,
+        city=args.city,
+        K=args.K,
+        L=args.L,
+        max_cycles=args.T,
+        alpha=args.alpha,
+        runner_start=args.goal,
+    )
+    env = _env(args)
+    obs, infos = env.reset(
+        seed=seed,
+        options={"chaser_start": args.start, "runner_start": args.goal, "runner_goal": args.start},
+    )
+    agent.reset(seed=seed)
+    still = StandStill()
+    past = [np.asarray(infos[CHASER]["position"], dtype=np.float64)]
+    for step in range(args.t + 1):
+        if not env.agents:
+            raise SystemExit(f"the episode ended at step {step} (detection); choose another --t")
+        act = agent.act(obs[CHASER], infos[CHASER])
+        bar.update(1)
+        if step == args.t:
+            break
+        obs, _, _, _, infos = env.step({CHASER: act, RUNNER: still.act(obs[RUNNER], infos[RUNNER])})
+        past.append(np.asarray(infos[CHASER]["position"], dtype=np.float64))
+    env.close()
+    d = agent.diagnostics
+    assert d["t"] == args.t
+    k = int(multinomial_resample(rng, d["particle_log_weights"], 1)[0])
+    t = args.t
+    imagined = np.asarray(d["imagined_chasers"][k])[:, t:]  # futures from x_t
+    runners = np.asarray(d["runner_samples"][k])
+    r_logw = np.asarray(d["runner_log_weights"][k], dtype=np.float64)
+    from planners.inference import ess, normalized_weights
+
+    common = {"past": np.array(past), "k": k, "particle_log_weights": d["particle_log_weights"]}
+    pd = {
+        **common,
+        "paths": imagined,
+        "weights": np.ones(len(imagined)),
+        "title": (
+            f"(d) t = {t}, one particle k drawn by weight:\n"
+            f"its L = {args.L} imagined naive-chaser futures (weight 1)"
+        ),
+        "starts": [args.start],
+        "goals": [],
+    }
+    pe = {
+        **common,
+        "paths": runners,
+        "weights": normalized_weights(r_logw) * len(r_logw),
+        "log_weights": r_logw,
+        "title": (
+            f"(e) t = {t}, the same particle: its L = {args.L} runner paths\n"
+            f"from {args.goal}, weighted by w^R (ESS {ess(r_logw):.1f})"
+        ),
+        "starts": [args.start, args.goal],
+        "goals": [],
+    }
+    return pd, pe
+
+
+# -- drawing -----------------------------------------------------------------------------------
+def draw_panel(ax: Any, city: Any, dens: np.ndarray, panel: dict[str, Any]) -> None:
+    from matplotlib.colors import LogNorm
+    from matplotlib.patches import Polygon as MplPolygon
+
+    x0, y0, x1, y1 = city.bounds
+    top = float(dens.max())
+    if top > 0:
+        masked = np.ma.masked_less_equal(dens.T, top * 1e-4)
+        ax.imshow(
+            masked,
+            origin="lower",
+            extent=(x0, x1, y0, y1),
+            cmap="inferno",
+            norm=LogNorm(vmin=top * 1e-4, vmax=top),
+            interpolation="nearest",
+            zorder=1,
+        )
+    ax.set_facecolor("black")
+    for b in city.buildings:
+        ax.add_patch(
+            MplPolygon(
+                np.asarray(b.exterior.coords),
+                closed=True,
+                fc="#8a8f99",
+                ec="#5c6068",
+                lw=0.5,
+                zorder=3,
+            )
+        )
+    for name, (x, y) in city.landmarks.items():
+        ax.plot(x, y, "o", ms=2.5, color="white", zorder=4)
+        ax.text(x + 0.012, y + 0.012, name, color="white", fontsize=7, zorder=4)
+    if "past" in panel:
+        p = panel["past"]
+        ax.plot(p[:, 0], p[:, 1], "--", color="#4aa3ff", lw=1.5, zorder=5, label="chaser's past")
+        ax.plot(p[-1, 0], p[-1, 1], "^", color="#4aa3ff", ms=7, zorder=6)
+    for name in panel["starts"]:
+        x, y = city.landmarks[name]
+        ax.plot(x, y, "o", ms=14, mfc="none", mec="red", mew=2.0, zorder=6)
+    for name in panel["goals"]:
+        x, y = city.landmarks[name]
+        ax.plot(x, y, "o", ms=14, mfc="none", mec="red", mew=1.2, ls="none", zorder=6)
+        ax.plot(x, y, "x", ms=6, color="red", mew=1.5, zorder=6)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(panel["title"], fontsize=9)
+
+
+# -- the run -----------------------------------------------------------------------------------
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--start", default="J", help="chaser's start landmark (default J, top of the map)"
+    )
+    p.add_argument(
+        "--goal", default="B", help="chaser's goal = runner's start landmark (default B, bottom)"
+    )
+    p.add_argument("-K", type=int, default=128, help="chaser particles for (c)-(e) (default 128)")
+    p.add_argument("-L", type=int, default=16, help="runner samples per particle (default 16)")
+    p.add_argument("-T", type=int, default=28, help="episode length, path steps (default 28)")
+    p.add_argument("--samples", type=int, default=2048, help="paths for panels (a) and (b)")
+    p.add_argument(
+        "--batches", type=int, default=4, help="independent K-particle batches for panel (c)"
+    )
+    p.add_argument(
+        "--t", type=int, default=3, help="decision step of panels (d)-(e) (paper: t >= 3)"
+    )
+    p.add_argument(
+        "--panels",
+        nargs="+",
+        choices=sorted(PANELS),
+        default=sorted(PANELS),
+        help="panels to draw (default: all; d and e are computed together)",
+    )
+    p.add_argument("--grid", type=int, default=200, help="histogram cells per side (default 200)")
+    p.add_argument(
+        "--smooth", type=float, default=1.0, help="Gaussian smoothing in cells (0: none)"
+    )
+    p.add_argument("--alpha", type=float, default=1.0, help="utility scale alpha (default 1)")
+    p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
+    p.add_argument("--seed", type=int, default=0, help="seed of the whole run (default 0)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="accepted for a uniform interface; ignored: the model calls run in this process",
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
+    args = p.parse_args(argv)
+    for name in ("K", "L", "T", "samples", "batches", "grid"):
+        if getattr(args, name) < 1:
+            p.error(f"{name} must be >= 1")
+    if not 0 <= args.t < args.T:
+        p.error("--t must be in [0, T)")
+    if args.start == args.goal:
+        p.error("--start and --goal must differ")
+    return args
+
+
+def _save_panel(path: Path, panel: dict[str, Any], dens: np.ndarray) -> None:
+    arrays = {k: v for k, v in panel.items() if isinstance(v, np.ndarray)}
+    meta = {k: v for k, v in panel.items() if not isinstance(v, np.ndarray)}
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("wb") as f:
+        np.savez_compressed(f, density=dens, meta=json.dumps(meta), **arrays)
+    os.replace(tmp, path)
+
+
+def _load_panel(path: Path) -> tuple[dict[str, Any], np.ndarray]:
+    with np.load(path) as z:
+        panel = {k: z[k] for k in z.files if k not in ("density", "meta")}
+        panel.update(json.loads(str(z["meta"])))
+        return panel, z["density"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from tqdm import tqdm
+
+    from pursuit_env.city import load_city
+
+    city = load_city(args.city)
+    for name in (args.start, args.goal):
+        city.landmark(name)  # KeyError naming the valid landmarks
+    out: Path = args.out
+    (out / "panels").mkdir(parents=True, exist_ok=True)
+    identity = {k: getattr(args, k) for k in IDENTITY}
+    identity["grid"], identity["smooth"] = args.grid, args.smooth
+    cfg_file = out / "config.json"
+    if cfg_file.exists():
+        old = json.loads(cfg_file.read_text())
+        if {k: old.get(k) for k in identity} != identity:
+            raise SystemExit(f"{out} holds heat maps made with other arguments; use another --out")
+    cfg_file.write_text(json.dumps(identity, indent=1))
+
+    wanted = sorted(set(args.panels) | ({"d", "e"} if {"d", "e"} & set(args.panels) else set()))
+    todo = [p for p in wanted if not (out / "panels" / f"{p}.npz").exists()]
+    work = {"a": 1, "b": 1, "c": args.batches, "d": args.t + 1, "e": 0}
+    bar = tqdm(total=sum(work[p] for p in todo), desc="heat maps", dynamic_ncols=True)
+    agent = _model(args) if {"a", "b", "c"} & set(todo) else None
+    done: dict[str, tuple[dict[str, Any], np.ndarray]] = {}
+    t0 = time.perf_counter()
+
+    def finish(p: str, panel: dict[str, Any]) -> None:
+        dens = density(panel["paths"], panel["weights"], city.bounds, args.grid, args.smooth)
+        _save_panel(out / "panels" / f"{p}.npz", panel, dens)
+        done[p] = (panel, dens)
+
+    for p in wanted:
+        f = out / "panels" / f"{p}.npz"
+        if f.exists():
+            done[p] = _load_panel(f)
+            continue
+        if p in done:
+            continue
+        rng = np.random.default_rng(unit_seed(args.seed, "panel", p))
+        if p == "a":
+            finish(p, panel_a(args, agent, rng))
+            bar.update(1)
+        elif p == "b":
+            finish(p, panel_b(args, agent, rng))
+            bar.update(1)
+        elif p == "c":
+            finish(p, panel_c(args, agent, rng, bar))
+        else:  # d and e come from one particle
+            pd, pe = panels_de(args, rng, unit_seed(args.seed, "episode", "de"), bar)
+            finish("d", pd)
+            finish("e", pe)
+        bar.set_postfix_str(f"panel {p} done")
+    bar.close()
+    if agent is not None:
+        agent.close()
+
+    shown = [p for p in sorted(PANELS) if p in args.panels]
+    for p in shown:
+        fig, ax = plt.subplots(figsize=(5.2, 5.6))
+        draw_panel(ax, city, done[p][1], done[p][0])
+        fig.tight_layout()
+        fig.savefig(out / f"fig2{p}_{PANELS[p]}.png", dpi=130)
+        plt.close(fig)
+    fig, axes = plt.subplots(1, len(shown), figsize=(4.6 * len(shown), 5.2), squeeze=False)
+    for ax, p in zip(axes[0], shown, strict=True):
+        draw_panel(ax, city, done[p][1], done[p][0])
+    fig.suptitle(
+        "Path densities of the nested models (log colour scale; red circles: starts, "
+        "red crosses: goals)",
+        fontsize=11,
+    )
+    fig.tight_layout()
+    fig.savefig(out / "fig2_heatmaps.png", dpi=120)
+    plt.close(fig)
+    print(
+        f"panels {', '.join(shown)} in {out / 'fig2_heatmaps.png'} "
+        f"({time.perf_counter() - t0:.1f} s)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,24 @@
+"""Shared fixtures: tiny hand-made cities whose geometry can be checked by hand."""
+
+from __future__ import annotations
+
+import pytest
+from shapely.geometry import Polygon
+
+from pursuit_env import City
+
+SQUARE = Polygon([(0.4, 0.4), (0.6, 0.4), (0.6, 0.6), (0.4, 0.6)])  # the central building
+SMALL = Polygon([(0.1, 0.7), (0.2, 0.7), (0.2, 0.8), (0.1, 0.8)])  # a second, small one
+TINY_LANDMARKS = {"W": (0.1, 0.5), "E": (0.9, 0.5), "S": (0.5, 0.1), "N": (0.5, 0.9)}
+
+
+@pytest.fixture(scope="session")
+def square_city() -> City:
+    """The unit square with one building [0.4, 0.6]^2 and four landmarks around it."""
+    return City(name="square", buildings=(SQUARE,), landmarks=dict(TINY_LANDMARKS))
+
+
+@pytest.fixture(scope="session")
+def two_city() -> City:
+    """Like ``square_city`` plus a small building [0.1, 0.2] x [0.7, 0.8]."""
+    return City(name="two", buildings=(SQUARE, SMALL), landmarks=dict(TINY_LANDMARKS))
