@@ -26,18 +26,21 @@ Pipeline of one sample
    and ``v + c (b - v)/|b - v|`` with ``c = smooth_fraction * min(|a - v|, |b - v|)``; when the
    chord is blocked, ``c/2`` and ``c/4`` are tried, then the corner is kept.  The rest of the
    path is made of pieces of collision-free edges, so the smoothed path is collision-free.
-4. **Resample to constant speed**: starting at the start, the next position is the first point
-   where the path leaves the circle of radius ``speed`` around the current position, so every
-   move is a straight chord of length exactly ``speed``.  Each chord is checked exactly.  At a
-   corner the chord cuts across the inside of the turn; when it is blocked, the position is
-   moved along that circle, rotating the chord's direction away from the building (5 degree
-   scan, then 30 bisection steps, every candidate checked exactly) to the free direction
-   closest to the blocked one; the walk then continues along the path from the point nearest
-   the new position.  The goal is entered by the last move (shorter than ``speed``) once it is
-   within ``speed`` and visible.  In the degenerate case where no free chord of length
-   ``speed`` exists (a passage narrower than about ``speed / 3`` with a sharp turn; never seen
-   on Bremen) the walk falls back to the path's vertices, making some moves shorter;
-   :attr:`PathSampler.irregular_steps` counts such moves.
+4. **Walk at constant speed**: from the start, the next position is where the smoothed path
+   leaves the circle of radius ``speed`` around the current position, so every move is a
+   straight chord of length exactly ``speed``; every chord is checked exactly.  At a corner
+   the chord cuts across the inside of the turn.  Where it is blocked, the free chord of length
+   ``speed`` closest in direction is taken instead (5 degree scan to both sides, refined by 20
+   bisection steps: it grazes the building's corner), provided its end stays within
+   ``0.9 * speed`` of the path and advances along it.  Where that leads into a dead end (a
+   sharp turn into an alley not much wider than a step) the walk backtracks: a depth-first
+   search over all free chords (72 directions; both ends and the middle of every free
+   interval), best progress first.  The goal is entered by the last move (at most ``speed``)
+   once it is within ``speed`` and visible.  An RRT path that cannot be walked this way is
+   rejected and RRT plans again (:attr:`PathSampler.rejected_paths`; none in 1,000 landmark
+   pairs on Bremen, about 1% of pairs of random free points): an agent moving in fixed steps
+   cannot take it.  After 10 rejections in a row the walk follows the path and its vertices
+   exactly, making some moves shorter (:attr:`PathSampler.irregular_steps`; never seen).
 
 Seeding: OMPL's RNG is process-global and only planners created after ``RNG.setSeed`` use the
 seed.  Each call of :meth:`PathSampler.sample` / :meth:`PathSampler.sample_many` draws one
@@ -125,38 +128,39 @@ class RRTConfig:
     smooth_fraction: float = 0.25
 
     def __post_init__(self) -> None:
-        def positive(name: str) -> None:
+        def number(name: str) -> float:
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
                 raise ValueError(f"RRTConfig.{name} must be a number, got {value!r}")
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"RRTConfig.{name} must be finite and > 0, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"RRTConfig.{name} must be finite, got {value!r}")
+            return float(value)
 
-        positive("range")
-        positive("speed")
-        positive("goal_tolerance")
-        if isinstance(self.goal_bias, bool) or not (0.0 <= self.goal_bias <= 1.0):
-            raise ValueError(f"RRTConfig.goal_bias must be in [0, 1], got {self.goal_bias!r}")
-        for name in ("max_iterations", "smooth_iterations"):
+        def integer(name: str, low: int) -> None:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                 raise ValueError(f"RRTConfig.{name} must be an int, got {value!r}")
-        if self.max_iterations < 1:
-            raise ValueError(f"RRTConfig.max_iterations must be >= 1, got {self.max_iterations}")
-        if self.smooth_iterations < 0:
+            if value < low:
+                raise ValueError(f"RRTConfig.{name} must be >= {low}, got {value}")
+
+        for name in ("range", "speed", "goal_tolerance"):
+            if not number(name) > 0:
+                raise ValueError(f"RRTConfig.{name} must be > 0, got {getattr(self, name)!r}")
+        if not 0.0 <= number("goal_bias") <= 1.0:
+            raise ValueError(f"RRTConfig.goal_bias must be in [0, 1], got {self.goal_bias!r}")
+        if not 0.0 < number("shortcut_range_ratio") <= 1.0:
             raise ValueError(
-                f"RRTConfig.smooth_iterations must be >= 0, got {self.smooth_iterations}"
+                "RRTConfig.shortcut_range_ratio must be in (0, 1], "
+                f"got {self.shortcut_range_ratio!r}"
             )
-        if not isinstance(self.shortcut, bool):
-            raise ValueError(f"RRTConfig.shortcut must be a bool, got {self.shortcut!r}")
-        if not (0.0 < self.shortcut_range_ratio <= 1.0):
-            raise ValueError(
-                f"RRTConfig.shortcut_range_ratio must be in (0, 1], got {self.shortcut_range_ratio!r}"
-            )
-        if not (0.0 < self.smooth_fraction <= 0.5):
+        if not 0.0 < number("smooth_fraction") <= 0.5:
             raise ValueError(
                 f"RRTConfig.smooth_fraction must be in (0, 0.5], got {self.smooth_fraction!r}"
             )
+        integer("max_iterations", 1)
+        integer("smooth_iterations", 0)
+        if not isinstance(self.shortcut, bool):
+            raise ValueError(f"RRTConfig.shortcut must be a bool, got {self.shortcut!r}")
 
 
 # -- OMPL logging ------------------------------------------------------------------------------
@@ -202,6 +206,11 @@ def _segment_free(
 
 
 @numba.njit(cache=True)
+def _in_box(x: float, y: float, bounds: np.ndarray) -> bool:
+    return bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3]
+
+
+@numba.njit(cache=True)
 def _point_free(
     x: float,
     y: float,
@@ -211,13 +220,28 @@ def _point_free(
     bboxes: np.ndarray,
 ) -> bool:
     """Inside the closed bounds and not strictly inside a building."""
-    if not (bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3]):
+    if not _in_box(x, y, bounds):
         return False
     for k in range(bboxes.shape[0]):
-        if bboxes[k, 0] < x < bboxes[k, 2] and bboxes[k, 1] < y < bboxes[k, 3]:
-            if _point_strictly_inside(x, y, edges, starts[k], starts[k + 1]):
-                return False
+        inside_box = bboxes[k, 0] < x < bboxes[k, 2] and bboxes[k, 1] < y < bboxes[k, 3]
+        if inside_box and _point_strictly_inside(x, y, edges, starts[k], starts[k + 1]):
+            return False
     return True
+
+
+@numba.njit(cache=True)
+def _points_status(
+    pts: np.ndarray, bounds: np.ndarray, edges: np.ndarray, starts: np.ndarray, bboxes: np.ndarray
+) -> np.ndarray:
+    """Per point: 0 free, 1 outside the bounds, 2 strictly inside a building."""
+    out = np.zeros(pts.shape[0], dtype=np.int8)
+    for i in range(pts.shape[0]):
+        x, y = pts[i, 0], pts[i, 1]
+        if not _in_box(x, y, bounds):
+            out[i] = 1
+        elif not _point_free(x, y, bounds, edges, starts, bboxes):
+            out[i] = 2
+    return out
 
 
 @numba.njit(cache=True)
@@ -499,11 +523,6 @@ _MAX_REPLANS = 10  # RRT paths rejected as not walkable before the fallback walk
 
 
 @numba.njit(cache=True)
-def _in_box(x: float, y: float, bounds: np.ndarray) -> bool:
-    return bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3]
-
-
-@numba.njit(cache=True)
 def _chord_ok(
     x: float,
     y: float,
@@ -713,6 +732,8 @@ def _walk(
     expansions = 0
     while True:
         x, y = pos[depth, 0], pos[depth, 1]
+        if x == gx and y == gy:
+            return pos[: depth + 1].copy()
         if math.hypot(gx - x, gy - y) <= speed and _segment_free(
             x, y, gx, gy, edges, starts, bboxes, touches
         ):
@@ -885,11 +906,11 @@ def _segment_checker(city: City) -> Any:
         n_touch = edges.shape[0] + 2
 
         @numba.njit
-        def checker(ax: float, ay: float, bx: float, by: float) -> bool:
+        def free(ax: float, ay: float, bx: float, by: float) -> bool:
             return not _any_blocked(ax, ay, bx, by, edges, starts, bboxes, np.empty(n_touch))
 
-        checker(0.0, 0.0, 0.0, 0.0)
-        _segment_checkers[key] = checker
+        free(0.0, 0.0, 0.0, 0.0)  # compile now, not inside the first RRT query
+        checker = _segment_checkers[key] = free
     return checker
 
 
@@ -903,12 +924,11 @@ class _ExactMotionValidator(ob.MotionValidator):
     def __init__(self, si: Any, city: City):
         super().__init__(si)
         self.free = _segment_checker(city)
-        self.calls = 0
-        self.cap = 0
+        self.left = 0  # iterations left in this query's budget
 
     def checkMotion(self, s1: Any, s2: Any) -> bool:  # noqa: N802 (OMPL's name)
-        self.calls += 1
-        if self.calls > self.cap:
+        self.left -= 1
+        if self.left < 0:
             raise _IterationCapReached
         return self.free(s1[0], s1[1], s2[0], s2[1])
 
@@ -940,6 +960,7 @@ class _OmplContext:
         self.goal = self.space.allocState()
         self.ptc = ob.plannerNonTerminatingCondition()
         self.config = config
+        self.iterations = 0  # RRT iterations of the last query
 
     def new_planner(self, seed: int) -> Any:
         """Seed OMPL's global RNG, then build the RRT (only later RNGs see the seed)."""
@@ -959,12 +980,13 @@ class _OmplContext:
         self.start[0], self.start[1] = float(start[0]), float(start[1])
         self.goal[0], self.goal[1] = float(goal[0]), float(goal[1])
         self.pdef.setStartAndGoalStates(self.start, self.goal, self.config.goal_tolerance)
-        self.validator.calls = 0
-        self.validator.cap = budget
+        self.validator.left = budget
         try:
             rrt.solve(self.ptc)
         except _IterationCapReached:
             return np.empty((0, 2))
+        finally:
+            self.iterations = budget - max(self.validator.left, 0)
         if not self.pdef.hasExactSolution():
             return np.empty((0, 2))
         states = self.pdef.getSolutionPath().getStates()
@@ -999,9 +1021,12 @@ class PathSampler:
 
     Attributes
     ----------
+    rejected_paths:
+        RRT paths so far that could not be walked at constant speed and were planned again
+        (module docstring, step 4).
     irregular_steps:
-        Moves so far that could not be made exactly ``speed`` long (see the module docstring,
-        step 4); 0 on Bremen.
+        Moves so far that are shorter than ``speed`` other than the last one into the goal
+        (module docstring, step 4); 0 on Bremen.
     """
 
     def __init__(self, city: City | str, config: RRTConfig | None = None) -> None:
@@ -1077,19 +1102,15 @@ class PathSampler:
         return arr
 
     def _check_free(self, pts: np.ndarray, name: str) -> None:
-        out = ~self.city.in_bounds(pts)
-        if out.any():
-            k = int(np.flatnonzero(out)[0])
+        city = self.city
+        status = _points_status(
+            pts, self._bounds, city.edges, city.building_edge_start, city.building_bboxes
+        )
+        if status.any():
+            k = int(np.flatnonzero(status)[0])
+            where = f"outside the bounds {city.bounds}" if status[k] == 1 else "inside a building"
             raise ValueError(
-                f"{name}[{k}] = ({pts[k, 0]}, {pts[k, 1]}) is outside the bounds "
-                f"{self.city.bounds} of city {self.city.name!r}"
-            )
-        inside = self.city.in_building(pts)
-        if inside.any():
-            k = int(np.flatnonzero(inside)[0])
-            raise ValueError(
-                f"{name}[{k}] = ({pts[k, 0]}, {pts[k, 1]}) is inside a building of city "
-                f"{self.city.name!r}"
+                f"{name}[{k}] = ({pts[k, 0]}, {pts[k, 1]}) is {where} of city {city.name!r}"
             )
 
     # -- sampling -------------------------------------------------------------------------------
@@ -1210,7 +1231,7 @@ class PathSampler:
         budget = self.config.max_iterations
         while budget > 0:
             raw = ctx.solve(rrt, start, goal, budget)
-            budget -= ctx.validator.calls
+            budget -= ctx.iterations
             if len(raw) == 0:
                 break
             raw[0] = start  # OMPL copies the start state; make it bit-exact

@@ -206,6 +206,7 @@ class EnvConfig:
     ``chaser_gaze``               ``"action"``   ``"action"`` or ``"oracle"`` (paper's rule)
     ``oracle_range``              0.4            distance within which the oracle gazes at runner
     ``goal_reward``               0.0            extra runner reward on reaching its goal
+    ``detection``                 True           False: sightings never end the episode
     ``render_mode``               None           None, ``"rgb_array"`` or ``"human"``
     ============================  =============  ===============================================
 
@@ -222,6 +223,7 @@ class EnvConfig:
     chaser_gaze: Literal["action", "oracle"] = "action"
     oracle_range: float = 0.4
     goal_reward: float = 0.0
+    detection: bool = True
     render_mode: str | None = None
     # derived
     cos_half_fov: float = field(init=False, repr=False)
@@ -252,6 +254,10 @@ class EnvConfig:
         if not isinstance(roc, (bool, np.bool_)):
             raise ConfigError(f"runner_observes_chaser must be a bool, got {roc!r}")
         set_(self, "runner_observes_chaser", bool(roc))
+        det = self.detection
+        if not isinstance(det, (bool, np.bool_)):
+            raise ConfigError(f"detection must be a bool, got {det!r}")
+        set_(self, "detection", bool(det))
         if self.chaser_gaze not in _CHASER_GAZE_MODES:
             raise ConfigError(
                 f"chaser_gaze must be one of {_CHASER_GAZE_MODES}, got {self.chaser_gaze!r}"
@@ -288,7 +294,8 @@ class EnvConfig:
 
 # -- state -----------------------------------------------------------------------------------
 class WorldState(NamedTuple):
-    """The full, exact state of one episode (treat as immutable: no function mutates it).
+    """The full, exact state of one episode (immutable: the env's states hold read-only
+    arrays, and no function here modifies a state).
 
     Per-agent arrays have one row per agent in :data:`AGENTS` order (chaser, runner).
     """
@@ -298,7 +305,7 @@ class WorldState(NamedTuple):
     goal: np.ndarray  # (2,) float64, the runner's goal position
     goal_name: str  # the runner's goal landmark
     t: int  # steps taken so far
-    detected: bool  # did the chaser see the runner in the last step
+    detected: bool  # did the chaser detect the runner in the last step (ends the episode)
     at_goal: bool  # is the runner at its goal
 
 
@@ -407,7 +414,14 @@ def _initial_state(config: EnvConfig, ic: Any, ir: Any, ig: Any) -> WorldState:
     at_goal = math.hypot(positions[1, 0] - goal[0], positions[1, 1] - goal[1]) <= GOAL_RADIUS
     if at_goal:
         positions[1] = goal
+    _freeze(positions, gaze, goal)
     return WorldState(positions, gaze, goal, city.landmark_names[ig], 0, False, at_goal)
+
+
+def _freeze(*arrays: np.ndarray) -> None:
+    """Make the arrays of a WorldState read-only, so nobody can change a state in place."""
+    for a in arrays:
+        a.flags.writeable = False
 
 
 def sample_initial_state(
@@ -846,9 +860,10 @@ def observe(config: EnvConfig, positions: np.ndarray, gaze: np.ndarray) -> tuple
     return bool(seen), config.runner_observes_chaser
 
 
-def detect(chaser_sees_runner: bool) -> bool:
-    """Detection is the chaser seeing the runner at the end of a step."""
-    return chaser_sees_runner
+def detect(config: EnvConfig, chaser_sees_runner: bool) -> bool:
+    """Detection is the chaser seeing the runner at the end of a step (never, with
+    ``detection=False``: then sightings are only observed, for rollouts that must run T steps)."""
+    return chaser_sees_runner and config.detection
 
 
 def compute_rewards(config: EnvConfig, detected: bool, reached_goal: bool) -> tuple[float, float]:
@@ -899,14 +914,15 @@ def transition_with_observations(
         city.building_edge_start,
         city.building_bboxes,
     )
-    detected = detect(bool(sees))
+    _freeze(positions, gaze)
+    detected = detect(config, bool(sees))
     goal = state.goal
     at_goal = bool(positions[1, 0] == goal[0] and positions[1, 1] == goal[1])
     rewards = compute_rewards(config, detected, at_goal and not state.at_goal)
     terminated, truncated = episode_done(config, t, detected)
     new = WorldState(positions, gaze, goal, state.goal_name, t, detected, at_goal)
     outcome = StepOutcome(
-        new, detected, config.runner_observes_chaser, rewards, terminated, truncated
+        new, bool(sees), config.runner_observes_chaser, rewards, terminated, truncated
     )
     return outcome, obs[0], obs[1]
 

@@ -12,6 +12,7 @@ The specification is the docstring of :class:`PursuitParallelEnv`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Mapping
@@ -129,7 +130,10 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     | ``chaser_gaze``            | ``"action"`` | ``"action"`` or ``"oracle"``                  |
     | ``oracle_range``           | 0.4          | range of the oracle gaze rule                 |
     | ``goal_reward``            | 0.0          | runner's bonus on reaching its goal (paper: 0)|
+    | ``detection``              | True         | False: sightings are observed but never end   |
+    |                            |              | the episode nor reward (full-length rollouts) |
     | ``render_mode``            | None         | None, ``"rgb_array"`` or ``"human"``          |
+    | ``render_size``            | 512          | longer side of rendered frames, pixels        |
 
     Invalid values raise :class:`~pursuit_env.core.ConfigError` (a ``ValueError``);
     ``max_cycles`` can also be assigned between episodes (PettingZoo's test does).
@@ -153,8 +157,9 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
 
     A fresh dict per agent and step: ``"position"`` (float64 (2,), own true position),
     ``"gaze"`` (float, own gaze/heading in radians), ``"step"`` (int t), ``"detected"`` (bool:
-    the chaser saw the runner this step), ``"observed_other"`` (bool, flag 9 of the
-    observation); the runner also ``"goal"`` (landmark name) and ``"at_goal"`` (bool).
+    the chaser detected the runner this step, which ends the episode), ``"observed_other"``
+    (bool, flag 9 of the observation: also True for a sighting when ``detection=False``); the
+    runner also ``"goal"`` (landmark name) and ``"at_goal"`` (bool).
 
     ## Bad input
 
@@ -191,6 +196,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         chaser_gaze: str = "action",
         oracle_range: float = 0.4,
         goal_reward: float = 0.0,
+        detection: bool = True,
         render_mode: str | None = None,
         render_size: int = 512,
     ) -> None:
@@ -204,6 +210,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
             chaser_gaze=chaser_gaze,  # type: ignore[arg-type]
             oracle_range=oracle_range,
             goal_reward=goal_reward,
+            detection=detection,
             render_mode=render_mode,
         )
         self.render_mode = render_mode
@@ -242,19 +249,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     def max_cycles(self, value: int) -> None:
         if self.agents:
             raise StepOrderError("max_cycles can only be changed between episodes")
-        cfg = self.config
-        self.config = EnvConfig(
-            city=cfg.resolved_city,
-            max_cycles=value,
-            speed=cfg.speed,
-            fov_deg=cfg.fov_deg,
-            view_range=cfg.view_range,
-            runner_observes_chaser=cfg.runner_observes_chaser,
-            chaser_gaze=cfg.chaser_gaze,
-            oracle_range=cfg.oracle_range,
-            goal_reward=cfg.goal_reward,
-            render_mode=cfg.render_mode,
-        )
+        self.config = dataclasses.replace(self.config, max_cycles=value)  # validates
         self._build_spaces()
 
     @property
@@ -287,9 +282,13 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        rng_seed: int | None
         if seed is not None:
-            self._np_random, self._np_random_seed = seeding.np_random(seed)
-        world = core.sample_initial_state(self.config, self.np_random, options)
+            rng, rng_seed = seeding.np_random(seed)
+        else:
+            rng, rng_seed = self.np_random, self._np_random_seed
+        world = core.sample_initial_state(self.config, rng, options)  # may reject options
+        self._np_random, self._np_random_seed = rng, rng_seed
         self._world = world
         self.agents = list(AGENTS)
         (cx, cy), (rx, ry) = world.positions.tolist()

@@ -34,7 +34,7 @@ import numpy as np
 
 from pursuit_env import core
 
-__all__ = ["SB3Policy", "load_sb3_model", "RL_EXTRA_HINT"]
+__all__ = ["SB3Policy", "load_sb3_model", "box_scaler_class", "RL_EXTRA_HINT"]
 
 RL_EXTRA_HINT = (
     'install the optional "rl" extra: pip install torch==2.13.0 && pip install -e ".[rl]" '
@@ -61,6 +61,59 @@ def load_sb3_model(path: str | os.PathLike[str], algo: str = "PPO", device: str 
     if cls is None:
         raise ValueError(f"stable_baselines3 has no algorithm {algo!r}")
     return cls.load(str(p), device=device)
+
+
+def box_scaler_class() -> Any:
+    """:class:`BoxScaler`, defined on first call (it subclasses an SB3 class, so SB3 and torch
+    are imported only then)."""
+    global _BOX_SCALER
+    if _BOX_SCALER is not None:
+        return _BOX_SCALER
+    try:
+        import torch
+        from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+    except ImportError as exc:
+        raise ImportError(f"BoxScaler needs stable-baselines3 and torch: {RL_EXTRA_HINT}") from exc
+
+    class _BoxScaler(BaseFeaturesExtractor):  # type: ignore[misc]
+        """Features extractor mapping a bounded Box observation affinely onto ``[-1, 1]``.
+
+        ``pursuit_v0``'s observation mixes positions in the city bounds with the step count
+        ``t`` in ``[0, max_cycles]``; unscaled, ``t`` dominates a fresh MLP's inputs.  The
+        bounds come from the observation space, so the scaling is saved with the model (no
+        ``VecNormalize`` statistics to carry around).  Dimensions with equal or infinite bounds
+        pass through unchanged.
+        """
+
+        def __init__(self, observation_space: Any) -> None:
+            low = np.asarray(observation_space.low, dtype=np.float64).reshape(-1)
+            high = np.asarray(observation_space.high, dtype=np.float64).reshape(-1)
+            super().__init__(observation_space, features_dim=int(low.size))
+            ok = np.isfinite(low) & np.isfinite(high) & (high > low)
+            centre = np.where(ok, 0.5 * (low + high), 0.0)
+            half = np.where(ok, 0.5 * (high - low), 1.0)
+            self.register_buffer("obs_centre", torch.as_tensor(centre, dtype=torch.float32))
+            self.register_buffer("obs_half_width", torch.as_tensor(half, dtype=torch.float32))
+
+        def forward(self, observations: Any) -> Any:
+            flat = observations.reshape(observations.shape[0], -1).float()
+            return (flat - self.obs_centre) / self.obs_half_width
+
+    _BoxScaler.__name__ = _BoxScaler.__qualname__ = "BoxScaler"
+    _BoxScaler.__module__ = __name__
+    _BOX_SCALER = _BoxScaler
+    return _BOX_SCALER
+
+
+_BOX_SCALER: Any = None
+
+
+def __getattr__(name: str) -> Any:
+    # ``pursuit_env.sb3_policy.BoxScaler`` without importing SB3 at import time: a saved
+    # model names the class by this path, and loading it looks the name up here
+    if name == "BoxScaler":
+        return box_scaler_class()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class SB3Policy:

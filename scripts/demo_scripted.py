@@ -30,7 +30,9 @@ def run_episode(
     )
     x0, y0, x1, y1 = env.city.bounds
     agents = {
-        CHASER: GreedyAgent("chaser", speed=env.config.speed, centre=((x0 + x1) / 2, (y0 + y1) / 2)),
+        CHASER: GreedyAgent(
+            "chaser", speed=env.config.speed, centre=((x0 + x1) / 2, (y0 + y1) / 2)
+        ),
         RUNNER: GreedyAgent("runner", speed=env.config.speed),
     }
     obs, infos = env.reset(seed=seed)

@@ -322,13 +322,27 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--learning-rate", type=float, default=3e-4, help="Adam step size (default 3e-4)"
     )
     g.add_argument("--gamma", type=float, default=0.99, help="discount (default 0.99)")
+    g.add_argument("--gae-lambda", type=float, default=0.95, help="GAE lambda (default 0.95)")
     g.add_argument("--ent-coef", type=float, default=0.0, help="entropy bonus (default 0)")
+    g.add_argument(
+        "--log-std-init",
+        type=float,
+        default=0.0,
+        help="initial log std of the Gaussian policy (default 0: std 1)",
+    )
     g.add_argument(
         "--net-arch",
         type=int,
         nargs="+",
         default=[64, 64],
         help="hidden layer sizes of policy and value nets (default 64 64)",
+    )
+    g.add_argument(
+        "--obs-scaling",
+        choices=["box", "none"],
+        default="box",
+        help="box: map the observation box onto [-1, 1] inside the policy "
+        "(pursuit_env.sb3_policy.BoxScaler, saved with the model); none: raw",
     )
     g.add_argument("--device", default="cpu", help="torch device (default cpu)")
     g.add_argument(
@@ -449,6 +463,14 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
             args, learner_role, opponent, args.n_envs, args.seed, out / "monitor", vec
         )
     eval_env = make_vec(args, learner_role, opponent, 1, eval_seed(args.seed), None, "dummy")
+    policy_kwargs: dict[str, Any] = {
+        "net_arch": list(args.net_arch),
+        "log_std_init": args.log_std_init,
+    }
+    if args.obs_scaling == "box":
+        from pursuit_env.sb3_policy import box_scaler_class
+
+        policy_kwargs["features_extractor_class"] = box_scaler_class()
     model = PPO(
         "MlpPolicy",
         train_env,
@@ -457,8 +479,9 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         n_epochs=args.n_epochs,
         learning_rate=args.learning_rate,
         gamma=args.gamma,
+        gae_lambda=args.gae_lambda,
         ent_coef=args.ent_coef,
-        policy_kwargs={"net_arch": list(args.net_arch)},
+        policy_kwargs=policy_kwargs,
         device=args.device,
         verbose=args.verbose,
         # no seed=...: set_random_seed above (PPO(seed=) fails on SuperSuit's vector env)

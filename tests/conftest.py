@@ -22,3 +22,29 @@ def square_city() -> City:
 def two_city() -> City:
     """Like ``square_city`` plus a small building [0.1, 0.2] x [0.7, 0.8]."""
     return City(name="two", buildings=(SQUARE, SMALL), landmarks=dict(TINY_LANDMARKS))
+
+
+class FakeWindow:
+    """Stands in for render.HumanWindow where there is no display: records the frames."""
+
+    frames: list = []
+
+    def __init__(self, *args, **kwargs) -> None:
+        pass
+
+    def show(self, frame) -> None:
+        FakeWindow.frames.append(frame)
+
+    def close(self) -> None:
+        pass
+
+
+@pytest.fixture
+def fake_display(monkeypatch):
+    """Make render_mode="human" work headless; yields the list of frames it 'showed'."""
+    from pursuit_env import render
+
+    monkeypatch.setattr(render, "require_display", lambda: None)
+    monkeypatch.setattr(render, "HumanWindow", FakeWindow)
+    FakeWindow.frames = []
+    yield FakeWindow.frames

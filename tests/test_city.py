@@ -101,7 +101,9 @@ def test_bbox_sets_the_bounds(tmp_path):
 
 def test_multipolygon_building_is_split(tmp_path):
     mp = [square(0.1, 0.4, 0.2, 0.5), square(0.6, 0.4, 0.7, 0.5)]
-    data = collection(building(mp, "MultiPolygon"), landmark("a", 0.1, 0.1), landmark("b", 0.9, 0.9))
+    data = collection(
+        building(mp, "MultiPolygon"), landmark("a", 0.1, 0.1), landmark("b", 0.9, 0.9)
+    )
     assert len(load_city(write(tmp_path, data)).buildings) == 2
 
 
@@ -180,25 +182,33 @@ def test_malformed_geometry(tmp_path):
 
 
 def test_landmark_inside_a_building(tmp_path):
-    data = collection(building(square(0.4, 0.4, 0.6, 0.6)), landmark("a", 0.5, 0.5), landmark("b", 0.9, 0.9))
+    data = collection(
+        building(square(0.4, 0.4, 0.6, 0.6)), landmark("a", 0.5, 0.5), landmark("b", 0.9, 0.9)
+    )
     with pytest.raises(CityError, match="landmark 'a'.*inside building 0"):
         load_city(write(tmp_path, data))
 
 
 def test_landmark_on_a_building_wall(tmp_path):
-    data = collection(building(square(0.4, 0.4, 0.6, 0.6)), landmark("a", 0.4, 0.5), landmark("b", 0.9, 0.9))
+    data = collection(
+        building(square(0.4, 0.4, 0.6, 0.6)), landmark("a", 0.4, 0.5), landmark("b", 0.9, 0.9)
+    )
     with pytest.raises(CityError, match="inside building"):
         load_city(write(tmp_path, data))
 
 
 def test_landmark_outside_the_bounds(tmp_path):
-    data = collection(building(square(0.4, 0.4, 0.6, 0.6)), landmark("a", 1.5, 0.5), landmark("b", 0.9, 0.9))
+    data = collection(
+        building(square(0.4, 0.4, 0.6, 0.6)), landmark("a", 1.5, 0.5), landmark("b", 0.9, 0.9)
+    )
     with pytest.raises(CityError, match="landmark 'a'.*outside the bounds"):
         load_city(write(tmp_path, data))
 
 
 def test_duplicate_landmark_names(tmp_path):
-    data = collection(building(square(0.4, 0.4, 0.6, 0.6)), landmark("a", 0.1, 0.1), landmark("a", 0.9, 0.9))
+    data = collection(
+        building(square(0.4, 0.4, 0.6, 0.6)), landmark("a", 0.1, 0.1), landmark("a", 0.9, 0.9)
+    )
     with pytest.raises(CityError, match="duplicate landmark name 'a'"):
         load_city(write(tmp_path, data))
 
@@ -210,13 +220,25 @@ def test_fewer_than_two_landmarks(tmp_path):
 
 
 def test_unknown_feature_kind_and_bad_landmarks(tmp_path):
-    road = {"type": "Feature", "properties": {"kind": "road"}, "geometry": {"type": "Point", "coordinates": [0, 0]}}
+    road = {
+        "type": "Feature",
+        "properties": {"kind": "road"},
+        "geometry": {"type": "Point", "coordinates": [0, 0]},
+    }
     with pytest.raises(CityError, match="kind"):
         load_city(write(tmp_path, collection(road)))
-    nameless = {"type": "Feature", "properties": {"kind": "landmark"}, "geometry": {"type": "Point", "coordinates": [0.1, 0.1]}}
+    nameless = {
+        "type": "Feature",
+        "properties": {"kind": "landmark"},
+        "geometry": {"type": "Point", "coordinates": [0.1, 0.1]},
+    }
     with pytest.raises(CityError, match="name"):
         load_city(write(tmp_path, collection(nameless), "nameless.geojson"))
-    poly_landmark = {"type": "Feature", "properties": {"kind": "landmark", "name": "x"}, "geometry": {"type": "Polygon", "coordinates": square(0, 0, 0.1, 0.1)}}
+    poly_landmark = {
+        "type": "Feature",
+        "properties": {"kind": "landmark", "name": "x"},
+        "geometry": {"type": "Polygon", "coordinates": square(0, 0, 0.1, 0.1)},
+    }
     with pytest.raises(CityError, match="Point"):
         load_city(write(tmp_path, collection(poly_landmark), "polylm.geojson"))
 

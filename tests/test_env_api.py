@@ -24,7 +24,7 @@ with warnings.catch_warnings():  # pettingzoo.test imports a deprecated classic 
         state_test,
     )
 
-from pursuit_env import core, pursuit_v0, render
+from pursuit_env import core, pursuit_v0
 from pursuit_env.core import AGENTS, CHASER, OBS_DIM, RUNNER, STATE_DIM
 
 
@@ -64,27 +64,11 @@ def test_max_cycles():
     max_cycles_test(module)
 
 
-class FakeWindow:
-    frames: list[np.ndarray] = []
-
-    def __init__(self, *args, **kwargs):
-        pass
-
-    def show(self, frame):
-        FakeWindow.frames.append(frame)
-
-    def close(self):
-        pass
-
-
-def test_render(monkeypatch):
+def test_render(fake_display):
     # no display in CI: the "human" window is replaced by a recorder of its frames
-    monkeypatch.setattr(render, "require_display", lambda: None)
-    monkeypatch.setattr(render, "HumanWindow", FakeWindow)
-    FakeWindow.frames.clear()
     render_test(pursuit_v0.env)
-    assert FakeWindow.frames, "human mode showed no frames"
-    f = FakeWindow.frames[-1]
+    assert fake_display, "human mode showed no frames"
+    f = fake_display[-1]
     assert f.dtype == np.uint8 and f.ndim == 3 and f.shape[2] == 3
 
 

@@ -19,7 +19,10 @@ from pursuit_env import (
 )
 from pursuit_env.core import CHASER, RUNNER
 
-GOOD = {CHASER: np.array([0.5, -0.2, 0.1], dtype=np.float32), RUNNER: np.array([-0.3, 0.4, 0.0], dtype=np.float32)}
+GOOD = {
+    CHASER: np.array([0.5, -0.2, 0.1], dtype=np.float32),
+    RUNNER: np.array([-0.3, 0.4, 0.0], dtype=np.float32),
+}
 
 
 def started(seed=3):
@@ -51,12 +54,16 @@ def with_chaser(action):
 
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
 def test_nan_and_inf_actions(value):
-    assert_rejected_then_usable(with_chaser(np.array([0.1, value, 0.0])), InvalidActionError, "'chaser_0'.*NaN or inf")
+    assert_rejected_then_usable(
+        with_chaser(np.array([0.1, value, 0.0])), InvalidActionError, "'chaser_0'.*NaN or inf"
+    )
 
 
 @pytest.mark.parametrize("shape", [(2,), (4,), (1, 3), (3, 1), ()])
 def test_wrong_shape(shape):
-    assert_rejected_then_usable(with_chaser(np.zeros(shape)), InvalidActionError, r"'chaser_0'.*shape \(3,\)")
+    assert_rejected_then_usable(
+        with_chaser(np.zeros(shape)), InvalidActionError, r"'chaser_0'.*shape \(3,\)"
+    )
 
 
 def test_ragged_action():
@@ -77,7 +84,9 @@ def test_ragged_action():
     ids=["str", "object", "str-list", "bool", "complex", "None", "scalar-str"],
 )
 def test_non_numeric_dtype(action):
-    assert_rejected_then_usable(with_chaser(action), ActionTypeError, "'chaser_0' must be real numbers")
+    assert_rejected_then_usable(
+        with_chaser(action), ActionTypeError, "'chaser_0' must be real numbers"
+    )
 
 
 @pytest.mark.parametrize(
@@ -99,20 +108,28 @@ def test_any_real_numeric_dtype_is_accepted(action):
 
 @pytest.mark.parametrize("value", [1.0001, -1.5, 7.0])
 def test_outside_the_action_space(value):
-    assert_rejected_then_usable(with_chaser(np.array([0.0, 0.0, value])), InvalidActionError, "'chaser_0'.*outside the action space")
+    assert_rejected_then_usable(
+        with_chaser(np.array([0.0, 0.0, value])),
+        InvalidActionError,
+        "'chaser_0'.*outside the action space",
+    )
     runner_bad = {CHASER: GOOD[CHASER], RUNNER: np.array([value, 0.0, 0.0])}
     assert_rejected_then_usable(runner_bad, InvalidActionError, "'runner_0'.*outside")
 
 
 def test_missing_agent_key():
-    assert_rejected_then_usable({CHASER: GOOD[CHASER]}, InvalidActionError, "missing action for 'runner_0'")
+    assert_rejected_then_usable(
+        {CHASER: GOOD[CHASER]}, InvalidActionError, "missing action for 'runner_0'"
+    )
 
 
 def test_unknown_agent_key():
     bad = {**GOOD, "referee_0": GOOD[CHASER]}
     assert_rejected_then_usable(bad, InvalidActionError, "unknown agent 'referee_0'")
     swapped = {CHASER: GOOD[CHASER], "runner_1": GOOD[RUNNER]}
-    assert_rejected_then_usable(swapped, InvalidActionError, "missing action for 'runner_0'; unknown agent 'runner_1'")
+    assert_rejected_then_usable(
+        swapped, InvalidActionError, "missing action for 'runner_0'; unknown agent 'runner_1'"
+    )
 
 
 def test_actions_not_a_dict():
@@ -154,13 +171,22 @@ def test_empty_action_dict_mid_episode():
 def test_unknown_landmark_names_in_options(key):
     env = started()
     before = env.state().copy()
-    with pytest.raises(InvalidOptionError, match=f"{key}='Z'.*valid landmarks: A, B, C, D, E, F, G, H, I, J"):
+    with pytest.raises(
+        InvalidOptionError, match=f"{key}='Z'.*valid landmarks: A, B, C, D, E, F, G, H, I, J"
+    ):
         env.reset(seed=0, options={key: "Z"})
     np.testing.assert_array_equal(env.state(), before)  # the running episode is untouched
     env.step(GOOD)
     with pytest.raises(InvalidOptionError, match="landmark name"):
         env.reset(options={key: 3})
     env.reset(options={key: "A"})
+
+
+def test_rejected_seeded_reset_does_not_reseed():
+    env, reference = started(), started()
+    with pytest.raises(InvalidOptionError):
+        env.reset(seed=99, options={"runner_goal": "nowhere"})
+    np.testing.assert_array_equal(env.reset()[0][RUNNER], reference.reset()[0][RUNNER])
 
 
 def test_options_not_a_mapping():
@@ -183,6 +209,7 @@ def test_options_not_a_mapping():
         ({"view_range": 0.0}, "view_range"),
         ({"view_range": math.nan}, "view_range"),
         ({"runner_observes_chaser": "yes"}, "runner_observes_chaser"),
+        ({"detection": 1}, "detection"),
         ({"chaser_gaze": "psychic"}, "chaser_gaze"),
         ({"oracle_range": -1.0}, "oracle_range"),
         ({"goal_reward": math.inf}, "goal_reward"),
@@ -224,5 +251,11 @@ def test_error_hierarchy():
     assert issubclass(ConfigError, ValueError)
     assert issubclass(ActionTypeError, TypeError)
     assert issubclass(StepOrderError, RuntimeError)
-    for cls in (InvalidActionError, InvalidOptionError, ConfigError, ActionTypeError, StepOrderError):
+    for cls in (
+        InvalidActionError,
+        InvalidOptionError,
+        ConfigError,
+        ActionTypeError,
+        StepOrderError,
+    ):
         assert issubclass(cls, PursuitEnvError)

@@ -14,7 +14,15 @@ import pytest
 import shapely
 
 from pursuit_env import GreedyAgent, Overlay, RandomAgent, core, draw_frame, geometry, pursuit_v0
-from pursuit_env.core import AGENTS, CHASER, GOAL_RADIUS, RUNNER, WALL_BACKOFF, EnvConfig, WorldState
+from pursuit_env.core import (
+    AGENTS,
+    CHASER,
+    GOAL_RADIUS,
+    RUNNER,
+    WALL_BACKOFF,
+    EnvConfig,
+    WorldState,
+)
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
@@ -75,6 +83,16 @@ def test_same_seed_same_actions_same_whole_episodes(kwargs):
     assert_same(play(env1, 3)[-1][0], play(env1, 3)[-1][0])
 
 
+def test_world_state_cannot_be_changed_in_place():
+    env = pursuit_v0.parallel_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="read-only"):
+        env.world.positions[0, 0] = 0.5
+    env.step(still(env))
+    with pytest.raises(ValueError, match="read-only"):
+        env.world.gaze[0] = 1.0
+
+
 def test_different_seeds_give_different_starts():
     env = pursuit_v0.parallel_env()
     starts = {tuple(env.reset(seed=s)[1][RUNNER]["position"]) for s in range(30)}
@@ -103,7 +121,11 @@ def test_no_agent_ever_inside_or_through_a_building():
         episodes += 1
         while env.agents:
             prev = env.world.positions.copy()
-            a = heading + 0.2 * rng.normal(size=(2, 3)) if persistent else rng.uniform(-1, 1, (2, 3))
+            a = (
+                heading + 0.2 * rng.normal(size=(2, 3))
+                if persistent
+                else rng.uniform(-1, 1, (2, 3))
+            )
             a = np.clip(a, -1, 1)
             env.step({CHASER: a[0], RUNNER: a[1]})
             v = a[:, :2] / np.maximum(1.0, np.hypot(a[:, 0], a[:, 1]))[:, None]
@@ -218,12 +240,16 @@ def test_runner_move_ending_near_its_goal_lands_on_it(square_city):
 
 def test_runner_stays_at_goal_in_an_episode(square_city):
     env = pursuit_v0.parallel_env(city=square_city, view_range=1e-6, goal_reward=0.5)
-    obs, infos = env.reset(seed=0, options={"runner_start": "W", "runner_goal": "S", "chaser_start": "N"})
+    obs, infos = env.reset(
+        seed=0, options={"runner_start": "W", "runner_goal": "S", "chaser_start": "N"}
+    )
     runner = GreedyAgent("runner", speed=env.config.speed)
     rng = np.random.default_rng(0)
     total, arrived_at = 0.0, None
     while env.agents:
-        a_r = runner.act(obs[RUNNER], infos[RUNNER]) if arrived_at is None else rng.uniform(-1, 1, 3)
+        a_r = (
+            runner.act(obs[RUNNER], infos[RUNNER]) if arrived_at is None else rng.uniform(-1, 1, 3)
+        )
         obs, rew, term, trunc, infos = env.step({CHASER: act(), RUNNER: a_r})
         total += rew[RUNNER]
         if infos[RUNNER]["at_goal"] and arrived_at is None:
@@ -252,6 +278,17 @@ def test_detection_terminates_with_plus_minus_one(square_city):
     assert o[core.OBS_OTHER_SEEN] == 1
     np.testing.assert_allclose(o[[core.OBS_OTHER_X, core.OBS_OTHER_Y]], [0.5, 0.1], rtol=1e-6)
     assert env.state()[core.ST_DETECTED] == 1
+
+
+def test_detection_switched_off_only_observes(square_city):
+    env = pursuit_v0.parallel_env(city=square_city, detection=False, max_cycles=3)
+    env.reset(seed=0, options={"chaser_start": "W", "runner_start": "S", "runner_goal": "E"})
+    for t in range(1, 4):
+        obs, rew, term, trunc, infos = env.step({CHASER: act(gaze=-0.25), RUNNER: act()})
+        assert rew == {CHASER: 0.0, RUNNER: 0.0} and not term[CHASER]
+        assert obs[CHASER][core.OBS_OTHER_SEEN] == 1 and infos[CHASER]["observed_other"]
+        assert infos[CHASER]["detected"] is False
+        assert trunc[CHASER] is (t == 3)
 
 
 def test_occluded_runner_is_not_detected(square_city):
@@ -392,7 +429,15 @@ def test_state_layout():
     env.step({a: act(0.3, -0.2, 0.4) for a in AGENTS})
     w, s = env.world, env.state()
     assert s.dtype == np.float32 and s.shape == (core.STATE_DIM,)
-    expected = [*w.positions[0], math.cos(w.gaze[0]), math.sin(w.gaze[0]), *w.positions[1], *w.goal, 1, 0]
+    expected = [
+        *w.positions[0],
+        math.cos(w.gaze[0]),
+        math.sin(w.gaze[0]),
+        *w.positions[1],
+        *w.goal,
+        1,
+        0,
+    ]
     np.testing.assert_allclose(s, expected, rtol=1e-6)
     assert env.state_space.contains(s)
 
@@ -405,8 +450,12 @@ def test_rgb_frame_and_overlays():
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.shape == (256, 256, 3)
     path = np.array([[0.1, 0.1], [0.5, 0.5], [0.9, 0.2]])
-    env.unwrapped.set_overlay("plan", Overlay(paths=(path,), color=(255, 0, 255), label="plan", alpha=1.0))
-    env.set_overlay("particles", Overlay(points=np.array([[0.3, 0.7], [0.6, 0.8]]), color=(0, 200, 0)))
+    env.unwrapped.set_overlay(
+        "plan", Overlay(paths=(path,), color=(255, 0, 255), label="plan", alpha=1.0)
+    )
+    env.set_overlay(
+        "particles", Overlay(points=np.array([[0.3, 0.7], [0.6, 0.8]]), color=(0, 200, 0))
+    )
     with_overlays = env.render()
     assert (with_overlays != frame).any()
     assert set(env.overlays) == {"plan", "particles"}

@@ -1,0 +1,408 @@
+"""Contract tests of the RRT path sampler (planners.rrt): exact, constant-speed, seeded paths.
+
+Paths are checked independently of the project's compiled kernels, with shapely: a move is
+"inside a building" when its segment intersects the buildings' union shrunk by 1e-9
+(``footprint.buffer(-1e-9)``); running along a wall or grazing a corner is allowed (the
+planner's exact rule), and 1e-9 leaves room for floating-point rounding of such contacts.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import Point, Polygon
+
+from planners.rrt import PathSampler, PlanningError, RRTConfig
+from pursuit_env.city import City, load_city
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+SPEED = RRTConfig().speed
+
+
+# -- helpers -------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def bremen() -> City:
+    return load_city("bremen")
+
+
+@pytest.fixture(scope="module")
+def sampler(bremen: City) -> PathSampler:
+    return PathSampler(bremen)
+
+
+def interior(city: City) -> shapely.Geometry:
+    inner = city.footprint.buffer(-1e-9)
+    shapely.prepare(inner)
+    return inner
+
+
+def moves_inside(inner: shapely.Geometry, path: np.ndarray) -> np.ndarray:
+    """Per move of ``path``: does its segment enter a building (deeper than 1e-9)?"""
+    if len(path) < 2:
+        return np.zeros(0, dtype=bool)
+    lines = shapely.linestrings(np.stack([path[:-1], path[1:]], axis=1))
+    return shapely.intersects(lines, inner)
+
+
+def assert_walkable(
+    city: City, inner: shapely.Geometry, path: np.ndarray, start, goal, speed: float = SPEED
+) -> None:
+    """The contract of one ``n_steps=None`` path."""
+    assert path.dtype == np.float64 and path.ndim == 2 and path.shape[1] == 2
+    np.testing.assert_array_equal(path[0], start)
+    np.testing.assert_array_equal(path[-1], goal)
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    if len(steps):
+        np.testing.assert_allclose(steps[:-1], speed, rtol=0, atol=1e-9)
+        assert 0.0 < steps[-1] <= speed + 1e-12
+    assert not moves_inside(inner, path).any()
+    assert city.in_bounds(path).all()
+
+
+def encloses(path: np.ndarray, point: Point) -> bool:
+    """Does the loop path + straight line back to the start wind around ``point``?"""
+    loop = Polygon(np.vstack([path, path[:1]]))
+    return bool(shapely.make_valid(loop).covers(point))
+
+
+def write_city(tmp_path: Path, buildings: list[list[tuple[float, float]]], landmarks: dict) -> Path:
+    features = [
+        {
+            "type": "Feature",
+            "properties": {"kind": "building"},
+            "geometry": {"type": "Polygon", "coordinates": [ring]},
+        }
+        for ring in buildings
+    ]
+    features += [
+        {
+            "type": "Feature",
+            "properties": {"kind": "landmark", "name": name},
+            "geometry": {"type": "Point", "coordinates": list(xy)},
+        }
+        for name, xy in landmarks.items()
+    ]
+    path = tmp_path / "city.geojson"
+    path.write_text(
+        json.dumps({"type": "FeatureCollection", "bbox": [0, 0, 1, 1], "features": features})
+    )
+    return path
+
+
+def box(x0: float, y0: float, x1: float, y1: float) -> list[tuple[float, float]]:
+    return [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)]
+
+
+# -- the main contract on Bremen -----------------------------------------------------------------
+def test_thousand_landmark_pairs_are_exact_constant_speed_and_collision_free(
+    bremen: City, sampler: PathSampler
+) -> None:
+    rng = np.random.default_rng(2024)
+    n = len(bremen.landmark_names)
+    i = rng.integers(0, n, 1000)
+    j = (i + rng.integers(1, n, 1000)) % n
+    xy = bremen.landmark_xy
+    paths = sampler.sample_many(xy[i], xy[j], None, rng)
+    assert len(paths) == 1000
+    inner = interior(bremen)
+    for k, path in enumerate(paths):
+        assert_walkable(bremen, inner, path, xy[i[k]], xy[j[k]])
+    assert sampler.irregular_steps == 0
+
+
+def total_turning(path: np.ndarray) -> float:
+    """Sum of absolute heading changes along a path (radians): its wiggliness."""
+    d = np.diff(path, axis=0)
+    turn = np.diff(np.arctan2(d[:, 1], d[:, 0]))
+    return float(np.abs((turn + np.pi) % (2 * np.pi) - np.pi).sum())
+
+
+def test_paths_are_smoothed_not_raw_rrt(sampler: PathSampler, bremen: City) -> None:
+    """Shortcutting and smoothing remove raw RRT's wiggles (measured A -> I, 200 samples:
+    median total turning 5.7 rad against 10.3 rad without them; lengths 1.17 against 1.25)."""
+    raw = PathSampler(bremen, RRTConfig(shortcut=False, smooth_iterations=0))
+    smooth_paths = sampler.sample_many("A", ["I"] * 100, None, 1)
+    raw_paths = raw.sample_many("A", ["I"] * 100, None, 1)
+    chord = np.hypot(*(bremen.landmark("I") - bremen.landmark("A")))
+    lengths = [np.hypot(*np.diff(p, axis=0).T).sum() for p in smooth_paths]
+    raw_lengths = [np.hypot(*np.diff(p, axis=0).T).sum() for p in raw_paths]
+    assert chord < np.median(lengths) < np.median(raw_lengths)
+    turning = np.median([total_turning(p) for p in smooth_paths])
+    raw_turning = np.median([total_turning(p) for p in raw_paths])
+    assert turning < 0.75 * raw_turning
+
+
+def test_start_equal_to_goal_is_a_single_position(sampler: PathSampler, bremen: City) -> None:
+    path = sampler.sample("C", "C", rng=0)
+    np.testing.assert_array_equal(path, bremen.landmark("C")[None, :])
+    held = sampler.sample("C", "C", n_steps=4, rng=0)
+    np.testing.assert_array_equal(held, np.repeat(bremen.landmark("C")[None, :], 4, axis=0))
+
+
+def test_free_points_other_than_landmarks(sampler: PathSampler, bremen: City) -> None:
+    rng = np.random.default_rng(7)
+    pts = rng.random((400, 2))
+    pts = pts[bremen.is_free(pts)][:100]
+    paths = sampler.sample_many(pts[:50], pts[50:], None, rng)
+    inner = interior(bremen)
+    for a, b, path in zip(pts[:50], pts[50:], paths, strict=True):
+        assert_walkable(bremen, inner, path, a, b)
+
+
+# -- a second, hand-made city ----------------------------------------------------------------------
+def test_wall_with_a_gap_forces_the_route_through_the_gap(tmp_path: Path) -> None:
+    """A wall x in [0.45, 0.55] from y = 0 to 0.8; the only way from W to E is over its top."""
+    path = write_city(tmp_path, [box(0.45, 0.0, 0.55, 0.8)], {"W": (0.2, 0.2), "E": (0.8, 0.2)})
+    city = load_city(path)
+    sampler = PathSampler(city)
+    paths = sampler.sample_many("W", ["E"] * 40, None, 0)
+    inner = interior(city)
+    for p in paths:
+        assert_walkable(city, inner, p, (0.2, 0.2), (0.8, 0.2))
+        # the route over the wall: some position is above it, none is inside the wall's x-range
+        # below its top
+        assert p[:, 1].max() > 0.8
+        in_wall_x = (p[:, 0] > 0.45) & (p[:, 0] < 0.55)
+        assert (p[in_wall_x, 1] >= 0.8).all()
+    # about (0.2, 0.2) -> (0.5, 0.8) -> (0.8, 0.2): 2 * sqrt(0.3^2 + 0.6^2) = 1.342 / speed steps
+    assert min(len(p) for p in paths) >= int(1.34 / SPEED)
+
+
+def test_narrow_alley_with_a_sharp_turn_is_walked_exactly(tmp_path: Path) -> None:
+    """An alley 0.02 wide (about a third of a step) entered at a right angle."""
+    buildings = [
+        box(0.1, 0.1, 0.49, 0.6),  # left block
+        box(0.51, 0.1, 0.9, 0.6),  # right block; the alley is x in [0.49, 0.51]
+    ]
+    city = load_city(write_city(tmp_path, buildings, {"S": (0.5, 0.05), "N": (0.3, 0.7)}))
+    sampler = PathSampler(city)
+    paths = sampler.sample_many("S", ["N"] * 30, None, 3)
+    inner = interior(city)
+    for p in paths:
+        assert_walkable(city, inner, p, (0.5, 0.05), (0.3, 0.7))
+    assert sampler.irregular_steps == 0
+    through_alley = sum(bool(((p[:, 1] > 0.2) & (p[:, 1] < 0.5)).any()) for p in paths)
+    assert through_alley > 0  # some paths take the alley (others go round the blocks)
+
+
+# -- determinism -----------------------------------------------------------------------------------
+def test_same_seed_same_paths_and_different_seeds_differ(sampler: PathSampler) -> None:
+    a = sampler.sample_many("A", ["I", "H", "C"], 30, 11)
+    b = sampler.sample_many("A", ["I", "H", "C"], 30, np.random.default_rng(11))
+    c = sampler.sample_many("A", ["I", "H", "C"], 30, 12)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    # a Generator is advanced: two draws in a row differ, the same state repeats them
+    rng = np.random.default_rng(5)
+    first, second = sampler.sample("E", "H", rng=rng), sampler.sample("E", "H", rng=rng)
+    assert not np.array_equal(first, second)
+    np.testing.assert_array_equal(first, sampler.sample("E", "H", rng=np.random.default_rng(5)))
+    # another sampler on the same city gives the same paths
+    np.testing.assert_array_equal(
+        a, PathSampler("bremen").sample_many("A", ["I", "H", "C"], 30, 11)
+    )
+
+
+def _sample_in_worker(blob: bytes) -> np.ndarray:
+    sampler = pickle.loads(blob)
+    return sampler.sample_many("A", ["I", "H", "C", "J"], 30, 99)
+
+
+def test_same_seed_same_paths_in_a_spawned_process(sampler: PathSampler) -> None:
+    here = sampler.sample_many("A", ["I", "H", "C", "J"], 30, 99)
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(1) as pool:
+        there = pool.apply(_sample_in_worker, (pickle.dumps(sampler),))
+    np.testing.assert_array_equal(here, there)
+
+
+def test_pickle_round_trip_keeps_no_ompl_state(sampler: PathSampler) -> None:
+    before = sampler.sample("B", "J", 25, 4)  # builds the OMPL objects
+    blob = pickle.dumps(sampler)
+    assert b"ompl" not in blob
+    clone = pickle.loads(blob)
+    assert clone.config == sampler.config and clone._ompl is None
+    np.testing.assert_array_equal(clone.sample("B", "J", 25, 4), before)
+
+
+def test_quiet_and_no_leak_report_at_exit(tmp_path: Path) -> None:
+    """OMPL prints nothing (also on re-seeding), nanobind reports no leaks at interpreter exit."""
+    code = (
+        "from planners.rrt import PathSampler\n"
+        "s = PathSampler('bremen')\n"
+        "s.sample('A', 'B', rng=0)\n"
+        "s.sample_many('A', ['C', 'D'], 10, 1)\n"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout == "" and res.stderr == ""
+
+
+# -- the distribution is a distribution ------------------------------------------------------------
+def test_samples_take_more_than_one_route_around_a_building(
+    sampler: PathSampler, bremen: City
+) -> None:
+    """A -> I passes the central block (building 0, at F and D) on either side.
+
+    200 samples; the route right of the block (enclosing it) had a frequency of 0.34 in a
+    2,000-sample run, so fewer than 20 or more than 180 of 200 (binomial mean 68, sd 6.7)
+    would be a > 7 sd event.
+    """
+    block = bremen.buildings[0].representative_point()
+    paths = sampler.sample_many("A", ["I"] * 200, None, 5)
+    left = sum(encloses(p, block) for p in paths)
+    assert 20 <= left <= 180, left
+
+
+# -- n_steps ----------------------------------------------------------------------------------------
+def test_n_steps_holds_at_the_goal_or_ends_short(sampler: PathSampler, bremen: City) -> None:
+    full = sampler.sample("E", "F", rng=8)
+    n = len(full)
+    long = sampler.sample("E", "F", n_steps=n + 7, rng=8)
+    assert long.shape == (n + 7, 2)
+    np.testing.assert_array_equal(long[:n], full)
+    np.testing.assert_array_equal(long[n:], np.repeat(bremen.landmark("F")[None, :], 7, axis=0))
+    short = sampler.sample("E", "F", n_steps=n - 3, rng=8)
+    np.testing.assert_array_equal(short, full[: n - 3])
+    assert not np.array_equal(short[-1], bremen.landmark("F"))
+    batch = sampler.sample_many(bremen.landmark("E"), ["F", "F"], 5, 8)
+    assert batch.shape == (2, 5, 2) and batch.dtype == np.float64
+
+
+def test_sample_is_the_first_row_of_sample_many(sampler: PathSampler) -> None:
+    np.testing.assert_array_equal(
+        sampler.sample("G", "B", 30, 21), sampler.sample_many("G", "B", 30, 21)[0]
+    )
+
+
+def test_batched_inputs_broadcast(sampler: PathSampler, bremen: City) -> None:
+    goals = bremen.landmark_xy[1:4]
+    out = sampler.sample_many(bremen.landmark("A"), goals, 12, 0)
+    assert out.shape == (3, 12, 2)
+    np.testing.assert_array_equal(out[:, 0], np.repeat(bremen.landmark("A")[None], 3, axis=0))
+    listed = sampler.sample_many(["A", "A", "A"], ["B", "C", "D"], 12, 0)
+    np.testing.assert_array_equal(out, listed)
+    assert sampler.sample_many(np.zeros((0, 2)), np.zeros((0, 2)), 5, 0).shape == (0, 5, 2)
+    with pytest.raises(ValueError, match="broadcast"):
+        sampler.sample_many(bremen.landmark_xy[:2], goals, 12, 0)
+
+
+# -- errors -----------------------------------------------------------------------------------------
+def test_bad_endpoints_are_clear_errors(sampler: PathSampler, bremen: City) -> None:
+    inside = np.asarray(bremen.buildings[3].representative_point().coords[0])
+    with pytest.raises(ValueError, match=r"start\[0\].*inside a building"):
+        sampler.sample(inside, "A", rng=0)
+    with pytest.raises(ValueError, match=r"goal\[1\].*inside a building"):
+        sampler.sample_many("A", [bremen.landmark("B"), inside], 5, 0)
+    with pytest.raises(ValueError, match=r"goal\[0\].*outside the bounds"):
+        sampler.sample("A", (1.5, 0.5), rng=0)
+    with pytest.raises(ValueError, match="NaN"):
+        sampler.sample((np.nan, 0.5), "A", rng=0)
+    with pytest.raises(ValueError, match="shape"):
+        sampler.sample([0.1, 0.2, 0.3], "A", rng=0)
+    with pytest.raises(KeyError, match="unknown landmark"):
+        sampler.sample("Z", "A", rng=0)
+    with pytest.raises(ValueError, match="n_steps"):
+        sampler.sample("A", "B", n_steps=0, rng=0)
+
+
+def test_unreachable_goal_raises_planning_error(tmp_path: Path) -> None:
+    """The goal sits in the courtyard of a closed ring-shaped building."""
+    outer = box(0.3, 0.3, 0.7, 0.7)
+    hole = box(0.4, 0.4, 0.6, 0.6)
+    features = [
+        {
+            "type": "Feature",
+            "properties": {"kind": "building"},
+            "geometry": {"type": "Polygon", "coordinates": [outer, hole[::-1]]},
+        },
+        {
+            "type": "Feature",
+            "properties": {"kind": "landmark", "name": "out"},
+            "geometry": {"type": "Point", "coordinates": [0.1, 0.1]},
+        },
+        {
+            "type": "Feature",
+            "properties": {"kind": "landmark", "name": "court"},
+            "geometry": {"type": "Point", "coordinates": [0.5, 0.5]},
+        },
+    ]
+    path = tmp_path / "ring.geojson"
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    city = load_city(path)
+    sampler = PathSampler(city, RRTConfig(max_iterations=300))
+    with pytest.raises(PlanningError, match=r"\(0\.1, 0\.1\).*\(0\.5, 0\.5\).*max_iterations=300"):
+        sampler.sample("out", "court", rng=0)
+    # inside the courtyard, paths work
+    path_in = sampler.sample("court", (0.45, 0.55), rng=0)
+    assert_walkable(city, interior(city), path_in, (0.5, 0.5), (0.45, 0.55))
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"range": 0.0},
+        {"range": float("nan")},
+        {"goal_bias": 1.5},
+        {"goal_tolerance": -0.1},
+        {"max_iterations": 0},
+        {"max_iterations": 10.5},
+        {"speed": -1.0},
+        {"speed": float("inf")},
+        {"shortcut": "yes"},
+        {"shortcut_range_ratio": 0.0},
+        {"smooth_iterations": -1},
+        {"smooth_fraction": 0.75},
+    ],
+)
+def test_config_validation(kwargs: dict) -> None:
+    with pytest.raises(ValueError, match="RRTConfig"):
+        RRTConfig(**kwargs)
+
+
+def test_config_defaults_are_the_papers() -> None:
+    cfg = RRTConfig()
+    assert (cfg.range, cfg.goal_bias, cfg.goal_tolerance) == (0.05, 0.25, 0.01)
+    assert cfg.speed == 0.0583
+    with pytest.raises(TypeError):
+        PathSampler("bremen", config={"range": 0.05})  # type: ignore[arg-type]
+
+
+# -- scripts ---------------------------------------------------------------------------------------
+def test_rrt_paths_script_help_and_png(tmp_path: Path) -> None:
+    script = str(SCRIPTS / "rrt_paths.py")
+    res = subprocess.run(
+        [sys.executable, script, "--help"], capture_output=True, text=True, timeout=60
+    )
+    assert res.returncode == 0, res.stderr
+    for opt in ("--start", "--goal", "-n", "--seed", "--out", "--city"):
+        assert opt in res.stdout
+    out = tmp_path / "fig.png"
+    res = subprocess.run(
+        [sys.executable, script, "--start", "A", "--goal", "J", "-n", "5", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode == 0, res.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_rrt_reports_rates() -> None:
+    sys.path.insert(0, str(SCRIPTS))
+    from bench_rrt import bench_rrt
+
+    result = bench_rrt(n_plans=20, seed=0)
+    for key in ("plans_per_s", "median_ms", "p95_ms", "batch_plans_per_s"):
+        assert result[key] > 0
+    assert result["plans"] == 20 and result["median_ms"] <= result["p95_ms"]
