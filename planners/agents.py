@@ -31,12 +31,12 @@ bit, for any number of workers.
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Literal
 
-import multiprocessing as mp
 import numpy as np
 
 from planners.inference import ess, log_mean_exp, multinomial_resample, normalized_weights

@@ -112,8 +112,8 @@ class RRTConfig:
     results do not depend on machine load.  Measured on Bremen (10,000 queries each): between
     landmarks the median query takes 136 iterations, the 99.9th percentile 4,800, the maximum
     8,500; between random free points median 270, 99.9th percentile 29,000, maximum 122,000
-    (a point deep in a narrow slot between buildings).  200,000 essentially never fails and
-    costs about 0.7 s when a goal is truly unreachable.  The paper's "trajectory optimizer" is
+    (a point deep in a narrow slot between buildings).  200,000 essentially never fails; a
+    truly unreachable goal costs about 4 s before the error (the tree grows to 10^5 nodes).  The paper's "trajectory optimizer" is
     replaced by shortcutting plus corner cutting (steps 2-3).
     """
 
@@ -345,7 +345,7 @@ def _partial_shortcut(
     bboxes: np.ndarray,
     touches: np.ndarray,
 ) -> int:
-    """Like OMPL's ``partialShortcutPath``, in place on ``pts[:m]`` (capacity >= m + 2 * attempts):
+    """Like OMPL's ``partialShortcutPath``, in place on ``pts[:m]`` (capacity >= m + attempts):
     join two random points on different edges, at most ``range_ratio`` of the path's length
     apart, when the straight segment between them is free.  Uses ``u[:2 * attempts]``."""
     cum = np.empty(pts.shape[0])
@@ -378,7 +378,8 @@ def _partial_shortcut(
         by = pts[i2, 1] + t2 * (pts[i2 + 1, 1] - pts[i2, 1])
         if not _segment_free(ax, ay, bx, by, edges, starts, bboxes, touches):
             continue
-        # new path: pts[:i1+1], a, b, pts[i2+1:]  (a / b dropped when they coincide with a vertex)
+        # new path: pts[:i1+1], a, b, pts[i2+1:] (a / b dropped where they coincide with a
+        # vertex): at least one vertex out, at most two in, so m grows by at most 1 per attempt
         n = 0
         for k in range(i1 + 1):
             tmp[n] = pts[k]
@@ -395,8 +396,6 @@ def _partial_shortcut(
             if pts[k, 0] != tmp[n - 1, 0] or pts[k, 1] != tmp[n - 1, 1]:
                 tmp[n] = pts[k]
                 n += 1
-        if n > pts.shape[0]:  # cannot happen with the documented capacity
-            continue
         for k in range(n):
             pts[k] = tmp[k]
         m = n

@@ -862,7 +862,8 @@ def observe(config: EnvConfig, positions: np.ndarray, gaze: np.ndarray) -> tuple
 
 def detect(config: EnvConfig, chaser_sees_runner: bool) -> bool:
     """Detection is the chaser seeing the runner at the end of a step (never, with
-    ``detection=False``: then sightings are only observed, for rollouts that must run T steps)."""
+    ``detection=False``: then sightings neither end the episode nor reach the chaser's
+    observation, for counterfactual rollouts that must run T steps)."""
     return chaser_sees_runner and config.detection
 
 
@@ -915,6 +916,10 @@ def transition_with_observations(
         city.building_bboxes,
     )
     _freeze(positions, gaze)
+    if sees and not config.detection:
+        # counterfactual rollouts: the episode goes on as if the runner had not been seen, so
+        # the chaser must not observe it either (infos still report the sighting)
+        obs[0, OBS_OTHER_SEEN:] = 0.0
     detected = detect(config, bool(sees))
     goal = state.goal
     at_goal = bool(positions[1, 0] == goal[0] and positions[1, 1] == goal[1])

@@ -107,7 +107,10 @@ def run_episode(
         on_step(env, obs, infos)
     steps = 0
     while env.agents:
-        actions = {CHASER: chaser.act(obs[CHASER], infos[CHASER]), RUNNER: runner.act(obs[RUNNER], infos[RUNNER])}
+        actions = {
+            CHASER: chaser.act(obs[CHASER], infos[CHASER]),
+            RUNNER: runner.act(obs[RUNNER], infos[RUNNER]),
+        }
         obs, rewards, _, _, infos = env.step(actions)
         steps += 1
         for a in (CHASER, RUNNER):
@@ -156,7 +159,10 @@ def rollout(
     still = StandStill()
     pos, gz, extras = [infos[agent]["position"]], [infos[agent]["gaze"]], []
     while env.agents:
-        actions = {agent: policy.act(obs[agent], infos[agent]), other: still.act(obs[other], infos[other])}
+        actions = {
+            agent: policy.act(obs[agent], infos[agent]),
+            other: still.act(obs[other], infos[other]),
+        }
         if record is not None:
             extras.append(record(policy))
         obs, _, _, _, infos = env.step(actions)
@@ -167,7 +173,10 @@ def rollout(
 
 
 def oracle_gaze(
-    chaser_positions: np.ndarray, runner_positions: np.ndarray, initial_gaze: float, oracle_range: float = 0.4
+    chaser_positions: np.ndarray,
+    runner_positions: np.ndarray,
+    initial_gaze: float,
+    oracle_range: float = 0.4,
 ) -> np.ndarray:
     """The paper's original ground-truth gaze rule, per step: at the runner's true position when
     within ``oracle_range``, else along the chaser's own last motion (kept when it stood still)."""

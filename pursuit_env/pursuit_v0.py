@@ -130,8 +130,9 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     | ``chaser_gaze``            | ``"action"`` | ``"action"`` or ``"oracle"``                  |
     | ``oracle_range``           | 0.4          | range of the oracle gaze rule                 |
     | ``goal_reward``            | 0.0          | runner's bonus on reaching its goal (paper: 0)|
-    | ``detection``              | True         | False: sightings are observed but never end   |
-    |                            |              | the episode nor reward (full-length rollouts) |
+    | ``detection``              | True         | False: sightings never end the episode, pay   |
+    |                            |              | a reward or reach the chaser's observation    |
+    |                            |              | (counterfactual full-length rollouts)         |
     | ``render_mode``            | None         | None, ``"rgb_array"`` or ``"human"``          |
     | ``render_size``            | 512          | longer side of rendered frames, pixels        |
 
@@ -158,7 +159,8 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     A fresh dict per agent and step: ``"position"`` (float64 (2,), own true position),
     ``"gaze"`` (float, own gaze/heading in radians), ``"step"`` (int t), ``"detected"`` (bool:
     the chaser detected the runner this step, which ends the episode), ``"observed_other"``
-    (bool, flag 9 of the observation: also True for a sighting when ``detection=False``); the
+    (bool: the agent has the other in view; flag 9 of the observation, except that with
+    ``detection=False`` a sighting is reported here but masked in the chaser's observation); the
     runner also ``"goal"`` (landmark name) and ``"at_goal"`` (bool).
 
     ## Bad input

@@ -274,8 +274,7 @@ def trend(t: np.ndarray, per_restart: np.ndarray) -> dict[str, Any]:
         verdict = "falls" if ci[1] < 0 else ("rises" if ci[0] > 0 else "flat (95% CI holds 0)")
     else:
         ci = [math.nan, math.nan]
-        verdict = "falls" if slope < 0 else ("rises" if slope > 0 else "flat")
-        verdict += " (one restart: no interval)"
+        verdict = "undecided (one restart: no interval)"
     n3 = max(1, len(t) // 3)
     return {
         "slope_per_step": slope,

@@ -319,6 +319,22 @@ def draw_panel(ax: Any, city: Any, dens: np.ndarray, panel: dict[str, Any]) -> N
     ax.set_title(panel["title"], fontsize=9)
 
 
+def _legend_text(args: argparse.Namespace) -> str:
+    return "\n".join(
+        [
+            f"chaser start {args.start}, goal {args.goal}",
+            f"runner (a-c) {args.goal} -> {args.start}",
+            f"runner start (d-e) {args.goal}, goals free",
+            f"(K, L) = ({args.K}, {args.L}), T = {args.T}",
+            f"paths (a, b): {args.samples}",
+            f"batches (c): {args.batches}",
+            f"step (d, e): t = {args.t}",
+            f"alpha = {args.alpha}, seed = {args.seed}",
+            f"grid {args.grid}^2, smoothing {args.smooth} cells",
+        ]
+    )
+
+
 # -- the run -----------------------------------------------------------------------------------
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(
@@ -452,20 +468,25 @@ def main(argv: list[str] | None = None) -> int:
 
     shown = [p for p in sorted(PANELS) if p in args.panels]
     for p in shown:
-        fig, ax = plt.subplots(figsize=(5.2, 5.6))
+        fig, ax = plt.subplots(figsize=(5.2, 5.6), layout="constrained")
         draw_panel(ax, city, done[p][1], done[p][0])
-        fig.tight_layout()
         fig.savefig(out / f"fig2{p}_{PANELS[p]}.png", dpi=130)
         plt.close(fig)
-    fig, axes = plt.subplots(1, len(shown), figsize=(4.6 * len(shown), 5.2), squeeze=False)
-    for ax, p in zip(axes[0], shown, strict=True):
+    ncol = min(3, len(shown))
+    nrow = math.ceil(len(shown) / ncol)
+    fig, axes = plt.subplots(
+        nrow, ncol, figsize=(4.8 * ncol, 5.4 * nrow), squeeze=False, layout="constrained"
+    )
+    for ax, p in zip(axes.flat, shown, strict=False):
         draw_panel(ax, city, done[p][1], done[p][0])
+    for ax in list(axes.flat)[len(shown) :]:
+        ax.set_axis_off()
+        ax.text(0.02, 0.5, _legend_text(args), fontsize=9, va="center", family="monospace")
     fig.suptitle(
         "Path densities of the nested models (log colour scale; red circles: starts, "
         "red crosses: goals)",
         fontsize=11,
     )
-    fig.tight_layout()
     fig.savefig(out / "fig2_heatmaps.png", dpi=120)
     plt.close(fig)
     print(

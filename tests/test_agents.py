@@ -26,7 +26,9 @@ def agent(role: str, level: int, **kw: object):  # noqa: ANN201
 
 def play(chaser_level: int, runner_level: int, seed: int, **env_kw: object):  # noqa: ANN201
     env = pursuit_v0.parallel_env(max_cycles=T, **env_kw)
-    return run_episode(env, agent("chaser", chaser_level), agent("runner", runner_level), seed, OPTS)
+    return run_episode(
+        env, agent("chaser", chaser_level), agent("runner", runner_level), seed, OPTS
+    )
 
 
 @pytest.mark.parametrize(("c", "r"), list(itertools.product([0, 1, 2], [0, 1])))
@@ -108,10 +110,15 @@ def test_agent_pickles_and_continues_identically() -> None:
     ch.reset(seed=4)
     ch.act(obs["chaser_0"], infos["chaser_0"])
     clone = pickle.loads(pickle.dumps(ch))
-    obs, _, _, _, infos = env.step({"chaser_0": ch.act(obs["chaser_0"], infos["chaser_0"]),
-                                    "runner_0": np.zeros(3, np.float32)})
-    np.testing.assert_array_equal(ch.act(obs["chaser_0"], infos["chaser_0"]),
-                                  clone.act(obs["chaser_0"], infos["chaser_0"]))
+    obs, _, _, _, infos = env.step(
+        {
+            "chaser_0": ch.act(obs["chaser_0"], infos["chaser_0"]),
+            "runner_0": np.zeros(3, np.float32),
+        }
+    )
+    np.testing.assert_array_equal(
+        ch.act(obs["chaser_0"], infos["chaser_0"]), clone.act(obs["chaser_0"], infos["chaser_0"])
+    )
 
 
 @pytest.mark.parametrize("gaze", ["action", "oracle"])
@@ -123,11 +130,22 @@ def test_scored_rollouts_match_direct_episodes(gaze: str, runner_level: int) -> 
     city = pursuit_v0.parallel_env(**env_kw).unwrapped.city
     opts = {"max_cycles": 12}
     for seed in range(4):
-        direct = run_episode(pursuit_v0.parallel_env(**env_kw), make_agent("chaser", 1, K=4, L=2, **opts),
-                             make_agent("runner", runner_level, n_candidates=4, **opts), seed, OPTS)
+        direct = run_episode(
+            pursuit_v0.parallel_env(**env_kw),
+            make_agent("chaser", 1, K=4, L=2, **opts),
+            make_agent("runner", runner_level, n_candidates=4, **opts),
+            seed,
+            OPTS,
+        )
         factory = lambda **kw: pursuit_v0.parallel_env(**{**env_kw, "chaser_gaze": "action"}, **kw)  # noqa: E731
         c = rollout(factory, make_agent("chaser", 1, K=4, L=2, **opts), "chaser", seed, OPTS)
-        r = rollout(factory, make_agent("runner", runner_level, n_candidates=4, **opts), "runner", seed, OPTS)
+        r = rollout(
+            factory,
+            make_agent("runner", runner_level, n_candidates=4, **opts),
+            "runner",
+            seed,
+            OPTS,
+        )
         n = direct.steps + 1
         np.testing.assert_array_equal(c.positions[:n], direct.chaser.positions)
         np.testing.assert_array_equal(r.positions[:n], direct.runner.positions)

@@ -280,13 +280,16 @@ def test_detection_terminates_with_plus_minus_one(square_city):
     assert env.state()[core.ST_DETECTED] == 1
 
 
-def test_detection_switched_off_only_observes(square_city):
+def test_detection_switched_off_hides_the_sighting(square_city):
+    """Counterfactual rollouts: the runner is in view, but the episode goes on as if it were
+    not (no end, no reward, nothing in the chaser's observation); infos report the sighting."""
     env = pursuit_v0.parallel_env(city=square_city, detection=False, max_cycles=3)
     env.reset(seed=0, options={"chaser_start": "W", "runner_start": "S", "runner_goal": "E"})
     for t in range(1, 4):
         obs, rew, term, trunc, infos = env.step({CHASER: act(gaze=-0.25), RUNNER: act()})
         assert rew == {CHASER: 0.0, RUNNER: 0.0} and not term[CHASER]
-        assert obs[CHASER][core.OBS_OTHER_SEEN] == 1 and infos[CHASER]["observed_other"]
+        assert infos[CHASER]["observed_other"]
+        assert not obs[CHASER][core.OBS_OTHER_SEEN:].any()
         assert infos[CHASER]["detected"] is False
         assert trunc[CHASER] is (t == 3)
 

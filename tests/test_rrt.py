@@ -35,7 +35,10 @@ def bremen() -> City:
 
 @pytest.fixture(scope="module")
 def sampler(bremen: City) -> PathSampler:
-    return PathSampler(bremen)
+    """A Bremen sampler, warmed up: numba compiles (or loads from its cache) here, once."""
+    s = PathSampler(bremen)
+    s.sample("A", "B", rng=0)
+    return s
 
 
 def interior(city: City) -> shapely.Geometry:
