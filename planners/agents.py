@@ -30,6 +30,7 @@ bit, for any number of workers.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing as mp
 import os
@@ -279,10 +280,8 @@ class PlannerAgent:
             self._pool = None
 
     def __del__(self) -> None:
-        try:
+        with contextlib.suppress(Exception):  # interpreter shutdown
             self.close()
-        except Exception:  # interpreter shutdown
-            pass
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

@@ -36,10 +36,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 BENCHES = ("env", "rrt", "agents", "mpe")
 
 
-def bench_agents(seed: int, workers: tuple[int, ...] = (1, 2), K: int = 128, L: int = 16, T: int = 28,
-                 episode: bool = True) -> dict[str, Any]:
+def bench_agents(
+    seed: int,
+    workers: tuple[int, ...] = (1, 2),
+    K: int = 128,
+    L: int = 16,
+    T: int = 28,
+    episode: bool = True,
+) -> dict[str, Any]:
     """Time one smartest-chaser decision and one whole episode at (K, L)."""
-    import numpy as np
 
     from planners import make_agent
     from pursuit_env import pursuit_v0
@@ -49,7 +54,9 @@ def bench_agents(seed: int, workers: tuple[int, ...] = (1, 2), K: int = 128, L: 
         agent = make_agent("chaser", "smartest", K=K, L=L, max_cycles=T, workers=w)
         runner = make_agent("runner", "naive", max_cycles=T)
         env = pursuit_v0.parallel_env(max_cycles=T)
-        obs, infos = env.reset(seed=seed, options={"chaser_start": "I", "runner_start": "E", "runner_goal": "I"})
+        obs, infos = env.reset(
+            seed=seed, options={"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
+        )
         agent.reset(seed=seed)
         runner.reset(seed=seed + 1)
         agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up: pool start, JIT caches
@@ -81,18 +88,34 @@ def bench_agents(seed: int, workers: tuple[int, ...] = (1, 2), K: int = 128, L: 
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--only", nargs="+", choices=BENCHES, default=None, help="benchmarks to run (default: all)")
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--only", nargs="+", choices=BENCHES, default=None, help="benchmarks to run (default: all)"
+    )
     p.add_argument("--out", type=Path, default=Path("benchmark.json"), help="JSON file to write")
     p.add_argument("--seed", type=int, default=0, help="seed of every random draw")
     p.add_argument("--env-seconds", type=float, default=3.0, help="duration of the env benchmark")
-    p.add_argument("--rrt-plans", type=int, default=3000, help="number of plans in the RRT benchmark")
-    p.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="worker counts for the agent benchmark")
+    p.add_argument(
+        "--rrt-plans", type=int, default=3000, help="number of plans in the RRT benchmark"
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        nargs="+",
+        default=[1, 2],
+        help="worker counts for the agent benchmark",
+    )
     p.add_argument("--no-episode", action="store_true", help="agents: time one decision only")
     args = p.parse_args(argv)
     todo = args.only or [b for b in BENCHES]
     results: dict[str, Any] = {
-        "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count()},
+        "machine": {
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+        },
         "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
     if "env" in todo:
@@ -114,7 +137,9 @@ def main(argv: list[str] | None = None) -> int:
         results["rrt"] = bench_rrt(n_plans=args.rrt_plans, seed=args.seed)
         print("rrt:", results["rrt"], flush=True)
     if "agents" in todo:
-        results["agents"] = bench_agents(seed=args.seed, workers=tuple(args.workers), episode=not args.no_episode)
+        results["agents"] = bench_agents(
+            seed=args.seed, workers=tuple(args.workers), episode=not args.no_episode
+        )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2))
     print(f"wrote {args.out}")

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
-import multiprocessing as mp
 import numpy as np
 
 __all__ = [
@@ -69,7 +69,10 @@ def unit_seed(base: int, *key: int | str) -> int:
     words = [base]
     for k in key:
         words.extend(k.encode() if isinstance(k, str) else [int(k)])
-    return int(np.random.SeedSequence(words).generate_state(2, np.uint32).view(np.uint64)[0] >> np.uint64(1))
+    return int(
+        np.random.SeedSequence(words).generate_state(2, np.uint32).view(np.uint64)[0]
+        >> np.uint64(1)
+    )
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -150,13 +153,19 @@ def run_units(
             pass
 
 
-def _run_ray(fn: Callable[..., Any], units: list[tuple[Any, ...]], desc: str) -> Iterator[tuple[tuple[Any, ...], Any]]:
+def _run_ray(
+    fn: Callable[..., Any], units: list[tuple[Any, ...]], desc: str
+) -> Iterator[tuple[tuple[Any, ...], Any]]:
     try:
         import ray
     except ImportError as exc:  # pragma: no cover - depends on the optional extra
-        raise SystemExit("--backend ray needs the optional extra: pip install 'pursuit[ray]'") from exc
+        raise SystemExit(
+            "--backend ray needs the optional extra: pip install 'pursuit[ray]'"
+        ) from exc
     if not ray.is_initialized():
-        ray.init(address=os.environ.get("RAY_ADDRESS"), include_dashboard=False, log_to_driver=False)
+        ray.init(
+            address=os.environ.get("RAY_ADDRESS"), include_dashboard=False, log_to_driver=False
+        )
     remote = ray.remote(fn)
     refs = {remote.remote(*u): u for u in units}
     bar = progress(range(len(units)), total=len(units), desc=desc)

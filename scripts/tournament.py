@@ -87,8 +87,14 @@ def build_policy(spec: AgentSpec, city: str, options: dict[str, Any]) -> Any:
 
 # -- units of work (top level: picklable for process pools and Ray) -------------------------------
 def rollout_unit(
-    role: str, spec: str, key: str, seed: int, options: dict[str, Any], agent_opts: dict[str, Any],
-    env_kwargs: dict[str, Any], out_file: str,
+    role: str,
+    spec: str,
+    key: str,
+    seed: int,
+    options: dict[str, Any],
+    agent_opts: dict[str, Any],
+    env_kwargs: dict[str, Any],
+    out_file: str,
 ) -> dict[str, Any]:
     """Roll one agent out (detection off) and save its trajectory to ``out_file`` (npz)."""
     from pursuit_env import pursuit_v0
@@ -98,14 +104,26 @@ def rollout_unit(
 
     def record(p: Any) -> dict[str, Any]:
         d = getattr(p, "diagnostics", {}) or {}
-        return {"log_z_chaser": d.get("log_z", {}).get("chaser", math.nan),
-                "log_z_runner": d.get("log_z", {}).get("runner", math.nan),
-                "fractional_ess": d.get("fractional_ess", math.nan)}
+        return {
+            "log_z_chaser": d.get("log_z", {}).get("chaser", math.nan),
+            "log_z_runner": d.get("log_z", {}).get("runner", math.nan),
+            "fractional_ess": d.get("fractional_ess", math.nan),
+        }
 
-    traj = rollout(lambda **kw: pursuit_v0.parallel_env(**env_kwargs, **kw), policy, role, seed, options, record)
+    traj = rollout(
+        lambda **kw: pursuit_v0.parallel_env(**env_kwargs, **kw),
+        policy,
+        role,
+        seed,
+        options,
+        record,
+    )
     if hasattr(policy, "close"):
         policy.close()
-    extras = {k: np.array([s[k] for s in traj.steps]) for k in ("log_z_chaser", "log_z_runner", "fractional_ess")}
+    extras = {
+        k: np.array([s[k] for s in traj.steps])
+        for k in ("log_z_chaser", "log_z_runner", "fractional_ess")
+    }
     tmp = Path(out_file + ".tmp.npz")
     np.savez(tmp, positions=traj.positions, gazes=traj.gazes, runtime_s=traj.runtime_s, **extras)
     tmp.replace(out_file)  # atomic: a rollout file is either complete or absent
@@ -113,8 +131,13 @@ def rollout_unit(
 
 
 def direct_unit(
-    chaser: str, runner: str, seed: int, options: dict[str, Any], chaser_opts: dict[str, Any],
-    runner_opts: dict[str, Any], env_kwargs: dict[str, Any],
+    chaser: str,
+    runner: str,
+    seed: int,
+    options: dict[str, Any],
+    chaser_opts: dict[str, Any],
+    runner_opts: dict[str, Any],
+    env_kwargs: dict[str, Any],
 ) -> dict[str, Any]:
     """One real env episode."""
     from pursuit_env import pursuit_v0
@@ -126,7 +149,11 @@ def direct_unit(
     for p in (c, r):
         if hasattr(p, "close"):
             p.close()
-    return {"detected": res.detected, "detection_step": res.detection_step, "runtime_s": res.runtime_s}
+    return {
+        "detected": res.detected,
+        "detection_step": res.detection_step,
+        "runtime_s": res.runtime_s,
+    }
 
 
 # -- the run -----------------------------------------------------------------------------------
@@ -141,28 +168,64 @@ def restart_draw(city_name: str, seed: int, restart: int) -> dict[str, str]:
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--chasers", nargs="+", default=["smart", "smartest"],
-                   help="chaser levels: ints or names naive/smart/smartest, or ppo:PATH.zip (default: smart smartest)")
-    p.add_argument("--runners", nargs="+", default=["naive", "smarter"],
-                   help="runner levels: ints or names naive/smarter, or ppo:PATH.zip (default: naive smarter)")
-    p.add_argument("--protocol", choices=["general", "paper"], default="general",
-                   help="general: random paired starts/goals; paper: the original code's fixed scenario")
-    p.add_argument("--restarts", type=int, default=50, help="restarts per scenario (chaser restarts for paper)")
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--chasers",
+        nargs="+",
+        default=["smart", "smartest"],
+        help="chaser levels: ints or names naive/smart/smartest, or ppo:PATH.zip (default: smart smartest)",
+    )
+    p.add_argument(
+        "--runners",
+        nargs="+",
+        default=["naive", "smarter"],
+        help="runner levels: ints or names naive/smarter, or ppo:PATH.zip (default: naive smarter)",
+    )
+    p.add_argument(
+        "--protocol",
+        choices=["general", "paper"],
+        default="general",
+        help="general: random paired starts/goals; paper: the original code's fixed scenario",
+    )
+    p.add_argument(
+        "--restarts", type=int, default=50, help="restarts per scenario (chaser restarts for paper)"
+    )
     p.add_argument("-K", type=int, default=128, help="chaser particles")
     p.add_argument("-L", type=int, default=16, help="runner samples per chaser particle")
-    p.add_argument("-T", type=int, default=None, help="episode length (default: 28 general, 15 paper)")
-    p.add_argument("--runner-candidates", type=int, default=64, help="paths a smarter runner weighs")
-    p.add_argument("--gaze", nargs="+", choices=["belief", "oracle"], default=None,
-                   help="gaze rules to score (default: belief for general, both for paper)")
-    p.add_argument("--runner-path-seeds", type=int, default=20,
-                   help="paper protocol: number of fixed runner paths per runner type")
-    p.add_argument("--fov", type=float, default=None, help="env cone in degrees (default: 45 general, 40 paper)")
+    p.add_argument(
+        "-T", type=int, default=None, help="episode length (default: 28 general, 15 paper)"
+    )
+    p.add_argument(
+        "--runner-candidates", type=int, default=64, help="paths a smarter runner weighs"
+    )
+    p.add_argument(
+        "--gaze",
+        nargs="+",
+        choices=["belief", "oracle"],
+        default=None,
+        help="gaze rules to score (default: belief for general, both for paper)",
+    )
+    p.add_argument(
+        "--runner-path-seeds",
+        type=int,
+        default=20,
+        help="paper protocol: number of fixed runner paths per runner type",
+    )
+    p.add_argument(
+        "--fov",
+        type=float,
+        default=None,
+        help="env cone in degrees (default: 45 general, 40 paper)",
+    )
     p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
     p.add_argument("--seed", type=int, default=0, help="seed of the whole run")
     p.add_argument("--workers", type=int, default=1, help="parallel processes (local backend) ")
     p.add_argument("--backend", choices=["local", "ray"], default="local", help="where units run")
-    p.add_argument("--direct", action="store_true", help="play real env episodes instead of scoring rollouts")
+    p.add_argument(
+        "--direct", action="store_true", help="play real env episodes instead of scoring rollouts"
+    )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
     args = p.parse_args(argv)
     if args.T is None:
@@ -183,14 +246,21 @@ def main(argv: list[str] | None = None) -> int:
     if cfg_file.exists():
         old = json.loads(cfg_file.read_text())
         keep = ("workers", "backend", "out")
-        if {k: v for k, v in old.items() if k not in keep} != {k: v for k, v in config.items() if k not in keep}:
-            raise SystemExit(f"{out} holds a run with other arguments ({cfg_file}); use another --out")
+        if {k: v for k, v in old.items() if k not in keep} != {
+            k: v for k, v in config.items() if k not in keep
+        }:
+            raise SystemExit(
+                f"{out} holds a run with other arguments ({cfg_file}); use another --out"
+            )
     cfg_file.write_text(json.dumps(config, indent=2))
     chasers = [AgentSpec("chaser", s) for s in args.chasers]
     runners = [AgentSpec("runner", s) for s in args.runners]
     env_kwargs = {"city": args.city, "max_cycles": args.T, "fov_deg": args.fov}
     base_opts = {"max_cycles": args.T}
-    log = JsonlLog(out / "episodes.jsonl", key=lambda r: (r["scenario"], r["restart"], r.get("runner_path"), r["gaze"]))
+    log = JsonlLog(
+        out / "episodes.jsonl",
+        key=lambda r: (r["scenario"], r["restart"], r.get("runner_path"), r["gaze"]),
+    )
     t_start = time.time()
     if args.direct or any(r.reacts for r in runners):
         run_direct(args, chasers, runners, env_kwargs, base_opts, log)
@@ -200,7 +270,9 @@ def main(argv: list[str] | None = None) -> int:
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "summary.md").write_text(summary_markdown(summary))
     print(summary_markdown(summary))
-    print(f"done in {time.time() - t_start:.0f} s; {len(log.rows)} episodes in {out / 'episodes.jsonl'}")
+    print(
+        f"done in {time.time() - t_start:.0f} s; {len(log.rows)} episodes in {out / 'episodes.jsonl'}"
+    )
     return 0
 
 
@@ -217,7 +289,9 @@ def _runner_opts(args: argparse.Namespace, base: dict[str, Any], spec: AgentSpec
     return {} if spec.spec.startswith("ppo:") else dict(base, n_candidates=args.runner_candidates)
 
 
-def _episode_list(args: argparse.Namespace) -> list[tuple[int, int | None, dict[str, str], int, int]]:
+def _episode_list(
+    args: argparse.Namespace,
+) -> list[tuple[int, int | None, dict[str, str], int, int]]:
     """(restart, runner_path, options, chaser seed, runner seed) of every episode."""
     if args.protocol == "paper":
         opts = {k: PAPER[k] for k in ("chaser_start", "runner_start", "runner_goal")}
@@ -227,13 +301,25 @@ def _episode_list(args: argparse.Namespace) -> list[tuple[int, int | None, dict[
             for i in range(args.restarts)
         ]
     return [
-        (i, None, restart_draw(args.city, args.seed, i), unit_seed(args.seed, "chaser", i), unit_seed(args.seed, "runner", i))
+        (
+            i,
+            None,
+            restart_draw(args.city, args.seed, i),
+            unit_seed(args.seed, "chaser", i),
+            unit_seed(args.seed, "runner", i),
+        )
         for i in range(args.restarts)
     ]
 
 
-def run_scored(args: argparse.Namespace, chasers: list[AgentSpec], runners: list[AgentSpec],
-               env_kwargs: dict[str, Any], base: dict[str, Any], log: JsonlLog) -> None:
+def run_scored(
+    args: argparse.Namespace,
+    chasers: list[AgentSpec],
+    runners: list[AgentSpec],
+    env_kwargs: dict[str, Any],
+    base: dict[str, Any],
+    log: JsonlLog,
+) -> None:
     from pursuit_env import load_city
     from pursuit_env.evaluation import Trajectory, first_detection
 
@@ -248,14 +334,36 @@ def run_scored(args: argparse.Namespace, chasers: list[AgentSpec], runners: list
             if (c.name, restart) not in chaser_files:
                 chaser_files[(c.name, restart)] = f
                 if not f.exists():
-                    units.append(("chaser", c.spec, str(restart), c_seed, opts, _chaser_opts(args, base, c), env_kwargs, str(f)))
+                    units.append(
+                        (
+                            "chaser",
+                            c.spec,
+                            str(restart),
+                            c_seed,
+                            opts,
+                            _chaser_opts(args, base, c),
+                            env_kwargs,
+                            str(f),
+                        )
+                    )
         rkey = path if path is not None else restart
         for r in runners:
             f = roll / f"runner-{r.name}-{'path' if path is not None else 'restart'}{rkey:04d}.npz"
             if (r.name, rkey) not in runner_files:
                 runner_files[(r.name, rkey)] = f
                 if not f.exists():
-                    units.append(("runner", r.spec, str(rkey), r_seed, opts, _runner_opts(args, base, r), env_kwargs, str(f)))
+                    units.append(
+                        (
+                            "runner",
+                            r.spec,
+                            str(rkey),
+                            r_seed,
+                            opts,
+                            _runner_opts(args, base, r),
+                            env_kwargs,
+                            str(f),
+                        )
+                    )
     # runners first (cheap), then chasers; rows are scored as soon as both sides exist
     units.sort(key=lambda u: u[0] != "runner")
     runtimes: dict[str, float] = {}
@@ -283,15 +391,34 @@ def run_scored(args: argparse.Namespace, chasers: list[AgentSpec], runners: list
                             continue
                         ct = ct or load(cf)
                         rt = load(rf)
-                        step = first_detection(city, ct, rt.positions, args.fov, math.inf,
-                                               "oracle" if gaze == "oracle" else "action")
-                        log.append({
-                            "protocol": args.protocol, "scenario": scen, "chaser": c.spec, "runner": r.spec,
-                            "restart": restart, "runner_path": path, "gaze": gaze, "seed": c_seed,
-                            **opts, "detected": step is not None, "detection_step": step,
-                            "K": args.K, "L": args.L, "T": args.T,
-                            "runtime_s": ct.runtime_s + rt.runtime_s, "mode": "scored-rollouts",
-                        })
+                        step = first_detection(
+                            city,
+                            ct,
+                            rt.positions,
+                            args.fov,
+                            math.inf,
+                            "oracle" if gaze == "oracle" else "action",
+                        )
+                        log.append(
+                            {
+                                "protocol": args.protocol,
+                                "scenario": scen,
+                                "chaser": c.spec,
+                                "runner": r.spec,
+                                "restart": restart,
+                                "runner_path": path,
+                                "gaze": gaze,
+                                "seed": c_seed,
+                                **opts,
+                                "detected": step is not None,
+                                "detection_step": step,
+                                "K": args.K,
+                                "L": args.L,
+                                "T": args.T,
+                                "runtime_s": ct.runtime_s + rt.runtime_s,
+                                "mode": "scored-rollouts",
+                            }
+                        )
 
     score_ready()
     for unit, res in run_units(rollout_unit, units, args.workers, args.backend, desc="rollouts"):
@@ -299,8 +426,14 @@ def run_scored(args: argparse.Namespace, chasers: list[AgentSpec], runners: list
         score_ready()
 
 
-def run_direct(args: argparse.Namespace, chasers: list[AgentSpec], runners: list[AgentSpec],
-               env_kwargs: dict[str, Any], base: dict[str, Any], log: JsonlLog) -> None:
+def run_direct(
+    args: argparse.Namespace,
+    chasers: list[AgentSpec],
+    runners: list[AgentSpec],
+    env_kwargs: dict[str, Any],
+    base: dict[str, Any],
+    log: JsonlLog,
+) -> None:
     units = []
     meta = {}
     for gaze in args.gaze:
@@ -311,17 +444,39 @@ def run_direct(args: argparse.Namespace, chasers: list[AgentSpec], runners: list
                     scen = f"{c.name} chaser vs {r.name} runner"
                     if (scen, restart, path, gaze) in log:
                         continue
-                    u = (c.spec, r.spec, c_seed, opts, _chaser_opts(args, base, c), _runner_opts(args, base, r), ek)
+                    u = (
+                        c.spec,
+                        r.spec,
+                        c_seed,
+                        opts,
+                        _chaser_opts(args, base, c),
+                        _runner_opts(args, base, r),
+                        ek,
+                    )
                     units.append(u)
                     meta[id(u)] = (scen, restart, path, gaze, c, r, opts, c_seed)
     for u, res in run_units(direct_unit, units, args.workers, args.backend, desc="episodes"):
         scen, restart, path, gaze, c, r, opts, c_seed = meta[id(u)]
-        log.append({
-            "protocol": args.protocol, "scenario": scen, "chaser": c.spec, "runner": r.spec,
-            "restart": restart, "runner_path": path, "gaze": gaze, "seed": c_seed, **opts,
-            "detected": res["detected"], "detection_step": res["detection_step"],
-            "K": args.K, "L": args.L, "T": args.T, "runtime_s": res["runtime_s"], "mode": "direct",
-        })
+        log.append(
+            {
+                "protocol": args.protocol,
+                "scenario": scen,
+                "chaser": c.spec,
+                "runner": r.spec,
+                "restart": restart,
+                "runner_path": path,
+                "gaze": gaze,
+                "seed": c_seed,
+                **opts,
+                "detected": res["detected"],
+                "detection_step": res["detection_step"],
+                "K": args.K,
+                "L": args.L,
+                "T": args.T,
+                "runtime_s": res["runtime_s"],
+                "mode": "direct",
+            }
+        )
 
 
 # -- summary -----------------------------------------------------------------------------------
@@ -335,14 +490,27 @@ def summarize(rows: list[dict[str, Any]], args: argparse.Namespace) -> dict[str,
         if protocol == "paper":
             views = [("first path", 0), ("all paths", None)]
         for view, only_path in views:
-            table: dict[str, Any] = {"protocol": protocol, "gaze": gaze, "view": view, "rates": [], "mcnemar": []}
+            table: dict[str, Any] = {
+                "protocol": protocol,
+                "gaze": gaze,
+                "view": view,
+                "rates": [],
+                "mcnemar": [],
+            }
             outcome: dict[str, dict[tuple[int, Any], bool]] = {}
             for name, rs in sorted(scen.items()):
                 sel = [r for r in rs if only_path is None or r["runner_path"] == only_path]
                 x, n = sum(r["detected"] for r in sel), len(sel)
                 lo, hi = wilson_interval(x, n)
-                table["rates"].append({"scenario": name, "detected": x, "n": n, "rate": x / n if n else math.nan,
-                                       "wilson95": [lo, hi]})
+                table["rates"].append(
+                    {
+                        "scenario": name,
+                        "detected": x,
+                        "n": n,
+                        "rate": x / n if n else math.nan,
+                        "wilson95": [lo, hi],
+                    }
+                )
                 outcome[name] = {(r["restart"], r["runner_path"]): bool(r["detected"]) for r in sel}
             for a, b in combinations(sorted(outcome), 2):
                 keys = sorted(set(outcome[a]) & set(outcome[b]), key=str)
@@ -354,11 +522,18 @@ def summarize(rows: list[dict[str, Any]], args: argparse.Namespace) -> dict[str,
             per_path: dict[str, dict[int, list[bool]]] = {}
             for name, rs in scen.items():
                 for r in rs:
-                    per_path.setdefault(name, {}).setdefault(r["runner_path"], []).append(bool(r["detected"]))
-            out.setdefault("per_path", []).append({
-                "gaze": gaze,
-                "rates": {name: {str(j): (sum(v), len(v)) for j, v in sorted(d.items())} for name, d in sorted(per_path.items())},
-            })
+                    per_path.setdefault(name, {}).setdefault(r["runner_path"], []).append(
+                        bool(r["detected"])
+                    )
+            out.setdefault("per_path", []).append(
+                {
+                    "gaze": gaze,
+                    "rates": {
+                        name: {str(j): (sum(v), len(v)) for j, v in sorted(d.items())}
+                        for name, d in sorted(per_path.items())
+                    },
+                }
+            )
     return out
 
 
@@ -370,17 +545,23 @@ def summary_markdown(summary: dict[str, Any]) -> str:
         lines.append("|---|---|---|---|")
         for r in t["rates"]:
             lo, hi = r["wilson95"]
-            lines.append(f"| {r['scenario']} | {r['detected']}/{r['n']} | {r['rate']:.2f} | [{lo:.2f}, {hi:.2f}] |")
+            lines.append(
+                f"| {r['scenario']} | {r['detected']}/{r['n']} | {r['rate']:.2f} | [{lo:.2f}, {hi:.2f}] |"
+            )
         if t["mcnemar"]:
             lines.append("\n| McNemar: A | B | pairs | only A | only B | p |")
             lines.append("|---|---|---|---|---|---|")
             for m in t["mcnemar"]:
-                lines.append(f"| {m['a']} | {m['b']} | {m['pairs']} | {m['a_only']} | {m['b_only']} | {m['p_value']:.3g} |")
+                lines.append(
+                    f"| {m['a']} | {m['b']} | {m['pairs']} | {m['a_only']} | {m['b_only']} | {m['p_value']:.3g} |"
+                )
         lines.append("")
     for pp in summary.get("per_path", []):
         names = sorted(pp["rates"])
         paths = sorted({j for n in names for j in pp["rates"][n]}, key=int)
-        lines.append(f"### paper protocol, {pp['gaze']} gaze: detection rate per fixed runner path\n")
+        lines.append(
+            f"### paper protocol, {pp['gaze']} gaze: detection rate per fixed runner path\n"
+        )
         lines.append("| path | " + " | ".join(names) + " |")
         lines.append("|---|" + "---|" * len(names))
         for j in paths:

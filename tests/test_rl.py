@@ -40,9 +40,11 @@ def trained_chaser(sb3: Any, tmp_path_factory: pytest.TempPathFactory) -> Path:
     import train_ppo
 
     out = tmp_path_factory.mktemp("ppo-chaser")
-    argv = ["--role", "chaser", "--opponent", "scripted", "--timesteps", "128", "--n-envs", "2",
-            "--vec", "dummy", "--eval-freq", "0", "--final-eval-episodes", "2", "-T", "8",
-            "--seed", "3", "--out", str(out), *TINY]
+    argv = [
+        *"--role chaser --opponent scripted --timesteps 128 --n-envs 2 --vec dummy --eval-freq 0 --final-eval-episodes 2 -T 8 --seed 3 --out".split(),
+        str(out),
+        *TINY,
+    ]
     assert train_ppo.main(argv) == 0
     return out / "model.zip"
 
@@ -64,8 +66,15 @@ def test_supersuit_parameter_sharing_ppo_learns(sb3: Any) -> None:
 
     venv = VecMonitor(_shared_vec(2, seed=0))
     assert venv.num_envs == 4  # 2 copies x 2 agents
-    model = sb3.PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1,
-                    policy_kwargs={"net_arch": [16]}, device="cpu")
+    model = sb3.PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=64,
+        batch_size=64,
+        n_epochs=1,
+        policy_kwargs={"net_arch": [16]},
+        device="cpu",
+    )
     model.learn(total_timesteps=512)
     assert model.num_timesteps >= 512
     venv.close()
@@ -87,9 +96,11 @@ def test_supersuit_seeding_through_reset_is_reproducible(sb3: Any) -> None:
 def test_train_ppo_parameter_sharing_script(sb3: Any, tmp_path: Path) -> None:
     import train_ppo
 
-    argv = ["--parameter-sharing", "--opponent", "scripted", "--timesteps", "256", "--n-envs",
-            "1", "--vec", "dummy", "--eval-freq", "128", "--eval-episodes", "2",
-            "--final-eval-episodes", "2", "-T", "8", "--out", str(tmp_path), *TINY]
+    argv = [
+        *"--parameter-sharing --opponent scripted --timesteps 256 --n-envs 1 --vec dummy --eval-freq 128 --eval-episodes 2 --final-eval-episodes 2 -T 8 --out".split(),
+        str(tmp_path),
+        *TINY,
+    ]
     assert train_ppo.main(argv) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["parameter_sharing"] and summary["timesteps"] >= 256
@@ -102,9 +113,11 @@ def test_train_ppo_subprocess_planner_opponent_save_and_reload(sb3: Any, tmp_pat
 
     from pursuit_env.sb3_policy import SB3Policy
 
-    argv = ["--role", "chaser", "--opponent", "naive", "--timesteps", "256", "--n-envs", "2",
-            "--vec", "subproc", "--eval-freq", "128", "--eval-episodes", "2",
-            "--final-eval-episodes", "2", "-T", "8", "--seed", "1", "--out", str(tmp_path), *TINY]
+    argv = [
+        *"--role chaser --opponent naive --timesteps 256 --n-envs 2 --vec subproc --eval-freq 128 --eval-episodes 2 --final-eval-episodes 2 -T 8 --seed 1 --out".split(),
+        str(tmp_path),
+        *TINY,
+    ]
     assert train_ppo.main(argv) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["vec"] == "subproc" and summary["timesteps"] >= 256
@@ -160,8 +173,9 @@ def test_sb3_policy_errors(tmp_path: Path) -> None:
         policy.act(np.zeros(14, dtype=np.float32), {})
 
 
-def test_sb3_policy_without_stable_baselines3(monkeypatch: pytest.MonkeyPatch,
-                                              tmp_path: Path) -> None:
+def test_sb3_policy_without_stable_baselines3(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     from pursuit_env.sb3_policy import SB3Policy
 
     monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # import raises ImportError
@@ -173,8 +187,12 @@ def test_sb3_policy_without_stable_baselines3(monkeypatch: pytest.MonkeyPatch,
 def test_tournament_accepts_a_saved_model(trained_chaser: Path, tmp_path: Path) -> None:
     import tournament
 
-    argv = ["--chasers", "smart", f"ppo:{trained_chaser}", "--runners", "naive", "--restarts",
-            "2", "-K", "4", "-L", "2", "-T", "5", "--out", str(tmp_path)]
+    argv = [
+        *"--chasers smart".split(),
+        f"ppo:{trained_chaser}",
+        *"--runners naive --restarts 2 -K 4 -L 2 -T 5 --out".split(),
+        str(tmp_path),
+    ]
     assert tournament.main(argv) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     rates = {r["scenario"]: r["n"] for t in summary["tables"] for r in t["rates"]}
@@ -196,8 +214,10 @@ def test_record_video_gif_with_planner_overlays(tmp_path: Path) -> None:
     from pursuit_env import pursuit_v0
 
     out = tmp_path / "episode.gif"
-    argv = ["--chaser", "smart", "--runner", "naive", "-K", "4", "-L", "2", "-T", "4", "--seed",
-            "2", "--size", "128", "--out", str(out)]
+    argv = [
+        *"--chaser smart --runner naive -K 4 -L 2 -T 4 --seed 2 --size 128 --out".split(),
+        str(out),
+    ]
     assert record_video.main(argv) == 0
     frames = _frames(out)
     assert 2 <= len(frames) <= 5 and frames[0].shape[:2] == (128, 128)
@@ -216,8 +236,12 @@ def test_record_video_mp4_and_learned_agent(trained_chaser: Path, tmp_path: Path
     import record_video
 
     out = tmp_path / "learned.mp4"
-    argv = ["--chaser", f"ppo:{trained_chaser}", "--runner", "naive", "-T", "3", "--size",
-            "96", "--fps", "2", "--out", str(out)]
+    argv = [
+        *"--chaser".split(),
+        f"ppo:{trained_chaser}",
+        *"--runner naive -T 3 --size 96 --fps 2 --out".split(),
+        str(out),
+    ]
     assert record_video.main(argv) == 0
     assert out.stat().st_size > 0
     assert len(_frames(out)) >= 2
@@ -231,8 +255,11 @@ def test_record_video_format_errors(monkeypatch: pytest.MonkeyPatch, tmp_path: P
     with pytest.raises(record_video.VideoFormatError, match=r"\.gif or \.mp4"):
         record_video.check_format(tmp_path / "x.avi")
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda name, *a: None if name == "imageio_ffmpeg" else real(name, *a))
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "imageio_ffmpeg" else real(name, *a),
+    )
     with pytest.raises(record_video.VideoFormatError, match=r"imageio-ffmpeg.*\.gif"):
         record_video.check_format(tmp_path / "x.mp4")
 
@@ -304,9 +331,12 @@ def test_ppo_chaser_beats_random_chaser_against_naive_runner(sb3: Any, tmp_path:
 
     timesteps = 120_000
     t0 = time.perf_counter()
-    argv = ["--role", "chaser", "--opponent", "naive", "--timesteps", str(timesteps), "--n-envs",
-            "4", "--vec", "dummy", "--eval-freq", "0", "--final-eval-episodes", "0", "--seed",
-            "0", "--out", str(tmp_path)]
+    argv = [
+        *"--role chaser --opponent naive --timesteps".split(),
+        str(timesteps),
+        *"--n-envs 4 --vec dummy --eval-freq 0 --final-eval-episodes 0 --seed 0 --out".split(),
+        str(tmp_path),
+    ]
     assert train_ppo.main(argv) == 0
     train_s = time.perf_counter() - t0
     seeds = range(1_000_000, 1_000_400)  # held out: episode seeds the training never used
@@ -318,9 +348,13 @@ def test_ppo_chaser_beats_random_chaser_against_naive_runner(sb3: Any, tmp_path:
     z = (p_ppo - p_rnd) / math.sqrt(2 * pooled * (1 - pooled) / n)
     p_value = 0.5 * math.erfc(z / math.sqrt(2))
     report = {
-        "timesteps": timesteps, "train_s": round(train_s, 1), "episodes": n,
-        "ppo": [x_ppo, p_ppo, _wilson(x_ppo, n)], "random": [x_rnd, p_rnd, _wilson(x_rnd, n)],
-        "z": z, "p_value": p_value,
+        "timesteps": timesteps,
+        "train_s": round(train_s, 1),
+        "episodes": n,
+        "ppo": [x_ppo, p_ppo, _wilson(x_ppo, n)],
+        "random": [x_rnd, p_rnd, _wilson(x_rnd, n)],
+        "z": z,
+        "p_value": p_value,
     }
     print(json.dumps(report))
     assert p_value < 0.01, report
