@@ -41,7 +41,7 @@ from typing import Any, Literal
 import numpy as np
 
 from planners.inference import ess, log_mean_exp, multinomial_resample, normalized_weights
-from planners.models import ChaserSamples, ModelConfig, PlanningModel, Situation
+from planners.models import ChaserSamples, LandmarkPathBank, ModelConfig, PlanningModel, Situation
 from planners.rrt import PathSampler, RRTConfig
 from pursuit_env import core
 from pursuit_env.city import City, load_city
@@ -105,6 +105,8 @@ class AgentConfig:
     workers: int = 1
     n_chunks: int = 8  # fixed work split, independent of `workers` (determinism)
     rrt: RRTConfig | None = None
+    runner_path_bank: int | str | None = None  # opt-in: M paths per landmark pair, or an .npz
+    bank_seed: int = 0
 
     def __post_init__(self) -> None:
         for name in ("K", "L", "n_candidates", "max_cycles", "inner_L", "workers", "n_chunks"):
@@ -120,6 +122,15 @@ class AgentConfig:
         ):
             raise ValueError(f"replan_every must be None or an int >= 1, got {self.replan_every!r}")
         self.model_config()  # validates alpha, fov, range, model_gaze
+        bank = self.runner_path_bank
+        if (
+            bank is not None
+            and not isinstance(bank, str)
+            and not (isinstance(bank, int) and bank >= 1)
+        ):
+            raise ValueError(
+                f"runner_path_bank must be None, an int >= 1 or a .npz path, got {bank!r}"
+            )
 
     def model_config(self) -> ModelConfig:
         return ModelConfig(
@@ -137,13 +148,46 @@ class AgentConfig:
         return self.rrt if self.rrt is not None else RRTConfig(speed=self.speed)
 
 
+# -- landmark path banks, built once per process ------------------------------------------------
+_BANKS: dict[tuple[Any, ...], LandmarkPathBank] = {}
+
+
+def get_path_bank(city: City, config: AgentConfig, sampler: PathSampler) -> LandmarkPathBank | None:
+    """The runner path bank the config asks for (cached per process), or ``None``."""
+    spec = config.runner_path_bank
+    if spec is None:
+        return None
+    key: tuple[Any, ...]
+    if isinstance(spec, str):
+        key = ("file", os.path.abspath(spec))
+        if key not in _BANKS:
+            _BANKS[key] = LandmarkPathBank.load(spec)
+    else:
+        key = (
+            city.name,
+            city.bounds,
+            len(city.buildings),
+            repr(config.rrt_config()),
+            config.max_cycles,
+            spec,
+            config.bank_seed,
+        )
+        if key not in _BANKS:
+            _BANKS[key] = LandmarkPathBank.build(
+                city, sampler, config.max_cycles, spec, config.bank_seed
+            )
+    return _BANKS[key]
+
+
 # -- process pool: one path sampler per worker process ----------------------------------------
 _WORKER_MODEL: PlanningModel | None = None
 
 
-def _init_worker(city: City, rrt: RRTConfig, model: ModelConfig) -> None:
+def _init_worker(
+    city: City, rrt: RRTConfig, model: ModelConfig, bank: LandmarkPathBank | None
+) -> None:
     global _WORKER_MODEL
-    _WORKER_MODEL = PlanningModel(city, PathSampler(city, rrt), model)
+    _WORKER_MODEL = PlanningModel(city, PathSampler(city, rrt), model, bank)
 
 
 def _chaser_chunk(
@@ -232,9 +276,9 @@ class PlannerAgent:
         self.level = level
         self.city = city
         self.config = config
-        self.model = PlanningModel(
-            city, PathSampler(city, config.rrt_config()), config.model_config()
-        )
+        sampler = PathSampler(city, config.rrt_config())
+        bank = get_path_bank(city, config, sampler)
+        self.model = PlanningModel(city, sampler, config.model_config(), bank)
         self._runner_start = city.landmark(config.runner_start) if config.runner_start else None
         self._pool: ProcessPoolExecutor | None = None
         self.rng = np.random.default_rng()
@@ -443,7 +487,12 @@ class PlannerAgent:
                 max_workers=self.config.workers,
                 mp_context=mp.get_context("spawn"),
                 initializer=_init_worker,
-                initargs=(self.city, self.config.rrt_config(), self.config.model_config()),
+                initargs=(
+                    self.city,
+                    self.config.rrt_config(),
+                    self.config.model_config(),
+                    self.model.bank,
+                ),
             )
         return self._pool
 

@@ -52,6 +52,7 @@ __all__ = [
     "ChaserSamples",
     "RunnerSamples",
     "motion_gaze",
+    "LandmarkPathBank",
 ]
 
 
@@ -167,13 +168,78 @@ def motion_gaze(paths: np.ndarray, initial: float = 0.0) -> np.ndarray:
     return out
 
 
+class LandmarkPathBank:
+    """An opt-in speed-up: ``M`` i.i.d. RRT paths of ``T+1`` positions for every ordered pair of
+    distinct landmarks, drawn once; the level-0 runner model then draws its whole-episode paths
+    (which depend on nothing but the two landmarks) uniformly from the bank instead of running
+    the RRT each time.
+
+    Each draw is still an exact RRT sample, but draws repeat, so the model's path distribution
+    becomes the bank's empirical distribution (a Monte Carlo approximation that improves with
+    ``M``).  Paths from other positions (chaser plans, imagined chasers, runners with a start
+    that is not a landmark) are always sampled fresh.  The bank is a deterministic function of
+    ``(city, sampler config, T, M, seed)``: every process that builds it gets the same arrays.
+    """
+
+    def __init__(self, paths: np.ndarray) -> None:
+        if paths.ndim != 5 or paths.shape[0] != paths.shape[1] or paths.shape[-1] != 2:
+            raise ValueError(
+                f"bank must have shape (n_landmarks, n_landmarks, M, T+1, 2), got {paths.shape}"
+            )
+        self.paths = paths
+
+    @classmethod
+    def build(
+        cls, city: City, sampler: PathSamplerLike, horizon: int, size: int, seed: int = 0
+    ) -> LandmarkPathBank:
+        n = len(city.landmark_names)
+        xy = city.landmark_xy
+        paths = np.zeros((n, n, size, horizon + 1, 2))
+        for i in range(n):
+            for j in range(n):
+                if i == j:
+                    paths[i, j] = xy[i]
+                    continue
+                rng = np.random.default_rng([seed, i, j, horizon, size])
+                starts = np.broadcast_to(xy[i], (size, 2))
+                goals = np.broadcast_to(xy[j], (size, 2))
+                paths[i, j] = sampler.sample_many(starts, goals, horizon + 1, rng)
+        return cls(paths)
+
+    @classmethod
+    def load(cls, path: str) -> LandmarkPathBank:
+        with np.load(path) as z:
+            return cls(z["paths"])
+
+    def save(self, path: str) -> None:
+        np.savez_compressed(path, paths=self.paths)
+
+    def draw(
+        self, start_idx: np.ndarray, goal_idx: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        pick = rng.integers(0, self.paths.shape[2], size=len(start_idx))
+        return self.paths[start_idx, goal_idx, pick]
+
+
 class PlanningModel:
     """The nested models over one city, with one path sampler and one config."""
 
-    def __init__(self, city: City, sampler: PathSamplerLike, config: ModelConfig) -> None:
+    def __init__(
+        self,
+        city: City,
+        sampler: PathSamplerLike,
+        config: ModelConfig,
+        bank: LandmarkPathBank | None = None,
+    ) -> None:
         self.city = city
         self.sampler = sampler
         self.config = config
+        if bank is not None and bank.paths.shape[-2] != config.horizon + 1:
+            raise ValueError(
+                f"path bank holds paths of {bank.paths.shape[-2]} positions, "
+                f"the horizon needs {config.horizon + 1}"
+            )
+        self.bank = bank
 
     # -- primitives --------------------------------------------------------------------------
     def visible_counts(
@@ -227,6 +293,7 @@ class PlanningModel:
             starts = np.broadcast_to(np.asarray(sit.runner_start, dtype=np.float64), (n, 2))
             d = np.hypot(*(self.city.landmark_xy - starts[0]).T)
             start_idx = np.full(n, int(np.argmin(d)) if d.min() < 1e-9 else -1)
+        goal_idx: np.ndarray | None
         if sit.runner_goal is not None:
             goal_idx = None
         elif self.config.distinct_runner_goal:
@@ -239,7 +306,10 @@ class PlanningModel:
             goals = np.broadcast_to(np.asarray(sit.runner_goal, dtype=np.float64), (n, 2))
         else:
             goals = self.city.landmark_xy[goal_idx]
-        paths = self._plan(starts, goals, T + 1, rng)
+        if self.bank is not None and goal_idx is not None and np.all(start_idx >= 0):
+            paths = self.bank.draw(start_idx, goal_idx, rng)
+        else:
+            paths = self._plan(starts, goals, T + 1, rng)
         return RunnerSamples(paths, np.zeros(n), None)
 
     # -- any level ---------------------------------------------------------------------------

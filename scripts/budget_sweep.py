@@ -35,9 +35,11 @@ Resume.  Re-running with the same ``--out`` skips every unit whose file exists; 
 file is missing is (re)computed.  ``--restarts`` and ``--pairs`` may grow between runs; the
 arguments that change results (seed, T, level, city, chaser start, alpha) may not.
 
-Cost.  A level-2 unit plans K + 2 K L RRT paths per step: about 115,000 RRT calls per unit at
-K*L = 2048, T = 28; the paper-size sweep (7 pairs x 10 restarts) is ~8 million.  Use
-``--workers`` (one process per unit) or ``--backend ray`` on a cluster.
+Cost.  A level-2 unit plans K + 2 K L RRT paths per step (K chaser plans, K L runner paths,
+K L imagined naive chasers): 118,000 to 172,000 RRT calls per unit at K*L = 2048, T = 28, and
+about 8.8 million for the paper-size sweep (7 pairs x 10 restarts; the paper counts the
+4 million runner paths).  One (128, 16) unit took about 3.5 minutes on one core (2 min CPU).
+Use ``--workers`` (one process per unit) or ``--backend ray`` on a cluster.
 
 Example (the paper's experiment)::
 

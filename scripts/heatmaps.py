@@ -189,10 +189,7 @@ def panel_c(
 def _env(args: argparse.Namespace) -> Any:
     from pursuit_env import pursuit_v0
 
-    try:
-        return pursuit_v0.parallel_env(city=args.city, max_cycles=args.T, detection=False)
-    except TypeError:  # an env without the switch: the runner stands still far enough away
-        return pursuit_v0.parallel_env(city=args.city, max_cycles=args.T)
+    return pursuit_v0.parallel_env(city=args.city, max_cycles=args.T, detection=False)
 
 
 def panels_de(
@@ -221,9 +218,7 @@ def panels_de(
     agent.reset(seed=seed)
     still = StandStill()
     past = [np.asarray(infos[CHASER]["position"], dtype=np.float64)]
-    for step in range(args.t + 1):
-        if not env.agents:
-            raise SystemExit(f"the episode ended at step {step} (detection); choose another --t")
+    for step in range(args.t + 1):  # detection is off: the episode runs T steps
         act = agent.act(obs[CHASER], infos[CHASER])
         bar.update(1)
         if step == args.t:

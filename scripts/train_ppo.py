@@ -183,6 +183,8 @@ def make_shared_vec(
     # calls reset() once) draw from these seeded generators, so the run is reproducible.
     venv.venv.reset(seed=seed)
     filename = None
+    # SuperSuit's concatenated env has no get_attr("render_mode"): SB3 warns and uses None
+    warnings.filterwarnings("ignore", "The `render_mode` attribute is not defined")
     if monitor_dir is not None:
         monitor_dir.mkdir(parents=True, exist_ok=True)
         filename = str(monitor_dir / "shared")
@@ -266,7 +268,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     g.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
     g.add_argument("--out", type=Path, required=True, help="output directory")
     g = p.add_argument_group("vectorization")
-    g.add_argument("--n-envs", type=int, default=4, help="parallel env copies (default 4)")
+    g.add_argument("--n-envs", type=int, default=8, help="parallel env copies (default 8)")
     g.add_argument(
         "--vec",
         choices=["auto", "dummy", "subproc"],
@@ -314,9 +316,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     g = p.add_argument_group("PPO")
     g.add_argument(
-        "--n-steps", type=int, default=512, help="rollout steps per env per update (default 512)"
+        "--n-steps", type=int, default=256, help="rollout steps per env per update (default 256)"
     )
-    g.add_argument("--batch-size", type=int, default=128, help="minibatch size (default 128)")
+    g.add_argument("--batch-size", type=int, default=256, help="minibatch size (default 256)")
     g.add_argument("--n-epochs", type=int, default=10, help="epochs per update (default 10)")
     g.add_argument(
         "--learning-rate", type=float, default=3e-4, help="Adam step size (default 3e-4)"
@@ -327,8 +329,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     g.add_argument(
         "--log-std-init",
         type=float,
-        default=0.0,
-        help="initial log std of the Gaussian policy (default 0: std 1)",
+        default=-1.0,
+        help="initial log std of the Gaussian policy (default -1: std 0.37; SB3's 0 puts a third "
+        "of each action coordinate's samples outside [-1, 1], where they are clipped)",
     )
     g.add_argument(
         "--net-arch",

@@ -167,3 +167,13 @@ def test_parse_level_and_option_errors() -> None:
         make_agent("chaser", 1, K=0)
     with pytest.raises(KeyError, match="unknown landmark"):
         make_agent("chaser", 1, runner_start="Z")
+
+
+def test_runner_path_bank_option() -> None:
+    a = play_with_bank = agent("chaser", 1, runner_path_bank=2)
+    assert a.model.bank is not None and a.model.bank.paths.shape[2] == 2
+    env = pursuit_v0.parallel_env(max_cycles=T)
+    res = run_episode(env, play_with_bank, agent("runner", 0), 0, OPTS)
+    assert res.steps >= 1
+    with pytest.raises(ValueError, match="runner_path_bank"):
+        make_agent("chaser", 1, runner_path_bank=0)

@@ -158,3 +158,25 @@ def test_config_validation() -> None:
         ModelConfig(horizon=0)
     with pytest.raises(ValueError, match="chaser_past"):
         Situation(3, np.zeros((2, 2)))
+
+
+def test_landmark_path_bank_is_deterministic_and_used(block_city: City, tmp_path) -> None:  # noqa: ANN001
+    from planners.models import LandmarkPathBank
+
+    sampler = StraightSampler()
+    bank = LandmarkPathBank.build(block_city, sampler, horizon=5, size=3, seed=1)
+    again = LandmarkPathBank.build(block_city, sampler, horizon=5, size=3, seed=1)
+    np.testing.assert_array_equal(bank.paths, again.paths)
+    assert bank.paths.shape == (4, 4, 3, 6, 2)
+    bank.save(str(tmp_path / "bank.npz"))
+    np.testing.assert_array_equal(
+        LandmarkPathBank.load(str(tmp_path / "bank.npz")).paths, bank.paths
+    )
+    m = PlanningModel(block_city, sampler, ModelConfig(horizon=5), bank)
+    sit = Situation(0, np.array([(0.5, 0.1)]))
+    r = m.naive_runner(sit, 50, np.random.default_rng(0))
+    flat = bank.paths.reshape(-1, 6, 2)
+    for p in r.paths:  # every runner path is one of the bank's
+        assert np.any(np.all(flat == p, axis=(1, 2)))
+    with pytest.raises(ValueError, match="horizon"):
+        PlanningModel(block_city, sampler, ModelConfig(horizon=7), bank)
