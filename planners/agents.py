@@ -179,6 +179,29 @@ def get_path_bank(city: City, config: AgentConfig, sampler: PathSampler) -> Land
     return _BANKS[key]
 
 
+def ensure_path_bank_file(
+    path: str | os.PathLike[str],
+    city: str | City,
+    horizon: int,
+    size: int,
+    seed: int = 0,
+    speed: float = 0.0583,
+) -> str:
+    """Build the landmark path bank once and save it (``.npz``) unless the file exists; the
+    experiment scripts pass the file to every agent (``runner_path_bank=path``) so that worker
+    processes load it instead of re-planning it."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        c = load_city(city)
+        bank = LandmarkPathBank.build(
+            c, PathSampler(c, RRTConfig(speed=speed)), horizon, size, seed
+        )
+        tmp = path + ".tmp.npz"
+        bank.save(tmp)
+        os.replace(tmp, path)
+    return path
+
+
 # -- process pool: one path sampler per worker process ----------------------------------------
 _WORKER_MODEL: PlanningModel | None = None
 

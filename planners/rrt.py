@@ -39,8 +39,11 @@ Pipeline of one sample
    once it is within ``speed`` and visible.  An RRT path that cannot be walked this way is
    rejected and RRT plans again (:attr:`PathSampler.rejected_paths`; none in 1,000 landmark
    pairs on Bremen, about 1% of pairs of random free points): an agent moving in fixed steps
-   cannot take it.  After 10 rejections in a row the walk follows the path and its vertices
-   exactly, making some moves shorter (:attr:`PathSampler.irregular_steps`; never seen).
+   cannot take it.  When 11 plans in a row fail, the start lies in a slot that no move of
+   length ``speed`` leads along; the walk then first steps out of it (the free move of length
+   ``speed`` that ends nearest to the goal) and plans from there.  Only if that fails too does
+   the walk follow the path and its vertices exactly, making some moves shorter
+   (:attr:`PathSampler.irregular_steps`; none in 13,000 random pairs on Bremen).
 
 Seeding: OMPL's RNG is process-global and only planners created after ``RNG.setSeed`` use the
 seed.  Each call of :meth:`PathSampler.sample` / :meth:`PathSampler.sample_many` draws one
@@ -112,8 +115,11 @@ class RRTConfig:
     results do not depend on machine load.  Measured on Bremen (10,000 queries each): between
     landmarks the median query takes 136 iterations, the 99.9th percentile 4,800, the maximum
     8,500; between random free points median 270, 99.9th percentile 29,000, maximum 122,000
-    (a point deep in a narrow slot between buildings).  200,000 essentially never fails; a
-    truly unreachable goal costs about 4 s before the error (the tree grows to 10^5 nodes).  The paper's "trajectory optimizer" is
+    (a point deep in a narrow slot between buildings).  200,000 essentially never fails for
+    points agents reach; a truly unreachable goal costs about 4 s before the error (the tree
+    grows to 10^5 nodes).  Points in slivers of free space can exhaust it: e.g. the strip
+    0.005 high between building 13 and the top of the map, reachable only by moves within a
+    few degrees of horizontal.  The paper's "trajectory optimizer" is
     replaced by shortcutting plus corner cutting (steps 2-3).
     """
 
@@ -808,6 +814,33 @@ def _walk(
 
 
 @numba.njit(cache=True)
+def _escape_move(
+    x: float,
+    y: float,
+    gx: float,
+    gy: float,
+    speed: float,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> tuple[bool, float, float]:
+    """Of the free moves of length speed from (x, y) (72 directions), the one ending nearest
+    to the goal (gx, gy); (False, x, y) when there is none."""
+    best = math.inf
+    bx, by = x, y
+    for d in range(_N_DIRECTIONS):
+        ang = d * 2.0 * math.pi / _N_DIRECTIONS
+        px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
+        if _chord_ok(x, y, px, py, bounds, edges, starts, bboxes, touches):
+            dist = math.hypot(gx - px, gy - py)
+            if dist < best:
+                best, bx, by = dist, px, py
+    return best < math.inf, bx, by
+
+
+@numba.njit(cache=True)
 def _walk_on_path(
     pts: np.ndarray, speed: float, edges, starts, bboxes, touches
 ) -> tuple[np.ndarray, int]:
@@ -1194,7 +1227,45 @@ class PathSampler:
     def _one_path(
         self, ctx: _OmplContext, rrt: Any, start: np.ndarray, goal: np.ndarray, gen: Any
     ) -> np.ndarray:
-        """Plan, shortcut, smooth and walk one path; re-plan when the walk is impossible."""
+        """Plan, shortcut, smooth and walk one path (module docstring, steps 1-4)."""
+        walk, poly = self._walk_some_plan(ctx, rrt, start, goal, gen)
+        if len(walk) > 0:
+            return walk
+        # every plan left the start where no move of length speed follows it (a narrow slot):
+        # step out of the slot first, then plan from there
+        city = self.city
+        ok, x, y = _escape_move(
+            start[0],
+            start[1],
+            goal[0],
+            goal[1],
+            self.config.speed,
+            self._bounds,
+            city.edges,
+            city.building_edge_start,
+            city.building_bboxes,
+            self._touches,
+        )
+        if ok:
+            first = np.array([x, y])
+            rest, _ = self._walk_some_plan(ctx, rrt, first, goal, gen)
+            if len(rest) > 0:
+                return np.vstack([start[None, :], rest])
+        walk, irregular = _walk_on_path(
+            poly,
+            self.config.speed,
+            city.edges,
+            city.building_edge_start,
+            city.building_bboxes,
+            self._touches,
+        )
+        self.irregular_steps += irregular
+        return walk
+
+    def _walk_some_plan(
+        self, ctx: _OmplContext, rrt: Any, start: np.ndarray, goal: np.ndarray, gen: Any
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Up to ``1 + _MAX_REPLANS`` plans until one can be walked: (walk or empty, polyline)."""
         cfg = self.config
         city = self.city
         edges, starts, bboxes = city.edges, city.building_edge_start, city.building_bboxes
@@ -1214,11 +1285,9 @@ class PathSampler:
             )
             walk = _walk(poly, cfg.speed, self._bounds, edges, starts, bboxes, self._touches)
             if len(walk) > 0:
-                return walk
+                return walk, poly
             self.rejected_paths += 1
-        walk, irregular = _walk_on_path(poly, cfg.speed, edges, starts, bboxes, self._touches)
-        self.irregular_steps += irregular
-        return walk
+        return np.empty((0, 2)), poly
 
     def _plan(self, ctx: _OmplContext, rrt: Any, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """Raw RRT path from start to exactly goal, within the iteration budget."""

@@ -148,13 +148,24 @@ def sweep_unit(
     alpha: float,
     out_file: str,
     step_bar: bool = False,
+    path_bank: str | None = None,
 ) -> dict[str, Any]:
     """Roll one chaser out at (K, L) and save its per-step records to ``out_file`` (npz)."""
     from planners import make_agent
     from pursuit_env import pursuit_v0
     from pursuit_env.evaluation import rollout
 
-    agent = make_agent("chaser", level, city=city, K=K, L=L, max_cycles=T, alpha=alpha, workers=1)
+    agent = make_agent(
+        "chaser",
+        level,
+        city=city,
+        K=K,
+        L=L,
+        max_cycles=T,
+        alpha=alpha,
+        workers=1,
+        runner_path_bank=path_bank,
+    )
     steps: list[dict[str, Any]] = []
     clock = [time.perf_counter()]
     bar = None
@@ -557,6 +568,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         action="store_true",
         help="compute nothing: re-plot and re-summarise every unit saved in --out",
     )
+    p.add_argument(
+        "--path-bank",
+        type=int,
+        default=None,
+        metavar="M",
+        help="opt-in speed-up: draw the runner model's landmark-to-landmark paths from a bank of "
+        "M RRT paths per landmark pair (built once, saved in OUT) instead of fresh RRT calls; "
+        "imagined chasers and chaser plans stay fresh (default: off, every path fresh)",
+    )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
     args = p.parse_args(argv)
     if args.restarts < 1 or args.T < 1 or args.budget < 1:
@@ -573,6 +593,7 @@ def _identity(args: argparse.Namespace, level: int) -> dict[str, Any]:
         "city": args.city,
         "chaser_start": args.chaser_start,
         "alpha": args.alpha,
+        "path_bank": args.path_bank,
     }
 
 
@@ -633,6 +654,17 @@ def main(argv: list[str] | None = None) -> int:
     names = load_city(args.city).landmark_names
     if args.chaser_start is not None and args.chaser_start not in names:
         raise SystemExit(f"unknown --chaser-start {args.chaser_start!r}; landmarks: {names}")
+    bank_file = None
+    if args.path_bank is not None:
+        from planners.agents import ensure_path_bank_file
+
+        bank_file = ensure_path_bank_file(
+            out / f"path_bank_M{args.path_bank}_T{args.T}.npz",
+            args.city,
+            args.T,
+            args.path_bank,
+            args.seed,
+        )
     rows_file = out / "rows.jsonl"
     _drop_stale_rows(rows_file, units_dir)
     log = JsonlLog(rows_file, key=lambda r: (r["K"], r["L"], r["restart"]))
@@ -648,7 +680,22 @@ def main(argv: list[str] | None = None) -> int:
         seed = unit_seed(args.seed, "restart", r)  # paired across budgets
         start = chaser_start_for(names, args.seed, r, args.chaser_start)
         step_bar = args.workers <= 1 and args.backend == "local" and sys.stderr.isatty()
-        todo.append((K, L, r, seed, start, level, args.T, args.city, args.alpha, str(f), step_bar))
+        todo.append(
+            (
+                K,
+                L,
+                r,
+                seed,
+                start,
+                level,
+                args.T,
+                args.city,
+                args.alpha,
+                str(f),
+                step_bar,
+                bank_file,
+            )
+        )
     # restart-major order: the pairs of a restart finish together (plots are paired early)
     todo.sort(key=lambda u: (u[2], -u[0]))
     print(

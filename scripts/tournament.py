@@ -226,6 +226,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument(
         "--direct", action="store_true", help="play real env episodes instead of scoring rollouts"
     )
+    p.add_argument(
+        "--path-bank",
+        type=int,
+        default=None,
+        metavar="M",
+        help="opt-in speed-up: the chasers' runner models draw landmark-to-landmark paths "
+        "from a bank of M RRT paths per landmark pair (built once, saved in OUT); "
+        "chaser plans and imagined chasers stay fresh (default: off)",
+    )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
     args = p.parse_args(argv)
     if args.T is None:
@@ -262,6 +271,16 @@ def main(argv: list[str] | None = None) -> int:
         key=lambda r: (r["scenario"], r["restart"], r.get("runner_path"), r["gaze"]),
     )
     t_start = time.time()
+    if args.path_bank is not None:
+        from planners.agents import ensure_path_bank_file
+
+        ensure_path_bank_file(
+            args.out / f"path_bank_M{args.path_bank}_T{args.T}.npz",
+            args.city,
+            args.T,
+            args.path_bank,
+            args.seed,
+        )
     if args.direct or any(r.reacts for r in runners):
         run_direct(args, chasers, runners, env_kwargs, base_opts, log)
     else:
@@ -280,6 +299,8 @@ def _chaser_opts(args: argparse.Namespace, base: dict[str, Any], spec: AgentSpec
     if spec.spec.startswith("ppo:"):
         return {}
     opts = dict(base, K=args.K, L=args.L)
+    if args.path_bank is not None:
+        opts["runner_path_bank"] = str(args.out / f"path_bank_M{args.path_bank}_T{args.T}.npz")
     if args.protocol == "paper":
         opts["runner_start"] = PAPER["runner_start"]
     return opts

@@ -160,6 +160,19 @@ def test_free_points_other_than_landmarks(sampler: PathSampler, bremen: City) ->
         assert_walkable(bremen, inner, path, a, b)
 
 
+@pytest.mark.slow
+def test_many_random_free_point_pairs(sampler: PathSampler, bremen: City) -> None:
+    """3,000 pairs of random free points (harder than landmarks: narrow slots, pockets)."""
+    rng = np.random.default_rng(31)
+    pts = rng.random((12_000, 2))
+    pts = pts[bremen.is_free(pts)][:6000]
+    paths = sampler.sample_many(pts[:3000], pts[3000:], None, rng)
+    inner = interior(bremen)
+    for a, b, path in zip(pts[:3000], pts[3000:], paths, strict=True):
+        assert_walkable(bremen, inner, path, a, b)
+    assert sampler.irregular_steps == 0
+
+
 # -- a second, hand-made city ----------------------------------------------------------------------
 def test_wall_with_a_gap_forces_the_route_through_the_gap(tmp_path: Path) -> None:
     """A wall x in [0.45, 0.55] from y = 0 to 0.8; the only way from W to E is over its top."""
