@@ -7,6 +7,7 @@ import json
 import math
 import multiprocessing as mp
 import os
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -166,6 +167,13 @@ def _run_ray(
         ray.init(
             address=os.environ.get("RAY_ADDRESS"), include_dashboard=False, log_to_driver=False
         )
+    # the scripts are not an installed package: ship their code to the workers by value
+    from ray import cloudpickle
+
+    for name in {fn.__module__, __name__}:
+        module = sys.modules.get(name)
+        if module is not None and name != "__main__":
+            cloudpickle.register_pickle_by_value(module)
     remote = ray.remote(fn)
     refs = {remote.remote(*u): u for u in units}
     bar = progress(range(len(units)), total=len(units), desc=desc)
