@@ -254,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg_file = out / "config.json"
     if cfg_file.exists():
         old = json.loads(cfg_file.read_text())
-        keep = ("workers", "backend", "out")
+        keep = ("workers", "backend", "out", "restarts")  # more restarts extend a run
         if {k: v for k, v in old.items() if k not in keep} != {
             k: v for k, v in config.items() if k not in keep
         }:
