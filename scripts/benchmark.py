@@ -43,47 +43,53 @@ def bench_agents(
     L: int = 16,
     T: int = 28,
     episode: bool = True,
+    path_bank: int | None = None,
 ) -> dict[str, Any]:
-    """Time one smartest-chaser decision and one whole episode at (K, L)."""
+    """Time one smartest-chaser decision at t = 0 and one whole T-step chaser episode (a rollout
+    with detection off, so that every episode has T decisions) at (K, L)."""
+    import numpy as np
 
     from planners import make_agent
     from pursuit_env import pursuit_v0
+    from pursuit_env.evaluation import rollout
 
-    out: dict[str, Any] = {"K": K, "L": L, "T": T, "runs": []}
+    opts = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
+    out: dict[str, Any] = {"K": K, "L": L, "T": T, "path_bank": path_bank, "runs": []}
     for w in workers:
-        agent = make_agent("chaser", "smartest", K=K, L=L, max_cycles=T, workers=w)
-        runner = make_agent("runner", "naive", max_cycles=T)
-        env = pursuit_v0.parallel_env(max_cycles=T)
-        obs, infos = env.reset(
-            seed=seed, options={"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
-        )
-        agent.reset(seed=seed)
-        runner.reset(seed=seed + 1)
-        agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up: pool start, JIT caches
-        agent.reset(seed=seed)
         t0 = time.perf_counter()
-        agent.act(obs["chaser_0"], infos["chaser_0"])
-        decision = time.perf_counter() - t0
-        row: dict[str, Any] = {"workers": w, "decision_s": decision}
-        if episode:
-            agent.reset(seed=seed)
+        agent = make_agent(
+            "chaser", "smartest", K=K, L=L, max_cycles=T, workers=w, runner_path_bank=path_bank
+        )
+        build_s = time.perf_counter() - t0
+        env = pursuit_v0.parallel_env(max_cycles=T)
+        obs, infos = env.reset(seed=seed, options=opts)
+        agent.reset(seed=seed)
+        agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up: worker start-up, JIT caches
+        times = []
+        for rep in range(3):
+            agent.reset(seed=seed + 1 + rep)
             t0 = time.perf_counter()
-            steps = 0
-            # a whole episode of decisions: the chaser's rollout (detection disabled by a
-            # runner standing at the chaser's start would end it early, so step the env and
-            # keep deciding until truncation or detection)
-            while env.agents:
-                actions = {
-                    "chaser_0": agent.act(obs["chaser_0"], infos["chaser_0"]),
-                    "runner_0": runner.act(obs["runner_0"], infos["runner_0"]),
-                }
-                obs, _, _, _, infos = env.step(actions)
-                steps += 1
-            row["episode_s"] = time.perf_counter() - t0
-            row["episode_steps"] = steps
+            agent.act(obs["chaser_0"], infos["chaser_0"])
+            times.append(time.perf_counter() - t0)
+        row: dict[str, Any] = {
+            "workers": w,
+            "decision_s": float(np.median(times)),
+            "decision_runs_s": times,
+            "agent_build_s": build_s,
+        }
+        if episode:
+            traj = rollout(
+                lambda **kw: pursuit_v0.parallel_env(max_cycles=T, **kw),
+                agent,
+                "chaser",
+                seed,
+                opts,
+            )
+            row["episode_s"] = traj.runtime_s
+            row["episode_steps"] = len(traj.positions) - 1
         agent.close()
         out["runs"].append(row)
-        print(f"agents: workers={w}: {row}", flush=True)
+        print(f"agents (bank={path_bank}): workers={w}: {row}", flush=True)
     return out
 
 
@@ -108,6 +114,13 @@ def main(argv: list[str] | None = None) -> int:
         help="worker counts for the agent benchmark",
     )
     p.add_argument("--no-episode", action="store_true", help="agents: time one decision only")
+    p.add_argument(
+        "--path-bank",
+        type=int,
+        nargs="+",
+        default=[0],
+        help="agents: runner path bank sizes to time (0 = off, every path fresh)",
+    )
     args = p.parse_args(argv)
     todo = args.only or [b for b in BENCHES]
     results: dict[str, Any] = {
@@ -124,12 +137,13 @@ def main(argv: list[str] | None = None) -> int:
         results["env"] = bench_env(seconds=args.env_seconds, seed=args.seed)
         print("env:", results["env"], flush=True)
     if "mpe" in todo:
-        try:
-            from bench_env import bench_mpe  # type: ignore[attr-defined]
-        except ImportError:
-            results["mpe"] = {"skipped": "bench_mpe not available"}
-        else:
-            results["mpe"] = bench_mpe(seconds=args.env_seconds, seed=args.seed)
+        from bench_mpe import bench_mpe
+
+        results["mpe"] = bench_mpe(seconds=args.env_seconds, seed=args.seed)
+        ours = results.get("env", {}).get("steps_per_s")
+        theirs = results["mpe"].get("steps_per_s")
+        if ours and theirs:
+            results["mpe"]["ratio_pursuit_over_simple_tag"] = ours / theirs
         print("mpe:", results["mpe"], flush=True)
     if "rrt" in todo:
         from bench_rrt import bench_rrt
