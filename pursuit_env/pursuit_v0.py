@@ -406,7 +406,16 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
             self._window = render.HumanWindow(fps=self.metadata["render_fps"])
         self._window.show(self._frame())
 
-    def render(self) -> np.ndarray | None:
+    def render(self, mode: str | None = None) -> np.ndarray | None:
+        """Render with the env's ``render_mode``.  ``mode`` is accepted for wrappers that pass
+        one (RLlib's ``ParallelPettingZooEnv`` calls ``render(self.render_mode)``); a mode
+        other than the env's ``render_mode`` is an error, since the mode is fixed at
+        construction (Gymnasium's rule)."""
+        if mode is not None and mode != self.render_mode:
+            raise ValueError(
+                f"render({mode!r}) on an env built with render_mode={self.render_mode!r}; "
+                "the render mode is fixed at construction"
+            )
         if self.render_mode is None:
             logger.warn(
                 "render() called with render_mode=None; pass render_mode='rgb_array' or 'human'"

@@ -32,9 +32,10 @@ Evaluation and logs (all in ``--out``)
     ``model.zip`` (the final model), ``best_model.zip`` (best evaluation), ``progress.csv``
     and TensorBoard event files (SB3's logger), ``monitor/`` (per-episode CSVs of the training
     envs), ``evaluations.npz`` (SB3's ``EvalCallback``), ``config.json`` and ``summary.json``
-    (final evaluation).  Every ``--eval-freq`` timesteps the policy (deterministic) plays
+    (final evaluation).  Every ``--eval-freq`` timesteps the policy plays
     ``--eval-episodes`` episodes on held-out seeds: the same episodes at every evaluation, drawn
-    from a seed stream disjoint from the training envs'.  ``success_rate`` is the detection
+    from a seed that no training env uses.  ``--eval-policy sample`` (default) plays sampled
+    actions, ``mean`` the policy's mean action.  ``success_rate`` is the detection
     rate for a chaser, the escape rate for a runner.
 
 Examples::
@@ -137,7 +138,7 @@ def make_single_env(role: str, opponent: Any, options: dict[str, Any]) -> Any:
 
 
 def eval_seed(seed: int) -> int:
-    """The held-out evaluation seed: a stream disjoint from the training envs' ``seed + i``."""
+    """The held-out evaluation seed, spawned from ``seed`` (the training envs get ``seed + i``)."""
     return int(np.random.SeedSequence([seed, 0xE1A1]).generate_state(1, np.uint32)[0])
 
 
@@ -183,12 +184,13 @@ def make_shared_vec(
     # calls reset() once) draw from these seeded generators, so the run is reproducible.
     venv.venv.reset(seed=seed)
     filename = None
-    # SuperSuit's concatenated env has no get_attr("render_mode"): SB3 warns and uses None
-    warnings.filterwarnings("ignore", "The `render_mode` attribute is not defined")
     if monitor_dir is not None:
         monitor_dir.mkdir(parents=True, exist_ok=True)
         filename = str(monitor_dir / "shared")
-    return VecMonitor(venv, filename=filename)
+    with warnings.catch_warnings():
+        # SuperSuit's concatenated env has no get_attr("render_mode"): SB3 warns, uses None
+        warnings.filterwarnings("ignore", "The `render_mode` attribute is not defined")
+        return VecMonitor(venv, filename=filename)
 
 
 def _eval_callback_class() -> Any:
@@ -215,8 +217,11 @@ def _eval_callback_class() -> Any:
     return HeldOutEvalCallback
 
 
-def evaluate(model: Any, env: Any, n_episodes: int, seed: int) -> dict[str, Any]:
-    """Deterministic evaluation on ``n_episodes`` held-out episodes."""
+def evaluate(
+    model: Any, env: Any, n_episodes: int, seed: int, deterministic: bool
+) -> dict[str, Any]:
+    """Evaluation on ``n_episodes`` held-out episodes (the policy's mean action when
+    ``deterministic``, else sampled actions)."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
     successes: list[bool] = []
@@ -230,7 +235,7 @@ def evaluate(model: Any, env: Any, n_episodes: int, seed: int) -> dict[str, Any]
         model,
         env,
         n_eval_episodes=n_episodes,
-        deterministic=True,
+        deterministic=deterministic,
         return_episode_rewards=True,
         callback=on_step,
     )
@@ -369,6 +374,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="held-out episodes per evaluation (default 50)",
     )
     g.add_argument(
+        "--eval-policy",
+        choices=["sample", "mean"],
+        default="sample",
+        help="evaluate with sampled actions (the policy PPO trains; default) or with the mean "
+        "action (SB3's deterministic=True). Against the naive runner the sampled policy "
+        "detected more at 100k steps: a fixed gaze per position and time sees less",
+    )
+    g.add_argument(
         "--final-eval-episodes",
         type=int,
         default=None,
@@ -502,7 +515,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
             eval_freq=max(args.eval_freq // train_env.num_envs, 1),
             log_path=str(out),
             best_model_save_path=str(out),
-            deterministic=True,
+            deterministic=args.eval_policy == "mean",
             verbose=args.verbose,
         )
         callbacks.append(cb)
@@ -523,7 +536,11 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     }
     if args.final_eval_episodes > 0:
         summary["final_eval"] = evaluate(
-            model, eval_env, args.final_eval_episodes, eval_seed(args.seed)
+            model,
+            eval_env,
+            args.final_eval_episodes,
+            eval_seed(args.seed),
+            deterministic=args.eval_policy == "mean",
         )
     train_env.close()
     eval_env.close()

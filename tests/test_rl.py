@@ -66,6 +66,7 @@ def _shared_vec(n_envs: int, seed: int) -> Any:
     return venv
 
 
+@pytest.mark.filterwarnings("ignore:The `render_mode` attribute is not defined")
 def test_supersuit_parameter_sharing_ppo_learns(sb3: Any) -> None:
     from stable_baselines3.common.vec_env import VecMonitor
 
