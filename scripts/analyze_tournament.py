@@ -1,0 +1,195 @@
+#!/usr/bin/env python
+"""Explain a tournament's detection rates from its saved rollouts.
+
+For every (chaser rollout, runner path) pairing of a tournament directory this replays the
+two trajectories and counts, per step before the env's detection step (or all T steps when
+undetected):
+
+* ``los``: the runner is in the chaser's line of sight (no building between them, any range,
+  any direction);
+* ``los_out_of_cone``: in line of sight but outside the chaser's view cone (the gaze looked
+  elsewhere) — the misses a better gaze would have turned into detections;
+* ``near``: within 0.4 (the models' range) and in line of sight.
+
+It also reports, per fixed runner path (paper protocol), the path's mean distance from the city
+centre (the centroid of the buildings) and the detection rate, with their rank correlation.
+
+    python scripts/analyze_tournament.py results/tournament-paper
+
+writes ``analysis.json`` and ``analysis.md`` into the directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def _rank(x: np.ndarray) -> np.ndarray:
+    order = np.argsort(x, kind="stable")
+    r = np.empty(len(x))
+    r[order] = np.arange(len(x))
+    # average ties
+    for v in np.unique(x):
+        m = x == v
+        r[m] = r[m].mean()
+    return r
+
+
+def spearman(x: np.ndarray, y: np.ndarray) -> float:
+    if len(x) < 3 or np.all(x == x[0]) or np.all(y == y[0]):
+        return math.nan
+    return float(np.corrcoef(_rank(x), _rank(y))[0, 1])
+
+
+def analyze(out: Path) -> dict[str, Any]:
+    from pursuit_env import load_city
+    from pursuit_env.evaluation import oracle_gaze
+    from pursuit_env.geometry import in_view_cone, segments_blocked
+
+    config = json.loads((out / "config.json").read_text())
+    city = load_city(config["city"])
+    fov = float(config["fov"])
+    rows = [
+        json.loads(line)
+        for line in (out / "episodes.jsonl").read_text().splitlines()
+        if line.strip()
+    ]
+    roll = out / "rollouts"
+    centre = np.array(city.footprint.centroid.coords[0])
+
+    def runner_file(r: dict[str, Any]) -> Path:
+        from tournament import AgentSpec
+
+        name = AgentSpec("runner", r["runner"]).name
+        if r["runner_path"] is None:
+            return roll / f"runner-{name}-restart{r['restart']:04d}.npz"
+        return roll / f"runner-{name}-path{r['runner_path']:04d}.npz"
+
+    def chaser_file(r: dict[str, Any]) -> Path:
+        from tournament import AgentSpec
+
+        return (
+            roll / f"chaser-{AgentSpec('chaser', r['chaser']).name}-restart{r['restart']:04d}.npz"
+        )
+
+    cache: dict[Path, Any] = {}
+
+    def load(f: Path) -> Any:
+        if f not in cache:
+            cache[f] = np.load(f)
+        return cache[f]
+
+    groups: dict[tuple[str, str], dict[str, list[float]]] = {}
+    per_path: dict[tuple[str, str], dict[int, list[bool]]] = {}
+    path_dist: dict[tuple[str, int], float] = {}
+    for r in rows:
+        c, rr = load(chaser_file(r)), load(runner_file(r))
+        cp, cg, rp = c["positions"], c["gazes"], rr["positions"]
+        n = min(len(cp), len(rp))
+        end = r["detection_step"] if r["detected"] else n - 1
+        steps = np.arange(1, end + 1)
+        g = oracle_gaze(cp[:n], rp[:n], float(cg[0])) if r["gaze"] == "oracle" else cg[:n]
+        los = ~segments_blocked(city, cp[steps], rp[steps])
+        cone = in_view_cone(cp[steps], g[steps], rp[steps], fov)
+        near = np.hypot(*(rp[steps] - cp[steps]).T) <= 0.4
+        # the detection step itself is in view; count the steps before it
+        before = steps < (r["detection_step"] or 10**9)
+        k = (r["scenario"], r["gaze"])
+        d = groups.setdefault(k, {"los": [], "los_out_of_cone": [], "near_los": [], "steps": []})
+        d["los"].append(float((los & before).sum()))
+        d["los_out_of_cone"].append(float((los & ~cone & before).sum()))
+        d["near_los"].append(float((los & near & before).sum()))
+        d["steps"].append(float(before.sum()))
+        if r["runner_path"] is not None:
+            per_path.setdefault(k, {}).setdefault(r["runner_path"], []).append(bool(r["detected"]))
+            pk = (r["runner"], r["runner_path"])
+            if pk not in path_dist:
+                path_dist[pk] = float(np.hypot(*(rp - centre).T).mean())
+    result: dict[str, Any] = {"centre": centre.tolist(), "groups": [], "paths": []}
+    for (scen, gaze), d in sorted(groups.items()):
+        a = {k: np.array(v) for k, v in d.items()}
+        result["groups"].append(
+            {
+                "scenario": scen,
+                "gaze": gaze,
+                "episodes": len(a["los"]),
+                "mean_steps_before_detection": float(a["steps"].mean()),
+                "mean_los_steps": float(a["los"].mean()),
+                "mean_los_out_of_cone_steps": float(a["los_out_of_cone"].mean()),
+                "episodes_with_los_out_of_cone": float((a["los_out_of_cone"] > 0).mean()),
+                "mean_near_los_steps": float(a["near_los"].mean()),
+            }
+        )
+    for (scen, gaze), d in sorted(per_path.items()):
+        runner = next(r["runner"] for r in rows if r["scenario"] == scen)
+        paths = sorted(d)
+        rates = np.array([np.mean(d[j]) for j in paths])
+        dist = np.array([path_dist[(runner, j)] for j in paths])
+        result["paths"].append(
+            {
+                "scenario": scen,
+                "gaze": gaze,
+                "runner_paths": len(paths),
+                "rate_mean_over_paths": float(rates.mean()),
+                "rate_min": float(rates.min()),
+                "rate_max": float(rates.max()),
+                "spearman_rate_vs_distance_from_centre": spearman(dist, rates),
+                "per_path": [
+                    {"path": j, "rate": float(x), "mean_distance_from_centre": float(y)}
+                    for j, x, y in zip(paths, rates, dist, strict=True)
+                ],
+            }
+        )
+    return result
+
+
+def markdown(a: dict[str, Any]) -> str:
+    lines = [
+        "| scenario | gaze | episodes | steps before detection | in line of sight | in sight but outside the cone | episodes with such a miss | within 0.4 and in sight |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for g in a["groups"]:
+        lines.append(
+            f"| {g['scenario']} | {g['gaze']} | {g['episodes']} | {g['mean_steps_before_detection']:.1f} | "
+            f"{g['mean_los_steps']:.2f} | {g['mean_los_out_of_cone_steps']:.2f} | "
+            f"{g['episodes_with_los_out_of_cone']:.2f} | {g['mean_near_los_steps']:.2f} |"
+        )
+    if a["paths"]:
+        lines += [
+            "",
+            "| scenario | gaze | paths | mean rate over paths | min | max | Spearman(rate, distance from centre) |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for p in a["paths"]:
+            lines.append(
+                f"| {p['scenario']} | {p['gaze']} | {p['runner_paths']} | {p['rate_mean_over_paths']:.2f} | "
+                f"{p['rate_min']:.2f} | {p['rate_max']:.2f} | {p['spearman_rate_vs_distance_from_centre']:.2f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("out", type=Path, help="a tournament output directory (scored-rollout mode)")
+    args = p.parse_args(argv)
+    a = analyze(args.out)
+    (args.out / "analysis.json").write_text(json.dumps(a, indent=2))
+    md = markdown(a)
+    (args.out / "analysis.md").write_text(md)
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
