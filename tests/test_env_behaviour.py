@@ -289,7 +289,7 @@ def test_detection_switched_off_hides_the_sighting(square_city):
         obs, rew, term, trunc, infos = env.step({CHASER: act(gaze=-0.25), RUNNER: act()})
         assert rew == {CHASER: 0.0, RUNNER: 0.0} and not term[CHASER]
         assert infos[CHASER]["observed_other"]
-        assert not obs[CHASER][core.OBS_OTHER_SEEN:].any()
+        assert not obs[CHASER][core.OBS_OTHER_SEEN :].any()
         assert infos[CHASER]["detected"] is False
         assert trunc[CHASER] is (t == 3)
 

@@ -315,7 +315,7 @@ def _detections(chaser: Any, seeds: range) -> int:
 @pytest.mark.slow
 def test_ppo_chaser_beats_random_chaser_against_naive_runner(sb3: Any, tmp_path: Path) -> None:
     """PPO trained for 100k steps against the naive runner vs a uniformly random chaser, on the
-    same 400 held-out episodes; one-sided two-proportion z-test at the 1% level.
+    same 600 held-out episodes; one-sided two-proportion z-test at the 1% level.
 
     The trained policy is played as trained: stochastic (seeded per episode).  Its mean action
     alone (``deterministic=True``) is reported too but not tested: a fixed gaze per position
@@ -336,7 +336,7 @@ def test_ppo_chaser_beats_random_chaser_against_naive_runner(sb3: Any, tmp_path:
     )
     assert train_ppo.main(argv) == 0
     train_s = time.perf_counter() - t0
-    seeds = range(1_000_000, 1_000_400)  # held out: episode seeds the training never used
+    seeds = range(1_000_000, 1_000_600)  # held out: episode seeds the training never used
     n = len(seeds)
     t1 = time.perf_counter()
     x_ppo = _detections(SB3Policy(tmp_path / "model.zip", deterministic=False), seeds)

@@ -27,25 +27,46 @@ def test_general_protocol_pairs_scenarios(tmp_path: Path) -> None:
     assert len(rs) == 4 * 3
     by_restart: dict[int, set[tuple[str, str, str]]] = {}
     for r in rs:
-        by_restart.setdefault(r["restart"], set()).add((r["chaser_start"], r["runner_start"], r["runner_goal"]))
+        by_restart.setdefault(r["restart"], set()).add(
+            (r["chaser_start"], r["runner_start"], r["runner_goal"])
+        )
     assert all(len(v) == 1 for v in by_restart.values())  # paired: same draws in every scenario
     summary = json.loads((out / "summary.json").read_text())
     table = summary["tables"][0]
     assert {r["scenario"] for r in table["rates"]} == {
-        "smart chaser vs naive runner", "smart chaser vs smarter runner",
-        "smartest chaser vs naive runner", "smartest chaser vs smarter runner"}
+        "smart chaser vs naive runner",
+        "smart chaser vs smarter runner",
+        "smartest chaser vs naive runner",
+        "smartest chaser vs smarter runner",
+    }
     assert len(table["mcnemar"]) == 6
     assert "| scenario |" in (out / "summary.md").read_text()
 
 
 def test_paper_protocol_and_resume(tmp_path: Path) -> None:
     out = tmp_path / "paper"
-    args = [*TINY, "--protocol", "paper", "--restarts", "2", "--runner-path-seeds", "2",
-            "--chasers", "smart", "--runners", "naive", "smarter", "--out", str(out)]
+    args = [
+        *TINY,
+        "--protocol",
+        "paper",
+        "--restarts",
+        "2",
+        "--runner-path-seeds",
+        "2",
+        "--chasers",
+        "smart",
+        "--runners",
+        "naive",
+        "smarter",
+        "--out",
+        str(out),
+    ]
     assert tournament.main(args) == 0
     first = rows(out)
     assert len(first) == 2 * 2 * 2 * 2  # runners x paths x restarts x gaze rules
-    assert {r["runner_start"] for r in first} == {"E"} and {r["chaser_start"] for r in first} == {"I"}
+    assert {r["runner_start"] for r in first} == {"E"} and {r["chaser_start"] for r in first} == {
+        "I"
+    }
     rollouts = sorted((out / "rollouts").glob("*.npz"))
     mtimes = {f: f.stat().st_mtime_ns for f in rollouts}
     # interrupted run: a rollout lost and the last rows torn off (one half-written)
@@ -68,15 +89,60 @@ def test_paper_protocol_and_resume(tmp_path: Path) -> None:
 
 def test_changed_arguments_refuse_to_resume(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    assert tournament.main([*TINY, "--restarts", "1", "--chasers", "naive", "--runners", "naive", "--out", str(out)]) == 0
+    assert (
+        tournament.main(
+            [
+                *TINY,
+                "--restarts",
+                "1",
+                "--chasers",
+                "naive",
+                "--runners",
+                "naive",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     with pytest.raises(SystemExit, match="other arguments"):
-        tournament.main([*TINY, "--restarts", "1", "-K", "5", "--chasers", "naive", "--runners", "naive", "--out", str(out)])
+        tournament.main(
+            [
+                *TINY,
+                "--restarts",
+                "1",
+                "-K",
+                "5",
+                "--chasers",
+                "naive",
+                "--runners",
+                "naive",
+                "--out",
+                str(out),
+            ]
+        )
 
 
 def test_path_bank_option(tmp_path: Path) -> None:
     out = tmp_path / "bank"
-    assert tournament.main([*TINY, "--restarts", "1", "--chasers", "smart", "--runners", "naive",
-                            "--path-bank", "2", "--out", str(out)]) == 0
+    assert (
+        tournament.main(
+            [
+                *TINY,
+                "--restarts",
+                "1",
+                "--chasers",
+                "smart",
+                "--runners",
+                "naive",
+                "--path-bank",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert (out / "path_bank_M2_T4.npz").exists()
     assert len(rows(out)) == 1
 
