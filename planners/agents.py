@@ -359,10 +359,11 @@ class PlannerAgent:
     def _observe(self, obs: np.ndarray, info: dict[str, Any] | None, t: int) -> None:
         mem = self._mem
         mem.t = t
-        pos = obs[core.OBS_X : core.OBS_Y + 1].copy()
-        if info is not None and "position" in info:
+        if info is not None and "position" in info:  # exact float64: always free
             pos = np.asarray(info["position"], dtype=np.float64).copy()
-        mem.own.append(self._free(pos))
+        else:
+            pos = self._free(obs[core.OBS_X : core.OBS_Y + 1].copy())
+        mem.own.append(pos)
         if self.role == "runner":
             seen = obs[core.OBS_OTHER_SEEN] > 0.5
             other = obs[core.OBS_OTHER_X : core.OBS_OTHER_Y + 1]

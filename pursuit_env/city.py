@@ -13,6 +13,7 @@ A city is loaded from a GeoJSON ``FeatureCollection``:
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from dataclasses import dataclass, field
@@ -125,9 +126,9 @@ class City:
         """Vectorized: in bounds and not strictly inside a building."""
         return self.in_bounds(points) & ~self.in_building(points)
 
-    @property
+    @functools.cached_property
     def footprint(self) -> shapely.Geometry:
-        """Union of all buildings (for rendering and independent checks)."""
+        """Union of all buildings (for rendering and independent checks), computed once."""
         return shapely.union_all(list(self.buildings))
 
     def __repr__(self) -> str:

@@ -22,6 +22,15 @@ and ``reset(seed)`` changes nothing.  With ``deterministic=False`` the action is
 the policy's distribution with torch's generator forked and seeded from this agent's own
 ``numpy.random.Generator`` (seeded by ``reset(seed)``), so a seeded episode is reproducible
 and torch's global random state is left as it was.
+
+Which mode to rank: PPO optimizes the *sampled* policy, and at modest budgets its mean action
+can be much weaker.  Our PPO chaser trained for 100k steps against the naive runner detected
+it in 29.5% of 600 held-out episodes when sampling, 23.8% with the mean action, against 22.0%
+for a uniformly random chaser (``tests/test_rl.py``, slow test).  So rank a learned agent with
+``deterministic=False`` as well.
+
+Models trained by ``scripts/train_ppo.py`` scale the observation inside the policy
+(:func:`box_scaler_class`, saved with the model by name: ``pursuit_env.sb3_policy.BoxScaler``).
 """
 
 from __future__ import annotations

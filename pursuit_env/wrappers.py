@@ -31,17 +31,27 @@ ENV_IDS = {"chaser": "pursuit_env/Chaser-v0", "runner": "pursuit_env/Runner-v0"}
 
 
 def resolve_opponent(
-    opponent: Any, role: str, city: City, speed: float = core.DEFAULT_SPEED
+    opponent: Any,
+    role: str,
+    city: City,
+    speed: float = core.DEFAULT_SPEED,
+    max_cycles: int = 28,
+    options: Mapping[str, Any] | None = None,
 ) -> Any:
     """Turn ``opponent`` into an agent object playing ``role``.
 
-    ``None`` or ``"scripted"``: :class:`~pursuit_env.scripted.GreedyAgent`; ``"random"``:
-    :class:`~pursuit_env.scripted.RandomAgent`; any other string is a planner level, created by
-    ``planners.make_agent(role=role, level=name, city=city)`` (imported only then); any other
-    object must have callable ``reset`` and ``act``.
+    ``None`` or ``"naive"``: the naive planner (``planners.make_agent(role, "naive")``, the
+    default); ``"scripted"``: :class:`~pursuit_env.scripted.GreedyAgent`; ``"random"``:
+    :class:`~pursuit_env.scripted.RandomAgent`; any other string is a planner level
+    (``"smart"``, ``"smartest"``, ``"smarter"``, ``"2"``, ...), created by
+    ``planners.make_agent(role, level, city=city, max_cycles=..., speed=..., **options)``
+    (imported only then, so the env itself holds no planner code); any other object must have
+    callable ``reset`` and ``act``.  ``options`` are planner options such as ``K`` and ``L``.
     """
     role = normalize_role(role)
-    if opponent is None or opponent == "scripted":
+    if opponent is None:
+        opponent = "naive"
+    if opponent == "scripted":
         x0, y0, x1, y1 = city.bounds
         return GreedyAgent(role, speed=speed, centre=(0.5 * (x0 + x1), 0.5 * (y0 + y1)))
     if opponent == "random":
@@ -54,13 +64,8 @@ def resolve_opponent(
                 f"opponent {opponent!r} needs the 'planners' package, which cannot be imported "
                 f"({exc}); use 'scripted', 'random' or an agent object"
             ) from exc
-        make_agent = getattr(planners, "make_agent", None)
-        if make_agent is None:
-            raise ValueError(
-                f"unknown opponent {opponent!r}: planners.make_agent is not available yet; "
-                "use 'scripted', 'random' or an agent object with reset(seed) and act(obs, info)"
-            )
-        return make_agent(role=role, level=opponent, city=city)
+        opts = {"max_cycles": max_cycles, "speed": speed, **dict(options or {})}
+        return planners.make_agent(role, opponent, city=city, **opts)
     if not (
         callable(getattr(opponent, "reset", None)) and callable(getattr(opponent, "act", None))
     ):
@@ -79,8 +84,10 @@ class SingleAgentEnv(gym.Env):  # type: ignore[misc]
     role:
         ``"chaser"`` or ``"runner"``: the role the Gym user controls.
     opponent:
-        Who plays the other role (see :func:`resolve_opponent`); default: the scripted
-        :class:`~pursuit_env.scripted.GreedyAgent`.
+        Who plays the other role (see :func:`resolve_opponent`); default: the naive planner.
+        An agent object is used as is (not copied): give every env of a vector env its own.
+    opponent_options:
+        Planner options for a named opponent, e.g. ``{"K": 16, "L": 4}``.
     **env_kwargs:
         Options of :class:`~pursuit_env.pursuit_v0.PursuitParallelEnv` (``city``,
         ``max_cycles``, ``render_mode``, ...).
@@ -94,15 +101,27 @@ class SingleAgentEnv(gym.Env):  # type: ignore[misc]
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
 
-    def __init__(self, role: str = "chaser", opponent: Any = None, **env_kwargs: Any) -> None:
+    def __init__(
+        self,
+        role: str = "chaser",
+        opponent: Any = None,
+        opponent_options: Mapping[str, Any] | None = None,
+        **env_kwargs: Any,
+    ) -> None:
         self.role = normalize_role(role)
         self.agent = core.CHASER if self.role == "chaser" else core.RUNNER
         self.other = core.RUNNER if self.role == "chaser" else core.CHASER
         self.parallel_env = PursuitParallelEnv(**env_kwargs)
         self.render_mode = self.parallel_env.render_mode
         other_role = "runner" if self.role == "chaser" else "chaser"
+        cfg = self.parallel_env.config
         self.opponent = resolve_opponent(
-            opponent, other_role, self.parallel_env.city, self.parallel_env.config.speed
+            opponent,
+            other_role,
+            self.parallel_env.city,
+            cfg.speed,
+            cfg.max_cycles,
+            opponent_options,
         )
         self.observation_space = self.parallel_env.observation_space(self.agent)
         self.action_space = self.parallel_env.action_space(self.agent)

@@ -63,8 +63,9 @@ class AgentSpec:
     def name(self) -> str:
         from planners.agents import LEVEL_NAMES, parse_level
 
-        if self.spec.startswith("ppo:"):
-            return f"ppo({Path(self.spec[4:]).stem})"
+        if self.spec.startswith(("ppo:", "ppo-sample:")):
+            kind, path = self.spec.split(":", 1)
+            return f"{kind}({Path(path).stem})"
         lvl = parse_level(self.role, self.spec)
         names = {v: k for k, v in LEVEL_NAMES[self.role].items()}
         return names.get(lvl, f"level-{lvl}")
@@ -72,14 +73,16 @@ class AgentSpec:
     @property
     def reacts(self) -> bool:
         """Does this agent react to the other agent's moves (then rollouts are not valid)?"""
-        return self.spec.startswith("ppo:") and self.role == "runner"
+        return self.spec.startswith(("ppo:", "ppo-sample:")) and self.role == "runner"
 
 
 def build_policy(spec: AgentSpec, city: str, options: dict[str, Any]) -> Any:
-    if spec.spec.startswith("ppo:"):
+    if spec.spec.startswith(("ppo:", "ppo-sample:")):
         from pursuit_env.sb3_policy import SB3Policy  # optional extra "rl"
 
-        return SB3Policy(spec.spec[4:])
+        # ppo: the mean action; ppo-sample: actions sampled from the policy, seeded by reset()
+        sampled = spec.spec.startswith("ppo-sample:")
+        return SB3Policy(spec.spec.split(":", 1)[1], deterministic=not sampled)
     from planners import make_agent
 
     return make_agent(spec.role, spec.spec, city=city, **options)
@@ -296,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _chaser_opts(args: argparse.Namespace, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
-    if spec.spec.startswith("ppo:"):
+    if spec.spec.startswith(("ppo:", "ppo-sample:")):
         return {}
     opts = dict(base, K=args.K, L=args.L)
     if args.path_bank is not None:
@@ -307,7 +310,9 @@ def _chaser_opts(args: argparse.Namespace, base: dict[str, Any], spec: AgentSpec
 
 
 def _runner_opts(args: argparse.Namespace, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
-    return {} if spec.spec.startswith("ppo:") else dict(base, n_candidates=args.runner_candidates)
+    if spec.spec.startswith(("ppo:", "ppo-sample:")):
+        return {}
+    return dict(base, n_candidates=args.runner_candidates)
 
 
 def _episode_list(

@@ -122,8 +122,17 @@ def test_opponent_gets_its_own_observation_and_info():
 
 
 def test_opponent_resolution():
-    env = SingleAgentEnv("chaser")
-    assert isinstance(env.opponent, GreedyAgent) and env.opponent.role == "runner"
+    from planners.agents import PlannerAgent
+
+    env = SingleAgentEnv("chaser", max_cycles=9)
+    # the default opponent is the naive planner, built for the env's episode length and speed
+    assert isinstance(env.opponent, PlannerAgent) and env.opponent.role == "runner"
+    assert env.opponent.level == 0 and env.opponent.config.max_cycles == 9
+    smart = SingleAgentEnv("runner", opponent="smart", opponent_options={"K": 3, "L": 2})
+    assert smart.opponent.level == 1 and (smart.opponent.config.K, smart.opponent.config.L) == (
+        3,
+        2,
+    )
     assert isinstance(SingleAgentEnv("runner", opponent="scripted").opponent, GreedyAgent)
     assert isinstance(SingleAgentEnv("runner", opponent="random").opponent, RandomAgent)
     with pytest.raises(TypeError, match="reset"):
@@ -135,29 +144,21 @@ def test_opponent_resolution():
 def test_planner_names_go_through_planners_make_agent(monkeypatch):
     calls = []
 
-    def make_agent(role, level, city):
-        calls.append((role, level, city.name))
+    def make_agent(role, level, city, max_cycles, speed):
+        calls.append((role, level, city.name, max_cycles))
         return GreedyAgent(role)
 
     fake = types.ModuleType("planners")
     fake.make_agent = make_agent  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "planners", fake)
     env = SingleAgentEnv("chaser", opponent="naive")
-    assert calls == [("runner", "naive", "bremen")]
+    assert calls == [("runner", "naive", "bremen", 28)]
     env.reset(seed=0)
     env.step(np.zeros(3, dtype=np.float32))
 
 
-def test_planner_name_without_make_agent_is_a_clear_error(monkeypatch):
-    monkeypatch.setitem(sys.modules, "planners", types.ModuleType("planners"))
-    with pytest.raises(
-        ValueError, match=r"planners.make_agent is not available.*'scripted', 'random'"
-    ):
-        SingleAgentEnv("chaser", opponent="smartest")
-
-
 def test_bad_action_is_rejected_before_the_opponent_moves():
-    env = SingleAgentEnv("chaser")
+    env = SingleAgentEnv("chaser", opponent="scripted")
     env.reset(seed=0)
     state = env.parallel_env.state().copy()
     opponent_memory = env.opponent._last

@@ -192,13 +192,17 @@ def test_tournament_accepts_a_saved_model(trained_chaser: Path, tmp_path: Path) 
     import tournament
 
     argv = cli(
-        f"--chasers smart ppo:{trained_chaser} --runners naive --restarts 2 -K 4 -L 2 -T 5 "
+        f"--chasers smart ppo:{trained_chaser} ppo-sample:{trained_chaser} --runners naive --restarts 2 -K 4 -L 2 -T 5 "
         f"--out {tmp_path}"
     )
     assert tournament.main(argv) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     rates = {r["scenario"]: r["n"] for t in summary["tables"] for r in t["rates"]}
-    assert rates == {"smart chaser vs naive runner": 2, "ppo(model) chaser vs naive runner": 2}
+    assert rates == {
+        "smart chaser vs naive runner": 2,
+        "ppo(model) chaser vs naive runner": 2,
+        "ppo-sample(model) chaser vs naive runner": 2,
+    }
 
 
 # -- video ---------------------------------------------------------------------------------------
