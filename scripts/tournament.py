@@ -238,6 +238,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "from a bank of M RRT paths per landmark pair (built once, saved in OUT); "
         "chaser plans and imagined chasers stay fresh (default: off)",
     )
+    p.add_argument(
+        "--summary-only",
+        action="store_true",
+        help="only rewrite summary.md/summary.json from the episodes already in --out",
+    )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
     args = p.parse_args(argv)
     if args.T is None:
@@ -253,8 +258,22 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     out: Path = args.out
     (out / "rollouts").mkdir(parents=True, exist_ok=True)
-    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
+    config = {
+        k: (str(v) if isinstance(v, Path) else v)
+        for k, v in vars(args).items()
+        if k != "summary_only"
+    }
     cfg_file = out / "config.json"
+    if args.summary_only:
+        log = JsonlLog(
+            out / "episodes.jsonl",
+            key=lambda r: (r["scenario"], r["restart"], r.get("runner_path"), r["gaze"]),
+        )
+        summary = summarize(log.rows, args)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+        (out / "summary.md").write_text(summary_markdown(summary))
+        print(summary_markdown(summary))
+        return 0
     if cfg_file.exists():
         old = json.loads(cfg_file.read_text())
         keep = ("workers", "backend", "out", "restarts")  # more restarts extend a run
