@@ -61,8 +61,8 @@ def main(argv: list[str] | None = None) -> int:
     out = ["| protocol | scenario | paper | ours | 95% Wilson |", "|---|---|---|---|---|"]
     tests = [
         "",
-        "| protocol | claim: A < B | A | B | pairs | only A | only B | McNemar p |",
-        "|---|---|---|---|---|---|---|---|",
+        "| protocol | A | B | rate A | rate B | pairs | A only | B only | McNemar p |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for label, t in rows:
         if t is None:
@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
                 (m["a_only"], m["b_only"]) if m["a"] == a else (m["b_only"], m["a_only"])
             )
             tests.append(
-                f"| {label} | {a} vs {b} | {rates[a]['rate']:.2f} | {rates[b]['rate']:.2f} | {m['pairs']} "
+                f"| {label} | {a} | {b} | {rates[a]['rate']:.2f} | {rates[b]['rate']:.2f} | {m['pairs']} "
                 f"| {a_only} | {b_only} | {m['p_value']:.3g} |"
             )
     print("\n".join(out + tests))
