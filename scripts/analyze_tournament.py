@@ -11,7 +11,8 @@ undetected):
   elsewhere) — the misses a better gaze would have turned into detections;
 * ``near``: within 0.4 (the models' range) and in line of sight.
 
-It also reports, per fixed runner path (paper protocol), the path's mean distance from the city
+It also reports how far from the city centre (the centroid of the buildings) each kind of
+agent is at each step, on average over its rollouts, and, per fixed runner path (paper protocol), the path's mean distance from the city
 centre (the centroid of the buildings) and the detection rate, with their rank correlation.
 
     python scripts/analyze_tournament.py results/tournament-paper
@@ -114,7 +115,23 @@ def analyze(out: Path) -> dict[str, Any]:
             pk = (r["runner"], r["runner_path"])
             if pk not in path_dist:
                 path_dist[pk] = float(np.hypot(*(rp - centre).T).mean())
-    result: dict[str, Any] = {"centre": centre.tolist(), "groups": [], "paths": []}
+    result: dict[str, Any] = {"centre": centre.tolist(), "groups": [], "paths": [], "where": []}
+    # where the agents go: mean distance from the centre at each step, per agent type
+    for kind in ("chaser", "runner"):
+        by_name: dict[str, list[np.ndarray]] = {}
+        for f in sorted(roll.glob(f"{kind}-*.npz")):
+            name = f.name.split("-")[1]
+            by_name.setdefault(name, []).append(np.hypot(*(load(f)["positions"] - centre).T))
+        for name, ds in sorted(by_name.items()):
+            n = min(len(d) for d in ds)
+            m = np.mean([d[:n] for d in ds], axis=0)
+            result["where"].append(
+                {
+                    "agent": f"{name} {kind}",
+                    "rollouts": len(ds),
+                    "mean_distance_from_centre_by_step": [round(float(x), 4) for x in m],
+                }
+            )
     for (scen, gaze), d in sorted(groups.items()):
         a = {k: np.array(v) for k, v in d.items()}
         result["groups"].append(
@@ -173,6 +190,21 @@ def markdown(a: dict[str, Any]) -> str:
             lines.append(
                 f"| {p['scenario']} | {p['gaze']} | {p['runner_paths']} | {p['rate_mean_over_paths']:.2f} | "
                 f"{p['rate_min']:.2f} | {p['rate_max']:.2f} | {p['spearman_rate_vs_distance_from_centre']:.2f} |"
+            )
+    if a["where"]:
+        steps = len(a["where"][0]["mean_distance_from_centre_by_step"])
+        pick = sorted({0, steps // 4, steps // 2, (3 * steps) // 4, steps - 1})
+        lines += [
+            "",
+            "| agent | rollouts | " + " | ".join(f"t={t}" for t in pick) + " |",
+            "|---|---|" + "---|" * len(pick),
+        ]
+        for w in a["where"]:
+            d = w["mean_distance_from_centre_by_step"]
+            lines.append(
+                f"| {w['agent']} | {w['rollouts']} | "
+                + " | ".join(f"{d[t]:.3f}" for t in pick if t < len(d))
+                + " |"
             )
     return "\n".join(lines) + "\n"
 
