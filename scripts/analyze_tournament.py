@@ -51,7 +51,7 @@ def spearman(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.corrcoef(_rank(x), _rank(y))[0, 1])
 
 
-def analyze(out: Path) -> dict[str, Any]:
+def analyze(out: Path, perimeter: float = 0.28) -> dict[str, Any]:
     from pursuit_env import load_city
     from pursuit_env.evaluation import oracle_gaze
     from pursuit_env.geometry import in_view_cone, segments_blocked
@@ -115,7 +115,13 @@ def analyze(out: Path) -> dict[str, Any]:
             pk = (r["runner"], r["runner_path"])
             if pk not in path_dist:
                 path_dist[pk] = float(np.hypot(*(rp - centre).T).mean())
-    result: dict[str, Any] = {"centre": centre.tolist(), "groups": [], "paths": [], "where": []}
+    result: dict[str, Any] = {
+        "centre": centre.tolist(),
+        "perimeter_threshold": perimeter,
+        "groups": [],
+        "paths": [],
+        "where": [],
+    }
     # where the agents go: mean distance from the centre at each step, per agent type
     for kind in ("chaser", "runner"):
         by_name: dict[str, list[np.ndarray]] = {}
@@ -164,6 +170,21 @@ def analyze(out: Path) -> dict[str, Any]:
                     {"path": j, "rate": float(x), "mean_distance_from_centre": float(y)}
                     for j, x, y in zip(paths, rates, dist, strict=True)
                 ],
+                "by_route": {
+                    cls: {
+                        "paths": int(mask.sum()),
+                        "detected": int(
+                            sum(sum(d[j]) for j, k in zip(paths, mask, strict=True) if k)
+                        ),
+                        "episodes": int(
+                            sum(len(d[j]) for j, k in zip(paths, mask, strict=True) if k)
+                        ),
+                    }
+                    for cls, mask in (
+                        ("central", dist < perimeter),
+                        ("perimeter", dist >= perimeter),
+                    )
+                },
             }
         )
     return result
@@ -191,6 +212,25 @@ def markdown(a: dict[str, Any]) -> str:
                 f"| {p['scenario']} | {p['gaze']} | {p['runner_paths']} | {p['rate_mean_over_paths']:.2f} | "
                 f"{p['rate_min']:.2f} | {p['rate_max']:.2f} | {p['spearman_rate_vs_distance_from_centre']:.2f} |"
             )
+    if a["paths"]:
+        lines += [
+            "",
+            f"Routes by mean distance from the centre (perimeter: >= {a['perimeter_threshold']}):",
+            "",
+            "| scenario | gaze | central paths | detected | perimeter paths | detected |",
+            "|---|---|---|---|---|---|",
+        ]
+        for p in a["paths"]:
+            cells = []
+            for cls in ("central", "perimeter"):
+                c = p["by_route"][cls]
+                rate = (
+                    f"{c['detected']}/{c['episodes']} = {c['detected'] / c['episodes']:.2f}"
+                    if c["episodes"]
+                    else "-"
+                )
+                cells += [str(c["paths"]), rate]
+            lines.append(f"| {p['scenario']} | {p['gaze']} | " + " | ".join(cells) + " |")
     if a["where"]:
         steps = len(a["where"][0]["mean_distance_from_centre_by_step"])
         pick = sorted({0, steps // 4, steps // 2, (3 * steps) // 4, steps - 1})
@@ -214,8 +254,15 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("out", type=Path, help="a tournament output directory (scored-rollout mode)")
+    p.add_argument(
+        "--perimeter",
+        type=float,
+        default=0.28,
+        help="runner paths whose mean distance from the centre is at least this count as "
+        "'perimeter' routes (default 0.28: the gap between Bremen's two groups of E-I routes)",
+    )
     args = p.parse_args(argv)
-    a = analyze(args.out)
+    a = analyze(args.out, args.perimeter)
     (args.out / "analysis.json").write_text(json.dumps(a, indent=2))
     md = markdown(a)
     (args.out / "analysis.md").write_text(md)
