@@ -364,3 +364,25 @@ def test_ppo_chaser_beats_random_chaser_against_naive_runner(sb3: Any, tmp_path:
     }
     print(json.dumps(report))
     assert p_value < 0.01, report
+
+
+def test_env_under_rllib_parallel_pettingzoo_env() -> None:
+    """The real RLlib wrapper (skipped unless ``ray[rllib]`` is installed; checked by hand with
+    ray 2.61 + gymnasium 1.2.2): a whole episode, then ``render()``, which passes a mode."""
+    pytest.importorskip("PIL")
+    wrappers = pytest.importorskip("ray.rllib.env.wrappers.pettingzoo_env")
+    from pursuit_env import pursuit_v0
+
+    env = wrappers.ParallelPettingZooEnv(
+        pursuit_v0.parallel_env(render_mode="rgb_array", render_size=64)
+    )
+    obs, _ = env.reset(seed=0)
+    assert set(obs) == {"chaser_0", "runner_0"}
+    steps = 0
+    while True:
+        obs, _, term, trunc, _ = env.step(env.action_space.sample())
+        steps += 1
+        if term["__all__"] or trunc["__all__"]:
+            break
+    assert 1 <= steps <= 28
+    assert env.render().shape == (64, 64, 3)
