@@ -151,9 +151,15 @@ def main(argv: list[str] | None = None) -> int:
         results["rrt"] = bench_rrt(n_plans=args.rrt_plans, seed=args.seed)
         print("rrt:", results["rrt"], flush=True)
     if "agents" in todo:
-        results["agents"] = bench_agents(
-            seed=args.seed, workers=tuple(args.workers), episode=not args.no_episode
-        )
+        results["agents"] = [
+            bench_agents(
+                seed=args.seed,
+                workers=tuple(args.workers),
+                episode=not args.no_episode,
+                path_bank=m or None,
+            )
+            for m in args.path_bank
+        ]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2))
     print(f"wrote {args.out}")
