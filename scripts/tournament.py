@@ -357,6 +357,41 @@ def _episode_list(
     ]
 
 
+def episode_row(
+    args: argparse.Namespace,
+    scenario: str,
+    chaser: AgentSpec,
+    runner: AgentSpec,
+    restart: int,
+    path: int | None,
+    gaze: str,
+    seed: int,
+    options: dict[str, str],
+    step: int | None,
+    runtime_s: float,
+    mode: str,
+) -> dict[str, Any]:
+    """One row of ``episodes.jsonl``."""
+    return {
+        "protocol": args.protocol,
+        "scenario": scenario,
+        "chaser": chaser.spec,
+        "runner": runner.spec,
+        "restart": restart,
+        "runner_path": path,
+        "gaze": gaze,
+        "seed": seed,
+        **options,
+        "detected": step is not None,
+        "detection_step": step,
+        "K": args.K,
+        "L": args.L,
+        "T": args.T,
+        "runtime_s": runtime_s,
+        "mode": mode,
+    }
+
+
 def run_scored(
     args: argparse.Namespace,
     chasers: list[AgentSpec],
@@ -445,24 +480,20 @@ def run_scored(
                             "oracle" if gaze == "oracle" else "action",
                         )
                         log.append(
-                            {
-                                "protocol": args.protocol,
-                                "scenario": scen,
-                                "chaser": c.spec,
-                                "runner": r.spec,
-                                "restart": restart,
-                                "runner_path": path,
-                                "gaze": gaze,
-                                "seed": c_seed,
-                                **opts,
-                                "detected": step is not None,
-                                "detection_step": step,
-                                "K": args.K,
-                                "L": args.L,
-                                "T": args.T,
-                                "runtime_s": ct.runtime_s + rt.runtime_s,
-                                "mode": "scored-rollouts",
-                            }
+                            episode_row(
+                                args,
+                                scen,
+                                c,
+                                r,
+                                restart,
+                                path,
+                                gaze,
+                                c_seed,
+                                opts,
+                                step,
+                                ct.runtime_s + rt.runtime_s,
+                                "scored-rollouts",
+                            )
                         )
 
     score_ready()
@@ -503,24 +534,20 @@ def run_direct(
     for u, res in run_units(direct_unit, units, args.workers, args.backend, desc="episodes"):
         scen, restart, path, gaze, c, r, opts, c_seed = meta[id(u)]
         log.append(
-            {
-                "protocol": args.protocol,
-                "scenario": scen,
-                "chaser": c.spec,
-                "runner": r.spec,
-                "restart": restart,
-                "runner_path": path,
-                "gaze": gaze,
-                "seed": c_seed,
-                **opts,
-                "detected": res["detected"],
-                "detection_step": res["detection_step"],
-                "K": args.K,
-                "L": args.L,
-                "T": args.T,
-                "runtime_s": res["runtime_s"],
-                "mode": "direct",
-            }
+            episode_row(
+                args,
+                scen,
+                c,
+                r,
+                restart,
+                path,
+                gaze,
+                c_seed,
+                opts,
+                res["detection_step"],
+                res["runtime_s"],
+                "direct",
+            )
         )
 
 
