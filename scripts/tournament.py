@@ -446,7 +446,6 @@ def run_scored(
                     )
     # runners first (cheap), then chasers; rows are scored as soon as both sides exist
     units.sort(key=lambda u: u[0] != "runner")
-    runtimes: dict[str, float] = {}
     city = load_city(args.city)
 
     def load(f: Path) -> Trajectory:
@@ -497,9 +496,8 @@ def run_scored(
                         )
 
     score_ready()
-    for unit, res in run_units(rollout_unit, units, args.workers, args.backend, desc="rollouts"):
-        runtimes[unit[-1]] = res["runtime_s"]
-        score_ready()
+    for _ in run_units(rollout_unit, units, args.workers, args.backend, desc="rollouts"):
+        score_ready()  # each rollout saved its trajectory file; score what is now complete
 
 
 def run_direct(
