@@ -152,10 +152,10 @@ def analyze(out: Path, perimeter: float = 0.28) -> dict[str, Any]:
                 "mean_near_los_steps": float(a["near_los"].mean()),
             }
         )
-    for (scen, gaze), d in sorted(per_path.items()):
+    for (scen, gaze), by_path in sorted(per_path.items()):
         runner = next(r["runner"] for r in rows if r["scenario"] == scen)
-        paths = sorted(d)
-        rates = np.array([np.mean(d[j]) for j in paths])
+        paths = sorted(by_path)
+        rates = np.array([np.mean(by_path[j]) for j in paths])
         dist = np.array([path_dist[(runner, j)] for j in paths])
         result["paths"].append(
             {
@@ -174,10 +174,10 @@ def analyze(out: Path, perimeter: float = 0.28) -> dict[str, Any]:
                     cls: {
                         "paths": int(mask.sum()),
                         "detected": int(
-                            sum(sum(d[j]) for j, k in zip(paths, mask, strict=True) if k)
+                            sum(sum(by_path[j]) for j, k in zip(paths, mask, strict=True) if k)
                         ),
                         "episodes": int(
-                            sum(len(d[j]) for j, k in zip(paths, mask, strict=True) if k)
+                            sum(len(by_path[j]) for j, k in zip(paths, mask, strict=True) if k)
                         ),
                     }
                     for cls, mask in (

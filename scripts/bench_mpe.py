@@ -35,8 +35,8 @@ def _action_pool(
     for a in agents:
         space = env.action_space(a)
         if isinstance(space, spaces.Discrete):
-            draws = rng.integers(space.start, space.start + space.n, size=n)
-            columns[a] = [int(x) for x in draws]
+            ints = rng.integers(space.start, space.start + space.n, size=n)
+            columns[a] = [int(x) for x in ints]
         elif isinstance(space, spaces.Box):
             draws = rng.uniform(space.low, space.high, size=(n, *space.shape))
             columns[a] = list(draws.astype(space.dtype))

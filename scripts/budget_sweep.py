@@ -54,6 +54,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -449,7 +450,7 @@ def _jsonable(x: Any) -> Any:
 
 
 def report(
-    out: Path, keys: list[tuple[int, int, int]] | None, logz_c: str, box_of: str, level: int
+    out: Path, keys: Collection[tuple[int, int, int]] | None, logz_c: str, box_of: str, level: int
 ) -> dict[str, Any]:
     """Load the finished units (all of them when ``keys`` is None), plot, write summary.json."""
     import matplotlib

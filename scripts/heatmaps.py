@@ -384,11 +384,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def _save_panel(path: Path, panel: dict[str, Any], dens: np.ndarray) -> None:
-    arrays = {k: v for k, v in panel.items() if isinstance(v, np.ndarray)}
     meta = {k: v for k, v in panel.items() if not isinstance(v, np.ndarray)}
+    arrays: dict[str, Any] = {"density": dens, "meta": json.dumps(meta)}
+    arrays |= {k: v for k, v in panel.items() if isinstance(v, np.ndarray)}
     tmp = path.with_name(path.name + ".tmp")
     with tmp.open("wb") as f:
-        np.savez_compressed(f, density=dens, meta=json.dumps(meta), **arrays)
+        np.savez_compressed(f, **arrays)
     os.replace(tmp, path)
 
 

@@ -29,9 +29,12 @@ import importlib.util
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from planners.agents import Role
 
 FORMATS = (".gif", ".mp4")
 
@@ -55,7 +58,7 @@ def check_format(path: Path) -> str:
     return ext[1:]
 
 
-def write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
+def write_video(path: Path, frames: list[Any], fps: float) -> None:
     """Write ``frames`` (``H x W x 3`` uint8) to ``path`` as GIF or mp4 (by extension)."""
     import imageio.v2 as imageio
 
@@ -97,7 +100,7 @@ def build_agent(role: str, spec: str, args: argparse.Namespace) -> Any:
     from planners import make_agent
 
     return make_agent(
-        role,
+        cast("Role", role),
         spec,
         city=args.city,
         K=args.K,

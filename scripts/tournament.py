@@ -42,15 +42,24 @@ import time
 from dataclasses import dataclass
 from itertools import combinations
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from planners.agents import Role
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from experiment_utils import JsonlLog, mcnemar_exact, run_units, unit_seed, wilson_interval  # noqa: E402
 
-PAPER = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I", "T": 15, "fov_deg": 40.0}
+PAPER: dict[str, Any] = {
+    "chaser_start": "I",
+    "runner_start": "E",
+    "runner_goal": "I",
+    "T": 15,
+    "fov_deg": 40.0,
+}
 
 
 # -- agents --------------------------------------------------------------------------------------
@@ -85,7 +94,7 @@ def build_policy(spec: AgentSpec, city: str, options: dict[str, Any]) -> Any:
         return SB3Policy(spec.spec.split(":", 1)[1], deterministic=not sampled)
     from planners import make_agent
 
-    return make_agent(spec.role, spec.spec, city=city, **options)
+    return make_agent(cast("Role", spec.role), spec.spec, city=city, **options)
 
 
 # -- units of work (top level: picklable for process pools and Ray) -------------------------------
@@ -123,12 +132,17 @@ def rollout_unit(
     )
     if hasattr(policy, "close"):
         policy.close()
-    extras = {
+    arrays: dict[str, Any] = {
+        "positions": traj.positions,
+        "gazes": traj.gazes,
+        "runtime_s": traj.runtime_s,
+    }
+    arrays |= {
         k: np.array([s[k] for s in traj.steps])
         for k in ("log_z_chaser", "log_z_runner", "fractional_ess")
     }
     tmp = Path(out_file + ".tmp.npz")
-    np.savez(tmp, positions=traj.positions, gazes=traj.gazes, runtime_s=traj.runtime_s, **extras)
+    np.savez(tmp, **arrays)
     tmp.replace(out_file)  # atomic: a rollout file is either complete or absent
     return {"file": out_file, "runtime_s": traj.runtime_s}
 
@@ -556,7 +570,7 @@ def summarize(rows: list[dict[str, Any]], args: argparse.Namespace) -> dict[str,
         groups.setdefault((r["protocol"], r["gaze"]), {}).setdefault(r["scenario"], []).append(r)
     out: dict[str, Any] = {"args": {k: str(v) for k, v in vars(args).items()}, "tables": []}
     for (protocol, gaze), scen in sorted(groups.items()):
-        views = [("all paths", None)]
+        views: list[tuple[str, int | None]] = [("all paths", None)]
         if protocol == "paper":
             views = [("first path", 0), ("all paths", None)]
         for view, only_path in views:

@@ -161,7 +161,7 @@ def make_vec(
         n_envs=n_envs,
         seed=seed,
         monitor_dir=str(monitor_dir) if monitor_dir is not None else None,
-        wrapper_class=SuccessInfo,
+        wrapper_class=SuccessInfo,  # type: ignore[arg-type]
         wrapper_kwargs={"role": role},
         vec_env_cls=SubprocVecEnv if vec == "subproc" else DummyVecEnv,
     )
@@ -239,6 +239,7 @@ def evaluate(
         return_episode_rewards=True,
         callback=on_step,
     )
+    assert isinstance(rewards, list) and isinstance(lengths, list)  # return_episode_rewards
     return {
         "episodes": len(rewards),
         "mean_reward": float(np.mean(rewards)),
