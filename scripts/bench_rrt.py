@@ -7,7 +7,12 @@ motion checks, shortcutting, smoothing and the constant-speed walk.  Two numbers
 * **per plan**: each pair planned by its own ``sample()`` call, timed one by one (median, p95
   and mean milliseconds; ``plans_per_s`` = 1000 / mean);
 * **batched**: the same pairs in one ``sample_many(..., n_steps=28)`` call, the agents' hot
-  path (``batch_plans_per_s``).
+  path (``batch_plans_per_s``);
+* **breakdown** (``breakdown``): the same pairs planned by OMPL's RRT alone (exact motion
+  checks, no shortcutting, smoothing or walk), then once more with the same OMPL seed and a
+  motion validator that only replays the answers recorded in the first pass (same tree, same
+  iterations, no collision check).  The replay rate is the ceiling any motion check can reach
+  through OMPL's Python callback (one per RRT iteration); ``iterations`` gives their number.
 
 The compile / warm-up cost (numba, first OMPL set-up) is paid before timing.  Usage::
 
@@ -57,6 +62,7 @@ def bench_rrt(n_plans: int = 3000, seed: int = 0, city: str = "bremen") -> dict[
     t0 = time.perf_counter()
     sampler.sample_many(xy[pairs[:, 0]], xy[pairs[:, 1]], 28, rng)
     batch_s = time.perf_counter() - t0
+    breakdown = bench_breakdown(sampler, xy[pairs[:, 0]], xy[pairs[:, 1]], seed + 1)
     ms = times * 1e3
     return {
         "city": town.name,
@@ -68,9 +74,62 @@ def bench_rrt(n_plans: int = 3000, seed: int = 0, city: str = "bremen") -> dict[
         "mean_ms": float(ms.mean()),
         "max_ms": float(ms.max()),
         "batch_plans_per_s": float(n_plans / batch_s),
+        "breakdown": breakdown,
         "rejected_paths": sampler.rejected_paths,
         "irregular_steps": sampler.irregular_steps,
         "config": {k: getattr(sampler.config, k) for k in sampler.config.__dataclass_fields__},
+    }
+
+
+def bench_breakdown(
+    sampler: PathSampler, starts: np.ndarray, goals: np.ndarray, seed: int
+) -> dict[str, Any]:
+    """Raw RRT with exact checks vs. a replay of its recorded answers (see the docstring).
+
+    Uses the sampler's OMPL context directly (private API): this is a measurement of the
+    planner's parts, not a way to plan.
+    """
+    ctx = sampler._context()
+    exact = ctx.validator.free
+    answers: list[bool] = []
+
+    def recording(ax: float, ay: float, bx: float, by: float) -> bool:
+        ok = bool(exact(ax, ay, bx, by))
+        answers.append(ok)
+        return ok
+
+    def run(free: Any) -> tuple[float, np.ndarray]:
+        ctx.validator.free = free
+        rrt = ctx.new_planner(seed)
+        iters = np.empty(len(starts), dtype=np.int64)
+        t0 = time.perf_counter()
+        for k in range(len(starts)):
+            ctx.solve(rrt, starts[k], goals[k], sampler.config.max_iterations)
+            iters[k] = ctx.iterations
+        elapsed = time.perf_counter() - t0
+        del rrt
+        return elapsed, iters
+
+    try:
+        run(exact)  # untimed: same work once, so both timed passes find warm caches
+        answers.clear()
+        t_record, iters = run(recording)
+        replay = iter(answers)
+        t_replay, iters_replay = run(lambda ax, ay, bx, by: next(replay))
+        t_exact, _ = run(exact)
+    finally:
+        ctx.validator.free = exact
+    if not np.array_equal(iters, iters_replay):
+        raise RuntimeError("replay diverged from the recorded RRT run")
+    n = len(starts)
+    return {
+        "raw_rrt_exact_plans_per_s": float(n / t_exact),
+        "replay_plans_per_s": float(n / t_replay),
+        "iterations_mean": float(iters.mean()),
+        "iterations_median": float(np.median(iters)),
+        "iterations_p95": float(np.percentile(iters, 95)),
+        "us_per_iteration_exact": float(t_exact / iters.sum() * 1e6),
+        "us_per_iteration_replay": float(t_replay / iters.sum() * 1e6),
     }
 
 

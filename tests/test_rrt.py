@@ -422,3 +422,7 @@ def test_bench_rrt_reports_rates() -> None:
     for key in ("plans_per_s", "median_ms", "p95_ms", "batch_plans_per_s"):
         assert result[key] > 0
     assert result["plans"] == 20 and result["median_ms"] <= result["p95_ms"]
+    parts = result["breakdown"]
+    # the replay runs the very same trees (bench_breakdown raises if its iterations diverge)
+    assert parts["replay_plans_per_s"] > 0 and parts["raw_rrt_exact_plans_per_s"] > 0
+    assert parts["iterations_median"] >= 1 and parts["iterations_p95"] >= parts["iterations_median"]
