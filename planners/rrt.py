@@ -53,7 +53,8 @@ Generator.  The same Generator state therefore gives the same paths, bit for bit
 process.  No OMPL object lives in a module global (nanobind reports leaks at exit otherwise);
 a sampler pickles without its OMPL objects and rebuilds them lazily.
 
-This is the only module of the project that imports ``ompl``.
+This is the only library module that imports ``ompl`` (``scripts/bench_rrt.py`` also uses it
+directly, to measure OMPL's own cost per iteration).
 """
 
 from __future__ import annotations

@@ -12,7 +12,15 @@ motion checks, shortcutting, smoothing and the constant-speed walk.  Two numbers
   checks, no shortcutting, smoothing or walk), then once more with the same OMPL seed and a
   motion validator that only replays the answers recorded in the first pass (same tree, same
   iterations, no collision check).  The replay rate is the ceiling any motion check can reach
-  through OMPL's Python callback (one per RRT iteration); ``iterations`` gives their number.
+  through OMPL's Python callback (one per RRT iteration); ``iterations`` gives their number;
+* **OMPL on an empty map** (``ompl_empty_map``): the same start/goal coordinates in the bare unit
+  square, planned by OMPL's RRT with the same settings twice with the same OMPL seed: once with
+  OMPL's own C++ validity checks (no Python at all) and once with a no-op Python motion
+  validator (which counts the iterations).  This separates OMPL's own cost per iteration from
+  the cost of one Python callback, and ``floor_plans_per_s`` =
+  1 / (Bremen's mean iterations per plan x their sum) is what OMPL's RRT with *any* Python
+  motion check could reach on Bremen.  (The only place outside ``planners/rrt.py`` that
+  uses OMPL directly: a measurement, not a planner.)
 
 The compile / warm-up cost (numba, first OMPL set-up) is paid before timing.  Usage::
 
@@ -63,6 +71,19 @@ def bench_rrt(n_plans: int = 3000, seed: int = 0, city: str = "bremen") -> dict[
     sampler.sample_many(xy[pairs[:, 0]], xy[pairs[:, 1]], 28, rng)
     batch_s = time.perf_counter() - t0
     breakdown = bench_breakdown(sampler, xy[pairs[:, 0]], xy[pairs[:, 1]], seed + 1)
+    cfg = sampler.config
+    empty = bench_ompl_empty_map(
+        xy[pairs[:, 0]], xy[pairs[:, 1]], seed + 1, cfg.range, cfg.goal_bias, cfg.goal_tolerance
+    )
+    per_iteration = empty["cpp_only_us_per_iteration"] + empty["python_callback_us"]
+    # an upper bound: trees on Bremen are larger than on the empty map (nearest-neighbour
+    # queries cost more), and the real callback also reads the states and checks the motion
+    fixed, iters = empty["query_fixed_cost_us"], breakdown["iterations_mean"]
+    empty["floor_plans_per_s"] = 1e6 / (fixed + iters * per_iteration)
+    empty["floor_with_state_reads_plans_per_s"] = 1e6 / (
+        fixed + iters * (per_iteration + empty["state_reads_us"])
+    )
+    breakdown["ompl_empty_map"] = empty
     ms = times * 1e3
     return {
         "city": town.name,
@@ -130,6 +151,92 @@ def bench_breakdown(
         "iterations_p95": float(np.percentile(iters, 95)),
         "us_per_iteration_exact": float(t_exact / iters.sum() * 1e6),
         "us_per_iteration_replay": float(t_replay / iters.sum() * 1e6),
+    }
+
+
+def bench_ompl_empty_map(
+    starts: np.ndarray, goals: np.ndarray, seed: int, rrt_range: float, goal_bias: float, tol: float
+) -> dict[str, Any]:
+    """OMPL's RRT on the bare unit square: C++ only vs. with a no-op Python motion validator."""
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+
+    class CountingValidator(ob.MotionValidator):  # type: ignore[misc]
+        def __init__(self, si: Any) -> None:
+            super().__init__(si)
+            self.calls = 0
+
+        def checkMotion(self, s1: Any, s2: Any) -> bool:  # noqa: N802 (OMPL's name)
+            self.calls += 1
+            return True
+
+    def run(python_callback: bool, trivial: bool = False) -> tuple[float, int]:
+        space = ob.RealVectorStateSpace(2)
+        bounds = ob.RealVectorBounds(2)
+        bounds.setLow(0.0)
+        bounds.setHigh(1.0)
+        space.setBounds(bounds)
+        si = ob.SpaceInformation(space)
+        validator = CountingValidator(si) if python_callback else None
+        if validator is not None:
+            si.setMotionValidator(validator)
+        si.setup()
+        pdef = ob.ProblemDefinition(si)
+        ou.RNG.setSeed(seed)
+        rrt = og.RRT(si)
+        rrt.setRange(rrt_range)
+        rrt.setGoalBias(goal_bias)
+        rrt.setProblemDefinition(pdef)
+        rrt.setup()
+        a, b = space.allocState(), space.allocState()
+        ptc = ob.plannerNonTerminatingCondition()
+        t0 = time.perf_counter()
+        for k in range(len(starts)):
+            rrt.clear()
+            pdef.clearSolutionPaths()
+            pdef.clearStartStates()
+            a[0], a[1] = float(starts[k, 0]), float(starts[k, 1])
+            if trivial:  # goal within the tolerance of the start: the fixed cost of a query
+                b[0], b[1] = float(starts[k, 0]) + 0.5 * tol, float(starts[k, 1])
+            else:
+                b[0], b[1] = float(goals[k, 0]), float(goals[k, 1])
+            pdef.setStartAndGoalStates(a, b, tol)
+            rrt.solve(ptc)
+        elapsed = time.perf_counter() - t0
+        calls = validator.calls if validator is not None else 0
+        del rrt, pdef, a, b, ptc, validator, si, space  # OMPL objects before the interpreter ends
+        return elapsed, calls
+
+    n = len(starts)
+    # reading both states' coordinates, which any motion check needs (4 binding calls)
+    space = ob.RealVectorStateSpace(2)
+    s1, s2 = space.allocState(), space.allocState()
+    reps = 100_000
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        s1[0], s1[1], s2[0], s2[1]  # noqa: B018 (the reads are what is timed)
+    state_reads = (time.perf_counter() - t0) / reps
+    del s1, s2, space
+    t_fixed_cpp, _ = run(python_callback=False, trivial=True)
+    t_fixed_py, fixed_calls = run(python_callback=True, trivial=True)
+    t_cpp, _ = run(python_callback=False)
+    t_py, calls = run(python_callback=True)
+    # per query: fixed cost + iterations x cost per iteration (C++), + callbacks x callback cost
+    fixed_iterations = fixed_calls / n
+    callback = (t_py - t_cpp) / calls
+    fixed = t_fixed_cpp / n
+    per_iteration = (t_cpp / n - fixed) / (calls / n - fixed_iterations)
+    return {
+        "iterations_mean": calls / n,
+        "query_fixed_cost_us": fixed * 1e6,
+        "cpp_only_us_per_iteration": per_iteration * 1e6,
+        "python_callback_us": callback * 1e6,
+        "state_reads_us": state_reads * 1e6,
+        "trivial_query_iterations_mean": fixed_iterations,
+        "trivial_query_with_callback_us": t_fixed_py / n * 1e6,
     }
 
 

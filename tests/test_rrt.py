@@ -426,3 +426,6 @@ def test_bench_rrt_reports_rates() -> None:
     # the replay runs the very same trees (bench_breakdown raises if its iterations diverge)
     assert parts["replay_plans_per_s"] > 0 and parts["raw_rrt_exact_plans_per_s"] > 0
     assert parts["iterations_median"] >= 1 and parts["iterations_p95"] >= parts["iterations_median"]
+    empty = parts["ompl_empty_map"]
+    assert empty["cpp_only_us_per_iteration"] > 0 and empty["state_reads_us"] > 0
+    assert 0 < empty["floor_with_state_reads_plans_per_s"] < empty["floor_plans_per_s"]
