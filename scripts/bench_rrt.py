@@ -2,7 +2,7 @@
 """RRT path-sampler benchmark: plans per second on Bremen between random landmark pairs.
 
 Every plan is the whole pipeline of :class:`planners.rrt.PathSampler`: OMPL RRT with exact
-motion checks, shortcutting, smoothing and the constant-speed walk.  Two numbers:
+motion checks, shortcutting, smoothing and the constant-speed walk.  Reported:
 
 * **per plan**: each pair planned by its own ``sample()`` call, timed one by one (median, p95
   and mean milliseconds; ``plans_per_s`` = 1000 / mean);
@@ -17,10 +17,13 @@ motion checks, shortcutting, smoothing and the constant-speed walk.  Two numbers
   square, planned by OMPL's RRT with the same settings twice with the same OMPL seed: once with
   OMPL's own C++ validity checks (no Python at all) and once with a no-op Python motion
   validator (which counts the iterations).  This separates OMPL's own cost per iteration from
-  the cost of one Python callback, and ``floor_plans_per_s`` =
-  1 / (Bremen's mean iterations per plan x their sum) is what OMPL's RRT with *any* Python
-  motion check could reach on Bremen.  (The only place outside ``planners/rrt.py`` that
-  uses OMPL directly: a measurement, not a planner.)
+  the cost of one Python callback (the same two runs with each goal within the tolerance of
+  its start give the fixed cost of a query).  ``floor_plans_per_s`` = 1 / (fixed cost +
+  Bremen's mean iterations per plan x (C++ + callback cost per iteration)) bounds what OMPL's
+  RRT with a Python motion check could reach on Bremen;
+  ``floor_with_state_reads_plans_per_s`` adds the reads of the two states' coordinates that any
+  such check makes.  (The only place outside ``planners/rrt.py`` that uses OMPL directly: a
+  measurement, not a planner.)
 
 The compile / warm-up cost (numba, first OMPL set-up) is paid before timing.  Usage::
 
@@ -134,7 +137,7 @@ def bench_breakdown(
     try:
         run(exact)  # untimed: same work once, so both timed passes find warm caches
         answers.clear()
-        t_record, iters = run(recording)
+        _, iters = run(recording)
         replay = iter(answers)
         t_replay, iters_replay = run(lambda ax, ay, bx, by: next(replay))
         t_exact, _ = run(exact)
