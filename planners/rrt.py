@@ -73,7 +73,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from pursuit_env.city import City, load_city
-from pursuit_env.geometry import _any_blocked, _point_strictly_inside
+from pursuit_env.geometry import any_blocked, point_strictly_inside
 
 __all__ = ["RRTConfig", "PathSampler", "PlanningError", "set_ompl_log_level"]
 
@@ -209,7 +209,7 @@ def _segment_free(
     touches: np.ndarray,
 ) -> bool:
     """Exact: the segment a-b has no point strictly inside a building."""
-    return not _any_blocked(ax, ay, bx, by, edges, starts, bboxes, touches)
+    return not any_blocked(ax, ay, bx, by, edges, starts, bboxes, touches)
 
 
 @numba.njit(cache=True)
@@ -231,7 +231,7 @@ def _point_free(
         return False
     for k in range(bboxes.shape[0]):
         inside_box = bboxes[k, 0] < x < bboxes[k, 2] and bboxes[k, 1] < y < bboxes[k, 3]
-        if inside_box and _point_strictly_inside(x, y, edges, starts[k], starts[k + 1]):
+        if inside_box and point_strictly_inside(x, y, edges, starts[k], starts[k + 1]):
             return False
     return True
 
@@ -940,7 +940,7 @@ def _segment_checker(city: City) -> Any:
 
         @numba.njit
         def free(ax: float, ay: float, bx: float, by: float) -> bool:
-            return not _any_blocked(ax, ay, bx, by, edges, starts, bboxes, np.empty(n_touch))
+            return not any_blocked(ax, ay, bx, by, edges, starts, bboxes, np.empty(n_touch))
 
         free(0.0, 0.0, 0.0, 0.0)  # compile now, not inside the first RRT query
         checker = _segment_checkers[key] = free

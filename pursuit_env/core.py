@@ -33,7 +33,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pursuit_env.city import City, load_city
-from pursuit_env.geometry import _any_blocked, _visible_kernel
+from pursuit_env.geometry import any_blocked, visible_kernel
 
 __all__ = [
     "CHASER",
@@ -578,7 +578,7 @@ def _entry_fraction(
         nxt = ts[i] if i < n else 1.0
         if nxt - prev <= 1e-12:
             continue
-        if _any_blocked(ax, ay, ax + nxt * dx, ay + nxt * dy, edges, starts, bboxes, touches):
+        if any_blocked(ax, ay, ax + nxt * dx, ay + nxt * dy, edges, starts, bboxes, touches):
             return prev
         prev = nxt
     return -1.0
@@ -634,7 +634,7 @@ def _move(
         bx = min(max(ax + s * dx, x0), x1)
         by = min(max(ay + s * dy, y0), y1)
         ex, ey = bx, by
-        if _any_blocked(ax, ay, bx, by, edges, starts, bboxes, touches):
+        if any_blocked(ax, ay, bx, by, edges, starts, bboxes, touches):
             # stop WALL_BACKOFF short of where the move first enters a building, so that no
             # tolerance of the exact test can leave the agent a hair inside it
             ddx, ddy = bx - ax, by - ay
@@ -649,14 +649,14 @@ def _move(
                 else:
                     cx = min(max(ax + f * ddx, x0), x1)
                     cy = min(max(ay + f * ddy, y0), y1)
-                    if not _any_blocked(ax, ay, cx, cy, edges, starts, bboxes, touches):
+                    if not any_blocked(ax, ay, cx, cy, edges, starts, bboxes, touches):
                         ex, ey = cx, cy
                         ok = True
             if not ok:  # degenerate geometry: bisection on the exact test
                 lo, hi = 0.0, 1.0
                 for _ in range(iters):
                     mid = 0.5 * (lo + hi)
-                    if _any_blocked(
+                    if any_blocked(
                         ax, ay, ax + mid * ddx, ay + mid * ddy, edges, starts, bboxes, touches
                     ):
                         hi = mid
@@ -666,12 +666,12 @@ def _move(
                 if f > 0.0:
                     cx = min(max(ax + f * ddx, x0), x1)
                     cy = min(max(ay + f * ddy, y0), y1)
-                    if not _any_blocked(ax, ay, cx, cy, edges, starts, bboxes, touches):
+                    if not any_blocked(ax, ay, cx, cy, edges, starts, bboxes, touches):
                         ex, ey = cx, cy
         if (
             has_goal
             and math.hypot(ex - gx, ey - gy) <= goal_radius
-            and not _any_blocked(ex, ey, gx, gy, edges, starts, bboxes, touches)
+            and not any_blocked(ex, ey, gx, gy, edges, starts, bboxes, touches)
         ):
             ex, ey = gx, gy  # land exactly on the goal
         out[i, 0] = ex
@@ -717,7 +717,7 @@ def _chaser_sees(
     bboxes: np.ndarray,
 ) -> bool:
     """geometry.visible for the chaser (row 0) looking at the runner (row 1)."""
-    return _visible_kernel(
+    return visible_kernel(
         pos[0:1], gaze[0:1], pos[1:2], cos_half_fov, range2, edges, starts, bboxes
     )[0]
 

@@ -34,19 +34,25 @@ __all__ = [
     "ray_distances",
     "isovist",
     "max_free_fraction",
+    # compiled kernels (numba, scalar arguments) for other compiled code
+    "any_blocked",
+    "point_strictly_inside",
+    "visible_kernel",
 ]
 
 EPS = 1e-12  # relative tolerance of the orientation (cross product) tests
 
 
 # -- compiled kernels ------------------------------------------------------------------------
+# ``any_blocked``, ``point_strictly_inside`` and ``visible_kernel`` are public for other compiled
+# code (the env's step, the path kernels): call them from numba functions only.
 @numba.njit(cache=True, inline="always")
 def _cross(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
 
 
 @numba.njit(cache=True)
-def _point_strictly_inside(px: float, py: float, edges: np.ndarray, e0: int, e1: int) -> bool:
+def point_strictly_inside(px: float, py: float, edges: np.ndarray, e0: int, e1: int) -> bool:
     """Even-odd ray casting over edges[e0:e1]; points on the boundary are not inside."""
     inside = False
     for e in range(e0, e1):
@@ -109,21 +115,21 @@ def _segment_blocked_by(
                 touches[n_touch] = t
                 n_touch += 1
     if n_touch == 0:
-        return _point_strictly_inside(ax + 0.5 * dx, ay + 0.5 * dy, edges, e0, e1)
+        return point_strictly_inside(ax + 0.5 * dx, ay + 0.5 * dy, edges, e0, e1)
     ts = np.sort(touches[:n_touch])
     prev = 0.0
     for i in range(n_touch + 1):
         nxt = ts[i] if i < n_touch else 1.0
         if nxt - prev > 1e-12:
             tm = 0.5 * (prev + nxt)
-            if _point_strictly_inside(ax + tm * dx, ay + tm * dy, edges, e0, e1):
+            if point_strictly_inside(ax + tm * dx, ay + tm * dy, edges, e0, e1):
                 return True
         prev = nxt
     return False
 
 
 @numba.njit(cache=True)
-def _any_blocked(
+def any_blocked(
     ax: float,
     ay: float,
     bx: float,
@@ -151,12 +157,12 @@ def _blocked_kernel(
     out = np.zeros(n, dtype=np.bool_)
     touches = np.empty(edges.shape[0] + 2)
     for i in range(n):
-        out[i] = _any_blocked(a[i, 0], a[i, 1], b[i, 0], b[i, 1], edges, starts, bboxes, touches)
+        out[i] = any_blocked(a[i, 0], a[i, 1], b[i, 0], b[i, 1], edges, starts, bboxes, touches)
     return out
 
 
 @numba.njit(cache=True)
-def _visible_kernel(
+def visible_kernel(
     obs: np.ndarray,
     gaze: np.ndarray,
     tgt: np.ndarray,
@@ -180,7 +186,7 @@ def _visible_kernel(
             cosang = (dx * math.cos(gaze[i]) + dy * math.sin(gaze[i])) / math.sqrt(d2)
             if cosang < cos_half_fov - 1e-12:
                 continue
-            if _any_blocked(
+            if any_blocked(
                 obs[i, 0], obs[i, 1], tgt[i, 0], tgt[i, 1], edges, starts, bboxes, touches
             ):
                 continue
@@ -228,12 +234,12 @@ def _max_free_fraction_kernel(
     for i in range(n):
         ax, ay = a[i, 0], a[i, 1]
         dx, dy = b[i, 0] - ax, b[i, 1] - ay
-        if not _any_blocked(ax, ay, ax + dx, ay + dy, edges, starts, bboxes, touches):
+        if not any_blocked(ax, ay, ax + dx, ay + dy, edges, starts, bboxes, touches):
             continue
         lo, hi = 0.0, 1.0  # invariant: a -> a + lo*d is free, a -> a + hi*d is blocked
         for _ in range(iters):
             mid = 0.5 * (lo + hi)
-            if _any_blocked(ax, ay, ax + mid * dx, ay + mid * dy, edges, starts, bboxes, touches):
+            if any_blocked(ax, ay, ax + mid * dx, ay + mid * dy, edges, starts, bboxes, touches):
                 hi = mid
             else:
                 lo = mid
@@ -351,7 +357,7 @@ def visible(
     g = np.broadcast_to(g, shape).reshape(-1)
     cos_half = -1.0 if fov_deg >= 360.0 else math.cos(math.radians(fov_deg) / 2.0)
     range2 = math.inf if math.isinf(view_range) else view_range * view_range
-    out = _visible_kernel(
+    out = visible_kernel(
         np.ascontiguousarray(p),
         np.ascontiguousarray(g),
         np.ascontiguousarray(q),

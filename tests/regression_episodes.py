@@ -39,7 +39,9 @@ def record(agent_options: dict[str, Any] | None = None) -> list[dict[str, Any]]:
         runner = make_agent("runner", r_level, max_cycles=MAX_CYCLES, **r_opts, **extra)
         log_z: list[Any] = []
 
-        def on_step(env: Any, obs: Any, infos: Any, chaser: Any = chaser) -> None:
+        def on_step(
+            env: Any, obs: Any, infos: Any, chaser: Any = chaser, log_z: Any = log_z
+        ) -> None:
             d = chaser.diagnostics
             log_z.append(d["log_z"]["chaser"] if d else None)
 
