@@ -31,23 +31,52 @@ bit, for any number of workers.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import difflib
 import math
 import multiprocessing as mp
 import os
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field, fields
-from typing import Any, Literal
+from dataclasses import dataclass, field, fields
+from typing import Any, Literal, NamedTuple, cast
 
 import numpy as np
 
-from planners.inference import ess, log_mean_exp, multinomial_resample, normalized_weights
-from planners.models import ChaserSamples, LandmarkPathBank, ModelConfig, PlanningModel, Situation
+from planners.errors import (
+    AgentConfigError,
+    EnvMismatchError,
+    ObservationError,
+    UnknownOptionError,
+    check_choice,
+    check_int,
+)
+from planners.inference import SMCStep, ess, log_mean_exp, normalized_weights, smc_step
+from planners.models import (
+    ChaserSamples,
+    LandmarkPathBank,
+    ModelConfig,
+    PlanningModel,
+    RunnerSamples,
+    Situation,
+)
 from planners.rrt import PathSampler, RRTConfig
 from pursuit_env import core
 from pursuit_env.city import City, load_city
+from pursuit_env.core import EnvConfig
 from pursuit_env.geometry import visible
 
-__all__ = ["AgentConfig", "PlannerAgent", "make_agent", "LEVEL_NAMES", "parse_level"]
+__all__ = [
+    "AGENT_OPTIONS",
+    "AgentConfig",
+    "Decision",
+    "PlannerAgent",
+    "agent_config",
+    "agent_options",
+    "make_agent",
+    "make_path_sampler",
+    "LEVEL_NAMES",
+    "parse_level",
+]
 
 Role = Literal["chaser", "runner"]
 
@@ -61,10 +90,10 @@ def parse_level(role: str, level: int | str) -> int:
     """A level as an int: ``0, 1, 2, ...`` or a name (``naive``, ``smart``, ``smartest``,
     ``smarter``)."""
     if role not in LEVEL_NAMES:
-        raise ValueError(f"role must be 'chaser' or 'runner', got {role!r}")
+        raise AgentConfigError(f"role must be 'chaser' or 'runner', got {role!r}")
     if isinstance(level, (int, np.integer)) and not isinstance(level, bool):
         if level < 0:
-            raise ValueError(f"level must be >= 0, got {level}")
+            raise AgentConfigError(f"level must be >= 0, got {level}")
         return int(level)
     if isinstance(level, str):
         if level.isdigit():
@@ -72,80 +101,86 @@ def parse_level(role: str, level: int | str) -> int:
         try:
             return LEVEL_NAMES[role][level]
         except KeyError:
-            raise ValueError(
+            raise AgentConfigError(
                 f"unknown {role} level {level!r}; use an int >= 0 or one of "
                 f"{', '.join(LEVEL_NAMES[role])}"
             ) from None
-    raise TypeError(f"level must be an int or a name, got {type(level).__name__}")
+    raise AgentConfigError(
+        f"level must be an int >= 0 or a name, got {type(level).__name__} {level!r}"
+    )
 
 
-@dataclass(frozen=True)
+_OWN = "AgentConfig"
+
+
+@dataclass(frozen=True, eq=False)
 class AgentConfig:
-    """Options of a planner agent (keyword options of :func:`make_agent`).
+    """Options of a planner agent, composed of the configs of its parts.
 
-    Defaults follow the paper where it says (``K, L = 128, 16``, ``T = 28``, speed of the
-    paper's code, range 0.4 inside the models) and are marked as our choice otherwise.
+    ``env`` is the game the agent plays (its horizon ``T = env.max_cycles`` and its speed
+    ``env.speed`` come from there, never copied); ``model`` the nested models' parameters
+    (:class:`~planners.models.ModelConfig`); ``rrt`` the path sampler's
+    (:class:`~planners.rrt.RRTConfig`, ``None`` for its defaults; its ``speed`` is always
+    replaced by the env's).  The remaining fields are the agent's own budget and behaviour;
+    :data:`AGENT_OPTIONS` documents every option :func:`make_agent` accepts.
     """
 
-    K: int = 128  # chaser particles (level >= 1)
-    L: int = 16  # runner samples per chaser particle
-    n_candidates: int = 64  # our choice: paths a level >= 1 runner weighs per (re)plan
-    max_cycles: int = 28  # T, must match the env's max_cycles
-    speed: float = 0.0583  # must match the env's speed
-    alpha: float = 1.0  # not given in the paper; 1 per visible step
-    fov_deg: float = 45.0  # isovist inside the models
-    view_range: float = 0.4  # range inside the models (the paper's code)
-    model_gaze: Literal["target", "motion"] = "target"
-    inner_L: int = 4  # runner samples per imagined chaser of level >= 1 (depth >= 3)
-    condition_undetected: bool = False
-    distinct_runner_goal: bool = True
-    runner_start: str | None = None  # a known runner start landmark for the chaser's model
-    gaze: Literal["belief", "motion"] = "belief"  # the acting chaser's gaze rule
-    replan_every: int | None = None  # runner level >= 1: None = plan once (paper's code)
-    workers: int = 1
-    n_chunks: int = 8  # fixed work split, independent of `workers` (determinism)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
     rrt: RRTConfig | None = None
-    runner_path_bank: int | str | None = None  # opt-in: M paths per landmark pair, or an .npz
+    K: int = 128
+    L: int = 16
+    M: int = 1
+    n_candidates: int = 64
+    runner_start: str | None = None
+    gaze: Literal["belief", "motion"] = "belief"
+    replan_every: int | None = None
+    workers: int = 1
+    n_chunks: int = 8
+    runner_path_bank: int | str | None = None
     bank_seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("K", "L", "n_candidates", "max_cycles", "inner_L", "workers", "n_chunks"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1):
-                raise ValueError(f"{name} must be an int >= 1, got {v!r}")
-        if not (math.isfinite(self.speed) and self.speed > 0):
-            raise ValueError(f"speed must be finite and > 0, got {self.speed!r}")
-        if self.gaze not in ("belief", "motion"):
-            raise ValueError(f"gaze must be 'belief' or 'motion', got {self.gaze!r}")
-        if self.replan_every is not None and not (
-            isinstance(self.replan_every, int) and self.replan_every >= 1
-        ):
-            raise ValueError(f"replan_every must be None or an int >= 1, got {self.replan_every!r}")
-        self.model_config()  # validates alpha, fov, range, model_gaze
-        bank = self.runner_path_bank
-        if (
-            bank is not None
-            and not isinstance(bank, str)
-            and not (isinstance(bank, int) and bank >= 1)
-        ):
-            raise ValueError(
-                f"runner_path_bank must be None, an int >= 1 or a .npz path, got {bank!r}"
+        for name, kind in (("env", EnvConfig), ("model", ModelConfig)):
+            if not isinstance(getattr(self, name), kind):
+                raise AgentConfigError(
+                    f"{_OWN}.{name} must be a {kind.__name__}, got {getattr(self, name)!r}"
+                )
+        if self.rrt is not None and not isinstance(self.rrt, RRTConfig):
+            raise AgentConfigError(f"{_OWN}.rrt must be None or an RRTConfig, got {self.rrt!r}")
+        for name in ("K", "L", "M", "n_candidates", "workers", "n_chunks"):
+            check_int(_OWN, name, getattr(self, name))
+        check_int(_OWN, "bank_seed", self.bank_seed, low=0)
+        check_choice(_OWN, "gaze", self.gaze, ("belief", "motion"))
+        if self.replan_every is not None:
+            check_int(_OWN, "replan_every", self.replan_every)
+        if self.runner_start is not None and not isinstance(self.runner_start, str):
+            raise AgentConfigError(
+                f"{_OWN}.runner_start must be None or a landmark name, got {self.runner_start!r}"
             )
+        bank = self.runner_path_bank
+        if bank is not None and not isinstance(bank, str):
+            check_int(_OWN, "runner_path_bank", bank)
 
-    def model_config(self) -> ModelConfig:
-        return ModelConfig(
-            horizon=self.max_cycles,
-            alpha=self.alpha,
-            fov_deg=self.fov_deg,
-            view_range=self.view_range,
-            model_gaze=self.model_gaze,
-            inner_L=self.inner_L,
-            condition_undetected=self.condition_undetected,
-            distinct_runner_goal=self.distinct_runner_goal,
-        )
+    @property
+    def horizon(self) -> int:
+        """``T``: the env's ``max_cycles``."""
+        return self.env.max_cycles
+
+    @property
+    def speed(self) -> float:
+        """The env's distance per step."""
+        return self.env.speed
 
     def rrt_config(self) -> RRTConfig:
-        return self.rrt if self.rrt is not None else RRTConfig(speed=self.speed)
+        """The path sampler's config, moving at the env's speed."""
+        return dataclasses.replace(self.rrt or RRTConfig(), speed=self.env.speed)
+
+
+def make_path_sampler(city: City, config: AgentConfig) -> PathSampler:
+    """The one place where the agents build a path sampler (in the agent, in each worker
+    process and for path banks)."""
+    return PathSampler(city, config.rrt_config())
 
 
 # -- landmark path banks, built once per process ------------------------------------------------
@@ -168,13 +203,13 @@ def get_path_bank(city: City, config: AgentConfig, sampler: PathSampler) -> Land
             city.bounds,
             len(city.buildings),
             repr(config.rrt_config()),
-            config.max_cycles,
+            config.horizon,
             spec,
             config.bank_seed,
         )
         if key not in _BANKS:
             _BANKS[key] = LandmarkPathBank.build(
-                city, sampler, config.max_cycles, spec, config.bank_seed
+                city, sampler, config.horizon, spec, config.bank_seed
             )
     return _BANKS[key]
 
@@ -185,16 +220,17 @@ def ensure_path_bank_file(
     horizon: int,
     size: int,
     seed: int = 0,
-    speed: float = 0.0583,
+    speed: float = core.DEFAULT_SPEED,
 ) -> str:
     """Build the landmark path bank once and save it (``.npz``) unless the file exists; the
     experiment scripts pass the file to every agent (``runner_path_bank=path``) so that worker
     processes load it instead of re-planning it."""
     path = os.fspath(path)
     if not os.path.exists(path):
-        c = load_city(city)
+        env = EnvConfig(city=load_city(city), max_cycles=horizon, speed=speed)
+        c = env.resolved_city
         bank = LandmarkPathBank.build(
-            c, PathSampler(c, RRTConfig(speed=speed)), horizon, size, seed
+            c, make_path_sampler(c, AgentConfig(env=env)), horizon, size, seed
         )
         tmp = path + ".tmp.npz"
         bank.save(tmp)
@@ -206,11 +242,13 @@ def ensure_path_bank_file(
 _WORKER_MODEL: PlanningModel | None = None
 
 
-def _init_worker(
-    city: City, rrt: RRTConfig, model: ModelConfig, bank: LandmarkPathBank | None
-) -> None:
+def _build_model(city: City, config: AgentConfig, bank: LandmarkPathBank | None) -> PlanningModel:
+    return PlanningModel(city, make_path_sampler(city, config), config.model, config.horizon, bank)
+
+
+def _init_worker(city: City, config: AgentConfig, bank: LandmarkPathBank | None) -> None:
     global _WORKER_MODEL
-    _WORKER_MODEL = PlanningModel(city, PathSampler(city, rrt), model, bank)
+    _WORKER_MODEL = _build_model(city, config, bank)
 
 
 def _chaser_chunk(
@@ -220,32 +258,56 @@ def _chaser_chunk(
     return _WORKER_MODEL.chaser(sit, level, n, L, np.random.default_rng(seed))
 
 
-def _concat_chaser_samples(parts: list[ChaserSamples]) -> ChaserSamples:
-    runners = None
-    if parts[0].runners is not None:
-        imagined = None
-        if parts[0].runners.imagined_chasers is not None:
-            imagined = np.concatenate([p.runners.imagined_chasers for p in parts])  # type: ignore[union-attr,misc]
-        runners = type(parts[0].runners)(
-            np.concatenate([p.runners.paths for p in parts]),  # type: ignore[union-attr]
-            np.concatenate([p.runners.log_weights for p in parts]),  # type: ignore[union-attr]
-            imagined,
-        )
-    vis = None
-    if parts[0].visible_steps is not None:
-        vis = np.concatenate([p.visible_steps for p in parts])  # type: ignore[misc]
-    return ChaserSamples(
-        np.concatenate([p.paths for p in parts]),
-        np.concatenate([p.log_weights for p in parts]),
-        runners,
-        vis,
-    )
+def _concat(parts: list[Any]) -> Any:
+    """Concatenate particle collections (arrays, or NamedTuples of them) along the first axis."""
+    first = parts[0]
+    if first is None:
+        return None
+    if isinstance(first, tuple):
+        return type(first)(*(_concat([p[i] for p in parts]) for i in range(len(first))))
+    return np.concatenate(parts)
 
 
 def _chunk_sizes(n: int, n_chunks: int) -> list[int]:
     n_chunks = min(n, n_chunks)
     base, extra = divmod(n, n_chunks)
     return [base + (i < extra) for i in range(n_chunks)]
+
+
+class Decision(NamedTuple):
+    """One decision of a level >= 1 agent, as a typed record (after BlackJAX's ``SMCInfo``:
+    callers read these fields, never re-derive them).
+
+    ``step`` is the inference core's :class:`~planners.inference.SMCStep`: for a chaser its
+    ``proposed`` particles are the ``K`` weighted plans (:class:`~planners.models.ChaserSamples`,
+    with their ``K x L`` runner samples and visibility counts) and ``particles`` the ``K``
+    resampled ones; for a runner ``proposed`` are the ``n_candidates`` candidate paths
+    (:class:`~planners.models.RunnerSamples`, with their ``M`` imagined chasers each) and one
+    is resampled.  ``log_z``, ``ess`` and ``n_weights`` run over the levels, outermost first:
+    a chaser's ``(Z^C over K plans, Z^R over K L runner samples)``, a runner's ``(Z^R over its
+    candidates, Z^C over their n M imagined chasers)``.
+    """
+
+    role: Role
+    level: int
+    t: int
+    step: SMCStep
+    log_z: tuple[float, float]
+    ess: tuple[float, float]
+    n_weights: tuple[int, int]
+    chosen: int
+    gaze: float | None
+
+    @property
+    def fractional_ess(self) -> tuple[float, float]:
+        """``ess / n_weights`` per level."""
+        return (self.ess[0] / self.n_weights[0], self.ess[1] / self.n_weights[1])
+
+
+def _level_summary(log_w: np.ndarray) -> tuple[float, float]:
+    """``(log Z, ESS)`` of any array of log weights (flattened); ``(-inf, 0)`` if all zero."""
+    flat = np.asarray(log_w, dtype=np.float64).reshape(-1)
+    return float(log_mean_exp(flat)), ess(flat)
 
 
 def belief_gaze(
@@ -291,20 +353,29 @@ class _Memory:
     gaze: float = 0.0
 
 
+_MOVE_TOLERANCE = 1e-5  # observed positions are float32: a move may exceed the speed by this
+
+
 class PlannerAgent:
-    """One agent of any role and level; see the module docstring.  Build with :func:`make_agent`."""
+    """One agent of any role and level; see the module docstring.  Build with :func:`make_agent`.
+
+    ``decision`` is the typed record of the last level >= 1 decision (:class:`Decision`, or
+    ``None``); ``diagnostics`` is a plain dict built from it (for logs and scripts), and
+    :meth:`overlays` draws it.
+    """
 
     def __init__(self, role: Role, level: int, city: City, config: AgentConfig) -> None:
         self.role: Role = role
         self.level = level
         self.city = city
         self.config = config
-        sampler = PathSampler(city, config.rrt_config())
+        sampler = make_path_sampler(city, config)
         bank = get_path_bank(city, config, sampler)
-        self.model = PlanningModel(city, sampler, config.model_config(), bank)
+        self.model = PlanningModel(city, sampler, config.model, config.horizon, bank)
         self._runner_start = city.landmark(config.runner_start) if config.runner_start else None
         self._pool: ProcessPoolExecutor | None = None
         self.rng = np.random.default_rng()
+        self.decision: Decision | None = None
         self.diagnostics: dict[str, Any] = {}
         self._mem = _Memory()
 
@@ -313,32 +384,82 @@ class PlannerAgent:
         """Start a new episode; ``seed`` fixes every draw the agent makes."""
         self.rng = np.random.default_rng(seed)
         self._mem = _Memory()
+        self.decision = None
         self.diagnostics = {}
 
     def act(self, observation: np.ndarray, info: dict[str, Any] | None = None) -> np.ndarray:
-        """The action for this observation (``Box(-1, 1, (3,))``: velocity / speed, gaze / pi)."""
-        obs = np.asarray(observation, dtype=np.float64)
-        if obs.shape != (core.OBS_DIM,):
-            raise ValueError(f"observation must have shape ({core.OBS_DIM},), got {obs.shape}")
+        """The action for this observation (``Box(-1, 1, (3,))``: velocity / speed, gaze / pi).
+
+        Raises
+        ------
+        ObservationError
+            For an observation of the wrong shape, with NaN/inf entries, of the other role, or
+            out of step order.
+        EnvMismatchError
+            When the observation shows that the env is not the one the agent was built for: a
+            step beyond the agent's horizon, or an own move longer than the agent's speed.
+        """
+        obs = self._check_observation(observation)
         t = int(round(obs[core.OBS_T]))
         mem = self._mem
         if t == mem.t and mem.last_action is not None:
             return mem.last_action.copy()
         if t < mem.t or (t > 0 and mem.t < 0) or t > mem.t + 1:
             if t != 0:
-                raise ValueError(
+                raise ObservationError(
                     f"observation at step {t} but the agent last acted at step {mem.t}; "
                     "call reset() at the start of each episode and act on every step"
                 )
             self._mem = mem = _Memory()
         self._observe(obs, info, t)
-        if t >= self.config.max_cycles:
+        self._check_own_move()
+        if t >= self.config.horizon:
             action = np.array([0.0, 0.0, _angle_to_action(mem.gaze)], dtype=np.float32)
         else:
             target = self._decide(obs, t)
             action = self._action_towards(target)
         mem.last_action = action
         return action.copy()
+
+    def _check_observation(self, observation: Any) -> np.ndarray:
+        try:
+            obs = np.asarray(observation, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ObservationError(f"observation must be a numeric array: {exc}") from None
+        if obs.shape != (core.OBS_DIM,):
+            raise ObservationError(
+                f"observation must have shape ({core.OBS_DIM},), got {obs.shape}"
+            )
+        bad = ~np.isfinite(obs)
+        if bad.any():
+            raise ObservationError(
+                f"observation has non-finite entries at indices {np.flatnonzero(bad).tolist()}"
+            )
+        role = "runner" if obs[core.OBS_ROLE] > 0.5 else "chaser"
+        if role != self.role:
+            raise ObservationError(f"a {self.role} agent was given the {role}'s observation")
+        t = obs[core.OBS_T]
+        if t < 0 or t != round(t):
+            raise ObservationError(f"observation step must be an integer >= 0, got {t}")
+        if t > self.config.horizon:
+            raise EnvMismatchError(
+                f"observation at step {int(t)} but the agent's horizon is "
+                f"{self.config.horizon}: the env runs longer than the agent was built for "
+                "(build it with make_agent(..., env=env) or the env's max_cycles)"
+            )
+        return obs
+
+    def _check_own_move(self) -> None:
+        own = self._mem.own
+        if len(own) < 2:
+            return
+        moved = float(np.hypot(*(own[-1] - own[-2])))
+        if moved > self.config.speed + _MOVE_TOLERANCE:
+            raise EnvMismatchError(
+                f"the agent moved {moved:.6g} in one step but its speed is "
+                f"{self.config.speed:.6g}: the env is faster than the agent was built for "
+                "(build it with make_agent(..., env=env) or the env's speed)"
+            )
 
     def close(self) -> None:
         """Shut the worker pool down (also done at garbage collection)."""
@@ -444,13 +565,16 @@ class PlannerAgent:
         return self.city.landmark_xy[i].copy() if d[i] < 1e-5 else p
 
     def _remaining(self, t: int) -> int:
-        return max(self.config.max_cycles - t, 1)
+        return max(self.config.horizon - t, 1)
 
     def _set_plan(self, path: np.ndarray, t: int) -> None:
         self._mem.plan = path
         self._mem.plan_t = t
 
     def _runner_decision(self, obs: np.ndarray, t: int) -> np.ndarray:
+        """Weigh ``n_candidates`` paths to the goal by their risk over ``M`` imagined chasers
+        each (:meth:`PlanningModel.runner_risk`) and follow one drawn by weight: one SMC step
+        of the inference core with ``n = 1``."""
         cfg = self.config
         mem = self._mem
         due = cfg.replan_every is not None and (t - mem.plan_t) >= cfg.replan_every
@@ -460,37 +584,45 @@ class PlannerAgent:
         pos = mem.own[-1]
         goal = self._snap_landmark(self._goal(obs))
         n = cfg.n_candidates
-        futures = self.model.sampler.sample_many(
-            np.broadcast_to(pos, (n, 2)),
-            np.broadcast_to(goal, (n, 2)),
-            self._remaining(t) + 1,
-            self.rng,
-        )
-        past = np.broadcast_to(np.array(mem.own[:-1]).reshape(t, 2), (n, t, 2))
-        candidates = np.concatenate([past, futures], axis=1)
-        sit = Situation(t, self._chaser_past())
-        imagined = self.model.chaser(sit, self.level - 1, n, cfg.inner_L, self.rng)
-        log_w = self.model.runner_log_weights(candidates, imagined.paths) + imagined.log_weights
-        pick = int(multinomial_resample(self.rng, log_w, 1)[0])
-        self._set_plan(futures[pick], t)
-        self.diagnostics = {
-            "role": self.role,
-            "level": self.level,
-            "t": t,
-            "log_z": {"runner": float(log_mean_exp(log_w))},
-            "ess": ess(log_w),
-            "fractional_ess": ess(log_w) / n,
-            "particles": candidates,
-            "log_weights": log_w,
-            "chosen": pick,
-            "imagined_chasers": imagined.paths,
-        }
-        return futures[pick][1]
+        past = np.array(mem.own[:-1]).reshape(t, 2)
 
-    def _chaser_samples(self, sit: Situation) -> ChaserSamples:
+        def propose(_: Any, rng: np.random.Generator) -> tuple[RunnerSamples, np.ndarray]:
+            futures = self.model.sampler.sample_many(
+                np.broadcast_to(pos, (n, 2)),
+                np.broadcast_to(goal, (n, 2)),
+                self._remaining(t) + 1,
+                rng,
+            )
+            candidates = np.concatenate([np.broadcast_to(past, (n, t, 2)), futures], axis=1)
+            sit = Situation(t, self._chaser_past())
+            out = self.model.runner_risk(sit, candidates, self.level - 1, cfg.M, rng)
+            return out, out.log_weights
+
+        step = smc_step(None, propose, self.rng, n=1)
+        samples: RunnerSamples = step.proposed
+        assert samples.imagined_log_weights is not None
+        pick = int(step.ancestors[0])
+        self._set_plan(samples.paths[pick, t:], t)
+        inner = _level_summary(samples.imagined_log_weights)
+        self._record(
+            Decision(
+                self.role,
+                self.level,
+                t,
+                step,
+                (step.log_z, inner[0]),
+                (step.ess, inner[1]),
+                (n, samples.imagined_log_weights.size),
+                pick,
+                None,
+            )
+        )
+        return samples.paths[pick, t + 1]
+
+    def _chaser_samples(self, sit: Situation, rng: np.random.Generator) -> ChaserSamples:
         cfg = self.config
         sizes = _chunk_sizes(cfg.K, cfg.n_chunks)
-        seeds = np.random.SeedSequence(self.rng.integers(0, 2**63)).spawn(len(sizes))
+        seeds = np.random.SeedSequence(rng.integers(0, 2**63)).spawn(len(sizes))
         if cfg.workers == 1:
             parts = [
                 self.model.chaser(sit, self.level, n, cfg.L, np.random.default_rng(s))
@@ -503,7 +635,7 @@ class PlannerAgent:
                 for n, s in zip(sizes, seeds, strict=True)
             ]
             parts = [f.result() for f in futs]
-        return _concat_chaser_samples(parts)
+        return cast(ChaserSamples, _concat(parts))
 
     def _get_pool(self) -> ProcessPoolExecutor:
         if self._pool is None:
@@ -511,22 +643,24 @@ class PlannerAgent:
                 max_workers=self.config.workers,
                 mp_context=mp.get_context("spawn"),
                 initializer=_init_worker,
-                initargs=(
-                    self.city,
-                    self.config.rrt_config(),
-                    self.config.model_config(),
-                    self.model.bank,
-                ),
+                initargs=(self.city, self.config, self.model.bank),
             )
         return self._pool
 
     def _chaser_decision(self, t: int) -> np.ndarray:
+        """One SMC step of the inference core over the chaser's own moves: ``K`` weighted
+        plans from its true position, ``K`` ancestors resampled by weight; the move is the
+        next position of the first one.  The gaze looks at the weighted runner samples."""
         cfg = self.config
         sit = Situation(t, self._chaser_past(), self._runner_start)
-        samples = self._chaser_samples(sit)
-        log_w = samples.log_weights
-        ancestors = multinomial_resample(self.rng, log_w, cfg.K)
-        chosen = int(ancestors[0])
+
+        def propose(situation: Situation, rng: np.random.Generator) -> tuple[ChaserSamples, Any]:
+            out = self._chaser_samples(situation, rng)
+            return out, out.log_weights
+
+        step = smc_step(sit, propose, self.rng, n=cfg.K)
+        samples: ChaserSamples = step.proposed
+        chosen = int(step.ancestors[0])
         target = samples.paths[chosen, t + 1]
         runners = samples.runners
         assert runners is not None
@@ -534,37 +668,75 @@ class PlannerAgent:
         belief = runners.paths[:, :, t + 1].reshape(-1, 2)
         gaze = None
         if cfg.gaze == "belief" and np.isfinite(r_logw).any():
-            gaze = belief_gaze(self.city, target, belief, r_logw, cfg.fov_deg, cfg.view_range)
+            mc = cfg.model
+            gaze = belief_gaze(self.city, target, belief, r_logw, mc.fov_deg, mc.view_range)
         if gaze is None:
-            step = target - self._mem.own[-1]
+            move = target - self._mem.own[-1]
             gaze = (
-                float(math.atan2(step[1], step[0])) if np.hypot(*step) > 1e-12 else self._mem.gaze
+                float(math.atan2(move[1], move[0])) if np.hypot(*move) > 1e-12 else self._mem.gaze
             )
         self._mem.gaze = gaze
-        finite = r_logw[np.isfinite(r_logw)]
-        self.diagnostics = {
-            "role": self.role,
-            "level": self.level,
+        inner = _level_summary(r_logw)
+        self._record(
+            Decision(
+                self.role,
+                self.level,
+                t,
+                step,
+                (step.log_z, inner[0]),
+                (step.ess, inner[1]),
+                (cfg.K, r_logw.size),
+                chosen,
+                gaze,
+            )
+        )
+        return target
+
+    def _record(self, decision: Decision) -> None:
+        """Keep the typed record and build the ``diagnostics`` dict from it."""
+        self.decision = decision
+        step = decision.step
+        t = decision.t
+        common: dict[str, Any] = {
+            "role": decision.role,
+            "level": decision.level,
             "t": t,
-            "log_z": {
-                "chaser": float(log_mean_exp(log_w)),
-                "runner": float(log_mean_exp(r_logw)) if finite.size else -math.inf,
-            },
-            "ess": ess(log_w),
-            "fractional_ess": ess(log_w) / cfg.K,
-            "particles": samples.paths[ancestors],
-            "particle_log_weights": log_w,
-            "ancestors": ancestors,
-            "chosen": chosen,
+            "ess": decision.ess[0],
+            "fractional_ess": decision.fractional_ess[0],
+            "chosen": decision.chosen,
+        }
+        if decision.role == "runner":
+            r: RunnerSamples = step.proposed
+            assert r.imagined_chasers is not None
+            self.diagnostics = {
+                **common,
+                "log_z": {"runner": decision.log_z[0]},
+                "particles": r.paths,
+                "log_weights": step.log_weights,
+                "imagined_chasers": r.imagined_chasers.reshape(-1, *r.imagined_chasers.shape[2:]),
+                "imagined_chaser_log_weights": r.imagined_log_weights,
+            }
+            return
+        c: ChaserSamples = step.proposed
+        runners = c.runners
+        assert runners is not None
+        imagined = runners.imagined_chasers
+        if imagined is not None:  # (K, L, M, T+1, 2) -> (K, L M, T+1, 2)
+            imagined = imagined.reshape(*imagined.shape[:1], -1, *imagined.shape[3:])
+        self.diagnostics = {
+            **common,
+            "log_z": {"chaser": decision.log_z[0], "runner": decision.log_z[1]},
+            "particles": step.particles.paths,
+            "particle_log_weights": step.log_weights,
+            "ancestors": step.ancestors,
             "runner_samples": runners.paths,
             "runner_log_weights": runners.log_weights,
-            "visible_steps": samples.visible_steps,
-            "imagined_chasers": runners.imagined_chasers,
-            "belief_positions": belief,
-            "belief_log_weights": r_logw,
-            "gaze": gaze,
+            "visible_steps": c.visible_steps,
+            "imagined_chasers": imagined,
+            "belief_positions": runners.paths[:, :, t + 1].reshape(-1, 2),
+            "belief_log_weights": runners.log_weights.reshape(-1),
+            "gaze": decision.gaze,
         }
-        return target
 
     # -- action ------------------------------------------------------------------------------
     def _action_towards(self, target: np.ndarray) -> np.ndarray:
@@ -580,58 +752,201 @@ class PlannerAgent:
     # -- rendering ---------------------------------------------------------------------------
     def overlays(self, max_paths: int = 32) -> dict[str, Any]:
         """Env render overlays of the last decision (imagined runner positions and paths,
-        the chosen plan), as ``{key: pursuit_env.render.Overlay}``."""
+        the chosen plan), as ``{key: pursuit_env.render.Overlay}``; built from
+        :attr:`decision`."""
         from pursuit_env.render import Overlay
 
-        d = self.diagnostics
+        d = self.decision
         out: dict[str, Any] = {}
-        if not d:
+        if d is None:
             return out
-        t = d["t"]
-        if self.role == "chaser" and "belief_positions" in d:
-            w = normalized_weights(d["belief_log_weights"])
+        t = d.t
+        if d.role == "chaser":
+            c: ChaserSamples = d.step.proposed
+            runners = c.runners
+            assert runners is not None
+            belief = runners.paths[:, :, t + 1].reshape(-1, 2)
+            w = normalized_weights(runners.log_weights.reshape(-1))
             heavy = np.argsort(-w, kind="stable")[:256]
             out["belief"] = Overlay(
-                points=d["belief_positions"][heavy], color=(200, 0, 200), label="believed runner"
+                points=belief[heavy], color=(200, 0, 200), label="believed runner"
             )
-            rs = d["runner_samples"].reshape(-1, *d["runner_samples"].shape[2:])
+            rs = runners.paths.reshape(-1, *runners.paths.shape[2:])
             out["imagined_runners"] = Overlay(
                 paths=tuple(rs[i, t:] for i in heavy[:max_paths]), color=(230, 120, 230), alpha=0.35
             )
             out["plans"] = Overlay(
-                paths=tuple(p[t:] for p in d["particles"][:max_paths]),
+                paths=tuple(p[t:] for p in d.step.particles.paths[:max_paths]),
                 color=(60, 60, 230),
                 alpha=0.3,
             )
-        elif "particles" in d:
+        else:
+            r: RunnerSamples = d.step.proposed
+            assert r.imagined_chasers is not None
+            imagined = r.imagined_chasers.reshape(-1, *r.imagined_chasers.shape[2:])
             out["imagined_chasers"] = Overlay(
-                paths=tuple(p[t:] for p in d["imagined_chasers"][:max_paths]),
+                paths=tuple(p[t:] for p in imagined[:max_paths]),
                 color=(60, 60, 230),
                 alpha=0.3,
             )
         return out
 
 
+AGENT_OPTIONS: dict[str, tuple[str, str]] = {
+    # option: (the config it lands in, meaning)
+    "K": ("AgentConfig", "chaser particles (level >= 1); the paper's 128"),
+    "L": ("AgentConfig", "runner samples per chaser particle; the paper's 16"),
+    "M": (
+        "AgentConfig",
+        "imagined level-(k-1) chasers per candidate path of the acting level >= 1 runner "
+        "(its risk estimate is their log-mean-exp); 1 = the paper's single imagined chaser",
+    ),
+    "n_candidates": ("AgentConfig", "paths a level >= 1 runner weighs per (re)plan (our choice)"),
+    "runner_start": ("AgentConfig", "a known runner start landmark for the chaser's model"),
+    "gaze": ("AgentConfig", "the acting chaser's gaze: 'belief' (max belief mass) or 'motion'"),
+    "replan_every": (
+        "AgentConfig",
+        "level >= 1 runner: re-plan every N steps; None = plan once (the paper's code)",
+    ),
+    "workers": ("AgentConfig", "processes evaluating the chaser's particles (0 or -1: all CPUs)"),
+    "n_chunks": ("AgentConfig", "fixed work split of the particles (determinism across workers)"),
+    "runner_path_bank": (
+        "AgentConfig",
+        "opt-in: a bank of this many RRT paths per landmark pair, or an .npz file",
+    ),
+    "bank_seed": ("AgentConfig", "seed of a built path bank"),
+    "alpha": ("ModelConfig", "utility scale in exp(+-alpha T_visible); not in the paper, 1"),
+    "fov_deg": ("ModelConfig", "view cone inside the models, 45"),
+    "view_range": ("ModelConfig", "view range inside the models (the paper's code: 0.4)"),
+    "model_gaze": ("ModelConfig", "imagined chasers look at the 'target' (paper) or 'motion'"),
+    "inner_L": ("ModelConfig", "runner samples per imagined chaser of level >= 1 (depth >= 3)"),
+    "inner_M": (
+        "ModelConfig",
+        "imagined chasers per runner sample inside the chaser's model (depth >= 2); 1",
+    ),
+    "condition_undetected": ("ModelConfig", "zero weight for runners the past would have seen"),
+    "distinct_runner_goal": ("ModelConfig", "runner goal drawn from the other landmarks"),
+    "max_cycles": ("EnvConfig", "the horizon T (the env's max_cycles, 28)"),
+    "speed": ("EnvConfig", "distance per step (the env's speed, core.DEFAULT_SPEED)"),
+    "env": ("AgentConfig", "the env's config (EnvConfig) or an env: horizon, speed and city"),
+    "model": ("AgentConfig", "a ModelConfig (flat model options override its fields)"),
+    "rrt": ("AgentConfig", "an RRTConfig for the path sampler (its speed becomes the env's)"),
+}
+"""Every keyword option of :func:`make_agent`: the config it lands in and its meaning."""
+
+_MODEL_FIELDS = frozenset(f.name for f in fields(ModelConfig))
+_ENV_FIELDS = frozenset({"max_cycles", "speed"})
+_AGENT_FIELDS = frozenset(f.name for f in fields(AgentConfig))
+
+
+def _env_config_of(env: Any) -> EnvConfig:
+    """An :class:`EnvConfig` from a config or from an env (PettingZoo or Gym, wrapped or not)."""
+    if isinstance(env, EnvConfig):
+        return env
+    for obj in (env, getattr(env, "unwrapped", None), getattr(env, "env", None)):
+        cfg = getattr(obj, "config", None)
+        if isinstance(cfg, EnvConfig):
+            return cfg
+    raise AgentConfigError(
+        f"env must be a pursuit_env.core.EnvConfig or a pursuit env, got {type(env).__name__}"
+    )
+
+
+def agent_config(city: str | City | None = None, **options: Any) -> AgentConfig:
+    """Map :func:`make_agent`'s flat keyword options onto the composed :class:`AgentConfig`.
+
+    ``max_cycles``/``speed`` go to the env's config (or must agree with ``env`` when it is
+    given), the :class:`ModelConfig` fields to ``model`` (overriding its fields), the rest to
+    the agent's own fields.
+
+    Raises
+    ------
+    UnknownOptionError
+        For an option name that is not in :data:`AGENT_OPTIONS` (the message lists them).
+    AgentConfigError, EnvMismatchError
+        For a bad value, or a ``max_cycles``/``speed`` that contradicts the given env.
+    """
+    unknown = sorted(set(options) - set(AGENT_OPTIONS) - _AGENT_FIELDS)
+    if unknown:
+        hints = []
+        for u in unknown:
+            close = difflib.get_close_matches(u, list(AGENT_OPTIONS), n=1, cutoff=0.6)
+            if close:
+                hints.append(f"{u!r}: did you mean {close[0]!r}?")
+        hint = f" ({'; '.join(hints)})" if hints else ""
+        raise UnknownOptionError(
+            f"unknown agent option(s) {unknown}{hint}; "
+            f"known options: {', '.join(sorted(AGENT_OPTIONS | dict.fromkeys(_AGENT_FIELDS)))}"
+        )
+    opts = dict(options)
+    env_given = opts.pop("env", None)
+    env_opts = {k: opts.pop(k) for k in sorted(_ENV_FIELDS & set(opts))}
+    env: EnvConfig
+    if env_given is not None:
+        env = _env_config_of(env_given)
+        for k, v in env_opts.items():
+            if v != getattr(env, k):
+                raise EnvMismatchError(
+                    f"{k}={v!r} contradicts the env's {k}={getattr(env, k)!r}; the agent takes "
+                    f"its {k} from the env (leave the option out)"
+                )
+    else:
+        try:
+            env = EnvConfig(city=city if city is not None else "bremen", **env_opts)
+        except core.ConfigError as exc:
+            raise AgentConfigError(f"bad env option: {exc}") from exc
+    model = opts.pop("model", None)
+    if model is None:
+        model = ModelConfig()
+    elif not isinstance(model, ModelConfig):
+        raise AgentConfigError(f"model must be a ModelConfig, got {model!r}")
+    model_opts = {k: opts.pop(k) for k in _MODEL_FIELDS & set(opts)}
+    if model_opts:
+        model = dataclasses.replace(model, **model_opts)
+    if opts.get("workers") in (0, -1):
+        opts["workers"] = os.cpu_count() or 1
+    return AgentConfig(env=env, model=model, **opts)
+
+
 def make_agent(
-    role: Role, level: int | str, city: str | City = "bremen", **options: Any
+    role: Role, level: int | str, city: str | City | None = None, **options: Any
 ) -> PlannerAgent:
     """Build a planner agent: ``make_agent("chaser", "smart", K=128, L=16)``.
 
     ``role`` is ``"chaser"`` or ``"runner"``; ``level`` an int ``>= 0`` or a name (chaser:
-    naive/smart/smartest, runner: naive/smarter); ``city`` the map every agent knows; the
-    options are the fields of :class:`AgentConfig`.
+    naive/smart/smartest, runner: naive/smarter/smartest); ``city`` the map the agent knows
+    (default: the env's city, else ``"bremen"``).  The options are those of
+    :data:`AGENT_OPTIONS`, flat (``K=..., alpha=..., max_cycles=...``) or composed
+    (``model=ModelConfig(...), rrt=RRTConfig(...)``); ``env=`` an :class:`EnvConfig` or an env
+    gives the horizon and the speed (without it they are the env's defaults, or the flat
+    ``max_cycles``/``speed``).
+
+    Raises
+    ------
+    UnknownOptionError
+        An unknown option name (a ``TypeError``; the message lists the known options).
+    AgentConfigError
+        A bad role, level or option value (a ``ValueError``).
+    EnvMismatchError
+        ``max_cycles``/``speed`` contradicting ``env``.
     """
     lvl = parse_level(role, level)
-    known = {f.name for f in fields(AgentConfig)}
-    unknown = sorted(set(options) - known)
-    if unknown:
-        raise TypeError(f"unknown agent option(s) {unknown}; known options: {sorted(known)}")
-    if "workers" in options and options["workers"] in (0, -1):
-        options["workers"] = os.cpu_count() or 1
-    config = AgentConfig(**options)
-    return PlannerAgent(role, lvl, load_city(city), config)
+    config = agent_config(city, **options)
+    if city is None or "env" not in options:  # the env's city (built from ``city`` if given)
+        agent_city = config.env.resolved_city
+    else:  # the agent knows its own map, the env gives the game's constants
+        agent_city = load_city(city)
+    return PlannerAgent(role, lvl, agent_city, config)
 
 
 def agent_options(config: AgentConfig) -> dict[str, Any]:
-    """The config as keyword options (for logging and for rebuilding an agent)."""
-    return asdict(config)
+    """The config as flat keyword options of :func:`make_agent` (for logs), the inverse of
+    :func:`agent_config` up to the env's fields other than ``max_cycles`` and ``speed``."""
+    out: dict[str, Any] = {
+        f.name: getattr(config, f.name)
+        for f in fields(AgentConfig)
+        if f.name not in ("env", "model")
+    }
+    out.update(dataclasses.asdict(config.model))
+    out["max_cycles"], out["speed"] = config.horizon, config.speed
+    return out

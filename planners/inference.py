@@ -3,8 +3,10 @@
 This module is the model-agnostic inference core of the planners.  It knows nothing about
 chasers, runners or maps: a model enters only through two kinds of callables,
 
-* a :data:`Sampler` ``(rng, n) -> (samples, log_weights)`` for importance sampling, and
-* a :data:`Proposal` ``(rng, particles) -> (new_particles, incremental_log_weights)`` for SMC.
+* a :data:`Sampler` ``(n, rng) -> (samples, log_weights)`` for importance sampling (the nested
+  models of :mod:`planners.models` are samplers, and nest by passing samplers), and
+* a :data:`Proposal` ``(particles, rng) -> (new_particles, incremental_log_weights)`` for one
+  SMC step (the agents of :mod:`planners.agents` decide through :func:`smc_step`).
 
 Design rules (after BlackJAX ``smc/base.py``, ``smc/resampling.py``, ``smc/ess.py`` and
 NumPyro):
@@ -21,14 +23,16 @@ NumPyro):
   ``log_mean_exp`` of the weights -- never the mean of the log weights, which is biased low
   (Jensen's inequality).
 * **Pure functions with explicit randomness.**  Every random function takes a
-  :class:`numpy.random.Generator` as its first argument; nothing touches the global
-  ``np.random`` state, so runs are reproducible and independent streams can be spawned.
-* **Resamplers** have the signature ``(rng, log_w, n) -> indices`` and return ancestor
+  :class:`numpy.random.Generator` as its argument named ``rng``, the last positional one (the
+  project's rule); nothing touches the global ``np.random`` state, so runs are reproducible
+  and independent streams can be spawned.
+* **Resamplers** have the signature ``(log_w, n, rng) -> indices`` and return ancestor
   indices, so the caller decides how to index its particle collection (see :func:`take`).
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 import numbers
 from collections.abc import Callable, Mapping
@@ -58,8 +62,6 @@ __all__ = [
     "importance_sample",
     "SMCStep",
     "smc_step",
-    "SMCResult",
-    "run_smc",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -68,23 +70,23 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 """An index array (ancestor indices returned by resamplers)."""
 
-Sampler = Callable[[np.random.Generator, int], tuple[Any, npt.ArrayLike]]
-"""``sampler(rng, n) -> (samples, log_weights)``: draw ``n`` weighted samples.
+Sampler = Callable[[int, np.random.Generator], tuple[Any, npt.ArrayLike]]
+"""``sampler(n, rng) -> (samples, log_weights)``: draw ``n`` weighted samples.
 
 ``samples`` is any particle collection accepted by :func:`take` and ``log_weights`` a 1-D array
 of length ``n`` with ``log p(x, data) - log q(x)`` for each sample.
 """
 
-Proposal = Callable[[np.random.Generator, Any], tuple[Any, npt.ArrayLike]]
-"""``propose(rng, particles) -> (new_particles, incremental_log_weights)``: one SMC move.
+Proposal = Callable[[Any, np.random.Generator], tuple[Any, npt.ArrayLike]]
+"""``propose(particles, rng) -> (new_particles, incremental_log_weights)``: one SMC move.
 
 Extends or moves every particle and returns its incremental log weight.  It should return a
 new collection rather than mutate ``particles`` in place: after resampling several particles
 may be the same Python object (see :func:`take`).
 """
 
-Resampler = Callable[[np.random.Generator, npt.ArrayLike, int], IntArray]
-"""``resampler(rng, log_w, n) -> indices``: draw ``n`` ancestor indices in ``[0, len(log_w))``."""
+Resampler = Callable[[npt.ArrayLike, int, np.random.Generator], IntArray]
+"""``resampler(log_w, n, rng) -> indices``: draw ``n`` ancestor indices in ``[0, len(log_w))``."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -181,8 +183,15 @@ def _check_rng(rng: object) -> None:
         )
 
 
+def _is_record(particles: Any) -> bool:
+    """A NamedTuple of per-particle fields (structure of arrays), e.g. the models' samples."""
+    return isinstance(particles, tuple) and hasattr(particles, "_fields")
+
+
 def _num_particles(particles: Any) -> int | None:
     """Number of particles in a collection, or ``None`` when it cannot be determined."""
+    if _is_record(particles):
+        particles = {k: v for k, v in particles._asdict().items() if v is not None}
     if isinstance(particles, np.ndarray):
         if particles.ndim == 0:
             raise ValueError("a 0-d array is not a particle collection (need a leading axis)")
@@ -390,83 +399,79 @@ def _invert_cdf(log_w: npt.ArrayLike, u: FloatArray) -> IntArray:
     return np.minimum(idx, last).astype(np.intp, copy=False)
 
 
-def multinomial_resample(rng: np.random.Generator, log_w: npt.ArrayLike, n: int) -> IntArray:
-    """Draw ``n`` ancestor indices i.i.d. from the normalised weights.
+_RESAMPLER_DOC = """\
+Every resampler has the signature ``(log_w, n, rng) -> indices`` (:data:`Resampler`) and is
+unbiased: each particle's expected number of copies is ``n`` times its normalised weight.  The
+resamplers differ only in how they draw the uniforms that are mapped through the weights' CDF.
 
-    The simplest unbiased scheme (each count has mean ``n * w_i``) but the noisiest.  It is the
-    default because it is the textbook scheme whose i.i.d. draws the standard SMC analyses
-    assume; prefer ``"systematic"`` when resampling noise matters.
+Parameters
+----------
+log_w : array_like
+    1-D log weights of the current particles (finite or ``-inf``, not all ``-inf``).
+n : int
+    Number of indices to draw (>= 1); may differ from ``len(log_w)``.
+rng : numpy.random.Generator
+    Source of randomness.
 
-    Parameters
-    ----------
-    rng : numpy.random.Generator
-        Source of randomness.
-    log_w : array_like
-        1-D log weights of the current particles (finite or ``-inf``, not all ``-inf``).
-    n : int
-        Number of indices to draw (>= 1); may differ from ``len(log_w)``.
+Returns
+-------
+ndarray of intp
+    ``n`` ancestor indices in ``[0, len(log_w))``; particles with zero weight are never chosen.
 
-    Returns
-    -------
-    ndarray of intp
-        ``n`` indices in ``[0, len(log_w))``; particles with zero weight are never chosen.
+Raises
+------
+ValueError
+    For malformed log weights (see :func:`normalized_weights`) or ``n < 1``.
+TypeError
+    If ``rng`` is not a ``numpy.random.Generator`` or ``n`` not an integer.
+"""
+
+
+def _resampler(
+    uniforms: Callable[[int, np.random.Generator], FloatArray],
+) -> Callable[[npt.ArrayLike, int, np.random.Generator], IntArray]:
+    """Make a resampler from its way of drawing ``n`` uniforms in ``[0, 1)``; the shared
+    contract (:data:`_RESAMPLER_DOC`) is written once, here, and appended to each docstring."""
+
+    def resample(log_w: npt.ArrayLike, n: int, rng: np.random.Generator) -> IntArray:
+        _check_rng(rng)
+        n = _check_n(n)
+        return _invert_cdf(log_w, uniforms(n, rng))
+
+    resample.__name__ = resample.__qualname__ = uniforms.__name__
+    resample.__doc__ = inspect.cleandoc(uniforms.__doc__ or "") + "\n\n" + _RESAMPLER_DOC
+    return resample
+
+
+@_resampler
+def multinomial_resample(n: int, rng: np.random.Generator) -> FloatArray:
+    """Multinomial resampling: ``n`` indices drawn i.i.d. from the normalised weights.
+
+    The simplest scheme (``n`` uniforms) and the noisiest.  It is the default because it is the
+    textbook scheme whose i.i.d. draws the standard SMC analyses assume; prefer
+    ``"systematic"`` when resampling noise matters.
     """
-    _check_rng(rng)
-    n = _check_n(n)
-    return _invert_cdf(log_w, rng.random(n))
+    return rng.random(n)
 
 
-def systematic_resample(rng: np.random.Generator, log_w: npt.ArrayLike, n: int) -> IntArray:
+@_resampler
+def systematic_resample(n: int, rng: np.random.Generator) -> FloatArray:
     """Systematic resampling: one uniform ``u``, points ``(u + k) / n`` for ``k = 0..n-1``.
 
-    Unbiased like multinomial resampling, with far less variance: particle ``i`` is copied
-    either ``floor(n * w_i)`` or ``ceil(n * w_i)`` times, so ``|count_i - n * w_i| < 1``.
-    The returned indices are sorted.
-
-    Parameters
-    ----------
-    rng : numpy.random.Generator
-        Source of randomness (a single uniform is drawn).
-    log_w : array_like
-        1-D log weights (finite or ``-inf``, not all ``-inf``).
-    n : int
-        Number of indices to draw (>= 1).
-
-    Returns
-    -------
-    ndarray of intp
-        ``n`` sorted indices in ``[0, len(log_w))``.
+    Far less variance than multinomial: particle ``i`` is copied either ``floor(n * w_i)`` or
+    ``ceil(n * w_i)`` times, so ``|count_i - n * w_i| < 1``.  The indices are sorted.
     """
-    _check_rng(rng)
-    n = _check_n(n)
-    u = (rng.random() + np.arange(n)) / n
-    return _invert_cdf(log_w, u)
+    return (rng.random() + np.arange(n)) / n
 
 
-def stratified_resample(rng: np.random.Generator, log_w: npt.ArrayLike, n: int) -> IntArray:
+@_resampler
+def stratified_resample(n: int, rng: np.random.Generator) -> FloatArray:
     """Stratified resampling: one independent uniform in each stratum ``[k/n, (k+1)/n)``.
 
-    Unbiased, with variance never larger than multinomial resampling (Douc, Cappé & Moulines,
-    2005); each count satisfies ``|count_i - n * w_i| < 2``.  The returned indices are sorted.
-
-    Parameters
-    ----------
-    rng : numpy.random.Generator
-        Source of randomness (``n`` uniforms are drawn).
-    log_w : array_like
-        1-D log weights (finite or ``-inf``, not all ``-inf``).
-    n : int
-        Number of indices to draw (>= 1).
-
-    Returns
-    -------
-    ndarray of intp
-        ``n`` sorted indices in ``[0, len(log_w))``.
+    Variance never larger than multinomial resampling (Douc, Cappé & Moulines, 2005); each
+    count satisfies ``|count_i - n * w_i| < 2``.  The indices are sorted.
     """
-    _check_rng(rng)
-    n = _check_n(n)
-    u = (rng.random(n) + np.arange(n)) / n
-    return _invert_cdf(log_w, u)
+    return (rng.random(n) + np.arange(n)) / n
 
 
 RESAMPLERS: dict[str, Resampler] = {
@@ -498,7 +503,7 @@ def get_resampler(name_or_callable: str | Resampler) -> Resampler:
     if callable(name_or_callable):
         return name_or_callable
     raise TypeError(
-        f"resampler must be a name or a callable (rng, log_w, n) -> indices, "
+        f"resampler must be a name or a callable (log_w, n, rng) -> indices, "
         f"got {type(name_or_callable).__name__}"
     )
 
@@ -508,24 +513,18 @@ def get_resampler(name_or_callable: str | Resampler) -> Resampler:
 # --------------------------------------------------------------------------------------------
 
 
-@overload
-def take(particles: np.ndarray, idx: npt.ArrayLike) -> np.ndarray: ...
-@overload
-def take(particles: list[Any] | tuple[Any, ...], idx: npt.ArrayLike) -> list[Any]: ...
-@overload
-def take(particles: Mapping[Any, Any], idx: npt.ArrayLike) -> dict[Any, Any]: ...
-@overload
-def take(particles: Any, idx: npt.ArrayLike) -> Any: ...
 def take(particles: Any, idx: npt.ArrayLike) -> Any:
     """Select particles by index (e.g. resampled ancestors) from any particle collection.
 
     Supported collections:
 
     * ``numpy.ndarray`` -- indexed along the first axis (``particles[idx]``, a copy);
+    * a ``NamedTuple`` of such collections (a structure of arrays with one row per particle,
+      like the models' samples) -- applied to every field, ``None`` fields stay ``None``;
+      returns the same NamedTuple type;
     * ``list`` / ``tuple`` -- returns a ``list`` of the selected elements;
     * a mapping (e.g. ``dict``) of such collections -- applied to every value, returns a
-      ``dict``; this is how structure-of-arrays particles (``{"pos": (n, 2), "t": (n,)}``) are
-      resampled;
+      ``dict`` (``{"pos": (n, 2), "t": (n,)}`` particles);
     * any other object whose ``__getitem__`` accepts an integer array (``particles[idx]``).
 
     Elements of lists are *not* copied: a particle chosen twice appears twice as the same
@@ -549,6 +548,8 @@ def take(particles: Any, idx: npt.ArrayLike) -> Any:
     index = index.astype(np.intp, copy=False)
     if isinstance(particles, np.ndarray):
         return particles[index]
+    if _is_record(particles):
+        return type(particles)(*(None if f is None else take(f, index) for f in particles))
     if isinstance(particles, list | tuple):
         return [particles[i] for i in index.tolist()]
     if isinstance(particles, Mapping):
@@ -582,7 +583,7 @@ class ImportanceResult(NamedTuple):
     ess: float
 
 
-def importance_sample(rng: np.random.Generator, sampler: Sampler, n: int) -> ImportanceResult:
+def importance_sample(sampler: Sampler, n: int, rng: np.random.Generator) -> ImportanceResult:
     """Draw ``n`` weighted samples and estimate the log normalising constant.
 
     With samples ``x_i ~ q`` and log weights ``log p(x_i, data) - log q(x_i)``,
@@ -595,12 +596,12 @@ def importance_sample(rng: np.random.Generator, sampler: Sampler, n: int) -> Imp
 
     Parameters
     ----------
-    rng : numpy.random.Generator
-        Passed to ``sampler``.
     sampler : Sampler
-        ``sampler(rng, n) -> (samples, log_weights)``.
+        ``sampler(n, rng) -> (samples, log_weights)``.
     n : int
         Number of samples (>= 1).
+    rng : numpy.random.Generator
+        Passed to ``sampler``.
 
     Returns
     -------
@@ -622,21 +623,21 @@ def importance_sample(rng: np.random.Generator, sampler: Sampler, n: int) -> Imp
 
     >>> import numpy as np
     >>> def inner_sampler(y):
-    ...     def sampler(rng, m):
+    ...     def sampler(m, rng):
     ...         z = rng.normal(y, 1.0, size=m)
     ...         return z, -0.5 * z**2
     ...     return sampler
-    >>> def outer_sampler(rng, n):
+    >>> def outer_sampler(n, rng):
     ...     ys = rng.normal(0.0, 1.0, size=n)
-    ...     log_w = [importance_sample(rng, inner_sampler(y), 5).log_z for y in ys]
+    ...     log_w = [importance_sample(inner_sampler(y), 5, rng).log_z for y in ys]
     ...     return ys, np.array(log_w)
-    >>> result = importance_sample(np.random.default_rng(0), outer_sampler, 2000)
+    >>> result = importance_sample(outer_sampler, 2000, np.random.default_rng(0))
     >>> bool(abs(result.log_z - np.log(1 / np.sqrt(3))) < 0.05)
     True
     """
     _check_rng(rng)
     n = _check_n(n)
-    samples, raw = sampler(rng, n)
+    samples, raw = sampler(n, rng)
     log_w, m = _check_log_weights(raw, "log weights returned by the sampler")
     if log_w.size != n:
         raise ValueError(f"sampler was asked for {n} samples but returned {log_w.size} log weights")
@@ -651,12 +652,15 @@ def importance_sample(rng: np.random.Generator, sampler: Sampler, n: int) -> Imp
 
 
 class SMCStep(NamedTuple):
-    """Result of one :func:`smc_step`.
+    """Result of one :func:`smc_step` (after BlackJAX's ``SMCState`` / ``SMCInfo``).
 
     Attributes
     ----------
     particles : collection
-        The particles after proposal *and* resampling (``n`` of them), equally weighted.
+        The particles after proposal *and* resampling (``n`` of them), equally weighted:
+        ``take(proposed, ancestors)``.
+    proposed : collection
+        The weighted particles returned by the proposal, before resampling.
     log_weights : ndarray
         The incremental log weights returned by the proposal, before resampling.
     log_z : float
@@ -668,11 +672,12 @@ class SMCStep(NamedTuple):
     resampled : bool
         True when ancestors were drawn by weight.  False only if every incremental weight
         was zero (``log_z = -inf``): there is nothing to select by, so the proposed particles
-        are carried forward unchanged (``ancestors = arange(n) % len``) and the run's ``Z``
-        estimate is 0 from here on.
+        are carried forward unchanged (``ancestors = arange(n) % len``, no draw) and the
+        run's ``Z`` estimate is 0 from here on.
     """
 
     particles: Any
+    proposed: Any
     log_weights: FloatArray
     log_z: float
     ess: float
@@ -681,45 +686,59 @@ class SMCStep(NamedTuple):
 
 
 def smc_step(
-    rng: np.random.Generator,
     particles: Any,
     propose: Proposal,
+    rng: np.random.Generator,
+    *,
     resampler: str | Resampler = "multinomial",
     n: int | None = None,
 ) -> SMCStep:
     """One propose-weight-resample step of sequential Monte Carlo.
 
-    If the incoming particles are equally weighted, ``exp(log_z)`` is an unbiased estimate of
-    this step's ratio of normalising constants, and the product over steps (``run_smc``'s
-    ``total_log_z``) is an unbiased estimate of the full ``Z``.
+    ``rng`` is used first by ``propose`` and then by the resampler, in that order.  If the
+    incoming particles are equally weighted, ``exp(log_z)`` is an unbiased estimate of this
+    step's ratio of normalising constants, and the sum of ``log_z`` over a run of steps is the
+    log of an unbiased estimate of the full ``Z``.
 
     Parameters
     ----------
-    rng : numpy.random.Generator
-        Used by ``propose`` and by the resampler.
     particles : collection
         Current, equally weighted particles (any collection accepted by :func:`take`).
     propose : Proposal
-        ``propose(rng, particles) -> (new_particles, incremental_log_weights)``.
+        ``propose(particles, rng) -> (new_particles, incremental_log_weights)``.
+    rng : numpy.random.Generator
+        Source of all randomness of the step.
     resampler : str or Resampler, optional
-        Name in :data:`RESAMPLERS` or a callable ``(rng, log_w, n) -> indices``.
+        Name in :data:`RESAMPLERS` or a callable ``(log_w, n, rng) -> indices``.
     n : int, optional
         Number of particles after resampling; defaults to the number proposed.
 
     Returns
     -------
     SMCStep
-        ``(particles, log_weights, log_z, ess, ancestors, resampled)``.
+        ``(particles, proposed, log_weights, log_z, ess, ancestors, resampled)``.
 
     Raises
     ------
     ValueError
         If the proposal returns malformed weights, the particle and weight counts disagree,
         ``n < 1``, or a custom resampler returns bad indices.
+
+    Examples
+    --------
+    A random walk ``x_t = x_{t-1} + N(0, 1)`` observed only through ``x_t > 0``:
+
+    >>> import numpy as np
+    >>> def propose(x, rng):
+    ...     x_new = x + rng.normal(size=x.shape)
+    ...     return x_new, np.where(x_new > 0, 0.0, -np.inf)
+    >>> step = smc_step(np.zeros(500), propose, np.random.default_rng(1))
+    >>> step.particles.shape, bool(np.all(step.particles > 0))
+    ((500,), True)
     """
     _check_rng(rng)
     resample = get_resampler(resampler)
-    new_particles, raw = propose(rng, particles)
+    new_particles, raw = propose(particles, rng)
     log_w, m = _check_log_weights(raw, "incremental log weights returned by propose")
     _check_count(new_particles, log_w.size, "propose output")
     n_out = log_w.size if n is None else _check_n(n)
@@ -728,7 +747,7 @@ def smc_step(
         ancestors = np.arange(n_out, dtype=np.intp) % log_w.size
         resampled = False
     else:
-        ancestors = np.asarray(resample(rng, log_w, n_out))
+        ancestors = np.asarray(resample(log_w, n_out, rng))
         if (
             ancestors.shape != (n_out,)
             or ancestors.dtype.kind not in "iu"
@@ -741,83 +760,12 @@ def smc_step(
             )
         ancestors = ancestors.astype(np.intp, copy=False)
         resampled = True
-    return SMCStep(take(new_particles, ancestors), log_w, log_z, step_ess, ancestors, resampled)
-
-
-class SMCResult(NamedTuple):
-    """Result of :func:`run_smc`.
-
-    Attributes
-    ----------
-    particles : collection
-        Final (resampled, equally weighted) particles.
-    log_z : ndarray
-        Per-step ``log_z`` (shape ``(n_steps,)``).
-    ess : ndarray
-        Per-step ESS before resampling (shape ``(n_steps,)``); watch it for weight degeneracy.
-    total_log_z : float
-        ``sum(log_z)``: log of an unbiased estimate of the model's normalising constant.
-    """
-
-    particles: Any
-    log_z: FloatArray
-    ess: FloatArray
-    total_log_z: float
-
-
-def run_smc(
-    rng: np.random.Generator,
-    init_particles: Any,
-    propose: Proposal,
-    n_steps: int,
-    resampler: str | Resampler = "multinomial",
-) -> SMCResult:
-    """Run ``n_steps`` SMC steps, resampling after every step.
-
-    ``propose`` is the same callable at every step; when it needs the time index it can read
-    it from the particles (e.g. the length of a trajectory it extends).
-
-    Parameters
-    ----------
-    rng : numpy.random.Generator
-        Source of all randomness.
-    init_particles : collection
-        Equally weighted initial particles (e.g. draws from the prior, or empty trajectories).
-    propose : Proposal
-        ``propose(rng, particles) -> (new_particles, incremental_log_weights)``.
-    n_steps : int
-        Number of steps (>= 1).
-    resampler : str or Resampler, optional
-        Name in :data:`RESAMPLERS` or a callable ``(rng, log_w, n) -> indices``.
-
-    Returns
-    -------
-    SMCResult
-        ``(particles, log_z, ess, total_log_z)``.
-
-    Examples
-    --------
-    Random walk ``x_t = x_{t-1} + N(0, 1)`` observed only through ``x_t > 0`` at each step:
-
-    >>> import numpy as np
-    >>> def propose(rng, x):
-    ...     x_new = x + rng.normal(size=x.shape)
-    ...     return x_new, np.where(x_new > 0, 0.0, -np.inf)
-    >>> result = run_smc(np.random.default_rng(1), np.zeros(500), propose, n_steps=3)
-    >>> result.log_z.shape, result.particles.shape
-    ((3,), (500,))
-    >>> bool(np.all(result.particles > 0))
-    True
-    """
-    _check_rng(rng)
-    n_steps = _check_n(n_steps, "n_steps")
-    resample = get_resampler(resampler)
-    log_zs = np.empty(n_steps, dtype=np.float64)
-    esss = np.empty(n_steps, dtype=np.float64)
-    particles = init_particles
-    for t in range(n_steps):
-        step = smc_step(rng, particles, propose, resample)
-        particles = step.particles
-        log_zs[t] = step.log_z
-        esss[t] = step.ess
-    return SMCResult(particles, log_zs, esss, float(np.sum(log_zs)))
+    return SMCStep(
+        take(new_particles, ancestors),
+        new_particles,
+        log_w,
+        log_z,
+        step_ess,
+        ancestors,
+        resampled,
+    )

@@ -1,11 +1,14 @@
 """The nested generative models of the chaser-runner game (Algorithm 1 of the paper), at any
 reasoning depth.
 
-Every model here is a *sampler*: it draws ``n`` weighted samples and returns them with their
-log weights, so that an outer model can nest it (nested importance sampling).  Nothing here
+Every model here is a *sampler* with the signature of the inference core
+(:data:`planners.inference.Sampler`, ``(n, rng) -> (samples, log_weights)``): it draws ``n``
+weighted samples, so that an outer model nests it by passing it to
+:func:`planners.inference.importance_sample` (nested importance sampling).  Nothing here
 acts in an env, plots or writes files; the agents in :mod:`planners.agents` call these.
 
-Time indexing.  An episode has positions ``x_0 .. x_T`` (``T = horizon`` steps).  A decision at
+Time indexing.  An episode has positions ``x_0 .. x_T`` (``T = horizon`` steps, the env's
+``max_cycles``).  A decision at
 time ``t`` is made at ``x_t`` and chooses ``x_{t+1}``.  Full paths are arrays ``(..., T+1, 2)``.
 
 The levels (``level`` is a parameter, the recursion does the rest):
@@ -14,10 +17,11 @@ The levels (``level`` is a parameter, the recursion does the rest):
   position; log weight 0.
 * **runner, level 0** (naive): start ~ Uniform(landmarks) (or the known start), goal ~ Uniform over
   the other landmarks, one RRT path over the whole episode; log weight 0.
-* **runner, level j >= 1**: a level-0 runner path, one imagined level-(j-1) chaser from the
-  chaser's current position; log weight ``-alpha * T_vis^R + log w~^C`` where ``T_vis^R`` counts the
-  steps ``0..T`` at which the runner is visible to the chaser's *observed past* followed by the
-  *imagined future*, and ``w~^C`` is the imagined chaser's own weight (1 for a naive chaser).
+* **runner, level j >= 1**: a level-0 runner path and ``M`` imagined level-(j-1) chasers from
+  the chaser's current position; log weight ``log mean_m exp(-alpha * T_vis^R_m + log w~^C_m)``
+  where ``T_vis^R_m`` counts the steps ``0..T`` at which the runner is visible to the chaser's
+  *observed past* followed by imagined future ``m``, and ``w~^C_m`` is that imagined chaser's own
+  weight (1 for a naive chaser).  ``M = 1`` is the paper's Algorithm 1 (one imagined chaser).
 * **chaser, level m >= 1**: a level-0 chaser plan and ``L`` runner samples of level ``m-1``;
   log weight ``log mean_l exp(log w^R_l + alpha * T_vis^C_l)`` where ``T_vis^C_l`` counts the
   *future* steps ``t+1..T`` at which the runner sample is visible from the plan.  This is the
@@ -34,13 +38,13 @@ looks along the imagined chaser's motion instead.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal, NamedTuple, Protocol
 
 import numpy as np
 
-from planners.inference import log_mean_exp
+from planners.errors import check_bool, check_choice, check_int, check_real
+from planners.inference import Sampler, importance_sample, log_mean_exp
 from pursuit_env.city import City
 from pursuit_env.geometry import visible
 
@@ -68,20 +72,27 @@ class PathSamplerLike(Protocol):
 class ModelConfig:
     """Parameters shared by all levels of the nested models.
 
+    The game's own constants (the horizon ``T`` and the speed) are not here: they belong to
+    the env (:class:`pursuit_env.core.EnvConfig`) and the agents take them from it.
+
     Attributes
     ----------
-    horizon:
-        ``T``, the number of steps in an episode (the paper: 28; the env's ``max_cycles``).
     alpha:
         Utility scale in ``exp(+-alpha * T_visible)``.  The paper does not state it; 1.0 per
         visible time step is the natural reading and our default.
     fov_deg, view_range:
-        The isovist used *inside* the models (the paper's code used a range of 0.4).
+        The isovist used *inside* the models (the paper's code used a range of 0.4;
+        ``math.inf`` for unlimited).
     model_gaze:
         ``"target"`` (the paper: an imagined chaser looks at the imagined runner) or
         ``"motion"`` (along the imagined chaser's motion).
     inner_L:
         Runner samples per imagined chaser of level >= 1 (only used at depth >= 3).
+    inner_M:
+        Imagined chasers per runner sample of level >= 1 *inside the chaser's model*: each
+        runner sample's weight is the log-mean-exp over ``inner_M`` imagined chasers (the
+        acting runner's own budget is ``AgentConfig.M``).  Default 1: one imagined chaser, the
+        paper's Algorithm 1.
     condition_undetected:
         Opt-in: give weight 0 to runner samples that the chaser's observed past would already
         have seen (the paper assumes the episode only continues while undetected).
@@ -90,28 +101,25 @@ class ModelConfig:
         landmarks, the paper's literal ``Uniform(A..J)`` (False).
     """
 
-    horizon: int = 28
     alpha: float = 1.0
     fov_deg: float = 45.0
     view_range: float = 0.4
     model_gaze: Literal["target", "motion"] = "target"
     inner_L: int = 4
+    inner_M: int = 1
     condition_undetected: bool = False
     distinct_runner_goal: bool = True
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.horizon, int) and self.horizon >= 1):
-            raise ValueError(f"horizon must be an int >= 1, got {self.horizon!r}")
-        if not (math.isfinite(self.alpha) and self.alpha >= 0):
-            raise ValueError(f"alpha must be finite and >= 0, got {self.alpha!r}")
-        if not (0 < self.fov_deg <= 360):
-            raise ValueError(f"fov_deg must be in (0, 360], got {self.fov_deg!r}")
-        if not self.view_range > 0:
-            raise ValueError(f"view_range must be > 0, got {self.view_range!r}")
-        if self.model_gaze not in ("target", "motion"):
-            raise ValueError(f"model_gaze must be 'target' or 'motion', got {self.model_gaze!r}")
-        if not (isinstance(self.inner_L, int) and self.inner_L >= 1):
-            raise ValueError(f"inner_L must be an int >= 1, got {self.inner_L!r}")
+        own = "ModelConfig"
+        check_real(own, "alpha", self.alpha, low=0.0)
+        check_real(own, "fov_deg", self.fov_deg, low=0.0, high=360.0, low_open=True)
+        check_real(own, "view_range", self.view_range, low=0.0, low_open=True, finite=False)
+        check_choice(own, "model_gaze", self.model_gaze, ("target", "motion"))
+        check_int(own, "inner_L", self.inner_L)
+        check_int(own, "inner_M", self.inner_M)
+        check_bool(own, "condition_undetected", self.condition_undetected)
+        check_bool(own, "distinct_runner_goal", self.distinct_runner_goal)
 
 
 @dataclass(frozen=True)
@@ -142,16 +150,21 @@ class Situation:
 
 
 class RunnerSamples(NamedTuple):
+    """Weighted runner samples (one row per sample; a particle collection of the core)."""
+
     paths: np.ndarray  # (n, T+1, 2) whole-episode runner paths
     log_weights: np.ndarray  # (n,)
-    imagined_chasers: np.ndarray | None  # (n, T+1, 2) for level >= 1 (past + imagined future)
+    imagined_chasers: np.ndarray | None = None  # (n, M, T+1, 2), level >= 1: past + future
+    imagined_log_weights: np.ndarray | None = None  # (n, M): the imagined chasers' weights
 
 
 class ChaserSamples(NamedTuple):
+    """Weighted chaser plans (one row per plan; a particle collection of the core)."""
+
     paths: np.ndarray  # (n, T+1, 2): observed past followed by the plan
     log_weights: np.ndarray  # (n,)
-    runners: RunnerSamples | None  # paths (n, L, T+1, 2), log_weights (n, L) for level >= 1
-    visible_steps: np.ndarray | None  # (n, L) T_vis^C per runner sample
+    runners: RunnerSamples | None = None  # fields with leading (n, L) for level >= 1
+    visible_steps: np.ndarray | None = None  # (n, L) T_vis^C per runner sample
 
 
 def motion_gaze(paths: np.ndarray, initial: float = 0.0) -> np.ndarray:
@@ -222,22 +235,32 @@ class LandmarkPathBank:
 
 
 class PlanningModel:
-    """The nested models over one city, with one path sampler and one config."""
+    """The nested models over one city, with one path sampler, one config and the game's
+    horizon ``T`` (the env's ``max_cycles``).
+
+    Each model is a sampler with the inference core's signature: :meth:`runner_sampler` and
+    :meth:`chaser_sampler` return ``(n, rng) -> (samples, log_weights)`` callables, and the
+    levels nest by passing them to :func:`planners.inference.importance_sample` (a level-k
+    model draws its level-(k-1) samples through the other role's sampler).  :meth:`runner`
+    and :meth:`chaser` are the same samplers called directly.
+    """
 
     def __init__(
         self,
         city: City,
         sampler: PathSamplerLike,
         config: ModelConfig,
+        horizon: int,
         bank: LandmarkPathBank | None = None,
     ) -> None:
         self.city = city
         self.sampler = sampler
         self.config = config
-        if bank is not None and bank.paths.shape[-2] != config.horizon + 1:
+        self.horizon = check_int("PlanningModel", "horizon", horizon)
+        if bank is not None and bank.paths.shape[-2] != horizon + 1:
             raise ValueError(
                 f"path bank holds paths of {bank.paths.shape[-2]} positions, "
-                f"the horizon needs {config.horizon + 1}"
+                f"the horizon needs {horizon + 1}"
             )
         self.bank = bank
 
@@ -269,10 +292,31 @@ class PlanningModel:
     ) -> np.ndarray:
         return self.sampler.sample_many(starts, goals, n_steps, rng)
 
+    # -- the samplers ------------------------------------------------------------------------
+    def runner_sampler(self, sit: Situation, level: int, M: int | None = None) -> Sampler:
+        """The level-``level`` runner model as a sampler ``(n, rng) -> (RunnerSamples, log_w)``
+        (``M`` imagined chasers per sample, default ``config.inner_M``)."""
+
+        def sample(n: int, rng: np.random.Generator) -> tuple[RunnerSamples, np.ndarray]:
+            out = self.runner(sit, level, n, rng, M=M)
+            return out, out.log_weights
+
+        return sample
+
+    def chaser_sampler(self, sit: Situation, level: int, L: int) -> Sampler:
+        """The level-``level`` chaser model as a sampler ``(n, rng) -> (ChaserSamples, log_w)``
+        (``L`` runner samples per plan)."""
+
+        def sample(n: int, rng: np.random.Generator) -> tuple[ChaserSamples, np.ndarray]:
+            out = self.chaser(sit, level, n, L, rng)
+            return out, out.log_weights
+
+        return sample
+
     # -- level 0 -----------------------------------------------------------------------------
     def naive_chaser(self, sit: Situation, n: int, rng: np.random.Generator) -> ChaserSamples:
         """Level 0 chaser: goal ~ Uniform(landmarks), RRT plan from its current position."""
-        T = self.config.horizon
+        T = self.horizon
         if sit.chaser_goal is None:
             goals = self.city.landmark_xy[self._uniform_landmarks(rng, n)]
         else:
@@ -280,11 +324,11 @@ class PlanningModel:
         starts = np.broadcast_to(sit.chaser_position, (n, 2))
         plans = self._plan(starts, goals, T - sit.t + 1, rng)
         past = np.broadcast_to(sit.chaser_past[:-1], (n, sit.t, 2))
-        return ChaserSamples(np.concatenate([past, plans], axis=1), np.zeros(n), None, None)
+        return ChaserSamples(np.concatenate([past, plans], axis=1), np.zeros(n))
 
     def naive_runner(self, sit: Situation, n: int, rng: np.random.Generator) -> RunnerSamples:
         """Level 0 runner: start, goal ~ Uniform(landmarks), one RRT path over the episode."""
-        T = self.config.horizon
+        T = self.horizon
         n_lm = len(self.city.landmark_names)
         if sit.runner_start is None:
             start_idx = self._uniform_landmarks(rng, n)
@@ -310,19 +354,62 @@ class PlanningModel:
             paths = self.bank.draw(start_idx, goal_idx, rng)
         else:
             paths = self._plan(starts, goals, T + 1, rng)
-        return RunnerSamples(paths, np.zeros(n), None)
+        return RunnerSamples(paths, np.zeros(n))
 
     # -- any level ---------------------------------------------------------------------------
-    def runner(self, sit: Situation, level: int, n: int, rng: np.random.Generator) -> RunnerSamples:
-        """``n`` weighted runner samples of reasoning depth ``level``."""
+    def runner(
+        self,
+        sit: Situation,
+        level: int,
+        n: int,
+        rng: np.random.Generator,
+        M: int | None = None,
+    ) -> RunnerSamples:
+        """``n`` weighted runner samples of reasoning depth ``level``; a level >= 1 sample is
+        weighed by :meth:`runner_risk` over ``M`` imagined chasers (default
+        ``config.inner_M``)."""
         if level < 0:
             raise ValueError(f"level must be >= 0, got {level}")
         base = self.naive_runner(sit, n, rng)
         if level == 0:
             return base
-        imagined = self.chaser(sit, level - 1, n, self.config.inner_L, rng)
-        log_w = self.runner_log_weights(base.paths, imagined.paths) + imagined.log_weights
-        return RunnerSamples(base.paths, log_w, imagined.paths)
+        m = self.config.inner_M if M is None else check_int("runner", "M", M)
+        return self.runner_risk(sit, base.paths, level - 1, m, rng)
+
+    def runner_risk(
+        self,
+        sit: Situation,
+        runner_paths: np.ndarray,
+        chaser_level: int,
+        M: int,
+        rng: np.random.Generator,
+    ) -> RunnerSamples:
+        """Weigh whole-episode runner paths ``(n, T+1, 2)`` by their risk: draw ``n * M``
+        imagined level-``chaser_level`` chasers (through :meth:`chaser_sampler`, ``inner_L``
+        runner samples each) and give path ``i`` the weight :meth:`risk_log_weights` over its
+        ``M`` chasers.  The acting runner and the chaser's model of it both use this."""
+        n = len(runner_paths)
+        inner = importance_sample(
+            self.chaser_sampler(sit, chaser_level, self.config.inner_L), n * M, rng
+        )
+        c_paths = inner.samples.paths.reshape(n, M, *inner.samples.paths.shape[1:])
+        c_logw = inner.log_weights.reshape(n, M)
+        log_w = self.risk_log_weights(runner_paths, c_paths, c_logw)
+        return RunnerSamples(runner_paths, log_w, c_paths, c_logw)
+
+    def risk_log_weights(
+        self, runner_paths: np.ndarray, chaser_paths: np.ndarray, chaser_log_weights: np.ndarray
+    ) -> np.ndarray:
+        """The runner's risk estimator: ``log mean_m exp(-alpha T_vis^R(x, c_m) + log w~_m)``.
+
+        ``runner_paths`` ``(n, T+1, 2)``; ``chaser_paths`` ``(n, M, T+1, 2)`` imagined chasers
+        (observed past + imagined future) with their own log weights ``(n, M)`` (0 for naive
+        chasers).  ``exp`` of the result is an unbiased estimate of ``E_c[exp(-alpha T_vis)]``
+        under the imagined chaser's (weighted) distribution: a log-mean-exp, never a mean of
+        the log weights.  With ``M = 1`` it is ``-alpha T_vis^R + log w~``, bit for bit.
+        """
+        per_chaser = self.runner_log_weights(runner_paths[:, None], chaser_paths)
+        return np.asarray(log_mean_exp(per_chaser + chaser_log_weights, axis=1), dtype=np.float64)
 
     def runner_log_weights(self, runner_paths: np.ndarray, chaser_paths: np.ndarray) -> np.ndarray:
         """``-alpha * T_vis^R`` over the whole episode (chaser's past + imagined future)."""
@@ -331,26 +418,27 @@ class PlanningModel:
     def chaser(
         self, sit: Situation, level: int, n: int, L: int, rng: np.random.Generator
     ) -> ChaserSamples:
-        """``n`` weighted chaser plans of depth ``level``, each scored against ``L`` runners."""
+        """``n`` weighted chaser plans of depth ``level``, each scored against ``L`` runners
+        drawn through :meth:`runner_sampler` (level ``level - 1``)."""
         if level < 0:
             raise ValueError(f"level must be >= 0, got {level}")
         plans = self.naive_chaser(sit, n, rng)
         if level == 0:
             return plans
-        runners = self.runner(sit, level - 1, n * L, rng)
-        r_paths = runners.paths.reshape(n, L, *runners.paths.shape[1:])
-        r_logw = runners.log_weights.reshape(n, L).copy()
+        inner = importance_sample(self.runner_sampler(sit, level - 1), n * L, rng)
+        runners = type(inner.samples)(
+            *(None if f is None else f.reshape(n, L, *f.shape[1:]) for f in inner.samples)
+        )
+        r_logw = runners.log_weights.copy()
         if self.config.condition_undetected:
-            seen_before = self.visible_counts(sit.chaser_past, r_paths[..., : sit.t + 1, :], 0) > 0
+            past = runners.paths[..., : sit.t + 1, :]
+            seen_before = self.visible_counts(sit.chaser_past, past, 0) > 0
             r_logw[seen_before] = -np.inf
-        vis = self.visible_counts(plans.paths[:, None], r_paths, sit.t + 1)
+        vis = self.visible_counts(plans.paths[:, None], runners.paths, sit.t + 1)
         log_w = log_mean_exp(r_logw + self.config.alpha * vis, axis=1)
-        imagined = None
-        if runners.imagined_chasers is not None:
-            imagined = runners.imagined_chasers.reshape(n, L, *runners.imagined_chasers.shape[1:])
         return ChaserSamples(
             plans.paths,
             np.asarray(log_w, dtype=np.float64),
-            RunnerSamples(r_paths, r_logw, imagined),
+            runners._replace(log_weights=r_logw),
             vis,
         )

@@ -9,8 +9,9 @@ approximation (CLT) the chance of a false failure is then about 6e-7 per check.
 from __future__ import annotations
 
 import doctest
+import inspect
 import itertools
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
@@ -21,7 +22,6 @@ from planners import inference
 from planners.inference import (
     RESAMPLERS,
     ImportanceResult,
-    SMCResult,
     SMCStep,
     ess,
     fractional_ess,
@@ -31,7 +31,6 @@ from planners.inference import (
     log_sum_exp,
     multinomial_resample,
     normalized_weights,
-    run_smc,
     smc_step,
     stratified_resample,
     systematic_resample,
@@ -147,7 +146,7 @@ def test_resampler_counts_match_expected(name: str) -> None:
     n, reps = 13, 2000
     counts = np.zeros(RESAMPLE_W.size)
     for _ in range(reps):
-        idx = resample(rng, RESAMPLE_LOG_W, n)
+        idx = resample(RESAMPLE_LOG_W, n, rng)
         assert idx.shape == (n,)
         assert idx.dtype.kind == "i"
         counts += np.bincount(idx, minlength=RESAMPLE_W.size)
@@ -161,7 +160,7 @@ def test_resampler_counts_match_expected(name: str) -> None:
 def test_systematic_counts_within_floor_ceil(n: int) -> None:
     rng = np.random.default_rng(4)
     for _ in range(200):
-        counts = np.bincount(systematic_resample(rng, RESAMPLE_LOG_W, n), minlength=5)
+        counts = np.bincount(systematic_resample(RESAMPLE_LOG_W, n, rng), minlength=5)
         assert np.all(np.abs(counts - n * RESAMPLE_W) < 1 + 1e-9)
 
 
@@ -172,7 +171,7 @@ def test_stratified_counts_bounded(n: int) -> None:
     # not an integer), so each count is within 2 of n w_i; one stratum gets exactly one point.
     rng = np.random.default_rng(5)
     for _ in range(200):
-        counts = np.bincount(stratified_resample(rng, RESAMPLE_LOG_W, n), minlength=5)
+        counts = np.bincount(stratified_resample(RESAMPLE_LOG_W, n, rng), minlength=5)
         assert counts.sum() == n
         assert np.all(np.abs(counts - n * RESAMPLE_W) < 2)
 
@@ -186,7 +185,7 @@ def test_stratified_counts_bounded(n: int) -> None:
 def test_systematic_floor_ceil_property(log_w: list[float], n: int, seed: int) -> None:
     w = normalized_weights(log_w)
     counts = np.bincount(
-        systematic_resample(np.random.default_rng(seed), log_w, n), minlength=w.size
+        systematic_resample(log_w, n, np.random.default_rng(seed)), minlength=w.size
     )
     assert counts.sum() == n
     assert np.all(np.abs(counts - n * w) < 1 + 1e-9)
@@ -198,9 +197,9 @@ def test_resampler_determinism_and_seed_dependence(name: str) -> None:
     # seeds collide with probability about 1/n; n = 1000 makes that negligible.
     resample = get_resampler(name)
     log_w = np.random.default_rng(6).normal(size=1000)
-    a = resample(np.random.default_rng(7), log_w, 1000)
-    b = resample(np.random.default_rng(7), log_w, 1000)
-    c = resample(np.random.default_rng(8), log_w, 1000)
+    a = resample(log_w, 1000, np.random.default_rng(7))
+    b = resample(log_w, 1000, np.random.default_rng(7))
+    c = resample(log_w, 1000, np.random.default_rng(8))
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
 
@@ -208,7 +207,7 @@ def test_resampler_determinism_and_seed_dependence(name: str) -> None:
 def test_resampler_output_size_may_differ_from_input() -> None:
     rng = np.random.default_rng(9)
     for resample in RESAMPLERS.values():
-        idx = resample(rng, np.zeros(3), 10)
+        idx = resample(np.zeros(3), 10, rng)
         assert idx.shape == (10,)
         assert idx.min() >= 0 and idx.max() < 3
 
@@ -250,6 +249,33 @@ def test_take_collections() -> None:
         take(arr, np.array([0.5]))
 
 
+class _Record(NamedTuple):
+    x: np.ndarray
+    y: np.ndarray
+    extra: np.ndarray | None
+
+
+def test_take_and_count_namedtuple_records() -> None:
+    """A NamedTuple of per-particle arrays (the models' samples) is one particle collection."""
+    rec = _Record(np.arange(3.0), np.arange(6).reshape(3, 2), None)
+    got = take(rec, np.array([2, 2, 0]))
+    assert isinstance(got, _Record) and got.extra is None
+    np.testing.assert_array_equal(got.y, [[4, 5], [4, 5], [0, 1]])
+    step = smc_step(
+        rec, lambda p, rng: (p, np.array([0.0, -np.inf, 0.0])), np.random.default_rng(0)
+    )
+    assert set(step.ancestors.tolist()) <= {0, 2}
+    with pytest.raises(ValueError, match="3 particles but 2 log weights"):
+        smc_step(rec, lambda p, rng: (p, np.zeros(2)), np.random.default_rng(0))
+
+
+def test_resamplers_share_one_contract_docstring() -> None:
+    for resample in RESAMPLERS.values():
+        assert resample.__doc__ is not None
+        assert resample.__doc__.endswith(inference._RESAMPLER_DOC)
+        assert list(inspect.signature(resample).parameters) == ["log_w", "n", "rng"]
+
+
 # --------------------------------------------------------------------------------------------
 # importance sampling against exact enumeration
 # --------------------------------------------------------------------------------------------
@@ -263,7 +289,7 @@ POSTERIOR = PRIOR * np.exp(LOG_LIK) / Z_EXACT
 def _discrete_sampler(q: np.ndarray) -> inference.Sampler:
     """Sample x ~ q, weight p(x) exp(r(x)) / q(x)."""
 
-    def sampler(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    def sampler(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         x = rng.choice(q.size, size=n, p=q)
         return x, np.log(PRIOR[x]) - np.log(q[x]) + LOG_LIK[x]
 
@@ -275,7 +301,7 @@ def _discrete_sampler(q: np.ndarray) -> inference.Sampler:
 )
 def test_importance_sampling_matches_enumeration(q: np.ndarray) -> None:
     n = 20000
-    res = importance_sample(np.random.default_rng(10), _discrete_sampler(q), n)
+    res = importance_sample(_discrete_sampler(q), n, np.random.default_rng(10))
     assert isinstance(res, ImportanceResult)
     assert res.log_weights.shape == (n,)
     assert 1.0 <= res.ess <= n
@@ -298,10 +324,10 @@ def test_importance_sampling_matches_enumeration(q: np.ndarray) -> None:
 
 
 def test_importance_sample_zero_weights_give_neg_inf_log_z() -> None:
-    def sampler(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    def sampler(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         return rng.random(n), np.full(n, -np.inf)
 
-    res = importance_sample(np.random.default_rng(11), sampler, 5)
+    res = importance_sample(sampler, 5, np.random.default_rng(11))
     assert res.log_z == -np.inf
     assert res.ess == 0.0
 
@@ -344,23 +370,23 @@ def test_nested_importance_sampling_is_unbiased(m: int) -> None:
     wrong_log_w: list[float] = []
 
     def inner_sampler(y: int) -> inference.Sampler:
-        def sampler(rng: np.random.Generator, k: int) -> tuple[np.ndarray, np.ndarray]:
+        def sampler(k: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
             z = np.searchsorted(CDF_Z[y], rng.random(k), side="right")  # z ~ P_Z[y]
             return z, R[y, z]
 
         return sampler
 
-    def outer_sampler(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    def outer_sampler(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         ys = rng.choice(2, size=n, p=P_Y)
         log_w = np.empty(n)
         for i, y in enumerate(ys):
-            inner = importance_sample(rng, inner_sampler(int(y)), m)
+            inner = importance_sample(inner_sampler(int(y)), m, rng)
             log_w[i] = inner.log_z  # correct: log of the inner unbiased Z-hat
             wrong_log_w.append(float(np.mean(inner.log_weights)))  # wrong: mean of logs
         return ys, log_w
 
     z_hats = np.array(
-        [np.exp(importance_sample(rng, outer_sampler, n_outer).log_z) for _ in range(reps)]
+        [np.exp(importance_sample(outer_sampler, n_outer, rng).log_z) for _ in range(reps)]
     )
 
     # Each Z-hat is a mean of n_outer i.i.d. outer weights, so the grand mean is a mean of
@@ -403,13 +429,24 @@ def _forward_log_z() -> float:
     return float(np.log(alpha.sum()))
 
 
-def _hmm_propose(rng: np.random.Generator, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _hmm_propose(paths: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Bootstrap proposal: extend each path by x_t ~ p(x_t | x_{t-1}), weight p(y_t | x_t)."""
     n, t = paths.shape
     probs = HMM_INIT[None, :].repeat(n, axis=0) if t == 0 else HMM_TRANS[paths[:, -1]]
     u = rng.random((n, 1))
     x = np.minimum((u > np.cumsum(probs, axis=1)).sum(axis=1), 2)
     return np.column_stack([paths, x]), np.log(HMM_EMIT[x, HMM_OBS[t]])
+
+
+def _run_smc(
+    particles: np.ndarray, n_steps: int, rng: np.random.Generator, resampler: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``n_steps`` SMC steps of the HMM: final particles, per-step log Z and ESS."""
+    log_zs, esss = np.empty(n_steps), np.empty(n_steps)
+    for t in range(n_steps):
+        step = smc_step(particles, _hmm_propose, rng, resampler=resampler)
+        particles, log_zs[t], esss[t] = step.particles, step.log_z, step.ess
+    return particles, log_zs, esss
 
 
 @pytest.mark.parametrize("name", RESAMPLER_NAMES)
@@ -423,8 +460,8 @@ def test_smc_marginal_likelihood_is_unbiased(name: str) -> None:
     rng = np.random.default_rng(20)
     z_hats = np.empty(reps)
     for i in range(reps):
-        res = run_smc(rng, np.zeros((n, 0), dtype=int), _hmm_propose, len(HMM_OBS), name)
-        z_hats[i] = np.exp(res.total_log_z)
+        _, log_zs, _ = _run_smc(np.zeros((n, 0), dtype=int), len(HMM_OBS), rng, name)
+        z_hats[i] = np.exp(np.sum(log_zs))
     se = z_hats.std(ddof=1) / np.sqrt(reps)
     assert se > 0
     assert abs(z_hats.mean() - z_exact) < Z_SCORE * se
@@ -432,20 +469,17 @@ def test_smc_marginal_likelihood_is_unbiased(name: str) -> None:
     assert se / z_exact < 0.02
 
 
-def test_run_smc_shapes_and_determinism() -> None:
+def test_repeated_smc_steps_shapes_and_determinism() -> None:
     n = 40
     init = np.zeros((n, 0), dtype=int)
-    a = run_smc(np.random.default_rng(21), init, _hmm_propose, len(HMM_OBS), "systematic")
-    b = run_smc(np.random.default_rng(21), init, _hmm_propose, len(HMM_OBS), "systematic")
-    c = run_smc(np.random.default_rng(22), init, _hmm_propose, len(HMM_OBS), "systematic")
-    assert isinstance(a, SMCResult)
-    assert a.particles.shape == (n, len(HMM_OBS))
-    assert a.log_z.shape == a.ess.shape == (len(HMM_OBS),)
-    assert np.all((a.ess >= 1) & (a.ess <= n))
-    assert a.total_log_z == pytest.approx(np.sum(a.log_z))
-    np.testing.assert_array_equal(a.particles, b.particles)
-    assert a.total_log_z == b.total_log_z
-    assert not np.array_equal(a.particles, c.particles)
+    a = _run_smc(init, len(HMM_OBS), np.random.default_rng(21), "systematic")
+    b = _run_smc(init, len(HMM_OBS), np.random.default_rng(21), "systematic")
+    c = _run_smc(init, len(HMM_OBS), np.random.default_rng(22), "systematic")
+    assert a[0].shape == (n, len(HMM_OBS))
+    assert np.all((a[2] >= 1) & (a[2] <= n))
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert not np.array_equal(a[0], c[0])
 
 
 def test_smc_step_fields() -> None:
@@ -453,12 +487,12 @@ def test_smc_step_fields() -> None:
     paths = np.zeros((25, 0), dtype=int)
     proposed: dict[str, Any] = {}
 
-    def propose(rng: np.random.Generator, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        new, log_w = _hmm_propose(rng, p)
+    def propose(p: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        new, log_w = _hmm_propose(p, rng)
         proposed["paths"], proposed["log_w"] = new, log_w
         return new, log_w
 
-    step = smc_step(rng, paths, propose, "stratified")
+    step = smc_step(paths, propose, rng, resampler="stratified")
     assert isinstance(step, SMCStep)
     assert step.resampled
     assert step.particles.shape == (25, 1)
@@ -468,35 +502,34 @@ def test_smc_step_fields() -> None:
     assert step.log_z == pytest.approx(log_mean_exp(proposed["log_w"]))
     assert step.ess == pytest.approx(ess(proposed["log_w"]))
 
-    bigger = smc_step(rng, paths, _hmm_propose, n=60)
+    bigger = smc_step(paths, _hmm_propose, rng, n=60)
     assert bigger.particles.shape == (60, 1)
     assert bigger.log_weights.shape == (25,)
     assert bigger.ancestors.max() < 25
 
 
 def test_smc_step_with_dict_particles() -> None:
-    def propose(rng: np.random.Generator, p: dict[str, Any]) -> tuple[dict[str, Any], np.ndarray]:
+    def propose(p: dict[str, Any], rng: np.random.Generator) -> tuple[dict[str, Any], np.ndarray]:
         x = p["x"] + rng.normal(size=p["x"].shape)
         return {"x": x, "tag": list(p["tag"])}, -0.5 * x**2
 
     particles: dict[str, Any] = {"x": np.zeros(8), "tag": list("abcdefgh")}
-    step = smc_step(np.random.default_rng(24), particles, propose, "systematic")
+    step = smc_step(particles, propose, np.random.default_rng(24), resampler="systematic")
     assert step.particles["x"].shape == (8,)
     assert step.particles["tag"] == [particles["tag"][i] for i in step.ancestors]
 
 
 def test_smc_step_collapse_keeps_particles() -> None:
-    def propose(rng: np.random.Generator, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def propose(p: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         return p + 1.0, np.full(p.shape[0], -np.inf)
 
-    step = smc_step(np.random.default_rng(25), np.arange(4.0), propose)
+    step = smc_step(np.arange(4.0), propose, np.random.default_rng(25))
     assert step.log_z == -np.inf
     assert step.ess == 0.0
     assert not step.resampled
     np.testing.assert_array_equal(step.ancestors, np.arange(4))
     np.testing.assert_array_equal(step.particles, np.arange(4.0) + 1.0)
-    res = run_smc(np.random.default_rng(25), np.arange(4.0), propose, 3)
-    assert res.total_log_z == -np.inf
+    np.testing.assert_array_equal(step.proposed, np.arange(4.0) + 1.0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -531,40 +564,43 @@ def test_bad_log_weights_raise() -> None:
     with pytest.raises(ValueError, match="zero entries"):
         log_mean_exp([])
     with pytest.raises(ValueError, match="-inf"):
-        multinomial_resample(np.random.default_rng(0), [-np.inf, -np.inf], 2)
+        multinomial_resample([-np.inf, -np.inf], 2, np.random.default_rng(0))
 
 
 @pytest.mark.parametrize("name", RESAMPLER_NAMES)
 def test_bad_n_raises(name: str) -> None:
     rng = np.random.default_rng(0)
     with pytest.raises(ValueError, match="n must be >= 1, got 0"):
-        RESAMPLERS[name](rng, np.zeros(3), 0)
+        RESAMPLERS[name](np.zeros(3), 0, rng)
     with pytest.raises(TypeError, match="integer"):
-        RESAMPLERS[name](rng, np.zeros(3), 2.5)  # type: ignore[arg-type]
+        RESAMPLERS[name](np.zeros(3), 2.5, rng)  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="Generator"):
-        RESAMPLERS[name](np.random, np.zeros(3), 2)  # type: ignore[arg-type]
+        RESAMPLERS[name](np.zeros(3), 2, np.random)  # type: ignore[arg-type]
 
 
 def test_sampler_and_proposal_output_validated() -> None:
     rng = np.random.default_rng(0)
     with pytest.raises(ValueError, match="n must be >= 1"):
-        importance_sample(rng, _discrete_sampler(PRIOR), 0)
+        importance_sample(_discrete_sampler(PRIOR), 0, rng)
     with pytest.raises(ValueError, match="asked for 5 samples but returned 4"):
-        importance_sample(rng, lambda rng, n: (np.zeros(n), np.zeros(n - 1)), 5)
+        importance_sample(lambda n, rng: (np.zeros(n), np.zeros(n - 1)), 5, rng)
     with pytest.raises(ValueError, match="4 particles but 5 log weights"):
-        importance_sample(rng, lambda rng, n: (np.zeros(n - 1), np.zeros(n)), 5)
+        importance_sample(lambda n, rng: (np.zeros(n - 1), np.zeros(n)), 5, rng)
     with pytest.raises(ValueError, match="NaN"):
-        importance_sample(rng, lambda rng, n: (np.zeros(n), np.full(n, np.nan)), 5)
+        importance_sample(lambda n, rng: (np.zeros(n), np.full(n, np.nan)), 5, rng)
     with pytest.raises(ValueError, match="3 particles but 2 log weights"):
-        smc_step(rng, np.zeros(3), lambda rng, p: (p, np.zeros(2)))
+        smc_step(np.zeros(3), lambda p, rng: (p, np.zeros(2)), rng)
     with pytest.raises(ValueError, match="1-D"):
-        smc_step(rng, np.zeros(3), lambda rng, p: (p, np.zeros((3, 1))))
+        smc_step(np.zeros(3), lambda p, rng: (p, np.zeros((3, 1))), rng)
     with pytest.raises(ValueError, match="n must be >= 1"):
-        smc_step(rng, np.zeros(3), lambda rng, p: (p, np.zeros(3)), n=0)
-    with pytest.raises(ValueError, match="n_steps must be >= 1"):
-        run_smc(rng, np.zeros(3), lambda rng, p: (p, np.zeros(3)), 0)
+        smc_step(np.zeros(3), lambda p, rng: (p, np.zeros(3)), rng, n=0)
     with pytest.raises(ValueError, match="resampler must return"):
-        smc_step(rng, np.zeros(3), lambda rng, p: (p, np.zeros(3)), lambda rng, lw, n: np.arange(5))
+        smc_step(
+            np.zeros(3),
+            lambda p, rng: (p, np.zeros(3)),
+            rng,
+            resampler=lambda lw, n, rng: np.arange(5),
+        )
 
 
 def test_docstring_examples() -> None:

@@ -43,8 +43,9 @@ class StraightSampler:
 
 
 def model(city: City, **kw) -> PlanningModel:
-    cfg = ModelConfig(horizon=kw.pop("horizon", 8), view_range=kw.pop("view_range", 2.0), **kw)
-    return PlanningModel(city, StraightSampler(), cfg)
+    horizon = kw.pop("horizon", 8)
+    cfg = ModelConfig(view_range=kw.pop("view_range", 2.0), **kw)
+    return PlanningModel(city, StraightSampler(), cfg, horizon)
 
 
 def hold(p, n):  # noqa: ANN001, ANN201
@@ -121,10 +122,11 @@ def test_runner_model_levels_weights(block_city: City) -> None:
     assert smarter.imagined_chasers is not None
     # the imagined chasers share the observed past
     np.testing.assert_array_equal(
-        smarter.imagined_chasers[:, :3], np.broadcast_to(sit.chaser_past, (20, 3, 2))
+        smarter.imagined_chasers[:, 0, :3], np.broadcast_to(sit.chaser_past, (20, 3, 2))
     )
+    assert smarter.imagined_chasers.shape == (20, 1, 7, 2)  # M = inner_M = 1 per sample
     assert np.all(smarter.log_weights <= 0)
-    expect = -m.visible_counts(smarter.imagined_chasers, smarter.paths, 0)
+    expect = -m.visible_counts(smarter.imagined_chasers[:, 0], smarter.paths, 0)
     np.testing.assert_allclose(smarter.log_weights, expect)
 
 
@@ -149,13 +151,13 @@ def test_runner_goal_differs_from_known_start(block_city: City) -> None:
     assert len({tuple(e) for e in np.round(ends, 6)}) == 3
 
 
-def test_config_validation() -> None:
+def test_config_validation(block_city: City) -> None:
     with pytest.raises(ValueError, match="alpha"):
         ModelConfig(alpha=float("nan"))
     with pytest.raises(ValueError, match="model_gaze"):
         ModelConfig(model_gaze="sideways")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="horizon"):
-        ModelConfig(horizon=0)
+        PlanningModel(block_city, StraightSampler(), ModelConfig(), 0)
     with pytest.raises(ValueError, match="chaser_past"):
         Situation(3, np.zeros((2, 2)))
 
@@ -172,11 +174,11 @@ def test_landmark_path_bank_is_deterministic_and_used(block_city: City, tmp_path
     np.testing.assert_array_equal(
         LandmarkPathBank.load(str(tmp_path / "bank.npz")).paths, bank.paths
     )
-    m = PlanningModel(block_city, sampler, ModelConfig(horizon=5), bank)
+    m = PlanningModel(block_city, sampler, ModelConfig(), 5, bank)
     sit = Situation(0, np.array([(0.5, 0.1)]))
     r = m.naive_runner(sit, 50, np.random.default_rng(0))
     flat = bank.paths.reshape(-1, 6, 2)
     for p in r.paths:  # every runner path is one of the bank's
         assert np.any(np.all(flat == p, axis=(1, 2)))
     with pytest.raises(ValueError, match="horizon"):
-        PlanningModel(block_city, sampler, ModelConfig(horizon=7), bank)
+        PlanningModel(block_city, sampler, ModelConfig(), 7, bank)
