@@ -163,8 +163,8 @@ class AgentConfig:
             check_int(_OWN, "runner_path_bank", bank)
 
     @property
-    def horizon(self) -> int:
-        """``T``: the env's ``max_cycles``."""
+    def max_cycles(self) -> int:
+        """The horizon ``T``: the env's ``max_cycles``."""
         return self.env.max_cycles
 
     @property
@@ -203,13 +203,13 @@ def get_path_bank(city: City, config: AgentConfig, sampler: PathSampler) -> Land
             city.bounds,
             len(city.buildings),
             repr(config.rrt_config()),
-            config.horizon,
+            config.max_cycles,
             spec,
             config.bank_seed,
         )
         if key not in _BANKS:
             _BANKS[key] = LandmarkPathBank.build(
-                city, sampler, config.horizon, spec, config.bank_seed
+                city, sampler, config.max_cycles, spec, config.bank_seed
             )
     return _BANKS[key]
 
@@ -243,7 +243,9 @@ _WORKER_MODEL: PlanningModel | None = None
 
 
 def _build_model(city: City, config: AgentConfig, bank: LandmarkPathBank | None) -> PlanningModel:
-    return PlanningModel(city, make_path_sampler(city, config), config.model, config.horizon, bank)
+    return PlanningModel(
+        city, make_path_sampler(city, config), config.model, config.max_cycles, bank
+    )
 
 
 def _init_worker(city: City, config: AgentConfig, bank: LandmarkPathBank | None) -> None:
@@ -371,7 +373,7 @@ class PlannerAgent:
         self.config = config
         sampler = make_path_sampler(city, config)
         bank = get_path_bank(city, config, sampler)
-        self.model = PlanningModel(city, sampler, config.model, config.horizon, bank)
+        self.model = PlanningModel(city, sampler, config.model, config.max_cycles, bank)
         self._runner_start = city.landmark(config.runner_start) if config.runner_start else None
         self._pool: ProcessPoolExecutor | None = None
         self.rng = np.random.default_rng()
@@ -413,7 +415,7 @@ class PlannerAgent:
             self._mem = mem = _Memory()
         self._observe(obs, info, t)
         self._check_own_move()
-        if t >= self.config.horizon:
+        if t >= self.config.max_cycles:
             action = np.array([0.0, 0.0, _angle_to_action(mem.gaze)], dtype=np.float32)
         else:
             target = self._decide(obs, t)
@@ -441,10 +443,10 @@ class PlannerAgent:
         t = obs[core.OBS_T]
         if t < 0 or t != round(t):
             raise ObservationError(f"observation step must be an integer >= 0, got {t}")
-        if t > self.config.horizon:
+        if t > self.config.max_cycles:
             raise EnvMismatchError(
                 f"observation at step {int(t)} but the agent's horizon is "
-                f"{self.config.horizon}: the env runs longer than the agent was built for "
+                f"{self.config.max_cycles}: the env runs longer than the agent was built for "
                 "(build it with make_agent(..., env=env) or the env's max_cycles)"
             )
         return obs
@@ -565,7 +567,7 @@ class PlannerAgent:
         return self.city.landmark_xy[i].copy() if d[i] < 1e-5 else p
 
     def _remaining(self, t: int) -> int:
-        return max(self.config.horizon - t, 1)
+        return max(self.config.max_cycles - t, 1)
 
     def _set_plan(self, path: np.ndarray, t: int) -> None:
         self._mem.plan = path
@@ -948,5 +950,5 @@ def agent_options(config: AgentConfig) -> dict[str, Any]:
         if f.name not in ("env", "model")
     }
     out.update(dataclasses.asdict(config.model))
-    out["max_cycles"], out["speed"] = config.horizon, config.speed
+    out["max_cycles"], out["speed"] = config.max_cycles, config.speed
     return out

@@ -8,7 +8,8 @@ paper's seven pairs) and every restart r = 0..R-1, one *unit* rolls a chaser of 
 ``pursuit_env.evaluation.rollout``: detection is switched off and the runner stands still, so
 the chaser plans all T steps (its moves never depend on the runner before a detection).
 Restart r uses the same chaser start and the same agent seed for every (K, L): the budgets are
-paired.  At each decision step t the unit records, from the agent's diagnostics:
+paired.  At each decision step t the unit records, from the agent's typed decision record
+(``planners.agents.Decision``):
 
 * ``log_zc_paper``: the paper's formula  log( 1/K sum_k sum_l w^C_kl w^R_kl )  (a sum over l,
   without 1/L), computed in log space;
@@ -112,28 +113,24 @@ def chaser_start_for(names: tuple[str, ...], seed: int, restart: int, fixed: str
 
 
 # -- one unit (top level: picklable for process pools and Ray) ---------------------------------
-def step_record(diagnostics: dict[str, Any], alpha: float) -> dict[str, Any]:
-    """What one decision step contributes (from a level >= 1 chaser's diagnostics)."""
-    from planners.inference import ess, log_mean_exp, log_sum_exp
-
-    d = diagnostics
-    p_logw = np.asarray(d["particle_log_weights"], dtype=np.float64)  # (K,)
-    r_logw = np.asarray(d["runner_log_weights"], dtype=np.float64)  # (K, L)
-    vis = np.asarray(d["visible_steps"])  # (K, L)
-    K, L = r_logw.shape
-    joint = (r_logw + alpha * vis).reshape(-1)  # log w^C_kl w^R_kl
-    log_zc = float(log_mean_exp(joint))
+def step_record(decision: Any) -> dict[str, Any]:
+    """What one decision step contributes, read from a level >= 1 chaser's typed record
+    (``planners.agents.Decision``: log Z and ESS per level, the core's SMC step)."""
+    step = decision.step
+    runners = step.proposed.runners
+    L = runners.log_weights.shape[1]
+    log_zc, log_zr = decision.log_z
+    chaser_ess, runner_ess = decision.fractional_ess
     return {
-        "t": int(d["t"]),
-        "log_zc": log_zc,
-        "log_zc_paper": float(log_sum_exp(joint)) - math.log(K),
-        "log_zc_particles": float(log_mean_exp(p_logw)),  # = log_zc; a consistency check
-        "log_zr": float(log_mean_exp(r_logw.reshape(-1))),
-        "chaser_ess": float(ess(p_logw)) / K,
-        "runner_ess": float(ess(r_logw.reshape(-1))) / (K * L),
-        "particle_log_weights": p_logw,
-        "runner_log_weights": r_logw.astype(np.float32),
-        "visible_steps": vis.astype(np.int16),
+        "t": int(decision.t),
+        "log_zc": float(log_zc),
+        "log_zc_paper": float(log_zc) + math.log(L),  # sum over l, without 1/L
+        "log_zr": float(log_zr),
+        "chaser_ess": float(chaser_ess),
+        "runner_ess": float(runner_ess),
+        "particle_log_weights": np.asarray(step.log_weights, dtype=np.float64),
+        "runner_log_weights": runners.log_weights.astype(np.float32),
+        "visible_steps": np.asarray(step.proposed.visible_steps).astype(np.int16),
     }
 
 
@@ -177,7 +174,7 @@ def sweep_unit(
 
     def record(policy: Any) -> dict[str, Any]:
         now = time.perf_counter()
-        rec = step_record(policy.diagnostics, alpha)
+        rec = step_record(policy.decision)
         rec["step_s"] = now - clock[0]
         clock[0] = now
         steps.append(rec)
@@ -195,9 +192,6 @@ def sweep_unit(
     arrays: dict[str, Any] = {k: np.array([s[k] for s in steps]) for k in UNIT_ARRAYS}
     for k in ("particle_log_weights", "runner_log_weights", "visible_steps"):
         arrays[k] = np.stack([s[k] for s in steps])
-    check = np.array([s["log_zc_particles"] for s in steps])
-    if not np.allclose(check, arrays["log_zc"], rtol=1e-9, atol=1e-9):
-        raise AssertionError("log-mean-exp of the particle weights differs from that of w^C w^R")
     meta = {
         "K": K,
         "L": L,

@@ -144,7 +144,7 @@ def panel_b(args: argparse.Namespace, agent: Any, rng: np.random.Generator) -> d
     from planners.inference import ess, systematic_resample
 
     r = agent.model.runner(_fixed_situation(args, agent.city), 1, args.samples, rng)
-    idx = systematic_resample(rng, r.log_weights, args.samples)
+    idx = systematic_resample(r.log_weights, args.samples, rng)
     counts = np.bincount(idx, minlength=len(r.paths)).astype(np.float64)
     return {
         "paths": r.paths,
@@ -168,7 +168,7 @@ def panel_c(
     paths, weights, esss = [], [], []
     for _ in range(args.batches):
         c = agent.model.chaser(sit, 2, args.K, args.L, rng)
-        idx = systematic_resample(rng, c.log_weights, args.K)
+        idx = systematic_resample(c.log_weights, args.K, rng)
         paths.append(c.paths)
         weights.append(np.bincount(idx, minlength=args.K).astype(np.float64))
         esss.append(ess(c.log_weights))
@@ -228,7 +228,7 @@ def panels_de(
     env.close()
     d = agent.diagnostics
     assert d["t"] == args.t
-    k = int(multinomial_resample(rng, d["particle_log_weights"], 1)[0])
+    k = int(multinomial_resample(d["particle_log_weights"], 1, rng)[0])
     t = args.t
     imagined = np.asarray(d["imagined_chasers"][k])[:, t:]  # futures from x_t
     runners = np.asarray(d["runner_samples"][k])

@@ -52,28 +52,31 @@ def test_help_explains_every_option(script: str, options: list[str]) -> None:
 
 # -- pure pieces -------------------------------------------------------------------------------
 def test_step_record_implements_both_log_z_formulas() -> None:
-    """K = 2 particles, L = 2 runners: log Z^C by the paper's sum over l and by the mean."""
-    alpha = 1.0
-    r_logw = np.array([[0.0, -1.0], [-2.0, 0.0]])
-    vis = np.array([[1, 0], [0, 2]])
-    joint = np.exp(r_logw + alpha * vis)  # w^C w^R per (k, l)
-    p_logw = np.log(joint.mean(axis=1))  # what the model returns per particle
-    rec = budget_sweep.step_record(
-        {
-            "t": 3,
-            "particle_log_weights": p_logw,
-            "runner_log_weights": r_logw,
-            "visible_steps": vis,
-        },
-        alpha,
-    )
-    assert rec["log_zc_paper"] == pytest.approx(math.log(joint.sum() / 2))
+    """A real level-2 decision (K = 3, L = 2): log Z^C by the paper's sum over l and by the
+    mean, read from the agent's typed record, agree with the formulas on its weights."""
+    from planners import make_agent
+    from pursuit_env import pursuit_v0
+
+    alpha = 0.7
+    env = pursuit_v0.parallel_env(max_cycles=4)
+    obs, infos = env.reset(seed=0)
+    agent = make_agent("chaser", 2, K=3, L=2, env=env, alpha=alpha, n_chunks=1)
+    agent.reset(seed=0)
+    agent.act(obs["chaser_0"], infos["chaser_0"])
+    rec = budget_sweep.step_record(agent.decision)
+    samples = agent.decision.step.proposed
+    r_logw = samples.runners.log_weights
+    joint = np.exp(r_logw + alpha * samples.visible_steps)  # w^C w^R per (k, l)
+    assert rec["t"] == 0
+    assert rec["log_zc_paper"] == pytest.approx(math.log(joint.sum() / 3))
     assert rec["log_zc"] == pytest.approx(math.log(joint.mean()))
     assert rec["log_zc_paper"] - rec["log_zc"] == pytest.approx(math.log(2))  # log L
-    assert rec["log_zc_particles"] == pytest.approx(rec["log_zc"])
     assert rec["log_zr"] == pytest.approx(math.log(np.exp(r_logw).mean()))
     w = joint.mean(axis=1)
-    assert rec["chaser_ess"] == pytest.approx(w.sum() ** 2 / (w**2).sum() / 2)
+    assert rec["chaser_ess"] == pytest.approx(w.sum() ** 2 / (w**2).sum() / 3)
+    v = np.exp(r_logw).ravel()
+    assert rec["runner_ess"] == pytest.approx(v.sum() ** 2 / (v**2).sum() / 6)
+    np.testing.assert_allclose(rec["particle_log_weights"], np.log(w))
 
 
 def test_density_counts_length_walked_not_time_standing() -> None:
