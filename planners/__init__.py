@@ -1,23 +1,44 @@
 """Planners for the pursuit env: OMPL RRT path sampling (:mod:`planners.rrt`), a log-space
 importance sampling / SMC core (:mod:`planners.inference`), the nested chaser-runner models
-(:mod:`planners.models`) and the agents that play the env (:mod:`planners.agents`).
+(:mod:`planners.models`, samplers of that core), the agents that play the env
+(:mod:`planners.agents`) and their typed errors (:mod:`planners.errors`).
 
-``make_agent(role, level, city="bremen", **options)`` is the entry point.
+``make_agent(role, level, city=None, env=None, **options)`` is the entry point.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-__all__ = ["make_agent", "AgentConfig", "PlannerAgent"]
+from planners.errors import (
+    AgentConfigError,
+    EnvMismatchError,
+    ObservationError,
+    PlannerError,
+    UnknownOptionError,
+)
+
+_AGENT_NAMES = ("make_agent", "AgentConfig", "PlannerAgent", "Decision")
+
+__all__ = [
+    "make_agent",
+    "AgentConfig",
+    "PlannerAgent",
+    "Decision",
+    "PlannerError",
+    "AgentConfigError",
+    "UnknownOptionError",
+    "ObservationError",
+    "EnvMismatchError",
+]
 
 if TYPE_CHECKING:
-    from planners.agents import AgentConfig, PlannerAgent, make_agent
+    from planners.agents import AgentConfig, Decision, PlannerAgent, make_agent
 
 
 def __getattr__(name: str) -> Any:
     # imported lazily: `import planners.inference` should not load OMPL
-    if name in __all__:
+    if name in _AGENT_NAMES:
         from planners import agents
 
         return getattr(agents, name)

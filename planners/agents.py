@@ -872,7 +872,8 @@ def agent_config(city: str | City | None = None, **options: Any) -> AgentConfig:
     if unknown:
         hints = []
         for u in unknown:
-            close = difflib.get_close_matches(u, list(AGENT_OPTIONS), n=1, cutoff=0.6)
+            close = [o for o in AGENT_OPTIONS if o.lower() == u.lower()]
+            close = close or difflib.get_close_matches(u, list(AGENT_OPTIONS), n=1, cutoff=0.6)
             if close:
                 hints.append(f"{u!r}: did you mean {close[0]!r}?")
         hint = f" ({'; '.join(hints)})" if hints else ""

@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 
 from planners import make_agent
-from planners.agents import parse_level
+from planners.agents import Decision, parse_level
+from planners.errors import (
+    AgentConfigError,
+    EnvMismatchError,
+    ObservationError,
+    PlannerError,
+    UnknownOptionError,
+)
 from pursuit_env import pursuit_v0
 from pursuit_env.evaluation import first_detection, rollout, run_episode
 
@@ -153,20 +160,235 @@ def test_scored_rollouts_match_direct_episodes(gaze: str, runner_level: int) -> 
         assert step == direct.detection_step
 
 
-def test_parse_level_and_option_errors() -> None:
+def test_parse_level() -> None:
     assert parse_level("chaser", "smartest") == 2
     assert parse_level("runner", "smarter") == 1
     assert parse_level("chaser", 3) == 3
-    with pytest.raises(ValueError, match="unknown chaser level"):
-        parse_level("chaser", "genius")
-    with pytest.raises(ValueError, match="role"):
-        parse_level("referee", 0)
-    with pytest.raises(TypeError, match="unknown agent option"):
-        make_agent("chaser", 1, k=3)
-    with pytest.raises(ValueError, match="K must be"):
-        make_agent("chaser", 1, K=0)
+    assert parse_level("runner", "2") == 2
+
+
+# -- bad input (issue 12): typed errors naming the problem ---------------------------------------
+@pytest.mark.parametrize(
+    ("role", "level", "match"),
+    [
+        ("referee", 0, "role must be 'chaser' or 'runner'"),
+        ("chaser", "genius", "unknown chaser level 'genius'"),
+        ("runner", "smart", "unknown runner level 'smart'"),
+        ("chaser", -1, "level must be >= 0"),
+        ("chaser", 1.5, "level must be an int >= 0 or a name"),
+        ("chaser", None, "level must be an int >= 0 or a name"),
+    ],
+)
+def test_bad_role_or_level(role: str, level: object, match: str) -> None:
+    with pytest.raises(AgentConfigError, match=match):
+        make_agent(role, level, max_cycles=T)  # type: ignore[arg-type]
+
+
+def test_unknown_option_names_it_and_lists_the_valid_ones() -> None:
+    with pytest.raises(UnknownOptionError) as err:
+        make_agent("chaser", 1, k=3, colour="red")
+    msg = str(err.value)
+    assert "['colour', 'k']" in msg
+    assert "did you mean 'K'?" in msg
+    for valid in ("K", "L", "M", "n_candidates", "alpha", "max_cycles", "speed", "env", "model"):
+        assert f" {valid}," in msg or msg.endswith(f" {valid}")
+    assert isinstance(err.value, TypeError) and isinstance(err.value, PlannerError)
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"K": 0}, "K must be an int >= 1, got 0"),
+        ({"L": 0}, "L must be an int >= 1, got 0"),
+        ({"L": -2}, "L must be an int >= 1"),
+        ({"M": 0}, "M must be an int >= 1, got 0"),
+        ({"M": 2.0}, "M must be an int >= 1"),
+        ({"n_candidates": 0}, "n_candidates must be an int >= 1"),
+        ({"inner_M": 0}, "inner_M must be an int >= 1"),
+        ({"inner_L": True}, "inner_L must be an int >= 1"),
+        ({"alpha": float("nan")}, "alpha must be finite"),
+        ({"view_range": 0.0}, "view_range must be in"),
+        ({"gaze": "sideways"}, "gaze must be one of"),
+        ({"model_gaze": "sideways"}, "model_gaze must be one of"),
+        ({"replan_every": 0}, "replan_every must be an int >= 1"),
+        ({"workers": -3}, "workers must be an int >= 1"),
+        ({"runner_path_bank": 0}, "runner_path_bank must be an int >= 1"),
+        ({"max_cycles": 0}, "max_cycles must be an integer >= 1"),
+        ({"speed": -1.0}, "speed must be finite and > 0"),
+        ({"model": {"alpha": 1}}, "model must be a ModelConfig"),
+        ({"rrt": "fast"}, "rrt must be None or an RRTConfig"),
+        ({"env": "bremen"}, "env must be a pursuit_env.core.EnvConfig or a pursuit env"),
+    ],
+)
+def test_bad_option_values(options: dict[str, object], match: str) -> None:
+    with pytest.raises(AgentConfigError, match=match):
+        make_agent("chaser", 1, **options)
+
+
+def test_unknown_runner_start_landmark() -> None:
     with pytest.raises(KeyError, match="unknown landmark"):
-        make_agent("chaser", 1, runner_start="Z")
+        make_agent("chaser", 1, runner_start="Z", max_cycles=T)
+
+
+def _first_obs(role: str = "chaser_0") -> tuple[np.ndarray, dict]:
+    env = pursuit_v0.parallel_env(max_cycles=T)
+    obs, infos = env.reset(seed=0, options=OPTS)
+    return obs[role], infos[role]
+
+
+@pytest.mark.parametrize(
+    ("bad", "match"),
+    [
+        (np.zeros(13, np.float32), r"shape \(14,\), got \(13,\)"),
+        (np.zeros((2, 14), np.float32), r"shape \(14,\), got \(2, 14\)"),
+        ("fourteen floats", "numeric array"),
+    ],
+)
+def test_act_on_a_wrong_shaped_observation(bad: object, match: str) -> None:
+    ch = agent("chaser", 0)
+    ch.reset(seed=0)
+    with pytest.raises(ObservationError, match=match):
+        ch.act(bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf])
+def test_act_on_a_non_finite_observation(value: float) -> None:
+    obs, info = _first_obs()
+    obs = obs.copy()
+    obs[0] = value
+    ch = agent("chaser", 1)
+    ch.reset(seed=0)
+    with pytest.raises(ObservationError, match=r"non-finite entries at indices \[0\]"):
+        ch.act(obs, info)
+
+
+def test_act_on_the_other_roles_observation() -> None:
+    obs, info = _first_obs("runner_0")
+    ch = agent("chaser", 0)
+    ch.reset(seed=0)
+    with pytest.raises(ObservationError, match="a chaser agent was given the runner's"):
+        ch.act(obs, info)
+
+
+def test_act_out_of_step_order() -> None:
+    obs, info = _first_obs()
+    obs = obs.copy()
+    obs[4] = 3.0  # OBS_T: step 3 before any step was seen
+    ch = agent("chaser", 0)
+    ch.reset(seed=0)
+    with pytest.raises(ObservationError, match="observation at step 3 but the agent last acted"):
+        ch.act(obs, info)
+
+
+def test_agent_shorter_horizon_than_the_env_is_detected() -> None:
+    """An agent built for T = 3 in an env of 6 steps fails at step 4, it does not go on
+    planning for the wrong horizon."""
+    env = pursuit_v0.parallel_env(max_cycles=T)
+    with pytest.raises(
+        EnvMismatchError, match="observation at step 4 but the agent's horizon is 3"
+    ):
+        run_episode(env, make_agent("chaser", 0, max_cycles=3), agent("runner", 0), 0, OPTS)
+
+
+def test_agent_slower_than_the_env_is_detected() -> None:
+    """An agent built for a speed below the env's sees itself move farther than it can."""
+    env = pursuit_v0.parallel_env(max_cycles=T)
+    slow = make_agent("chaser", 0, max_cycles=T, speed=0.03)
+    with pytest.raises(EnvMismatchError, match="moved 0.0583 in one step but its speed is 0.03"):
+        run_episode(env, slow, agent("runner", 0), 0, OPTS)
+
+
+def test_env_gives_horizon_and_speed() -> None:
+    env = pursuit_v0.parallel_env(max_cycles=7, speed=0.05)
+    a = make_agent("runner", 1, env=env, n_candidates=4)
+    assert (a.config.max_cycles, a.config.speed) == (7, 0.05)
+    assert a.model.horizon == 7 and a.model.sampler.config.speed == 0.05
+    assert a.city is env.unwrapped.config.resolved_city
+    b = make_agent("chaser", 0, env=env.unwrapped.config, max_cycles=7)  # agreeing: fine
+    assert b.config.env is env.unwrapped.config
+    with pytest.raises(EnvMismatchError, match="max_cycles=28 contradicts the env's max_cycles=7"):
+        make_agent("chaser", 0, env=env, max_cycles=28)
+    with pytest.raises(EnvMismatchError, match="speed=0.0583 contradicts the env's speed=0.05"):
+        make_agent("chaser", 0, env=env, speed=0.0583)
+
+
+def test_flat_options_map_onto_the_composed_config() -> None:
+    from planners.agents import agent_options
+    from planners.models import ModelConfig
+    from planners.rrt import RRTConfig
+    from pursuit_env.core import DEFAULT_SPEED, EnvConfig
+
+    a = make_agent(
+        "chaser",
+        1,
+        K=5,
+        L=3,
+        M=2,
+        alpha=2.0,
+        inner_M=4,
+        max_cycles=T,
+        model=ModelConfig(view_range=0.3, alpha=0.5),
+        rrt=RRTConfig(range=0.04, speed=0.1),
+    )
+    cfg = a.config
+    assert (cfg.K, cfg.L, cfg.M) == (5, 3, 2)
+    assert cfg.model == ModelConfig(view_range=0.3, alpha=2.0, inner_M=4)  # flat overrides
+    assert cfg.rrt_config().range == 0.04
+    assert cfg.rrt_config().speed == DEFAULT_SPEED == EnvConfig().speed  # the env's speed
+    again = make_agent("chaser", 1, **agent_options(cfg))
+    assert agent_options(again.config) == agent_options(cfg)
+
+
+def test_all_agent_errors_are_planner_errors() -> None:
+    for exc in (AgentConfigError, UnknownOptionError, ObservationError, EnvMismatchError):
+        assert issubclass(exc, PlannerError)
+    assert issubclass(AgentConfigError, ValueError) and issubclass(ObservationError, ValueError)
+
+
+# -- the typed decision record ---------------------------------------------------------------------
+def test_chaser_decision_is_a_typed_smc_record() -> None:
+    from planners.inference import SMCStep, ess, log_mean_exp
+
+    obs, info = _first_obs()
+    ch = agent("chaser", 2, K=6, L=3)
+    ch.reset(seed=0)
+    ch.act(obs, info)
+    d = ch.decision
+    assert isinstance(d, Decision) and isinstance(d.step, SMCStep)
+    assert (d.role, d.level, d.t) == ("chaser", 2, 0)
+    p = d.step.proposed
+    assert p.paths.shape == (6, T + 1, 2) and p.runners.log_weights.shape == (6, 3)
+    assert d.step.particles.paths.shape == (6, T + 1, 2)
+    np.testing.assert_array_equal(d.step.particles.paths, p.paths[d.step.ancestors])
+    assert d.chosen == d.step.ancestors[0]
+    assert d.log_z[0] == pytest.approx(log_mean_exp(p.log_weights))
+    assert d.log_z[1] == pytest.approx(log_mean_exp(p.runners.log_weights.ravel()))
+    assert d.ess == pytest.approx((ess(p.log_weights), ess(p.runners.log_weights.ravel())))
+    assert d.n_weights == (6, 18)
+    assert d.fractional_ess == pytest.approx((d.ess[0] / 6, d.ess[1] / 18))
+    # the diagnostics dict and the overlays are built from the record
+    assert ch.diagnostics["log_z"] == {"chaser": d.log_z[0], "runner": d.log_z[1]}
+    assert ch.diagnostics["gaze"] == d.gaze
+    assert set(ch.overlays()) == {"belief", "imagined_runners", "plans"}
+
+
+def test_runner_weighs_each_candidate_over_M_imagined_chasers() -> None:
+    """The acting runner's weights are the risk estimator over its M chasers, per candidate."""
+    env = pursuit_v0.parallel_env(max_cycles=T)
+    obs, infos = env.reset(seed=0, options=OPTS)
+    r = agent("runner", 1, M=3)
+    r.reset(seed=1)
+    r.act(obs["runner_0"], infos["runner_0"])
+    d = r.decision
+    assert d is not None and d.role == "runner"
+    c = d.step.proposed
+    assert c.imagined_chasers.shape == (4, 3, T + 1, 2)  # n_candidates x M
+    expect = r.model.risk_log_weights(c.paths, c.imagined_chasers, c.imagined_log_weights)
+    np.testing.assert_array_equal(d.step.log_weights, expect)
+    assert d.n_weights == (4, 12)
+    assert d.step.ancestors.shape == (1,) and d.chosen == d.step.ancestors[0]
+    assert r.diagnostics["imagined_chasers"].shape == (12, T + 1, 2)
+    assert set(r.overlays()) == {"imagined_chasers"}
 
 
 def test_runner_path_bank_option() -> None:
@@ -175,5 +397,5 @@ def test_runner_path_bank_option() -> None:
     env = pursuit_v0.parallel_env(max_cycles=T)
     res = run_episode(env, play_with_bank, agent("runner", 0), 0, OPTS)
     assert res.steps >= 1
-    with pytest.raises(ValueError, match="runner_path_bank"):
+    with pytest.raises(AgentConfigError, match="runner_path_bank"):
         make_agent("chaser", 1, runner_path_bank=0)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import product
+
 import numpy as np
 import pytest
 from shapely.geometry import Polygon
@@ -182,3 +184,100 @@ def test_landmark_path_bank_is_deterministic_and_used(block_city: City, tmp_path
         assert np.any(np.all(flat == p, axis=(1, 2)))
     with pytest.raises(ValueError, match="horizon"):
         PlanningModel(block_city, sampler, ModelConfig(), 7, bank)
+
+
+# -- the runner's risk estimator over M imagined chasers (issue 11) ------------------------------
+def _enumerated_chasers(m: PlanningModel, sit: Situation) -> np.ndarray:
+    """The level-0 chaser's whole support: one straight plan to each of the 4 landmarks, each
+    with probability 1/4 (StraightSampler is deterministic)."""
+    goals = m.city.landmark_xy
+    plans = m.sampler.sample_many(
+        np.broadcast_to(sit.chaser_position, goals.shape), goals, m.horizon - sit.t + 1, None
+    )
+    past = np.broadcast_to(sit.chaser_past[:-1], (len(goals), sit.t, 2))
+    return np.concatenate([past, plans], axis=1)
+
+
+def _risk_case(block_city: City) -> tuple[PlanningModel, Situation, np.ndarray, np.ndarray]:
+    m = model(block_city, horizon=8, alpha=0.8)
+    sit = Situation(0, np.array([(0.1, 0.5)]))
+    runner = np.linspace((0.9, 0.1), (0.9, 0.9), 9)  # along the east side
+    chasers = _enumerated_chasers(m, sit)  # (4, 9, 2)
+    per_chaser = np.exp(-0.8 * m.visible_counts(chasers, runner[None], 0))  # (4,)
+    return m, sit, runner, per_chaser
+
+
+def test_risk_estimator_on_the_enumerated_chasers_is_log_mean_exp(block_city: City) -> None:
+    m, sit, runner, per_chaser = _risk_case(block_city)
+    assert len(set(per_chaser.tolist())) > 1  # the chasers see the runner differently
+    chasers = _enumerated_chasers(m, sit)
+    got = m.risk_log_weights(runner[None], chasers[None], np.zeros((1, 4)))
+    exact = np.log(per_chaser.mean())  # the exact risk: mean over the chaser's support
+    assert got[0] == pytest.approx(exact, rel=1e-12)
+    assert got[0] > np.mean(np.log(per_chaser)) + 1e-6  # not a mean of logs (Jensen)
+    # with weighted imagined chasers the weights multiply inside the mean
+    lw = np.log([[0.5, 1.0, 2.0, 0.25]])
+    got_w = m.risk_log_weights(runner[None], chasers[None], lw)
+    assert got_w[0] == pytest.approx(np.log(np.mean(per_chaser * np.exp(lw[0]))), rel=1e-12)
+
+
+@pytest.mark.parametrize("M", [1, 3])
+def test_risk_estimate_is_unbiased_for_the_exact_mean(block_city: City, M: int) -> None:
+    """exp(estimate) with M random level-0 chasers averages to the exact mean over the four
+    enumerable chasers; tolerance 5 standard errors from the exact variance."""
+    m, sit, runner, per_chaser = _risk_case(block_city)
+    reps = 4000
+    est = m.runner_risk(sit, np.repeat(runner[None], reps, axis=0), 0, M, np.random.default_rng(7))
+    assert est.imagined_chasers is not None and est.imagined_log_weights is not None
+    assert est.imagined_chasers.shape == (reps, M, 9, 2)
+    assert np.all(est.imagined_log_weights == 0)  # naive chasers weigh 1
+    z = np.exp(est.log_weights)
+    # the estimate's exact distribution: the mean of M i.i.d. uniform draws of per_chaser
+    support = np.array([per_chaser[list(c)].mean() for c in product(range(4), repeat=M)])
+    exact, var = support.mean(), support.var()
+    assert exact == pytest.approx(per_chaser.mean())  # unbiased, by enumeration
+    assert var == pytest.approx(per_chaser.var() / M)  # variance falls as 1/M
+    assert abs(z.mean() - exact) < 5 * np.sqrt(var / reps)
+    mu4 = np.mean((support - exact) ** 4)
+    assert abs(z.var() - var) < 5 * np.sqrt((mu4 - var**2) / reps)
+    if M == 1:  # one chaser: the estimate is one of the four exact terms
+        assert np.all(np.isclose(z[:, None], per_chaser[None]).any(axis=1))
+
+
+def test_risk_with_one_chaser_is_the_papers_weight_bit_for_bit(block_city: City) -> None:
+    m = model(block_city, horizon=6)
+    sit = Situation(1, np.array([(0.1, 0.5), (0.1, 0.45)]))
+    r = m.runner(sit, 2, 10, np.random.default_rng(4))  # imagined chasers of level 1
+    assert r.imagined_chasers is not None and r.imagined_log_weights is not None
+    assert r.imagined_chasers.shape == (10, 1, 7, 2)
+    old = m.runner_log_weights(r.paths, r.imagined_chasers[:, 0]) + r.imagined_log_weights[:, 0]
+    np.testing.assert_array_equal(r.log_weights, old)
+
+
+def test_chasers_model_of_the_runner_uses_inner_M(block_city: City) -> None:
+    m = model(block_city, horizon=6, inner_M=3)
+    sit = Situation(0, np.array([(0.1, 0.5)]))
+    s = m.chaser(sit, level=2, n=4, L=5, rng=np.random.default_rng(5))
+    assert s.runners is not None and s.runners.imagined_chasers is not None
+    assert s.runners.imagined_chasers.shape == (4, 5, 3, 7, 2)
+    flat = s.runners.imagined_chasers.reshape(20, 3, 7, 2)
+    expect = m.risk_log_weights(
+        s.runners.paths.reshape(20, 7, 2), flat, s.runners.imagined_log_weights.reshape(20, 3)
+    )
+    np.testing.assert_array_equal(s.runners.log_weights.reshape(20), expect)
+    with pytest.raises(ValueError, match="inner_M"):
+        ModelConfig(inner_M=0)
+
+
+def test_models_are_samplers_of_the_inference_core(block_city: City) -> None:
+    from planners.inference import importance_sample
+
+    m = model(block_city, horizon=6)
+    sit = Situation(0, np.array([(0.1, 0.5)]))
+    a = importance_sample(m.chaser_sampler(sit, 1, 3), 5, np.random.default_rng(1))
+    b = m.chaser(sit, 1, 5, 3, np.random.default_rng(1))
+    np.testing.assert_array_equal(a.samples.paths, b.paths)
+    np.testing.assert_array_equal(a.log_weights, b.log_weights)
+    r = importance_sample(m.runner_sampler(sit, 1, M=2), 6, np.random.default_rng(2))
+    assert r.samples.imagined_chasers.shape == (6, 2, 7, 2)
+    assert r.log_z == pytest.approx(np.log(np.mean(np.exp(r.log_weights))))
