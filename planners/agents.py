@@ -9,15 +9,16 @@ role       level  paper name   decision
 =========  =====  ===========  ==========================================================
 chaser     0      naive        goal ~ Uniform(landmarks), follow one RRT path, new goal on
                                arrival; gaze along motion
-chaser     k>=1   smart (1),   SMC over its own moves: ``K`` plans from its true position,
-                  smartest (2) each weighted by ``L`` level-(k-1) runner samples; the move is
-                               the next position of a particle drawn by its weight; gaze
-                               at the belief (weighted runner samples)
+chaser     k>=1   smart (1),   one SMC step of the inference core over its own moves: ``K``
+                  smartest (2) plans from its true position, each weighted by ``L``
+                               level-(k-1) runner samples; the move is the next position of
+                               the first resampled plan; gaze at the belief (weighted runner
+                               samples)
 runner     0      naive        one RRT path from its position to its goal, followed
-runner     k>=1   smarter (1)  ``n_candidates`` RRT paths to its goal, each weighted
-                               ``exp(-alpha T_vis)`` against an imagined level-(k-1) chaser
-                               from the chaser's last observed position; follows one
-                               drawn by weight (re-planning every ``replan_every`` steps)
+runner     k>=1   smarter (1)  ``n_candidates`` RRT paths to its goal, each weighted by its
+                               risk: the log-mean-exp of ``exp(-alpha T_vis) w~`` over ``M``
+                               imagined level-(k-1) chasers from the chaser's last observed
+                               position; follows one drawn by weight (an SMC step with n = 1)
 =========  =====  ===========  ==========================================================
 
 An agent keeps its clock and its beliefs from the observations it is given: ``act`` called
@@ -26,6 +27,21 @@ draw comes from the agent's own ``numpy.random.Generator`` (seeded by ``reset(se
 with ``workers > 1`` the chaser's particles are evaluated in a process pool in a fixed number
 of chunks with deterministically spawned child seeds, so the episode is the same, bit for
 bit, for any number of workers.
+
+Each level >= 1 decision is kept as a typed :class:`Decision` (``agent.decision``: the core's
+:class:`~planners.inference.SMCStep`, log Z and ESS per level); ``agent.diagnostics`` and
+:meth:`PlannerAgent.overlays` are built from it.
+
+Re-planning.  The acting runner plans once by default (``replan_every=None``), as the paper's
+code does and as the chaser's model of it assumes (a level-(k-1) runner sample is one
+whole-episode path): a re-planning runner is a different agent from the one the chaser reasons
+about.  ``replan_every=n`` re-plans every ``n`` steps, each time over ``M`` fresh imagined
+chasers from the chaser's observed past; whether that pays is for the science run to choose.
+
+Configs compose: :class:`AgentConfig` holds the env's config (horizon and speed, never copied),
+a :class:`~planners.models.ModelConfig` and an RRT config; :func:`make_agent` maps the flat
+keyword options (:data:`AGENT_OPTIONS`) onto it.  Bad input raises the typed errors of
+:mod:`planners.errors`.
 """
 
 from __future__ import annotations
