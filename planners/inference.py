@@ -51,7 +51,6 @@ __all__ = [
     "log_mean_exp",
     "normalized_weights",
     "ess",
-    "fractional_ess",
     "multinomial_resample",
     "systematic_resample",
     "stratified_resample",
@@ -368,16 +367,6 @@ def ess(log_w: npt.ArrayLike) -> float:
     """
     lw, m = _check_log_weights(log_w)
     return _log_z_and_ess(lw, m)[1]
-
-
-def fractional_ess(log_w: npt.ArrayLike) -> float:
-    """ESS divided by the number of particles, in ``[1/n, 1]`` (0 when all weights are zero).
-
-    The usual adaptive-resampling criterion ("resample when below 0.5") is phrased in this
-    scale-free form.
-    """
-    lw, m = _check_log_weights(log_w)
-    return _log_z_and_ess(lw, m)[1] / lw.size
 
 
 # --------------------------------------------------------------------------------------------

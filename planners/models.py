@@ -182,16 +182,16 @@ def motion_gaze(paths: np.ndarray, initial: float = 0.0) -> np.ndarray:
 
 
 class LandmarkPathBank:
-    """An opt-in speed-up: ``M`` i.i.d. RRT paths of ``T+1`` positions for every ordered pair of
+    """An opt-in speed-up: ``size`` i.i.d. RRT paths of ``T+1`` positions for every ordered pair of
     distinct landmarks, drawn once; the level-0 runner model then draws its whole-episode paths
     (which depend on nothing but the two landmarks) uniformly from the bank instead of running
     the RRT each time.
 
     Each draw is still an exact RRT sample, but draws repeat, so the model's path distribution
     becomes the bank's empirical distribution (a Monte Carlo approximation that improves with
-    ``M``).  Paths from other positions (chaser plans, imagined chasers, runners with a start
+    ``size``).  Paths from other positions (chaser plans, imagined chasers, runners with a start
     that is not a landmark) are always sampled fresh.  The bank is a deterministic function of
-    ``(city, sampler config, T, M, seed)``: every process that builds it gets the same arrays.
+    ``(city, sampler config, T, size, seed)``: every process that builds it gets the same arrays.
     """
 
     def __init__(self, paths: np.ndarray) -> None:

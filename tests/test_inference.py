@@ -24,7 +24,6 @@ from planners.inference import (
     ImportanceResult,
     SMCStep,
     ess,
-    fractional_ess,
     get_resampler,
     importance_sample,
     log_mean_exp,
@@ -108,14 +107,12 @@ def test_normalized_weights_sum_to_one_and_keep_zeros() -> None:
 
 def test_ess_equal_weights_is_n() -> None:
     assert ess(np.full(37, -4.2)) == pytest.approx(37.0)
-    assert fractional_ess(np.zeros(37)) == pytest.approx(1.0)
 
 
 def test_ess_single_nonzero_weight_is_one() -> None:
     log_w = np.full(10, -np.inf)
     log_w[3] = 5.0
     assert ess(log_w) == pytest.approx(1.0)
-    assert fractional_ess(log_w) == pytest.approx(0.1)
     assert ess(np.full(4, -np.inf)) == 0.0  # all-zero weights: nothing is effective
 
 
