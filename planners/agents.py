@@ -301,31 +301,42 @@ class Decision(NamedTuple):
     with their ``K x L`` runner samples and visibility counts) and ``particles`` the ``K``
     resampled ones; for a runner ``proposed`` are the ``n_candidates`` candidate paths
     (:class:`~planners.models.RunnerSamples`, with their ``M`` imagined chasers each) and one
-    is resampled.  ``log_z``, ``ess`` and ``n_weights`` run over the levels, outermost first:
-    a chaser's ``(Z^C over K plans, Z^R over K L runner samples)``, a runner's ``(Z^R over its
-    candidates, Z^C over their n M imagined chasers)``.
+    is resampled.  ``log_z``, ``ess`` and ``n_weights`` run over the levels whose weights the
+    decision holds, outermost first: a chaser's ``(Z^C over K plans, Z^R over K L runner
+    samples[, Z^C over their K L inner_M imagined chasers, level >= 2])``, a runner's ``(Z^R
+    over its candidates, Z^C over their n M imagined chasers)``.
     """
 
     role: Role
     level: int
     t: int
     step: SMCStep
-    log_z: tuple[float, float]
-    ess: tuple[float, float]
-    n_weights: tuple[int, int]
+    log_z: tuple[float, ...]
+    ess: tuple[float, ...]
+    n_weights: tuple[int, ...]
     chosen: int
     gaze: float | None
 
     @property
-    def fractional_ess(self) -> tuple[float, float]:
+    def fractional_ess(self) -> tuple[float, ...]:
         """``ess / n_weights`` per level."""
-        return (self.ess[0] / self.n_weights[0], self.ess[1] / self.n_weights[1])
+        return tuple(e / n for e, n in zip(self.ess, self.n_weights, strict=True))
 
 
-def _level_summary(log_w: np.ndarray) -> tuple[float, float]:
-    """``(log Z, ESS)`` of any array of log weights (flattened); ``(-inf, 0)`` if all zero."""
-    flat = np.asarray(log_w, dtype=np.float64).reshape(-1)
-    return float(log_mean_exp(flat)), ess(flat)
+def _levels(
+    step: SMCStep, *inner: np.ndarray | None
+) -> tuple[tuple[float, ...], tuple[float, ...], tuple[int, ...]]:
+    """``(log Z, ESS, count)`` per level: the SMC step's own, then one per array of inner log
+    weights (any shape; ``None`` ends the list; all-zero weights give ``(-inf, 0)``)."""
+    log_z, esss, counts = [step.log_z], [step.ess], [step.log_weights.size]
+    for lw in inner:
+        if lw is None:
+            break
+        flat = np.asarray(lw, dtype=np.float64).reshape(-1)
+        log_z.append(float(log_mean_exp(flat)))
+        esss.append(ess(flat))
+        counts.append(flat.size)
+    return tuple(log_z), tuple(esss), tuple(counts)
 
 
 def belief_gaze(
@@ -621,20 +632,8 @@ class PlannerAgent:
         assert samples.imagined_log_weights is not None
         pick = int(step.ancestors[0])
         self._set_plan(samples.paths[pick, t:], t)
-        inner = _level_summary(samples.imagined_log_weights)
-        self._record(
-            Decision(
-                self.role,
-                self.level,
-                t,
-                step,
-                (step.log_z, inner[0]),
-                (step.ess, inner[1]),
-                (n, samples.imagined_log_weights.size),
-                pick,
-                None,
-            )
-        )
+        log_z, esss, counts = _levels(step, samples.imagined_log_weights)
+        self._record(Decision(self.role, self.level, t, step, log_z, esss, counts, pick, None))
         return samples.paths[pick, t + 1]
 
     def _chaser_samples(self, sit: Situation, rng: np.random.Generator) -> ChaserSamples:
@@ -694,20 +693,8 @@ class PlannerAgent:
                 float(math.atan2(move[1], move[0])) if np.hypot(*move) > 1e-12 else self._mem.gaze
             )
         self._mem.gaze = gaze
-        inner = _level_summary(r_logw)
-        self._record(
-            Decision(
-                self.role,
-                self.level,
-                t,
-                step,
-                (step.log_z, inner[0]),
-                (step.ess, inner[1]),
-                (cfg.K, r_logw.size),
-                chosen,
-                gaze,
-            )
-        )
+        log_z, esss, counts = _levels(step, r_logw, runners.imagined_log_weights)
+        self._record(Decision(self.role, self.level, t, step, log_z, esss, counts, chosen, gaze))
         return target
 
     def _record(self, decision: Decision) -> None:

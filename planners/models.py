@@ -284,7 +284,7 @@ class PlanningModel:
         vis = visible(self.city, c, gaze, r, cfg.fov_deg, cfg.view_range)
         return vis.sum(axis=-1)
 
-    def _uniform_landmarks(self, rng: np.random.Generator, n: int) -> np.ndarray:
+    def _uniform_landmarks(self, n: int, rng: np.random.Generator) -> np.ndarray:
         return rng.integers(0, len(self.city.landmark_names), size=n)
 
     def _plan(
@@ -318,7 +318,7 @@ class PlanningModel:
         """Level 0 chaser: goal ~ Uniform(landmarks), RRT plan from its current position."""
         T = self.horizon
         if sit.chaser_goal is None:
-            goals = self.city.landmark_xy[self._uniform_landmarks(rng, n)]
+            goals = self.city.landmark_xy[self._uniform_landmarks(n, rng)]
         else:
             goals = np.broadcast_to(np.asarray(sit.chaser_goal, dtype=np.float64), (n, 2))
         starts = np.broadcast_to(sit.chaser_position, (n, 2))
@@ -331,7 +331,7 @@ class PlanningModel:
         T = self.horizon
         n_lm = len(self.city.landmark_names)
         if sit.runner_start is None:
-            start_idx = self._uniform_landmarks(rng, n)
+            start_idx = self._uniform_landmarks(n, rng)
             starts = self.city.landmark_xy[start_idx]
         else:
             starts = np.broadcast_to(np.asarray(sit.runner_start, dtype=np.float64), (n, 2))
@@ -345,7 +345,7 @@ class PlanningModel:
             goal_idx = rng.integers(0, n_lm - 1, size=n)
             goal_idx = np.where((start_idx >= 0) & (goal_idx >= start_idx), goal_idx + 1, goal_idx)
         else:
-            goal_idx = self._uniform_landmarks(rng, n)
+            goal_idx = self._uniform_landmarks(n, rng)
         if goal_idx is None:
             goals = np.broadcast_to(np.asarray(sit.runner_goal, dtype=np.float64), (n, 2))
         else:

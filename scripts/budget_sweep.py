@@ -119,8 +119,8 @@ def step_record(decision: Any) -> dict[str, Any]:
     step = decision.step
     runners = step.proposed.runners
     L = runners.log_weights.shape[1]
-    log_zc, log_zr = decision.log_z
-    chaser_ess, runner_ess = decision.fractional_ess
+    log_zc, log_zr = decision.log_z[:2]  # the chaser's and its runner samples' levels
+    chaser_ess, runner_ess = decision.fractional_ess[:2]
     return {
         "t": int(decision.t),
         "log_zc": float(log_zc),

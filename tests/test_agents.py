@@ -363,9 +363,12 @@ def test_chaser_decision_is_a_typed_smc_record() -> None:
     assert d.chosen == d.step.ancestors[0]
     assert d.log_z[0] == pytest.approx(log_mean_exp(p.log_weights))
     assert d.log_z[1] == pytest.approx(log_mean_exp(p.runners.log_weights.ravel()))
-    assert d.ess == pytest.approx((ess(p.log_weights), ess(p.runners.log_weights.ravel())))
-    assert d.n_weights == (6, 18)
-    assert d.fractional_ess == pytest.approx((d.ess[0] / 6, d.ess[1] / 18))
+    imagined = p.runners.imagined_log_weights  # level-1 runners' imagined level-0 chasers
+    assert imagined.shape == (6, 3, 1) and np.all(imagined == 0)
+    assert d.log_z[2] == 0.0
+    assert d.ess == pytest.approx((ess(p.log_weights), ess(p.runners.log_weights.ravel()), 18))
+    assert d.n_weights == (6, 18, 18)
+    assert d.fractional_ess == pytest.approx((d.ess[0] / 6, d.ess[1] / 18, 1.0))
     # the diagnostics dict and the overlays are built from the record
     assert ch.diagnostics["log_z"] == {"chaser": d.log_z[0], "runner": d.log_z[1]}
     assert ch.diagnostics["gaze"] == d.gaze
