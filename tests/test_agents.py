@@ -402,3 +402,35 @@ def test_runner_path_bank_option() -> None:
     assert res.steps >= 1
     with pytest.raises(AgentConfigError, match="runner_path_bank"):
         make_agent("chaser", 1, runner_path_bank=0)
+
+
+@pytest.mark.parametrize(("level", "M"), [(1, 4), (2, 2)])
+def test_runner_with_many_imagined_chasers_plays_deterministically(level: int, M: int) -> None:
+    env_kw = {"max_cycles": T}
+    res = [
+        run_episode(
+            pursuit_v0.parallel_env(**env_kw),
+            agent("chaser", 0),
+            agent("runner", level, M=M, inner_L=2),
+            5,
+            OPTS,
+        )
+        for _ in range(2)
+    ]
+    np.testing.assert_array_equal(res[0].runner.positions, res[1].runner.positions)
+    assert res[0].steps >= 1
+
+
+def test_every_config_field_is_a_documented_option() -> None:
+    """AGENT_OPTIONS (and so the README's table) covers the composed config's fields."""
+    from dataclasses import fields
+
+    from planners.agents import AGENT_OPTIONS, AgentConfig
+    from planners.models import ModelConfig
+
+    own = {f.name for f in fields(AgentConfig)}
+    model = {f.name for f in fields(ModelConfig)}
+    assert own | model | {"max_cycles", "speed"} == set(AGENT_OPTIONS)
+    for name, (home, _) in AGENT_OPTIONS.items():
+        expected = "ModelConfig" if name in model else "AgentConfig" if name in own else "EnvConfig"
+        assert home == expected, name
