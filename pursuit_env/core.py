@@ -33,7 +33,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pursuit_env.city import City, load_city
-from pursuit_env.geometry import any_blocked, visible_kernel
+from pursuit_env.geometry import any_blocked, free_fraction_bisect, visible_pair
 
 __all__ = [
     "CHASER",
@@ -98,6 +98,9 @@ __all__ = [
     "episode_done",
     "transition",
     "transition_with_observations",
+    "step_batch",
+    "oracle_gaze_step",
+    "landmark_options",
     "observations",
     "state_vector",
 ]
@@ -135,6 +138,13 @@ ST_GOAL_X, ST_GOAL_Y = 6, 7
 ST_T = 8
 ST_DETECTED = 9
 STATE_DIM = 10
+
+# layout of EnvConfig.kernel_params, the float64 options vector the compiled stages read
+(
+    _P_SPEED, _P_ORACLE, _P_ORACLE_RANGE, _P_COS_HALF_FOV, _P_RANGE2, _P_RUNNER_SEES,
+    _P_DETECTION, _P_GOAL_REWARD, _P_MAX_CYCLES, _P_CX, _P_CY, _P_X0, _P_Y0, _P_X1, _P_Y1,
+) = range(15)  # fmt: skip
+_N_PARAMS = 15
 
 _CHASER_GAZE_MODES = ("action", "oracle")
 _RENDER_MODES = (None, "rgb_array", "human")
@@ -230,6 +240,7 @@ class EnvConfig:
     view_range2: float = field(init=False, repr=False)
     bounds_array: np.ndarray = field(init=False, repr=False)
     centre: tuple[float, float] = field(init=False, repr=False)
+    kernel_params: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -280,10 +291,25 @@ class EnvConfig:
         b.setflags(write=False)
         set_(self, "bounds_array", b)
         set_(self, "centre", (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])))
+        kp = np.zeros(_N_PARAMS)
+        kp[_P_SPEED] = speed
+        kp[_P_ORACLE] = float(self.chaser_gaze == "oracle")
+        kp[_P_ORACLE_RANGE] = orr
+        kp[_P_COS_HALF_FOV] = self.cos_half_fov
+        kp[_P_RANGE2] = self.view_range2
+        kp[_P_RUNNER_SEES] = float(self.runner_observes_chaser)
+        kp[_P_DETECTION] = float(self.detection)
+        kp[_P_GOAL_REWARD] = gr
+        kp[_P_MAX_CYCLES] = self.max_cycles
+        kp[_P_CX], kp[_P_CY] = self.centre
+        kp[_P_X0], kp[_P_Y0], kp[_P_X1], kp[_P_Y1] = b
+        kp.setflags(write=False)
+        set_(self, "kernel_params", kp)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self.bounds_array.setflags(write=False)  # numpy does not pickle the flag (see City)
+        self.bounds_array.setflags(write=False)
+        self.kernel_params.setflags(write=False)  # numpy does not pickle the flag (see City)
 
     @property
     def resolved_city(self) -> City:
@@ -352,15 +378,6 @@ def state_space(config: EnvConfig) -> spaces.Box:
 
 
 # -- reset -----------------------------------------------------------------------------------
-def _rand_landmark(u: float, n: int, exclude: int | None) -> int:
-    """Map a uniform ``u`` in [0, 1) to a landmark index in ``range(n)`` other than
-    ``exclude`` (uniformly)."""
-    if exclude is None:
-        return min(int(u * n), n - 1)
-    k = min(int(u * (n - 1)), n - 2)
-    return k + 1 if k >= exclude else k
-
-
 def _landmark_option(city: City, options: Mapping[str, Any], key: str) -> int | None:
     if key not in options or options[key] is None:
         return None
@@ -379,10 +396,14 @@ def _landmark_option(city: City, options: Mapping[str, Any], key: str) -> int | 
         ) from None
 
 
-def _heading(fx: float, fy: float, tx: float, ty: float) -> float:
-    """Angle from (fx, fy) toward (tx, ty); 0 (+x) when the points coincide."""
-    dx, dy = tx - fx, ty - fy
-    return math.atan2(dy, dx) if (dx != 0.0 or dy != 0.0) else 0.0
+def landmark_options(city: City, options: Mapping[str, Any] | None) -> np.ndarray:
+    """The reset ``options`` as an int64 ``(3,)`` array of landmark indices (chaser start,
+    runner start, runner goal; -1 where not fixed), as the compiled reset takes them."""
+    opts: Mapping[str, Any] = options if options is not None else {}
+    if not isinstance(opts, Mapping):
+        raise InvalidOptionError(f"reset options must be a dict or None, got {options!r}")
+    idx = [_landmark_option(city, opts, k) for k in ("chaser_start", "runner_start", "runner_goal")]
+    return np.array([-1 if i is None else i for i in idx], dtype=np.int64)
 
 
 def initial_state(
@@ -395,27 +416,20 @@ def initial_state(
     """
     city = config.resolved_city
     opts = {"chaser_start": chaser_start, "runner_start": runner_start, "runner_goal": runner_goal}
-    idx = {k: _landmark_option(city, opts, k) for k in opts}
-    return _initial_state(config, idx["chaser_start"], idx["runner_start"], idx["runner_goal"])
+    ic, ir, ig = landmark_options(city, opts).tolist()
+    return _initial_state(config, ic, ir, ig)
 
 
-def _initial_state(config: EnvConfig, ic: Any, ir: Any, ig: Any) -> WorldState:
+def _initial_state(config: EnvConfig, ic: int, ir: int, ig: int) -> WorldState:
     city = config.resolved_city
-    xy = city.landmark_xy
-    positions = np.array([xy[ic], xy[ir]], dtype=np.float64)
-    goal = np.array(xy[ig], dtype=np.float64)
-    cx, cy = config.centre
-    gaze = np.array(
-        [
-            _heading(positions[0, 0], positions[0, 1], cx, cy),
-            _heading(positions[1, 0], positions[1, 1], goal[0], goal[1]),
-        ]
+    positions = np.empty((2, 2))
+    gaze = np.empty(2)
+    goal = np.empty(2)
+    at_goal = _initial_state_kernel(
+        positions, gaze, goal, ic, ir, ig, city.landmark_xy, config.kernel_params
     )
-    at_goal = math.hypot(positions[1, 0] - goal[0], positions[1, 1] - goal[1]) <= GOAL_RADIUS
-    if at_goal:
-        positions[1] = goal
     _freeze(positions, gaze, goal)
-    return WorldState(positions, gaze, goal, city.landmark_names[ig], 0, False, at_goal)
+    return WorldState(positions, gaze, goal, city.landmark_names[ig], 0, False, bool(at_goal))
 
 
 def _freeze(*arrays: np.ndarray) -> None:
@@ -433,23 +447,12 @@ def sample_initial_state(
     Unfixed landmarks are drawn in this order: ``chaser_start`` uniformly (other than a fixed
     ``runner_start``), ``runner_start`` uniformly other than ``chaser_start``, ``runner_goal``
     uniformly other than ``runner_start``.  Explicitly fixed names are taken as given.  Every
-    call draws exactly three uniforms from ``rng``, whatever is fixed.
+    call draws exactly three uniforms from ``rng`` (``rng.random(3)``), whatever is fixed.
     """
     city = config.resolved_city
-    opts: Mapping[str, Any] = options if options is not None else {}
-    if not isinstance(opts, Mapping):
-        raise InvalidOptionError(f"reset options must be a dict or None, got {options!r}")
-    ic = _landmark_option(city, opts, "chaser_start")
-    ir = _landmark_option(city, opts, "runner_start")
-    ig = _landmark_option(city, opts, "runner_goal")
-    n = len(city.landmark_names)
-    u = rng.random(3).tolist()  # always three draws, whatever is fixed
-    if ic is None:
-        ic = _rand_landmark(u[0], n, ir)
-    if ir is None:
-        ir = _rand_landmark(u[1], n, ic)
-    if ig is None:
-        ig = _rand_landmark(u[2], n, ir)
+    fixed = landmark_options(city, options)
+    u = rng.random(3)  # always three draws, whatever is fixed
+    ic, ir, ig = _sample_landmarks(u, fixed, len(city.landmark_names))
     return _initial_state(config, ic, ir, ig)
 
 
@@ -531,9 +534,11 @@ def _raise_bad_keys(actions: Mapping[Any, Any], agents: tuple[str, ...] | list[s
 
 
 # -- step: compiled stages -------------------------------------------------------------------
-# Each stage is one compiled function; the Python functions below (move_agents, update_gaze,
-# observe, observations) call them one at a time, and _transition_kernel calls them in the
-# step template's order in a single compiled call (one dispatch per step).
+# Each rule is one compiled function over one world (views of the batch arrays).  The Python
+# stage functions below (move_agents, update_gaze, observe, detect, compute_rewards,
+# episode_done, observations) call them one at a time; step_world runs them in the step
+# template's order, and the batch kernel step_batch (the env's step with N = 1, and the vector
+# env's step) runs step_world for every world in one compiled call.
 @numba.njit(cache=True)
 def _entry_fraction(
     ax: float,
@@ -585,33 +590,30 @@ def _entry_fraction(
 
 
 @numba.njit(cache=True)
-def _move(
+def _move_kernel(
+    out: np.ndarray,
     pos: np.ndarray,
     act: np.ndarray,
-    speed: float,
-    bounds: np.ndarray,
+    p: np.ndarray,
     goal: np.ndarray,
-    goal_row: int,
-    goal_radius: float,
-    backoff: float,
     edges: np.ndarray,
     starts: np.ndarray,
     bboxes: np.ndarray,
-    iters: int,
-) -> np.ndarray:
-    """Move every row of ``pos`` by ``speed * act[:, :2]`` (norm clipped to 1), cut at the
-    bounds and before the first building; row ``goal_row`` stops on ``goal`` (see
-    :func:`move_agents`)."""
-    n = pos.shape[0]
-    out = pos.copy()
-    touches = np.empty(edges.shape[0] + 2)
-    cand = np.empty(edges.shape[0] + 2)
-    x0, y0, x1, y1 = bounds[0], bounds[1], bounds[2], bounds[3]
+    touches: np.ndarray,
+    cand: np.ndarray,
+) -> None:
+    """Write into ``out`` (2, 2) the positions after moving every row of ``pos`` by
+    ``speed * act[:, :2]`` (norm clipped to 1), cut at the bounds and before the first
+    building; the runner (row 1) stops on ``goal`` (see :func:`move_agents`)."""
+    speed = p[_P_SPEED]
+    x0, y0, x1, y1 = p[_P_X0], p[_P_Y0], p[_P_X1], p[_P_Y1]
     gx, gy = goal[0], goal[1]
-    for i in range(n):
+    for i in range(2):
         ax, ay = pos[i, 0], pos[i, 1]
-        has_goal = i == goal_row
-        if has_goal and math.hypot(ax - gx, ay - gy) <= goal_radius:
+        out[i, 0] = ax
+        out[i, 1] = ay
+        has_goal = i == 1
+        if has_goal and math.hypot(ax - gx, ay - gy) <= GOAL_RADIUS:
             continue  # stays at its goal
         vx, vy = act[i, 0], act[i, 1]
         norm = math.sqrt(vx * vx + vy * vy)
@@ -643,7 +645,7 @@ def _move(
             f = _entry_fraction(ax, ay, bx, by, edges, starts, bboxes, touches, cand)
             ok = False
             if f >= 0.0:
-                f -= backoff / length
+                f -= WALL_BACKOFF / length
                 if f <= 0.0:
                     ok = True  # stuck at the wall
                 else:
@@ -653,16 +655,10 @@ def _move(
                         ex, ey = cx, cy
                         ok = True
             if not ok:  # degenerate geometry: bisection on the exact test
-                lo, hi = 0.0, 1.0
-                for _ in range(iters):
-                    mid = 0.5 * (lo + hi)
-                    if any_blocked(
-                        ax, ay, ax + mid * ddx, ay + mid * ddy, edges, starts, bboxes, touches
-                    ):
-                        hi = mid
-                    else:
-                        lo = mid
-                f = lo - backoff / length
+                lo = free_fraction_bisect(
+                    ax, ay, ddx, ddy, edges, starts, bboxes, touches, _BISECT_ITERS
+                )
+                f = lo - WALL_BACKOFF / length
                 if f > 0.0:
                     cx = min(max(ax + f * ddx, x0), x1)
                     cy = min(max(ay + f * ddy, y0), y1)
@@ -670,69 +666,93 @@ def _move(
                         ex, ey = cx, cy
         if (
             has_goal
-            and math.hypot(ex - gx, ey - gy) <= goal_radius
+            and math.hypot(ex - gx, ey - gy) <= GOAL_RADIUS
             and not any_blocked(ex, ey, gx, gy, edges, starts, bboxes, touches)
         ):
             ex, ey = gx, gy  # land exactly on the goal
         out[i, 0] = ex
         out[i, 1] = ey
-    return out
 
 
 @numba.njit(cache=True)
-def _gaze(
+def oracle_gaze_step(
+    cx0: float,
+    cy0: float,
+    cx1: float,
+    cy1: float,
+    rx: float,
+    ry: float,
+    previous: float,
+    oracle_range: float,
+) -> float:
+    """The paper's ground-truth gaze rule (``chaser_gaze="oracle"``) for one step: the chaser
+    moved from (cx0, cy0) to (cx1, cy1), the runner is now at (rx, ry).  Toward the runner when
+    it is within ``oracle_range`` and not at the chaser's point, else along the chaser's motion,
+    else (it did not move) ``previous``.  Compiled; callable from Python and numba."""
+    dx, dy = rx - cx1, ry - cy1
+    dist = math.sqrt(dx * dx + dy * dy)
+    if 0.0 < dist <= oracle_range:
+        return math.atan2(dy, dx)
+    if cx1 != cx0 or cy1 != cy0:
+        return math.atan2(cy1 - cy0, cx1 - cx0)
+    return previous
+
+
+@numba.njit(cache=True)
+def _gaze_kernel(
+    out: np.ndarray,
     old_pos: np.ndarray,
     new_pos: np.ndarray,
     old_gaze: np.ndarray,
     act: np.ndarray,
-    oracle: bool,
-    oracle_range: float,
-) -> np.ndarray:
-    """New gaze angles (chaser gaze, runner heading); see :func:`update_gaze`."""
-    out = old_gaze.copy()
+    p: np.ndarray,
+) -> None:
+    """Write into ``out`` (2,) the new gaze angles (chaser gaze, runner heading); see
+    :func:`update_gaze`."""
     cx0, cy0, cx1, cy1 = old_pos[0, 0], old_pos[0, 1], new_pos[0, 0], new_pos[0, 1]
-    if not oracle:
+    if p[_P_ORACLE] == 0.0:
         out[0] = math.pi * act[0, 2]
     else:
-        dx, dy = new_pos[1, 0] - cx1, new_pos[1, 1] - cy1
-        dist = math.sqrt(dx * dx + dy * dy)
-        if 0.0 < dist <= oracle_range:
-            out[0] = math.atan2(dy, dx)
-        elif cx1 != cx0 or cy1 != cy0:
-            out[0] = math.atan2(cy1 - cy0, cx1 - cx0)
+        out[0] = oracle_gaze_step(
+            cx0, cy0, cx1, cy1, new_pos[1, 0], new_pos[1, 1], old_gaze[0], p[_P_ORACLE_RANGE]
+        )
     rx0, ry0, rx1, ry1 = old_pos[1, 0], old_pos[1, 1], new_pos[1, 0], new_pos[1, 1]
     if rx1 != rx0 or ry1 != ry0:
         out[1] = math.atan2(ry1 - ry0, rx1 - rx0)
-    return out
+    else:
+        out[1] = old_gaze[1]
 
 
 @numba.njit(cache=True)
-def _chaser_sees(
+def _sees_kernel(
     pos: np.ndarray,
     gaze: np.ndarray,
-    cos_half_fov: float,
-    range2: float,
+    p: np.ndarray,
     edges: np.ndarray,
     starts: np.ndarray,
     bboxes: np.ndarray,
+    touches: np.ndarray,
 ) -> bool:
     """geometry.visible for the chaser (row 0) looking at the runner (row 1)."""
-    return visible_kernel(
-        pos[0:1], gaze[0:1], pos[1:2], cos_half_fov, range2, edges, starts, bboxes
-    )[0]
+    return visible_pair(
+        pos[0, 0], pos[0, 1], gaze[0], pos[1, 0], pos[1, 1], p[_P_COS_HALF_FOV], p[_P_RANGE2],
+        edges, starts, bboxes, touches,
+    )  # fmt: skip
 
 
 @numba.njit(cache=True)
-def _observations(
+def _observe_kernel(
+    out: np.ndarray,
     pos: np.ndarray,
     gaze: np.ndarray,
     goal: np.ndarray,
     t: int,
     chaser_sees: bool,
     runner_sees: bool,
-) -> np.ndarray:
-    """Both observations as rows of a float32 ``(2, 14)`` array (see :func:`observations`)."""
-    out = np.zeros((2, OBS_DIM), dtype=np.float32)
+) -> None:
+    """Write both observations into the float32 rows of ``out`` (2, 14) (see
+    :func:`observations`)."""
+    out[:, :] = 0.0
     cc, sc = math.cos(gaze[0]), math.sin(gaze[0])
     cr, sr = math.cos(gaze[1]), math.sin(gaze[1])
     out[0, OBS_X], out[0, OBS_Y], out[0, OBS_GAZE_COS], out[0, OBS_GAZE_SIN] = (
@@ -759,36 +779,238 @@ def _observations(
         out[1, OBS_OTHER_SEEN] = 1.0
         out[1, OBS_OTHER_X], out[1, OBS_OTHER_Y] = pos[0, 0], pos[0, 1]
         out[1, OBS_OTHER_GAZE_COS], out[1, OBS_OTHER_GAZE_SIN] = cc, sc
-    return out
+
+
+@numba.njit(cache=True)
+def _detect_kernel(chaser_sees: bool, detection: bool) -> bool:
+    return chaser_sees and detection
+
+
+@numba.njit(cache=True)
+def _rewards_kernel(detected: bool, reached_goal: bool, goal_reward: float) -> tuple[float, float]:
+    rc, rr = (1.0, -1.0) if detected else (0.0, 0.0)
+    if reached_goal:
+        rr += goal_reward
+    return rc, rr
+
+
+@numba.njit(cache=True)
+def _done_kernel(t: int, detected: bool, max_cycles: int) -> tuple[bool, bool]:
+    return detected, (not detected) and t >= max_cycles
+
+
+@numba.njit(cache=True)
+def _heading(fx: float, fy: float, tx: float, ty: float) -> float:
+    """Angle from (fx, fy) toward (tx, ty); 0 (+x) when the points coincide."""
+    dx, dy = tx - fx, ty - fy
+    return math.atan2(dy, dx) if (dx != 0.0 or dy != 0.0) else 0.0
+
+
+@numba.njit(cache=True)
+def _rand_landmark(u: float, n: int, exclude: int) -> int:
+    """Map a uniform ``u`` in [0, 1) to a landmark index in ``range(n)`` other than
+    ``exclude`` (uniformly; ``exclude = -1``: any)."""
+    if exclude < 0:
+        return min(int(u * n), n - 1)
+    k = min(int(u * (n - 1)), n - 2)
+    return k + 1 if k >= exclude else k
+
+
+@numba.njit(cache=True)
+def _sample_landmarks(u: np.ndarray, fixed: np.ndarray, n: int) -> tuple[int, int, int]:
+    """(chaser start, runner start, runner goal) from three uniforms and the fixed indices
+    (-1: draw); see :func:`sample_initial_state`."""
+    ic, ir, ig = fixed[0], fixed[1], fixed[2]
+    if ic < 0:
+        ic = _rand_landmark(u[0], n, ir)
+    if ir < 0:
+        ir = _rand_landmark(u[1], n, ic)
+    if ig < 0:
+        ig = _rand_landmark(u[2], n, ir)
+    return ic, ir, ig
+
+
+@numba.njit(cache=True)
+def _initial_state_kernel(
+    pos: np.ndarray,
+    gaze: np.ndarray,
+    goal: np.ndarray,
+    ic: int,
+    ir: int,
+    ig: int,
+    xy: np.ndarray,
+    p: np.ndarray,
+) -> bool:
+    """Write the t = 0 positions, gaze and goal for landmarks (ic, ir, ig); returns at_goal."""
+    pos[0, 0], pos[0, 1] = xy[ic, 0], xy[ic, 1]
+    pos[1, 0], pos[1, 1] = xy[ir, 0], xy[ir, 1]
+    goal[0], goal[1] = xy[ig, 0], xy[ig, 1]
+    gaze[0] = _heading(pos[0, 0], pos[0, 1], p[_P_CX], p[_P_CY])
+    gaze[1] = _heading(pos[1, 0], pos[1, 1], goal[0], goal[1])
+    at_goal = math.hypot(pos[1, 0] - goal[0], pos[1, 1] - goal[1]) <= GOAL_RADIUS
+    if at_goal:
+        pos[1, 0], pos[1, 1] = goal[0], goal[1]
+    return at_goal
+
+
+@numba.njit(cache=True)
+def _step_world(
+    pos: np.ndarray,
+    gaze: np.ndarray,
+    goal: np.ndarray,
+    act: np.ndarray,
+    t: int,
+    at_goal: bool,
+    p: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    out_pos: np.ndarray,
+    out_gaze: np.ndarray,
+    out_obs: np.ndarray,
+    touches: np.ndarray,
+    cand: np.ndarray,
+) -> tuple[bool, bool, float, float, bool, bool, bool]:
+    """One step of one world: move -> gaze -> observe -> detect -> reward -> done.  Writes
+    the new positions, gaze and observations; returns (chaser_sees, detected, chaser reward,
+    runner reward, terminated, truncated, at_goal)."""
+    _move_kernel(out_pos, pos, act, p, goal, edges, starts, bboxes, touches, cand)
+    _gaze_kernel(out_gaze, pos, out_pos, gaze, act, p)
+    sees = _sees_kernel(out_pos, out_gaze, p, edges, starts, bboxes, touches)
+    detected = _detect_kernel(sees, p[_P_DETECTION] != 0.0)
+    t_next = t + 1
+    # with detection=False a sighting neither ends the episode nor reaches the chaser's
+    # observation (counterfactual rollouts); infos still report it
+    _observe_kernel(out_obs, out_pos, out_gaze, goal, t_next, detected, p[_P_RUNNER_SEES] != 0.0)
+    now_at_goal = out_pos[1, 0] == goal[0] and out_pos[1, 1] == goal[1]
+    rc, rr = _rewards_kernel(detected, now_at_goal and not at_goal, p[_P_GOAL_REWARD])
+    term, trunc = _done_kernel(t_next, detected, int(p[_P_MAX_CYCLES]))
+    return sees, detected, rc, rr, term, trunc, now_at_goal
+
+
+@numba.njit(cache=True)
+def step_batch(
+    reset: np.ndarray,
+    u: np.ndarray,
+    fixed: np.ndarray,
+    act: np.ndarray,
+    pos: np.ndarray,
+    gaze: np.ndarray,
+    goal: np.ndarray,
+    goal_index: np.ndarray,
+    t: np.ndarray,
+    detected: np.ndarray,
+    at_goal: np.ndarray,
+    p: np.ndarray,
+    xy: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    out_obs: np.ndarray,
+    out_rew: np.ndarray,
+    out_term: np.ndarray,
+    out_trunc: np.ndarray,
+    out_sees: np.ndarray,
+) -> None:
+    """Step (or reset) ``N`` worlds in one compiled call, updating the state arrays in place.
+
+    State: ``pos (N, 2, 2)``, ``gaze (N, 2)``, ``goal (N, 2)``, ``goal_index (N,)``, ``t (N,)``,
+    ``detected (N,)``, ``at_goal (N,)``.  World ``k`` with ``reset[k]`` is reset from the three
+    uniforms ``u[k]`` and the fixed landmark indices ``fixed[k]`` (-1: drawn; see
+    :func:`sample_initial_state`); every other world takes one :func:`transition` with the
+    validated float64 actions ``act[k] (2, 3)``.  Outputs: observations ``(N, 2, 14)`` float32,
+    rewards ``(N, 2)``, terminated, truncated and chaser-sees-runner ``(N,)`` (all zero for a
+    reset world).  The single env is this kernel with ``N = 1``.
+    """
+    n = pos.shape[0]
+    m = edges.shape[0] + 2
+    touches = np.empty(m)
+    cand = np.empty(m)
+    new_pos = np.empty((2, 2))
+    new_gaze = np.empty(2)
+    n_landmarks = xy.shape[0]
+    runner_sees = p[_P_RUNNER_SEES] != 0.0
+    for k in range(n):
+        if reset[k]:
+            ic, ir, ig = _sample_landmarks(u[k], fixed[k], n_landmarks)
+            at_goal[k] = _initial_state_kernel(pos[k], gaze[k], goal[k], ic, ir, ig, xy, p)
+            goal_index[k] = ig
+            t[k] = 0
+            detected[k] = False
+            _observe_kernel(out_obs[k], pos[k], gaze[k], goal[k], 0, False, runner_sees)
+            out_rew[k, 0] = 0.0
+            out_rew[k, 1] = 0.0
+            out_term[k] = False
+            out_trunc[k] = False
+            out_sees[k] = False
+            continue
+        sees, det, rc, rr, term, trunc, ag = _step_world(
+            pos[k], gaze[k], goal[k], act[k], t[k], at_goal[k], p, edges, starts, bboxes,
+            new_pos, new_gaze, out_obs[k], touches, cand,
+        )  # fmt: skip
+        pos[k, :, :] = new_pos
+        gaze[k, :] = new_gaze
+        t[k] += 1
+        detected[k] = det
+        at_goal[k] = ag
+        out_rew[k, 0] = rc
+        out_rew[k, 1] = rr
+        out_term[k] = term
+        out_trunc[k] = trunc
+        out_sees[k] = sees
 
 
 @numba.njit(cache=True)
 def _transition_kernel(
     pos: np.ndarray,
     gaze: np.ndarray,
-    act: np.ndarray,
     goal: np.ndarray,
-    t_next: int,
-    speed: float,
-    bounds: np.ndarray,
-    oracle: bool,
-    oracle_range: float,
-    cos_half_fov: float,
-    range2: float,
-    runner_sees: bool,
+    act: np.ndarray,
+    t: int,
+    at_goal: bool,
+    p: np.ndarray,
+    xy: np.ndarray,
     edges: np.ndarray,
     starts: np.ndarray,
     bboxes: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
-    """move -> gaze -> observe in one compiled call: (positions, gaze, chaser_sees, obs)."""
-    new_pos = _move(
-        pos, act, speed, bounds, goal, 1, GOAL_RADIUS, WALL_BACKOFF, edges, starts, bboxes,
-        _BISECT_ITERS,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool, bool, float, float, bool, bool, bool]:
+    """:func:`step_batch` with ``N = 1`` for one immutable state: copies the state into batch
+    arrays, steps, returns (positions, gaze, observations, chaser_sees, detected, rewards,
+    terminated, truncated, at_goal)."""
+    bpos = pos.copy().reshape(1, 2, 2)
+    bgaze = gaze.copy().reshape(1, 2)
+    bgoal = goal.copy().reshape(1, 2)
+    bgi = np.zeros(1, dtype=np.int64)
+    bt = np.full(1, t, dtype=np.int64)
+    bdet = np.zeros(1, dtype=np.bool_)
+    bag = np.full(1, at_goal, dtype=np.bool_)
+    obs = np.empty((1, 2, OBS_DIM), dtype=np.float32)
+    rew = np.empty((1, 2))
+    term = np.empty(1, dtype=np.bool_)
+    trunc = np.empty(1, dtype=np.bool_)
+    sees = np.empty(1, dtype=np.bool_)
+    step_batch(
+        np.zeros(1, dtype=np.bool_), np.zeros((1, 3)), np.full((1, 3), -1, dtype=np.int64),
+        act.reshape(1, 2, ACT_DIM), bpos, bgaze, bgoal, bgi, bt, bdet, bag, p, xy, edges,
+        starts, bboxes, obs, rew, term, trunc, sees,
     )  # fmt: skip
-    new_gaze = _gaze(pos, new_pos, gaze, act, oracle, oracle_range)
-    sees = _chaser_sees(new_pos, new_gaze, cos_half_fov, range2, edges, starts, bboxes)
-    obs = _observations(new_pos, new_gaze, goal, t_next, sees, runner_sees)
-    return new_pos, new_gaze, sees, obs
+    return (
+        bpos[0],
+        bgaze[0],
+        obs[0],
+        sees[0],
+        bdet[0],
+        rew[0, 0],
+        rew[0, 1],
+        term[0],
+        trunc[0],
+        bag[0],
+    )
+
+
+def _scratch(config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
+    m = config.resolved_city.edges.shape[0] + 2
+    return np.empty(m), np.empty(m)
 
 
 # -- step: Python stage functions ------------------------------------------------------------
@@ -802,20 +1024,19 @@ def move_agents(config: EnvConfig, state: WorldState, actions: np.ndarray) -> np
     :data:`GOAL_RADIUS` of its goal, and a move ending within it lands exactly on the goal.
     """
     city = config.resolved_city
-    return _move(
-        state.positions,
-        np.asarray(actions, dtype=np.float64),
-        config.speed,
-        config.bounds_array,
-        state.goal,
-        1,
-        GOAL_RADIUS,
-        WALL_BACKOFF,
+    out = np.empty((2, 2))
+    _move_kernel(
+        out,
+        np.asarray(state.positions, dtype=np.float64),
+        np.ascontiguousarray(actions, dtype=np.float64),
+        config.kernel_params,
+        np.asarray(state.goal, dtype=np.float64),
         city.edges,
         city.building_edge_start,
         city.building_bboxes,
-        _BISECT_ITERS,
+        *_scratch(config),
     )
+    return out
 
 
 def update_gaze(
@@ -824,38 +1045,41 @@ def update_gaze(
     """New ``(2,)`` gaze angles: the chaser's gaze and the runner's heading.
 
     * chaser, ``chaser_gaze="action"``: ``pi * actions[0, 2]``;
-    * chaser, ``"oracle"`` (the paper's ground-truth rule): toward the runner's true new
-      position when it is within ``oracle_range`` (and not at the same point), else along the
-      chaser's own motion this step, else (it did not move) the previous gaze;
+    * chaser, ``"oracle"`` (the paper's ground-truth rule, :func:`oracle_gaze_step`): toward
+      the runner's true new position when it is within ``oracle_range`` (and not at the same
+      point), else along the chaser's own motion this step, else (it did not move) the previous
+      gaze;
     * runner: its heading, the direction of its motion this step, or the previous one if it did
       not move.  (The runner's gaze action entry is ignored.)
     """
-    return _gaze(
-        state.positions,
+    out = np.empty(2)
+    _gaze_kernel(
+        out,
+        np.asarray(state.positions, dtype=np.float64),
         np.asarray(new_positions, dtype=np.float64),
-        state.gaze,
-        np.asarray(actions, dtype=np.float64),
-        config.chaser_gaze == "oracle",
-        config.oracle_range,
+        np.asarray(state.gaze, dtype=np.float64),
+        np.ascontiguousarray(actions, dtype=np.float64),
+        config.kernel_params,
     )
+    return out
 
 
 def observe(config: EnvConfig, positions: np.ndarray, gaze: np.ndarray) -> tuple[bool, bool]:
     """``(chaser_sees_runner, runner_sees_chaser)`` at the given positions and gazes.
 
-    The chaser sees the runner exactly when :func:`pursuit_env.geometry.visible` says so (same
-    compiled kernel, without the public function's broadcasting overhead); the runner sees the
+    The chaser sees the runner exactly when :func:`pursuit_env.geometry.visible` says so (the
+    same compiled rule, :func:`pursuit_env.geometry.visible_pair`); the runner sees the
     chaser iff ``runner_observes_chaser``.
     """
     city = config.resolved_city
-    seen = _chaser_sees(
+    seen = _sees_kernel(
         np.asarray(positions, dtype=np.float64),
         np.asarray(gaze, dtype=np.float64),
-        config.cos_half_fov,
-        config.view_range2,
+        config.kernel_params,
         city.edges,
         city.building_edge_start,
         city.building_bboxes,
+        _scratch(config)[0],
     )
     return bool(seen), config.runner_observes_chaser
 
@@ -864,29 +1088,30 @@ def detect(config: EnvConfig, chaser_sees_runner: bool) -> bool:
     """Detection is the chaser seeing the runner at the end of a step (never, with
     ``detection=False``: then sightings neither end the episode nor reach the chaser's
     observation, for counterfactual rollouts that must run T steps)."""
-    return chaser_sees_runner and config.detection
+    return bool(_detect_kernel(bool(chaser_sees_runner), config.detection))
 
 
 def compute_rewards(config: EnvConfig, detected: bool, reached_goal: bool) -> tuple[float, float]:
     """``(chaser, runner)``: ``(+1, -1)`` on detection, else ``(0, 0)``; the runner gets
     ``goal_reward`` extra on the step it first reaches its goal."""
-    rc, rr = (1.0, -1.0) if detected else (0.0, 0.0)
-    if reached_goal:
-        rr += config.goal_reward
-    return rc, rr
+    rc, rr = _rewards_kernel(bool(detected), bool(reached_goal), config.goal_reward)
+    return float(rc), float(rr)
 
 
 def episode_done(config: EnvConfig, t: int, detected: bool) -> tuple[bool, bool]:
     """``(terminated, truncated)``: terminated on detection; otherwise truncated at
     ``t == max_cycles`` (never both)."""
-    return detected, (not detected) and t >= config.max_cycles
+    term, trunc = _done_kernel(int(t), bool(detected), config.max_cycles)
+    return bool(term), bool(trunc)
 
 
 def transition(config: EnvConfig, state: WorldState, actions: np.ndarray) -> StepOutcome:
     """One step of the world from validated ``(2, 3)`` float64 actions (see
-    :func:`validate_actions`): move -> gaze -> observe (one compiled call running the same
-    compiled stages as :func:`move_agents`, :func:`update_gaze`, :func:`observe`) -> detect ->
-    reward -> terminate/truncate.  Pure: ``state`` is not modified.
+    :func:`validate_actions`): move -> gaze -> observe -> detect -> reward -> terminate/truncate,
+    in one compiled call running the same compiled stages as :func:`move_agents`,
+    :func:`update_gaze`, :func:`observe`, :func:`detect`, :func:`compute_rewards` and
+    :func:`episode_done` (the batch kernel :func:`step_batch` with one world, which the vector
+    env runs with N).  Pure: ``state`` is not modified.
     """
     return transition_with_observations(config, state, actions)[0]
 
@@ -897,37 +1122,30 @@ def transition_with_observations(
     """:func:`transition` plus the two new observations (chaser, runner), computed in the
     same compiled call (this is what the env's step uses)."""
     city = config.resolved_city
-    t = state.t + 1
-    positions, gaze, sees, obs = _transition_kernel(
+    positions, gaze, obs, sees, detected, rc, rr, term, trunc, at_goal = _transition_kernel(
         state.positions,
         state.gaze,
-        np.ascontiguousarray(actions, dtype=np.float64),
         state.goal,
-        t,
-        config.speed,
-        config.bounds_array,
-        config.chaser_gaze == "oracle",
-        config.oracle_range,
-        config.cos_half_fov,
-        config.view_range2,
-        config.runner_observes_chaser,
+        np.ascontiguousarray(actions, dtype=np.float64),
+        state.t,
+        state.at_goal,
+        config.kernel_params,
+        city.landmark_xy,
         city.edges,
         city.building_edge_start,
         city.building_bboxes,
     )
     _freeze(positions, gaze)
-    if sees and not config.detection:
-        # counterfactual rollouts: the episode goes on as if the runner had not been seen, so
-        # the chaser must not observe it either (infos still report the sighting)
-        obs[0, OBS_OTHER_SEEN:] = 0.0
-    detected = detect(config, bool(sees))
-    goal = state.goal
-    at_goal = bool(positions[1, 0] == goal[0] and positions[1, 1] == goal[1])
-    rewards = compute_rewards(config, detected, at_goal and not state.at_goal)
-    terminated, truncated = episode_done(config, t, detected)
-    new = WorldState(positions, gaze, goal, state.goal_name, t, detected, at_goal)
+    new = WorldState(
+        positions, gaze, state.goal, state.goal_name, state.t + 1, bool(detected), bool(at_goal)
+    )
     outcome = StepOutcome(
-        new, bool(sees), config.runner_observes_chaser, rewards, terminated, truncated
+        new,
+        bool(sees),
+        config.runner_observes_chaser,
+        (float(rc), float(rr)),
+        bool(term),
+        bool(trunc),
     )
     return outcome, obs[0], obs[1]
 
@@ -940,8 +1158,15 @@ def observations(
 
     The other agent's entries (10-13) are zeros unless it is observed (entry 9 = 1).
     """
-    obs = _observations(
-        state.positions, state.gaze, state.goal, state.t, chaser_sees_runner, runner_sees_chaser
+    obs = np.empty((2, OBS_DIM), dtype=np.float32)
+    _observe_kernel(
+        obs,
+        state.positions,
+        state.gaze,
+        state.goal,
+        state.t,
+        bool(chaser_sees_runner),
+        bool(runner_sees_chaser),
     )
     return obs[0], obs[1]
 

@@ -38,14 +38,17 @@ __all__ = [
     "any_blocked",
     "point_strictly_inside",
     "visible_kernel",
+    "visible_pair",
+    "free_fraction_bisect",
 ]
 
 EPS = 1e-12  # relative tolerance of the orientation (cross product) tests
 
 
 # -- compiled kernels ------------------------------------------------------------------------
-# ``any_blocked``, ``point_strictly_inside`` and ``visible_kernel`` are public for other compiled
-# code (the env's step, the path kernels): call them from numba functions only.
+# ``any_blocked``, ``point_strictly_inside``, ``visible_kernel``, ``visible_pair`` and
+# ``free_fraction_bisect`` are public for other compiled code (the env's step, the path
+# kernels): call them from numba functions only.
 @numba.njit(cache=True, inline="always")
 def _cross(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
@@ -162,6 +165,38 @@ def _blocked_kernel(
 
 
 @numba.njit(cache=True)
+def visible_pair(
+    ox: float,
+    oy: float,
+    gaze: float,
+    tx: float,
+    ty: float,
+    cos_half_fov: float,
+    range2: float,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> bool:
+    """The visibility rule for one observer at (ox, oy) gazing at ``gaze`` and one target
+    (``touches``: scratch of length ``len(edges) + 2``); :func:`visible_kernel` and the env's
+    step call it."""
+    dx = tx - ox
+    dy = ty - oy
+    d2 = dx * dx + dy * dy
+    if d2 > range2:
+        return False
+    if d2 > 0.0:
+        # cone test first (cheap), then the exact line-of-sight test
+        cosang = (dx * math.cos(gaze) + dy * math.sin(gaze)) / math.sqrt(d2)
+        if cosang < cos_half_fov - 1e-12:
+            return False
+        if any_blocked(ox, oy, tx, ty, edges, starts, bboxes, touches):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
 def visible_kernel(
     obs: np.ndarray,
     gaze: np.ndarray,
@@ -176,21 +211,10 @@ def visible_kernel(
     out = np.zeros(n, dtype=np.bool_)
     touches = np.empty(edges.shape[0] + 2)
     for i in range(n):
-        dx = tgt[i, 0] - obs[i, 0]
-        dy = tgt[i, 1] - obs[i, 1]
-        d2 = dx * dx + dy * dy
-        if d2 > range2:
-            continue
-        if d2 > 0.0:
-            # cone test first (cheap), then the exact line-of-sight test
-            cosang = (dx * math.cos(gaze[i]) + dy * math.sin(gaze[i])) / math.sqrt(d2)
-            if cosang < cos_half_fov - 1e-12:
-                continue
-            if any_blocked(
-                obs[i, 0], obs[i, 1], tgt[i, 0], tgt[i, 1], edges, starts, bboxes, touches
-            ):
-                continue
-        out[i] = True
+        out[i] = visible_pair(
+            obs[i, 0], obs[i, 1], gaze[i], tgt[i, 0], tgt[i, 1], cos_half_fov, range2,
+            edges, starts, bboxes, touches,
+        )  # fmt: skip
     return out
 
 
@@ -220,6 +244,30 @@ def _ray_kernel(
 
 
 @numba.njit(cache=True)
+def free_fraction_bisect(
+    ax: float,
+    ay: float,
+    dx: float,
+    dy: float,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+    iters: int,
+) -> float:
+    """Bisection on the exact segment test for a blocked move ``a -> a + d``: the largest
+    fraction ``lo`` (to ``2**-iters``) found with ``a -> a + lo d`` free (0.0 if none)."""
+    lo, hi = 0.0, 1.0  # invariant: a -> a + lo*d is free, a -> a + hi*d is blocked
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        if any_blocked(ax, ay, ax + mid * dx, ay + mid * dy, edges, starts, bboxes, touches):
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+@numba.njit(cache=True)
 def _max_free_fraction_kernel(
     a: np.ndarray,
     b: np.ndarray,
@@ -234,16 +282,8 @@ def _max_free_fraction_kernel(
     for i in range(n):
         ax, ay = a[i, 0], a[i, 1]
         dx, dy = b[i, 0] - ax, b[i, 1] - ay
-        if not any_blocked(ax, ay, ax + dx, ay + dy, edges, starts, bboxes, touches):
-            continue
-        lo, hi = 0.0, 1.0  # invariant: a -> a + lo*d is free, a -> a + hi*d is blocked
-        for _ in range(iters):
-            mid = 0.5 * (lo + hi)
-            if any_blocked(ax, ay, ax + mid * dx, ay + mid * dy, edges, starts, bboxes, touches):
-                hi = mid
-            else:
-                lo = mid
-        out[i] = lo
+        if any_blocked(ax, ay, ax + dx, ay + dy, edges, starts, bboxes, touches):
+            out[i] = free_fraction_bisect(ax, ay, dx, dy, edges, starts, bboxes, touches, iters)
     return out
 
 
