@@ -99,6 +99,10 @@ __all__ = [
     "transition",
     "transition_with_observations",
     "step_batch",
+    "BATCH_STEP",
+    "BATCH_RESET",
+    "BATCH_SKIP",
+    "validate_action_batch",
     "oracle_gaze_step",
     "landmark_options",
     "observations",
@@ -145,6 +149,7 @@ STATE_DIM = 10
     _P_DETECTION, _P_GOAL_REWARD, _P_MAX_CYCLES, _P_CX, _P_CY, _P_X0, _P_Y0, _P_X1, _P_Y1,
 ) = range(15)  # fmt: skip
 _N_PARAMS = 15
+BATCH_STEP, BATCH_RESET, BATCH_SKIP = 0, 1, 2  # per-world modes of step_batch
 
 _CHASER_GAZE_MODES = ("action", "oracle")
 _RENDER_MODES = (None, "rgb_array", "human")
@@ -478,12 +483,14 @@ def _as_numeric_array(agent: str, action: Any) -> np.ndarray:
     return arr
 
 
-def _check_values(agent: str, values: list[float]) -> None:
+def _check_values(agent: str, values: list[float], where: str = "") -> None:
     if all(-1.0 <= v <= 1.0 for v in values):  # False for NaN as well
         return
     if not all(math.isfinite(v) for v in values):
-        raise InvalidActionError(f"action of {agent!r} contains NaN or inf: {values}")
-    raise InvalidActionError(f"action of {agent!r} is outside the action space [-1, 1]^3: {values}")
+        raise InvalidActionError(f"action of {agent!r}{where} contains NaN or inf: {values}")
+    raise InvalidActionError(
+        f"action of {agent!r}{where} is outside the action space [-1, 1]^3: {values}"
+    )
 
 
 def validate_action(agent: str, action: Any) -> np.ndarray:
@@ -518,6 +525,44 @@ def validate_actions(actions: Any, agents: tuple[str, ...] | list[str] = AGENTS)
         for i, agent in enumerate(agents):
             _check_values(agent, values[ACT_DIM * i : ACT_DIM * (i + 1)])
     return out
+
+
+def validate_action_batch(
+    agent: str, actions: Any, num_envs: int, rows: np.ndarray | None = None
+) -> np.ndarray:
+    """The vectorised :func:`validate_action`: ``actions`` of one agent in ``num_envs`` worlds,
+    shape ``(num_envs, 3)``, to a float64 array, or the same typed errors, naming the first bad
+    world (``"action of 'chaser_0' in env 3 contains NaN or inf: ..."``).  Values are checked in
+    the worlds where ``rows`` (bool ``(num_envs,)``) is True (all when None): the others do not
+    step (a vector env's autoreset), so their actions are ignored."""
+    if isinstance(actions, np.ndarray):
+        arr = actions
+    else:
+        try:
+            arr = np.asarray(actions)
+        except (ValueError, TypeError) as exc:  # ragged nested sequences
+            raise InvalidActionError(
+                f"actions of {agent!r} cannot be read as an array of shape "
+                f"({num_envs}, {ACT_DIM}): {exc}"
+            ) from None
+    if arr.dtype.kind not in "iuf":
+        raise ActionTypeError(
+            f"actions of {agent!r} must be real numbers, got dtype {arr.dtype}"
+        )
+    if arr.shape != (num_envs, ACT_DIM):
+        raise InvalidActionError(
+            f"actions of {agent!r} must have shape ({num_envs}, {ACT_DIM}) (one [vx, vy, gaze] "
+            f"per env), got {arr.shape}"
+        )
+    a = arr.astype(np.float64)
+    ok = (a >= -1.0) & (a <= 1.0)  # False for NaN as well
+    bad = ~ok.all(axis=1)
+    if rows is not None:
+        bad &= rows
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        _check_values(agent, a[k].tolist(), f" in env {k}")
+    return a
 
 
 def _raise_bad_keys(actions: Mapping[Any, Any], agents: tuple[str, ...] | list[str]) -> None:
@@ -890,7 +935,7 @@ def _step_world(
 
 @numba.njit(cache=True)
 def step_batch(
-    reset: np.ndarray,
+    mode: np.ndarray,
     u: np.ndarray,
     fixed: np.ndarray,
     act: np.ndarray,
@@ -915,12 +960,13 @@ def step_batch(
     """Step (or reset) ``N`` worlds in one compiled call, updating the state arrays in place.
 
     State: ``pos (N, 2, 2)``, ``gaze (N, 2)``, ``goal (N, 2)``, ``goal_index (N,)``, ``t (N,)``,
-    ``detected (N,)``, ``at_goal (N,)``.  World ``k`` with ``reset[k]`` is reset from the three
-    uniforms ``u[k]`` and the fixed landmark indices ``fixed[k]`` (-1: drawn; see
-    :func:`sample_initial_state`); every other world takes one :func:`transition` with the
-    validated float64 actions ``act[k] (2, 3)``.  Outputs: observations ``(N, 2, 14)`` float32,
-    rewards ``(N, 2)``, terminated, truncated and chaser-sees-runner ``(N,)`` (all zero for a
-    reset world).  The single env is this kernel with ``N = 1``.
+    ``detected (N,)``, ``at_goal (N,)``.  ``mode[k]`` (int8) says what world ``k`` does:
+    :data:`BATCH_STEP` takes one :func:`transition` with the validated float64 actions
+    ``act[k] (2, 3)``; :data:`BATCH_RESET` resets it from the three uniforms ``u[k]`` and the
+    fixed landmark indices ``fixed[k]`` (-1: drawn; see :func:`sample_initial_state`); any other
+    value leaves it and its outputs untouched.  Outputs: observations ``(N, 2, 14)`` float32,
+    rewards ``(N, 2)``, terminated, truncated and chaser-sees-runner ``(N,)`` (zero for a reset
+    world).  The single env's step is this kernel with ``N = 1``.
     """
     n = pos.shape[0]
     m = edges.shape[0] + 2
@@ -931,7 +977,7 @@ def step_batch(
     n_landmarks = xy.shape[0]
     runner_sees = p[_P_RUNNER_SEES] != 0.0
     for k in range(n):
-        if reset[k]:
+        if mode[k] == BATCH_RESET:
             ic, ir, ig = _sample_landmarks(u[k], fixed[k], n_landmarks)
             at_goal[k] = _initial_state_kernel(pos[k], gaze[k], goal[k], ic, ir, ig, xy, p)
             goal_index[k] = ig
@@ -943,6 +989,8 @@ def step_batch(
             out_term[k] = False
             out_trunc[k] = False
             out_sees[k] = False
+            continue
+        if mode[k] != BATCH_STEP:
             continue
         sees, det, rc, rr, term, trunc, ag = _step_world(
             pos[k], gaze[k], goal[k], act[k], t[k], at_goal[k], p, edges, starts, bboxes,
@@ -990,7 +1038,7 @@ def _transition_kernel(
     trunc = np.empty(1, dtype=np.bool_)
     sees = np.empty(1, dtype=np.bool_)
     step_batch(
-        np.zeros(1, dtype=np.bool_), np.zeros((1, 3)), np.full((1, 3), -1, dtype=np.int64),
+        np.zeros(1, dtype=np.int8), np.zeros((1, 3)), np.full((1, 3), -1, dtype=np.int64),
         act.reshape(1, 2, ACT_DIM), bpos, bgaze, bgoal, bgi, bt, bdet, bag, p, xy, edges,
         starts, bboxes, obs, rew, term, trunc, sees,
     )  # fmt: skip

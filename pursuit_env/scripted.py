@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium import spaces
 
@@ -21,7 +22,7 @@ from pursuit_env.core import (
     OBS_Y,
 )
 
-__all__ = ["GreedyAgent", "RandomAgent", "normalize_role"]
+__all__ = ["GreedyAgent", "RandomAgent", "normalize_role", "greedy_action", "greedy_batch"]
 
 
 def normalize_role(role: str) -> str:
@@ -32,6 +33,7 @@ def normalize_role(role: str) -> str:
     return names[role]
 
 
+@numba.njit(cache=True)
 def _velocity_toward(
     px: float, py: float, tx: float, ty: float, speed: float
 ) -> tuple[float, float]:
@@ -43,6 +45,75 @@ def _velocity_toward(
     return dx, dy
 
 
+@numba.njit(cache=True)
+def greedy_action(
+    obs: np.ndarray,
+    runner: bool,
+    speed: float,
+    cx: float,
+    cy: float,
+    fov: float,
+    has_last: bool,
+    lx: float,
+    ly: float,
+    last_gaze: float,
+) -> tuple[float, float, float, float]:
+    """The rule of :class:`GreedyAgent` (compiled; the agent and the vector env's batched
+    scripted opponent both call it): from the agent's observation and memory (its previous
+    position ``(lx, ly)`` if ``has_last``, its previous gaze angle), returns
+    ``(vx, vy, gaze action, new gaze angle)``."""
+    px, py = float(obs[OBS_X]), float(obs[OBS_Y])
+    if runner:
+        vx, vy = _velocity_toward(px, py, float(obs[OBS_GOAL_X]), float(obs[OBS_GOAL_Y]), speed)
+        return vx, vy, 0.0, last_gaze
+    if obs[OBS_OTHER_SEEN] > 0.5:
+        tx, ty = float(obs[OBS_OTHER_X]), float(obs[OBS_OTHER_Y])
+        gaze = math.atan2(ty - py, tx - px)
+    else:
+        tx, ty = cx, cy
+        stuck = has_last and lx == px and ly == py
+        if stuck or math.hypot(tx - px, ty - py) < 1e-9:
+            gaze = last_gaze + fov
+        else:
+            gaze = math.atan2(ty - py, tx - px)
+    gaze = (gaze + math.pi) % (2 * math.pi) - math.pi
+    vx, vy = _velocity_toward(px, py, tx, ty, speed)
+    return vx, vy, min(max(gaze / math.pi, -1.0), 1.0), gaze
+
+
+@numba.njit(cache=True)
+def greedy_batch(
+    obs: np.ndarray,
+    rows: np.ndarray,
+    runner: bool,
+    speed: float,
+    cx: float,
+    cy: float,
+    fov: float,
+    has_last: np.ndarray,
+    last: np.ndarray,
+    last_gaze: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`greedy_action` for every world ``k`` with ``rows[k]``: reads the observations
+    ``obs (N, 14)``, updates the memories, writes float32 actions into ``out (N, 3)``."""
+    for k in range(obs.shape[0]):
+        if not rows[k]:
+            continue
+        vx, vy, g, gaze = greedy_action(
+            obs[k], runner, speed, cx, cy, fov, has_last[k], last[k, 0], last[k, 1],
+            last_gaze[k],
+        )  # fmt: skip
+        out[k, 0] = vx
+        out[k, 1] = vy
+        out[k, 2] = g
+        if not runner:
+            last_gaze[k] = gaze
+            last[k, 0] = float(obs[k, OBS_X])
+            last[k, 1] = float(obs[k, OBS_Y])
+            has_last[k] = True
+
+
 class GreedyAgent:
     """Head straight for a target, no path planning (gets stuck on walls in the way).
 
@@ -52,7 +123,8 @@ class GreedyAgent:
       centre of the unit square).  It gazes at the observed runner, else along its motion; once
       it stops moving (arrived or stuck) it sweeps its gaze by ``fov_deg`` per step.
 
-    Deterministic: ``reset(seed)`` only clears the per-episode memory.
+    Deterministic: ``reset(seed)`` only clears the per-episode memory.  The rule is the
+    compiled :func:`greedy_action`.
     """
 
     def __init__(
@@ -77,25 +149,15 @@ class GreedyAgent:
 
     def act(self, observation: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         obs = np.asarray(observation, dtype=np.float64)
-        px, py = float(obs[OBS_X]), float(obs[OBS_Y])
-        if self.role == "runner":
-            vx, vy = _velocity_toward(px, py, obs[OBS_GOAL_X], obs[OBS_GOAL_Y], self.speed)
-            return np.array([vx, vy, 0.0], dtype=np.float32)
-        if obs[OBS_OTHER_SEEN] > 0.5:
-            tx, ty = float(obs[OBS_OTHER_X]), float(obs[OBS_OTHER_Y])
-            gaze = math.atan2(ty - py, tx - px)
-        else:
-            tx, ty = self.centre
-            stuck = self._last is not None and self._last == (px, py)
-            if stuck or math.hypot(tx - px, ty - py) < 1e-9:
-                gaze = self._gaze + self.fov
-            else:
-                gaze = math.atan2(ty - py, tx - px)
-        gaze = (gaze + math.pi) % (2 * math.pi) - math.pi
-        self._gaze = gaze
-        self._last = (px, py)
-        vx, vy = _velocity_toward(px, py, tx, ty, self.speed)
-        return np.array([vx, vy, np.clip(gaze / math.pi, -1.0, 1.0)], dtype=np.float32)
+        lx, ly = self._last if self._last is not None else (0.0, 0.0)
+        vx, vy, g, gaze = greedy_action(
+            obs, self.role == "runner", self.speed, self.centre[0], self.centre[1], self.fov,
+            self._last is not None, lx, ly, self._gaze,
+        )  # fmt: skip
+        if self.role == "chaser":
+            self._gaze = gaze
+            self._last = (float(obs[OBS_X]), float(obs[OBS_Y]))
+        return np.array([vx, vy, g], dtype=np.float32)
 
 
 class RandomAgent:
