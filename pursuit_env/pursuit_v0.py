@@ -6,6 +6,7 @@ Module convention of PettingZoo::
     env = pursuit_v0.parallel_env()      # ParallelEnv (native)
     aec = pursuit_v0.env()               # AEC, through pettingzoo's parallel_to_aec
     cls = pursuit_v0.raw_env             # the ParallelEnv class
+    venv = pursuit_v0.vector_env(1024)   # N worlds in one compiled step (pursuit_env.vector)
 
 The specification is the docstring of :class:`PursuitParallelEnv`.
 """
@@ -36,7 +37,7 @@ from pursuit_env.core import (
 )
 from pursuit_env.render import Overlay
 
-__all__ = ["PursuitParallelEnv", "raw_env", "parallel_env", "env"]
+__all__ = ["PursuitParallelEnv", "raw_env", "parallel_env", "env", "vector_env"]
 
 
 class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
@@ -454,3 +455,14 @@ def parallel_env(**kwargs: Any) -> PursuitParallelEnv:
 def env(**kwargs: Any) -> AECEnv:
     """The AEC version (chaser acts first, then runner), via ``parallel_to_aec``."""
     return parallel_to_aec(PursuitParallelEnv(**kwargs))
+
+
+def vector_env(num_envs: int, role: str | None = None, **kwargs: Any) -> Any:
+    """``num_envs`` worlds stepped in one compiled call (see :mod:`pursuit_env.vector`):
+    ``role=None`` both agents, arrays ``(num_envs, ...)`` per agent; ``role="chaser"`` or
+    ``"runner"`` a Gymnasium ``VectorEnv`` against ``opponent=`` (``"scripted"``, ``"random"``,
+    a planner level).  Other keywords: ``autoreset_mode``, ``opponent_options`` and the
+    options of :class:`PursuitParallelEnv` (except rendering)."""
+    from pursuit_env.vector import vector_env as make
+
+    return make(num_envs, role, **kwargs)

@@ -1,0 +1,623 @@
+"""Batched pursuit envs: ``N`` worlds stepped in one compiled call (:func:`core.step_batch`).
+
+``pursuit_v0.vector_env(num_envs, role=None, **env_kwargs)`` builds them:
+
+* ``role=None``: :class:`PursuitVectorEnv`, both agents, PettingZoo-parallel style with a
+  batch axis: ``step({agent: (N, 3) actions})`` returns dicts keyed by agent of arrays
+  ``(N, ...)``.
+* ``role="chaser"`` / ``"runner"``: :class:`PursuitRoleVectorEnv`, a Gymnasium 1.x
+  :class:`gymnasium.vector.VectorEnv` for that role against a built-in opponent (``"scripted"``
+  and ``"random"`` batched; a planner level or agent objects: one agent per world, called in
+  Python).
+
+Both are bit-identical to ``N`` independent envs (the worlds run the very kernel the single
+env runs with one world):
+
+* ``role=None`` world ``i`` equals ``pursuit_v0.parallel_env(**env_kwargs)`` reset with seed
+  ``seeds[i]`` and, after each episode end, reset again without a seed (so it goes on drawing
+  from that env's own Generator);
+* a role env equals ``gymnasium.vector.SyncVectorEnv`` over ``SingleAgentEnv(role, opponent,
+  **env_kwargs)`` with the same ``autoreset_mode`` and seeds.
+
+**Seeding.** ``reset(seed=s)`` seeds world ``i`` with ``s + i``; ``reset(seed=[s0, s1, ...])``
+gives each world its own (``None`` entries: fresh OS entropy); ``reset()`` continues every
+world's Generator, as ``SyncVectorEnv`` does.
+
+**Autoreset** (``metadata["autoreset_mode"]``, Gymnasium's contract,
+https://farama.org/Vector-Autoreset-Mode): ``NEXT_STEP`` (default): the step after a world's
+episode ended resets it, ignoring its action, and returns its first observation with reward 0
+and terminated = truncated = False.  ``SAME_STEP``: the step that ends an episode returns the
+next episode's first observation and infos; the final ones are in ``infos["final_obs"]``
+(object array, ``None`` for the other worlds) and ``infos["final_info"]``, with masks
+``infos["_final_obs"]`` / ``infos["_final_info"]``.  Autoresets take no options.
+
+**Infos** are dicts of arrays with one row per world (role env: Gymnasium's layout, each key
+``k`` with its mask ``_k``): ``position (N, 2)``, ``gaze``, ``step``, ``detected``,
+``observed_other``, and for the runner ``goal_index`` (index into ``city.landmark_names``: the
+single env's ``goal`` name as a number, which batches into tensors) and ``at_goal``.
+
+**Bad actions** raise the single env's typed errors, naming the world
+(``InvalidActionError: action of 'chaser_0' in env 3 contains NaN or inf``); the actions of
+worlds that are being autoreset are ignored.  :func:`make_sb3_vec_env` adapts a role env to
+Stable-Baselines3's ``VecEnv``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from pursuit_env import core
+from pursuit_env.core import AGENTS, CHASER, RUNNER, ConfigError, EnvConfig, StepOrderError
+from pursuit_env.scripted import greedy_batch, normalize_role
+
+__all__ = ["PursuitVectorEnv", "PursuitRoleVectorEnv", "make_sb3_vec_env", "vector_env"]
+
+_UNIFORM_BLOCK = 16  # resets' uniforms drawn per Generator call (the same stream as one by one)
+
+
+def _parse_mode(mode: str | AutoresetMode) -> AutoresetMode:
+    m = mode if isinstance(mode, AutoresetMode) else AutoresetMode(mode)
+    if m not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+        raise ConfigError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {m}")
+    return m
+
+
+def _seed_list(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        return [int(seed) + i for i in range(n)]
+    seeds = list(seed)  # type: ignore[arg-type]
+    if len(seeds) != n:
+        raise ValueError(f"reset(seed=[...]) needs one seed per env ({n}), got {len(seeds)}")
+    return seeds
+
+
+class _Worlds:
+    """The state arrays of ``N`` worlds and the compiled step over them."""
+
+    def __init__(self, config: EnvConfig, n: int) -> None:
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ConfigError(f"num_envs must be an integer >= 1, got {n!r}")
+        if config.render_mode is not None:
+            raise ConfigError("the vector env does not render (render_mode must be None)")
+        self.config = config
+        self.n = n = int(n)
+        self.pos = np.zeros((n, 2, 2))
+        self.gaze = np.zeros((n, 2))
+        self.goal = np.zeros((n, 2))
+        self.goal_index = np.zeros(n, dtype=np.int64)
+        self.t = np.zeros(n, dtype=np.int64)
+        self.detected = np.zeros(n, dtype=np.bool_)
+        self.at_goal = np.zeros(n, dtype=np.bool_)
+        self.sees = np.zeros(n, dtype=np.bool_)
+        self.obs = np.zeros((n, 2, core.OBS_DIM), dtype=np.float32)
+        self.rew = np.zeros((n, 2))
+        self.term = np.zeros(n, dtype=np.bool_)
+        self.trunc = np.zeros(n, dtype=np.bool_)
+        self.no_fix = np.full((n, 3), -1, dtype=np.int64)
+
+    def run(
+        self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray
+    ) -> None:
+        city = self.config.resolved_city
+        core.step_batch(
+            mode, u, fixed, act, self.pos, self.gaze, self.goal, self.goal_index, self.t,
+            self.detected, self.at_goal, self.config.kernel_params, city.landmark_xy,
+            city.edges, city.building_edge_start, city.building_bboxes, self.obs, self.rew,
+            self.term, self.trunc, self.sees,
+        )  # fmt: skip
+
+    def infos(self, agent: str, rows: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Infos of ``agent`` (arrays; only ``rows`` when given)."""
+        sel: Any = slice(None) if rows is None else rows
+        i = 0 if agent == CHASER else 1
+        out = {
+            "position": self.pos[sel, i].copy(),
+            "gaze": self.gaze[sel, i].copy(),
+            "step": self.t[sel].copy(),
+            "detected": self.detected[sel].copy(),
+            "observed_other": (
+                self.sees[sel].copy()
+                if i == 0
+                else np.full(self.t[sel].shape, self.config.runner_observes_chaser)
+            ),
+        }
+        if i == 1:
+            out["goal_index"] = self.goal_index[sel].copy()
+            out["at_goal"] = self.at_goal[sel].copy()
+        return out
+
+
+class _UniformStreams:
+    """One seeded Generator per world; ``take(rows)`` returns the next three uniforms of each
+    (``rng.random(3)``, as ``sample_initial_state`` draws them), buffered in blocks."""
+
+    def __init__(self, n: int) -> None:
+        self.gens: list[np.random.Generator | None] = [None] * n
+        self.seeds: list[int | None] = [None] * n
+        self.buf = np.zeros((n, _UNIFORM_BLOCK, 3))
+        self.cur = np.full(n, _UNIFORM_BLOCK, dtype=np.int64)
+
+    def seed(self, seeds: list[int | None]) -> None:
+        for i, s in enumerate(seeds):
+            if s is not None or self.gens[i] is None:
+                self.gens[i], self.seeds[i] = seeding.np_random(s)
+                self.cur[i] = _UNIFORM_BLOCK  # discard what was drawn from the old stream
+
+    def take(self, rows: np.ndarray) -> np.ndarray:
+        u = np.zeros((len(self.gens), 3))
+        idx = np.flatnonzero(rows)
+        for i in idx[self.cur[idx] >= _UNIFORM_BLOCK]:
+            g = self.gens[i]
+            assert g is not None
+            self.buf[i] = g.random((_UNIFORM_BLOCK, 3))
+            self.cur[i] = 0
+        u[idx] = self.buf[idx, self.cur[idx]]
+        self.cur[idx] += 1
+        return u
+
+
+class PursuitVectorEnv:
+    """Both agents of ``N`` pursuit worlds, batched (see the module docstring).
+
+    ``reset(seed, options)`` -> ``(obs, infos)``; ``step(actions)`` -> ``(obs, rewards,
+    terminations, truncations, infos)``, each a dict keyed by agent: observations ``(N, 14)``
+    float32, rewards ``(N,)`` float64, flags ``(N,)`` bool, infos dicts of arrays.  ``options``
+    of ``reset`` (landmark names) apply to every world.
+    """
+
+    def __init__(
+        self,
+        num_envs: int,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        **env_kwargs: Any,
+    ) -> None:
+        self.config = EnvConfig(**env_kwargs)
+        self._w = _Worlds(self.config, num_envs)
+        self.num_envs = self._w.n
+        self.autoreset_mode = _parse_mode(autoreset_mode)
+        self.metadata: dict[str, Any] = {
+            "name": "pursuit_v0_vector",
+            "autoreset_mode": self.autoreset_mode,
+        }
+        self.possible_agents = list(AGENTS)
+        self.agents: list[str] = []
+        single_obs = core.observation_space(self.config)
+        single_act = core.action_space()
+        self.single_observation_spaces = {a: single_obs for a in AGENTS}
+        self.single_action_spaces = {a: single_act for a in AGENTS}
+        self.observation_spaces = {a: batch_space(single_obs, self.num_envs) for a in AGENTS}
+        self.action_spaces = {a: batch_space(single_act, self.num_envs) for a in AGENTS}
+        self._streams = _UniformStreams(self.num_envs)
+        self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
+        self._act = np.zeros((self.num_envs, 2, core.ACT_DIM))
+
+    @property
+    def city(self) -> Any:
+        return self.config.resolved_city
+
+    def observation_space(self, agent: str) -> gym.Space[Any]:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> gym.Space[Any]:
+        return self.action_spaces[agent]
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        return {CHASER: self._w.obs[:, 0].copy(), RUNNER: self._w.obs[:, 1].copy()}
+
+    def _infos(self) -> dict[str, dict[str, np.ndarray]]:
+        return {a: self._w.infos(a) for a in AGENTS}
+
+    def reset(
+        self,
+        seed: int | Sequence[int | None] | None = None,
+        options: Mapping[str, Any] | None = None,
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, np.ndarray]]]:
+        n = self.num_envs
+        fixed = np.tile(core.landmark_options(self.city, options), (n, 1))  # may reject
+        self._streams.seed(_seed_list(seed, n))
+        mode = np.full(n, core.BATCH_RESET, dtype=np.int8)
+        self._w.run(mode, self._streams.take(np.ones(n, dtype=np.bool_)), fixed, self._act)
+        self._autoreset[:] = False
+        self.agents = list(AGENTS)
+        return self._obs(), self._infos()
+
+    def step(
+        self, actions: Mapping[str, Any]
+    ) -> tuple[
+        dict[str, np.ndarray],
+        dict[str, np.ndarray],
+        dict[str, np.ndarray],
+        dict[str, np.ndarray],
+        dict[str, Any],
+    ]:
+        if not self.agents:
+            raise StepOrderError("step() called before reset(); call reset() first")
+        if not isinstance(actions, Mapping):
+            raise core.InvalidActionError(
+                f"actions must be a dict {{agent: (num_envs, 3) array}}, got "
+                f"{type(actions).__name__}"
+            )
+        if set(actions) != set(AGENTS):
+            core._raise_bad_keys(actions, AGENTS)  # noqa: SLF001  (same module family)
+        w = self._w
+        n = self.num_envs
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            resetting = self._autoreset
+        else:
+            resetting = np.zeros(n, dtype=np.bool_)
+        stepping = ~resetting
+        act = np.empty((n, 2, core.ACT_DIM))
+        for i, agent in enumerate(AGENTS):
+            act[:, i] = core.validate_action_batch(agent, actions[agent], n, stepping)
+        mode = np.where(resetting, core.BATCH_RESET, core.BATCH_STEP).astype(np.int8)
+        u = self._streams.take(resetting)
+        w.run(mode, u, w.no_fix, act)
+        done = w.term | w.trunc
+        rewards = {CHASER: w.rew[:, 0].copy(), RUNNER: w.rew[:, 1].copy()}
+        terms = {a: w.term.copy() for a in AGENTS}
+        truncs = {a: w.trunc.copy() for a in AGENTS}
+        infos: dict[str, Any]
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            final_obs, final_info = self._obs(), self._infos()
+            mode = np.where(done, core.BATCH_RESET, core.BATCH_SKIP).astype(np.int8)
+            keep = (w.rew.copy(), w.term.copy(), w.trunc.copy())
+            w.run(mode, self._streams.take(done), w.no_fix, act)
+            w.rew[:], w.term[:], w.trunc[:] = keep
+            infos = self._infos()
+            for a in AGENTS:
+                fo = np.full(n, None, dtype=object)
+                for k in np.flatnonzero(done):
+                    fo[k] = final_obs[a][k]
+                infos[a]["final_obs"] = fo
+                infos[a]["_final_obs"] = done.copy()
+                infos[a]["final_info"] = final_info[a]
+                infos[a]["_final_info"] = done.copy()
+        else:
+            infos = self._infos()
+        self._autoreset = done
+        return self._obs(), rewards, terms, truncs, infos
+
+    def state(self) -> np.ndarray:
+        """The ``(N, 10)`` float32 states (rows of the single env's ``state()``)."""
+        w = self._w
+        g = w.gaze[:, 0]
+        cols = [
+            w.pos[:, 0, 0], w.pos[:, 0, 1], np.cos(g), np.sin(g), w.pos[:, 1, 0],
+            w.pos[:, 1, 1], w.goal[:, 0], w.goal[:, 1], w.t.astype(np.float64),
+            w.detected.astype(np.float64),
+        ]  # fmt: skip
+        return np.stack(cols, axis=1).astype(np.float32)
+
+    def close(self) -> None:
+        pass
+
+
+class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
+    """One role of ``N`` pursuit worlds against a built-in opponent, a Gymnasium ``VectorEnv``.
+
+    World ``i`` behaves exactly as ``SingleAgentEnv(role, opponent, **env_kwargs)`` in a
+    ``SyncVectorEnv`` (same seeds, same autoreset mode): every episode draws the world's and the
+    opponent's seeds from the world's ``np_random``.  ``opponent``: ``"scripted"`` (the
+    :class:`~pursuit_env.scripted.GreedyAgent` rule, batched), ``"random"`` (uniform actions
+    from a Generator seeded per episode, as :class:`~pursuit_env.scripted.RandomAgent`), a
+    planner level name (one planner per world, resolved as by
+    :func:`~pursuit_env.wrappers.resolve_opponent`), or a callable ``factory(i)`` returning
+    world ``i``'s agent; planners and agent objects act in Python, one call per world.
+    """
+
+    def __init__(
+        self,
+        num_envs: int,
+        role: str = "chaser",
+        opponent: Any = "scripted",
+        opponent_options: Mapping[str, Any] | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        **env_kwargs: Any,
+    ) -> None:
+        self.config = EnvConfig(**env_kwargs)
+        self._w = _Worlds(self.config, num_envs)
+        self.num_envs = self._w.n
+        self.role = normalize_role(role)
+        self.agent = CHASER if self.role == "chaser" else RUNNER
+        self.other = RUNNER if self.role == "chaser" else CHASER
+        self._li = 0 if self.role == "chaser" else 1
+        self._oi = 1 - self._li
+        self.autoreset_mode = _parse_mode(autoreset_mode)
+        self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
+        self.render_mode = None
+        self.single_observation_space = core.observation_space(self.config)
+        self.single_action_space = core.action_space()
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        n = self.num_envs
+        cfg = self.config
+        self._np_randoms: list[np.random.Generator | None] = [None] * n
+        self._autoreset = np.zeros(n, dtype=np.bool_)
+        self._started = False
+        # the opponent
+        other_role = "runner" if self.role == "chaser" else "chaser"
+        self._kind = opponent if opponent in ("scripted", "random") else "agents"
+        self.opponent_name = opponent if isinstance(opponent, str) else None
+        self._agents: list[Any] = []
+        if self._kind == "agents":
+            from pursuit_env.wrappers import resolve_opponent
+
+            if isinstance(opponent, str) or opponent is None:
+                self._agents = [
+                    resolve_opponent(
+                        opponent, other_role, cfg.resolved_city, cfg.speed, cfg.max_cycles,
+                        opponent_options,
+                    )  # fmt: skip
+                    for _ in range(n)
+                ]
+            elif callable(opponent) and not hasattr(opponent, "act"):
+                self._agents = [
+                    resolve_opponent(opponent(i), other_role, cfg.resolved_city) for i in range(n)
+                ]
+            else:
+                raise TypeError(
+                    "opponent must be 'scripted', 'random', a planner level name or a "
+                    f"factory(i) -> agent (one agent per world), got {opponent!r}"
+                )
+        x0, y0, x1, y1 = cfg.resolved_city.bounds
+        self._centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))  # as resolve_opponent's GreedyAgent
+        self._fov = math.radians(45.0)  # GreedyAgent's default sweep
+        self._has_last = np.zeros(n, dtype=np.bool_)
+        self._last = np.zeros((n, 2))
+        self._last_gaze = np.zeros(n)
+        self._rand_acts = np.zeros((n, cfg.max_cycles, core.ACT_DIM))
+        self._opp_info: list[dict[str, Any]] = [{} for _ in range(n)]
+
+    @property
+    def city(self) -> Any:
+        return self.config.resolved_city
+
+    # -- per-episode seeding (SingleAgentEnv.reset, world by world) --------------------------
+    def _begin_episodes(self, rows: np.ndarray) -> np.ndarray:
+        """Draw the world and opponent seeds of a new episode for every world in ``rows``;
+        returns the worlds' reset uniforms."""
+        u = np.zeros((self.num_envs, 3))
+        space = self.single_action_space
+        for i in np.flatnonzero(rows):
+            g = self._np_randoms[i]
+            if g is None:
+                g = self._np_randoms[i] = seeding.np_random()[0]
+            env_seed, opp_seed = (int(s) for s in g.integers(0, 2**63 - 1, size=2))
+            u[i] = seeding.np_random(env_seed)[0].random(3)
+            if self._kind == "random":
+                draws = np.random.default_rng(opp_seed).uniform(
+                    space.low, space.high, size=(self.config.max_cycles, core.ACT_DIM)
+                )
+                self._rand_acts[i] = draws.astype(space.dtype)
+            elif self._kind == "agents":
+                self._agents[i].reset(opp_seed)
+        if self._kind == "scripted":
+            self._has_last[rows] = False
+            self._last_gaze[rows] = 0.0
+        return u
+
+    def _opponent_actions(self, rows: np.ndarray) -> np.ndarray:
+        w = self._w
+        n = self.num_envs
+        if self._kind == "random":
+            return self._rand_acts[np.arange(n), np.minimum(w.t, self.config.max_cycles - 1)]
+        if self._kind == "scripted":
+            out = np.zeros((n, core.ACT_DIM), dtype=np.float32)
+            greedy_batch(
+                np.ascontiguousarray(w.obs[:, self._oi]), rows, self.role == "chaser",
+                self.config.speed, self._centre[0], self._centre[1], self._fov,
+                self._has_last, self._last, self._last_gaze, out,
+            )  # fmt: skip
+            return out.astype(np.float64)
+        out64 = np.zeros((n, core.ACT_DIM))
+        infos = self._single_infos(self.other, rows)
+        for i in np.flatnonzero(rows):
+            a = self._agents[i].act(w.obs[i, self._oi].copy(), infos[i])
+            out64[i] = core.validate_action(self.other, a)
+        return out64
+
+    def _single_infos(self, agent: str, rows: np.ndarray) -> dict[int, dict[str, Any]]:
+        """The single env's info dicts of ``agent`` (for opponents that act in Python)."""
+        arrays = self._w.infos(agent)
+        names = self.city.landmark_names
+        out = {}
+        for i in np.flatnonzero(rows):
+            d: dict[str, Any] = {
+                "position": arrays["position"][i].copy(),
+                "gaze": float(arrays["gaze"][i]),
+                "step": int(arrays["step"][i]),
+                "detected": bool(arrays["detected"][i]),
+                "observed_other": bool(arrays["observed_other"][i]),
+            }
+            if agent == RUNNER:
+                d["goal"] = names[int(arrays["goal_index"][i])]
+                d["at_goal"] = bool(arrays["at_goal"][i])
+            out[int(i)] = d
+        return out
+
+    def _infos(self) -> dict[str, Any]:
+        info: dict[str, Any] = self._w.infos(self.agent)
+        for k in list(info):
+            info[f"_{k}"] = np.ones(self.num_envs, dtype=np.bool_)
+        return info
+
+    # -- the Gymnasium API --------------------------------------------------------------------
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: Mapping[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        n = self.num_envs
+        fixed = np.tile(core.landmark_options(self.city, options), (n, 1))  # may reject
+        for i, s in enumerate(_seed_list(seed, n)):
+            if s is not None:
+                self._np_randoms[i] = seeding.np_random(s)[0]
+        rows = np.ones(n, dtype=np.bool_)
+        u = self._begin_episodes(rows)
+        self._w.run(np.full(n, core.BATCH_RESET, dtype=np.int8), u, fixed, np.zeros((n, 2, 3)))
+        self._autoreset[:] = False
+        self._started = True
+        return self._w.obs[:, self._li].copy(), self._infos()
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._started:
+            raise StepOrderError("step() called before reset(); call reset() first")
+        w = self._w
+        n = self.num_envs
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            resetting = self._autoreset
+        else:
+            resetting = np.zeros(n, dtype=np.bool_)
+        stepping = ~resetting
+        learner = core.validate_action_batch(self.agent, actions, n, stepping)
+        act = np.empty((n, 2, core.ACT_DIM))
+        act[:, self._li] = learner
+        act[:, self._oi] = self._opponent_actions(stepping)
+        u = self._begin_episodes(resetting) if resetting.any() else np.zeros((n, 3))
+        mode = np.where(resetting, core.BATCH_RESET, core.BATCH_STEP).astype(np.int8)
+        w.run(mode, u, w.no_fix, act)
+        rew = w.rew[:, self._li].copy()
+        term, trunc = w.term.copy(), w.trunc.copy()
+        done = term | trunc
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            final_obs = w.obs[:, self._li].copy()
+            final_info = self._infos()
+            for k in list(final_info):
+                if k.startswith("_"):
+                    final_info[k] = done.copy()
+                else:  # SyncVectorEnv leaves the other rows zero
+                    final_info[k][~done] = 0
+            u = self._begin_episodes(done)
+            w.run(np.where(done, core.BATCH_RESET, core.BATCH_SKIP).astype(np.int8), u, w.no_fix, act)
+            infos = self._infos()
+            fo = np.full(n, None, dtype=object)
+            for k in np.flatnonzero(done):
+                fo[k] = final_obs[k]
+            infos["final_obs"], infos["_final_obs"] = fo, done.copy()
+            infos["final_info"], infos["_final_info"] = final_info, done.copy()
+        else:
+            infos = self._infos()
+        self._autoreset = done
+        return w.obs[:, self._li].copy(), rew, term, trunc, infos
+
+    @property
+    def opponent_observations(self) -> np.ndarray:
+        """The opponents' current observations ``(N, 14)``."""
+        return self._w.obs[:, self._oi].copy()
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for a in self._agents:
+            close = getattr(a, "close", None)
+            if callable(close):
+                close()
+
+
+_SB3_CLASS: list[type] = []
+
+
+def make_sb3_vec_env(num_envs: int, role: str = "chaser", **kwargs: Any) -> Any:
+    """A Stable-Baselines3 ``VecEnv`` (class ``SB3VecEnv``) over a
+    :class:`PursuitRoleVectorEnv` of ``num_envs`` worlds of ``role`` (keywords as there; its
+    autoreset mode is ``SAME_STEP``, as SB3 expects).  Needs SB3, imported on this call only.
+
+    SB3's contract: ``reset()`` returns the observations (seeded by ``seed(s)``: world ``i``
+    gets ``s + i``, as ``DummyVecEnv``), ``step_wait`` returns ``(obs, rewards, dones, infos)``
+    with one info dict per world, holding ``terminal_observation``, ``TimeLimit.truncated`` and
+    ``is_success`` (chaser: detection; runner: escape) at an episode's end.  ``get_attr``,
+    ``set_attr`` and ``env_method`` act on the one batched env (the value repeated per
+    requested world).
+    """
+    if not _SB3_CLASS:
+        from stable_baselines3.common.vec_env import VecEnv
+
+        _SB3_CLASS.append(type("SB3VecEnv", (_SB3Mixin, VecEnv), {}))
+    return _SB3_CLASS[0](PursuitRoleVectorEnv(num_envs, role, autoreset_mode="SameStep", **kwargs))
+
+
+class _SB3Mixin:
+    def __init__(self, venv: PursuitRoleVectorEnv) -> None:
+        self.venv = venv
+        self._actions: np.ndarray | None = None
+        super().__init__(  # type: ignore[call-arg]
+            venv.num_envs, venv.single_observation_space, venv.single_action_space
+        )
+
+    def reset(self) -> np.ndarray:
+        seeds = list(self._seeds)  # type: ignore[attr-defined]
+        opts = self._options[0] if self._options else {}  # type: ignore[attr-defined]
+        seed_arg = None if all(s is None for s in seeds) else seeds
+        obs, _ = self.venv.reset(seed=seed_arg, options=opts or None)
+        self.reset_infos = [{} for _ in range(self.venv.num_envs)]
+        self._reset_seeds()  # type: ignore[attr-defined]
+        self._reset_options()  # type: ignore[attr-defined]
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        assert self._actions is not None, "step_async first"
+        v = self.venv
+        obs, rew, term, trunc, infos = v.step(self._actions)
+        dones = term | trunc
+        out: list[dict[str, Any]] = [{} for _ in range(v.num_envs)]
+        if dones.any():
+            final_obs = infos["final_obs"]
+            detected = infos["final_info"]["detected"]
+            for k in np.flatnonzero(dones):
+                out[k] = {
+                    "terminal_observation": final_obs[k],
+                    "TimeLimit.truncated": bool(trunc[k] and not term[k]),
+                    "is_success": bool(detected[k]) == (v.role == "chaser"),
+                }
+        return obs, rew.astype(np.float32), dones, out
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def _indices(self, indices: Any) -> list[int]:
+        return list(self._get_indices(indices))  # type: ignore[attr-defined]
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        value = getattr(self.venv, attr_name)
+        return [value for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        setattr(self.venv, attr_name, value)
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any
+    ) -> list[Any]:
+        result = getattr(self.venv, method_name)(*method_args, **method_kwargs)
+        return [result for _ in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+    def get_images(self) -> list[None]:
+        return [None for _ in range(self.venv.num_envs)]
+
+
+def vector_env(
+    num_envs: int, role: str | None = None, **kwargs: Any
+) -> PursuitVectorEnv | PursuitRoleVectorEnv:
+    """``role=None``: :class:`PursuitVectorEnv` (both agents); ``"chaser"``/``"runner"``:
+    :class:`PursuitRoleVectorEnv` (``opponent=``, ``opponent_options=``,
+    ``autoreset_mode=`` and the env's options as keywords)."""
+    if role is None:
+        return PursuitVectorEnv(num_envs, **kwargs)
+    return PursuitRoleVectorEnv(num_envs, role, **kwargs)
+
