@@ -18,11 +18,13 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from pursuit_env.city import City
+from pursuit_env.core import CHASER, RUNNER, oracle_gaze_step
+from pursuit_env.core import Agent as Policy
 from pursuit_env.geometry import visible
 
 __all__ = [
@@ -36,14 +38,6 @@ __all__ = [
     "first_detection",
     "oracle_gaze",
 ]
-
-CHASER, RUNNER = "chaser_0", "runner_0"
-
-
-class Policy(Protocol):
-    def reset(self, seed: Any = None) -> None: ...
-
-    def act(self, observation: np.ndarray, info: dict[str, Any]) -> np.ndarray: ...
 
 
 class StandStill:
@@ -178,19 +172,18 @@ def oracle_gaze(
     initial_gaze: float,
     oracle_range: float = 0.4,
 ) -> np.ndarray:
-    """The paper's original ground-truth gaze rule, per step: at the runner's true position when
-    within ``oracle_range``, else along the chaser's own last motion (kept when it stood still)."""
+    """The paper's original ground-truth gaze rule, per step (the env's rule,
+    :func:`pursuit_env.core.oracle_gaze_step`): at the runner's true position when within
+    ``oracle_range`` (and not at the chaser's point), else along the chaser's own last motion
+    (kept when it stood still)."""
     c = np.asarray(chaser_positions, dtype=np.float64)
     r = np.asarray(runner_positions, dtype=np.float64)
     out = np.empty(len(c))
     out[0] = initial_gaze
     for i in range(1, len(c)):
-        d = r[i] - c[i]
-        if math.hypot(d[0], d[1]) <= oracle_range:
-            out[i] = math.atan2(d[1], d[0])
-        else:
-            m = c[i] - c[i - 1]
-            out[i] = math.atan2(m[1], m[0]) if math.hypot(m[0], m[1]) > 0.0 else out[i - 1]
+        out[i] = oracle_gaze_step(
+            c[i - 1, 0], c[i - 1, 1], c[i, 0], c[i, 1], r[i, 0], r[i, 1], out[i - 1], oracle_range
+        )
     return out
 
 
