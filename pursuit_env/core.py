@@ -546,9 +546,7 @@ def validate_action_batch(
                 f"({num_envs}, {ACT_DIM}): {exc}"
             ) from None
     if arr.dtype.kind not in "iuf":
-        raise ActionTypeError(
-            f"actions of {agent!r} must be real numbers, got dtype {arr.dtype}"
-        )
+        raise ActionTypeError(f"actions of {agent!r} must be real numbers, got dtype {arr.dtype}")
     if arr.shape != (num_envs, ACT_DIM):
         raise InvalidActionError(
             f"actions of {agent!r} must have shape ({num_envs}, {ACT_DIM}) (one [vx, vy, gaze] "

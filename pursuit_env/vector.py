@@ -105,9 +105,7 @@ class _Worlds:
         self.trunc = np.zeros(n, dtype=np.bool_)
         self.no_fix = np.full((n, 3), -1, dtype=np.int64)
 
-    def run(
-        self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray
-    ) -> None:
+    def run(self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray) -> None:
         city = self.config.resolved_city
         core.step_batch(
             mode, u, fixed, act, self.pos, self.gaze, self.goal, self.goal_index, self.t,
@@ -214,8 +212,8 @@ class PursuitVectorEnv:
     def _obs(self) -> dict[str, np.ndarray]:
         return {CHASER: self._w.obs[:, 0].copy(), RUNNER: self._w.obs[:, 1].copy()}
 
-    def _infos(self) -> dict[str, dict[str, np.ndarray]]:
-        return {a: self._w.infos(a) for a in AGENTS}
+    def _infos(self) -> dict[str, dict[str, Any]]:
+        return {a: dict(self._w.infos(a)) for a in AGENTS}
 
     def reset(
         self,
@@ -355,7 +353,11 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
             if isinstance(opponent, str) or opponent is None:
                 self._agents = [
                     resolve_opponent(
-                        opponent, other_role, cfg.resolved_city, cfg.speed, cfg.max_cycles,
+                        opponent,
+                        other_role,
+                        cfg.resolved_city,
+                        cfg.speed,
+                        cfg.max_cycles,
                         opponent_options,
                     )  # fmt: skip
                     for _ in range(n)
@@ -387,7 +389,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         """Draw the world and opponent seeds of a new episode for every world in ``rows``;
         returns the worlds' reset uniforms."""
         u = np.zeros((self.num_envs, 3))
-        space = self.single_action_space
+        space = core.action_space()
         for i in np.flatnonzero(rows):
             g = self._np_randoms[i]
             if g is None:
@@ -421,7 +423,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
             return out.astype(np.float64)
         out64 = np.zeros((n, core.ACT_DIM))
         infos = self._single_infos(self.other, rows)
-        for i in np.flatnonzero(rows):
+        for i in np.flatnonzero(rows).tolist():
             a = self._agents[i].act(w.obs[i, self._oi].copy(), infos[i])
             out64[i] = core.validate_action(self.other, a)
         return out64
@@ -501,11 +503,13 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
                 else:  # SyncVectorEnv leaves the other rows zero
                     final_info[k][~done] = 0
             u = self._begin_episodes(done)
-            w.run(np.where(done, core.BATCH_RESET, core.BATCH_SKIP).astype(np.int8), u, w.no_fix, act)
+            w.run(
+                np.where(done, core.BATCH_RESET, core.BATCH_SKIP).astype(np.int8), u, w.no_fix, act
+            )
             infos = self._infos()
             fo = np.full(n, None, dtype=object)
-            for k in np.flatnonzero(done):
-                fo[k] = final_obs[k]
+            for j in np.flatnonzero(done):
+                fo[j] = final_obs[j]
             infos["final_obs"], infos["_final_obs"] = fo, done.copy()
             infos["final_info"], infos["_final_info"] = final_info, done.copy()
         else:
@@ -560,7 +564,7 @@ class _SB3Mixin:
         opts = self._options[0] if self._options else {}  # type: ignore[attr-defined]
         seed_arg = None if all(s is None for s in seeds) else seeds
         obs, _ = self.venv.reset(seed=seed_arg, options=opts or None)
-        self.reset_infos = [{} for _ in range(self.venv.num_envs)]
+        self.reset_infos: list[dict[str, Any]] = [{} for _ in range(self.venv.num_envs)]
         self._reset_seeds()  # type: ignore[attr-defined]
         self._reset_options()  # type: ignore[attr-defined]
         return obs
@@ -620,4 +624,3 @@ def vector_env(
     if role is None:
         return PursuitVectorEnv(num_envs, **kwargs)
     return PursuitRoleVectorEnv(num_envs, role, **kwargs)
-

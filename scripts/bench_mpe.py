@@ -1,4 +1,4 @@
-"""Throughput of mpe2's ``simple_tag_v3`` parallel env, for comparison with ``pursuit_v0``.
+"""Throughput of mpe2's ``simple_tag`` parallel env, for comparison with ``pursuit_v0``.
 
     python scripts/bench_mpe.py --seconds 5 --seed 0     # prints one JSON object
 
@@ -8,8 +8,10 @@ then chunks of 2000 steps until ``seconds`` have passed, resets counted in the t
 ``max_cycles`` = 25 steps, simple_tag's default).  One step moves all agents (simple_tag: 3
 adversaries and 1 good agent with the default arguments; pursuit_v0: 2 agents), so the two
 figures are env steps per second of the parallel API.  ``scripts/benchmark.py`` prints the
-ratio.  Needs the ``bench`` extra (``pip install mpe2``); without it ``bench_mpe`` returns
-``{"skipped": reason}``.
+ratio.  mpe2 1.2.0 renamed ``simple_tag_v3`` to ``simple_tag_v4``: whichever the installed
+mpe2 has is used, and the JSON records which (``env``) and mpe2's version.  Needs the
+``bench`` extra (``pip install mpe2``); without it ``bench_mpe`` returns ``{"skipped":
+reason}``.
 """
 
 from __future__ import annotations
@@ -46,16 +48,28 @@ def _action_pool(
 
 
 def bench_mpe(seconds: float, seed: int, **env_kwargs: Any) -> dict[str, Any]:
-    """Step ``mpe2.simple_tag_v3.parallel_env(**env_kwargs)`` with random actions for about
-    ``seconds`` and report the rate (same keys as ``bench_env``), or ``{"skipped": reason}``
-    when mpe2 is not installed."""
+    """Step mpe2's ``simple_tag_v4`` (or, before mpe2 1.2.0, ``simple_tag_v3``)
+    ``parallel_env(**env_kwargs)`` with random actions for about ``seconds`` and report the
+    rate (same keys as ``bench_env``), or ``{"skipped": reason}`` when mpe2 is not
+    installed."""
     if not seconds > 0:
         raise ValueError(f"seconds must be > 0, got {seconds}")
+    import importlib
+
     try:
-        from mpe2 import simple_tag_v3
+        mpe2 = importlib.import_module("mpe2")
     except ImportError as exc:
         return {"skipped": f"mpe2 is not installed ({exc}); pip install mpe2 (extra 'bench')"}
-    env = simple_tag_v3.parallel_env(**env_kwargs)
+    module = name = None
+    for name in ("simple_tag_v4", "simple_tag_v3"):
+        try:
+            module = importlib.import_module(f"mpe2.{name}")
+            break
+        except ImportError:
+            continue
+    if module is None:
+        return {"skipped": f"mpe2 {getattr(mpe2, '__version__', '?')} has no simple_tag_v4/v3"}
+    env = module.parallel_env(**env_kwargs)
     env.reset(seed=seed)
     agents = list(env.possible_agents)
     rng = np.random.default_rng(seed)
@@ -82,7 +96,9 @@ def bench_mpe(seconds: float, seed: int, **env_kwargs: Any) -> dict[str, Any]:
         elapsed = time.perf_counter() - start
     env.close()
     return {
-        "benchmark": "mpe2 simple_tag_v3 parallel env, random actions, no rendering",
+        "benchmark": f"mpe2 {name} parallel env, random actions, no rendering",
+        "env": f"mpe2.{name}",
+        "mpe2_version": _mpe2_version(mpe2),
         "steps_per_s": steps / elapsed,
         "steps": steps,
         "episodes": episodes,
@@ -93,6 +109,15 @@ def bench_mpe(seconds: float, seed: int, **env_kwargs: Any) -> dict[str, Any]:
         "python": platform.python_version(),
         "machine": platform.machine(),
     }
+
+
+def _mpe2_version(mpe2: Any) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("mpe2")
+    except PackageNotFoundError:
+        return str(getattr(mpe2, "__version__", "unknown"))
 
 
 def main() -> None:

@@ -10,11 +10,15 @@ env                    parallel env steps/s, random actions, no render     >= 10
 rrt                    plans/s incl. smoothing + resampling, Bremen        >= 2,000 /s
 agents                 smartest-chaser decision at (K, L) = (128, 16) and  <= 1 s and
                        a whole 28-step episode, 1 and 2 workers            <= 30 s (2 w.)
+vector                 batched env (``vector_env``) env steps/s at N = 1,  >= 1,000,000 /s
+                       64, 1024, random actions, one core; the single env  at N = 1024 and
+                       and mpe2's simple_tag in the same run               >= 40x single
 =====================  ==================================================  ==============
 
 Usage::
 
     python scripts/benchmark.py --only env rrt --out results/benchmark.json
+    python scripts/benchmark.py --only vector --out results/benchmark-vector.json
     python scripts/benchmark.py            # everything (takes a few minutes)
 
 The JSON holds one object per benchmark with the machine's description.
@@ -33,7 +37,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-BENCHES = ("env", "rrt", "agents", "mpe")
+BENCHES = ("env", "rrt", "agents", "mpe", "vector")
 
 
 def bench_agents(
@@ -93,6 +97,35 @@ def bench_agents(
     return out
 
 
+def bench_vector_section(seconds: float, seed: int) -> dict[str, Any]:
+    """The batched env at N = 1, 64, 1024, the single env (PettingZoo dict API; ``bench_env``
+    and the batched benchmark's own harness, ``batched.single``, which the ratios use) and
+    mpe2's simple_tag, measured one after the other in this run, with the ratios and
+    targets."""
+    from bench_env import bench_env
+    from bench_mpe import bench_mpe
+    from bench_vector import bench_vector
+
+    single = bench_env(seconds=seconds, seed=seed)
+    print(f"vector section, single env: {single['steps_per_s']:,.0f} steps/s", flush=True)
+    mpe = bench_mpe(seconds=seconds, seed=seed)
+    batched = bench_vector(seconds=seconds, seed=seed)
+    runs = {r["num_envs"]: r for r in batched["runs"]}
+    out: dict[str, Any] = {"single_env": single, "mpe": mpe, "batched": batched}
+    if 1024 in runs:
+        top, one = runs[1024], batched["single"]
+        out["env_steps_per_s_at_1024"] = top["env_steps_per_s"]
+        out["env_steps_per_cpu_s_at_1024"] = top["env_steps_per_cpu_s"]
+        out["ratio_1024_over_single"] = top["env_steps_per_s"] / one["env_steps_per_s"]
+        out["ratio_1024_over_single_cpu"] = top["env_steps_per_cpu_s"] / one["env_steps_per_cpu_s"]
+        out["target_1e6_met"] = top["env_steps_per_s"] >= 1e6
+        out["target_40x_met"] = out["ratio_1024_over_single"] >= 40
+        if mpe.get("steps_per_s"):
+            out["ratio_1024_over_simple_tag"] = top["env_steps_per_s"] / mpe["steps_per_s"]
+    print("vector:", {k: v for k, v in out.items() if not isinstance(v, dict)}, flush=True)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -145,6 +178,8 @@ def main(argv: list[str] | None = None) -> int:
         if ours and theirs:
             results["mpe"]["ratio_pursuit_over_simple_tag"] = ours / theirs
         print("mpe:", results["mpe"], flush=True)
+    if "vector" in todo:
+        results["vector"] = bench_vector_section(args.env_seconds, args.seed)
     if "rrt" in todo:
         from bench_rrt import bench_rrt
 

@@ -12,7 +12,9 @@ Single-agent mode (default)
     that training is not dominated by planning), ``scripted`` (the greedy agent), ``random``,
     or a saved model ``ppo:PATH.zip``.  ``--n-envs`` copies run in a ``DummyVecEnv`` or a
     ``SubprocVecEnv`` (``--vec``): every env gets its own copy of the opponent, made by
-    pickling it, so planner opponents work in subprocesses too.
+    pickling it, so planner opponents work in subprocesses too.  ``--vec batched`` steps all
+    ``--n-envs`` worlds in one compiled call (``pursuit_env.vector``; bit-identical to the
+    single envs), the fastest choice against ``scripted``/``random`` opponents.
 
 Parameter sharing (``--parameter-sharing``)
     One PPO policy plays both agents of ``pursuit_v0.parallel_env()``:
@@ -137,6 +139,11 @@ def make_single_env(role: str, opponent: Any, options: dict[str, Any]) -> Any:
     return gym.make(ENV_IDS[role], opponent=opp, **options)
 
 
+def _opponent_copy(opponent: Any, index: int) -> Any:
+    """World ``index``'s own copy of an opponent object (the batched env's per-world agents)."""
+    return pickle.loads(pickle.dumps(opponent))
+
+
 def eval_seed(seed: int) -> int:
     """The held-out evaluation seed, spawned from ``seed`` (the training envs get ``seed + i``)."""
     return int(np.random.SeedSequence([seed, 0xE1A1]).generate_state(1, np.uint32)[0])
@@ -154,8 +161,19 @@ def make_vec(
     from functools import partial
 
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
+    if vec == "batched":
+        from pursuit_env.vector import make_sb3_vec_env
+
+        opp = opponent if isinstance(opponent, str) else partial(_opponent_copy, opponent)
+        venv = make_sb3_vec_env(n_envs, role, opponent=opp, **env_options(args))
+        venv.seed(seed)  # world i gets seed + i, as make_vec_env seeds its envs
+        filename = None
+        if monitor_dir is not None:
+            monitor_dir.mkdir(parents=True, exist_ok=True)
+            filename = str(monitor_dir / "batched")
+        return VecMonitor(venv, filename=filename)
     return make_vec_env(
         partial(make_single_env, role, opponent, env_options(args)),
         n_envs=n_envs,
@@ -277,10 +295,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     g.add_argument("--n-envs", type=int, default=8, help="parallel env copies (default 8)")
     g.add_argument(
         "--vec",
-        choices=["auto", "dummy", "subproc"],
+        choices=["auto", "dummy", "subproc", "batched"],
         default="auto",
-        help="DummyVecEnv (one process) or SubprocVecEnv; auto: subproc when --n-envs "
-        "> 1 and the opponent is a planner of level >= 1, else dummy",
+        help="DummyVecEnv (one process), SubprocVecEnv, or batched: pursuit_v0.vector_env's "
+        "worlds in one compiled step (pursuit_env.vector.make_sb3_vec_env; scripted/random "
+        "opponents batched, planners called per world); auto: subproc when --n-envs > 1 and "
+        "the opponent is a planner of level >= 1, else dummy",
     )
     g = p.add_argument_group("opponent planner budget (small by default, for fast training)")
     g.add_argument(
@@ -408,6 +428,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             p.error(f"--{name.replace('_', '-')} must be >= 1")
     if args.eval_freq < 0 or args.eval_episodes < 1:
         p.error("--eval-freq must be >= 0 and --eval-episodes >= 1")
+    if args.parameter_sharing and args.vec == "batched":
+        p.error("--vec batched trains one role; it does not combine with --parameter-sharing")
     if args.final_eval_episodes is None:
         args.final_eval_episodes = args.eval_episodes
     return args

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from pursuit_env import CHASER, RUNNER, City, core, evaluation, geometry, pursuit_v0
 from pursuit_env.evaluation import Trajectory, first_detection, oracle_gaze
