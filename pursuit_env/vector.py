@@ -39,7 +39,7 @@ single env's ``goal`` name as a number, which batches into tensors) and ``at_goa
 **Bad actions** raise the single env's typed errors, naming the world
 (``InvalidActionError: action of 'chaser_0' in env 3 contains NaN or inf``); the actions of
 worlds that are being autoreset are ignored.  :func:`make_sb3_vec_env` adapts a role env to
-Stable-Baselines3's ``VecEnv``.
+Stable-Baselines3's ``VecEnv``.  Needs gymnasium >= 1.1 (``gymnasium.vector.AutoresetMode``).
 """
 
 from __future__ import annotations

@@ -9,7 +9,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.vector import AutoresetMode
+
+try:
+    from gymnasium.vector import AutoresetMode
+except ImportError:  # gymnasium 1.0: the vector env needs the autoreset modes of 1.1+
+    pytest.skip("the vector env needs gymnasium >= 1.1", allow_module_level=True)
 
 from pursuit_env import (
     CHASER,
