@@ -103,6 +103,7 @@ __all__ = [
     "BATCH_RESET",
     "BATCH_SKIP",
     "validate_action_batch",
+    "validate_actions_batch",
     "oracle_gaze_step",
     "landmark_options",
     "observations",
@@ -561,6 +562,27 @@ def validate_action_batch(
         k = int(np.flatnonzero(bad)[0])
         _check_values(agent, a[k].tolist(), f" in env {k}")
     return a
+
+
+def validate_actions_batch(
+    actions: Any,
+    num_envs: int,
+    rows: np.ndarray | None = None,
+    agents: tuple[str, ...] | list[str] = AGENTS,
+) -> np.ndarray:
+    """The vectorised :func:`validate_actions`: a dict ``{agent: (num_envs, 3) actions}`` with
+    exactly ``agents`` to a float64 ``(num_envs, n_agents, 3)`` array, or the same typed
+    errors (see :func:`validate_action_batch` for ``rows`` and the messages)."""
+    if not isinstance(actions, (dict, Mapping)):
+        raise InvalidActionError(
+            f"actions must be a dict {{agent: (num_envs, 3) array}}, got {type(actions).__name__}"
+        )
+    if len(actions) != len(agents) or any(a not in actions for a in agents):
+        _raise_bad_keys(actions, agents)
+    out = np.empty((num_envs, len(agents), ACT_DIM))
+    for i, agent in enumerate(agents):
+        out[:, i] = validate_action_batch(agent, actions[agent], num_envs, rows)
+    return out
 
 
 def _raise_bad_keys(actions: Mapping[Any, Any], agents: tuple[str, ...] | list[str]) -> None:

@@ -240,23 +240,13 @@ class PursuitVectorEnv:
     ]:
         if not self.agents:
             raise StepOrderError("step() called before reset(); call reset() first")
-        if not isinstance(actions, Mapping):
-            raise core.InvalidActionError(
-                f"actions must be a dict {{agent: (num_envs, 3) array}}, got "
-                f"{type(actions).__name__}"
-            )
-        if set(actions) != set(AGENTS):
-            core._raise_bad_keys(actions, AGENTS)  # noqa: SLF001  (same module family)
         w = self._w
         n = self.num_envs
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             resetting = self._autoreset
         else:
             resetting = np.zeros(n, dtype=np.bool_)
-        stepping = ~resetting
-        act = np.empty((n, 2, core.ACT_DIM))
-        for i, agent in enumerate(AGENTS):
-            act[:, i] = core.validate_action_batch(agent, actions[agent], n, stepping)
+        act = core.validate_actions_batch(actions, n, ~resetting, AGENTS)
         mode = np.where(resetting, core.BATCH_RESET, core.BATCH_STEP).astype(np.int8)
         u = self._streams.take(resetting)
         w.run(mode, u, w.no_fix, act)
