@@ -642,7 +642,8 @@ def _entry_fraction(
             if -1e-12 <= u <= 1.0 + 1e-12 and 0.0 <= t <= 1.0:
                 cand[n] = t
                 n += 1
-    ts = np.sort(cand[:n])
+    ts = cand[:n]
+    ts.sort()  # in place: no allocation in the hot loop
     prev = 0.0
     for i in range(n + 1):
         nxt = ts[i] if i < n else 1.0

@@ -119,7 +119,8 @@ def _segment_blocked_by(
                 n_touch += 1
     if n_touch == 0:
         return point_strictly_inside(ax + 0.5 * dx, ay + 0.5 * dy, edges, e0, e1)
-    ts = np.sort(touches[:n_touch])
+    ts = touches[:n_touch]
+    ts.sort()  # in place: no allocation in the hot loop
     prev = 0.0
     for i in range(n_touch + 1):
         nxt = ts[i] if i < n_touch else 1.0
