@@ -336,7 +336,6 @@ def test_sb3_adapter_equals_dummy_vec_env(sb3: Any) -> None:
 
 
 def test_sb3_ppo_trains_on_the_batched_env(sb3: Any) -> None:
-    from stable_baselines3.common.env_checker import check_env  # noqa: F401  (import works)
     from stable_baselines3.common.vec_env import VecMonitor
 
     from pursuit_env.vector import make_sb3_vec_env
