@@ -22,7 +22,8 @@ import numpy as np
 from gymnasium import logger, spaces
 from gymnasium.utils import seeding
 from pettingzoo import AECEnv, ParallelEnv
-from pettingzoo.utils.conversions import parallel_to_aec
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
 from pursuit_env import core, render
 from pursuit_env.city import City
@@ -36,7 +37,11 @@ from pursuit_env.core import (
 )
 from pursuit_env.render import Overlay
 
-__all__ = ["PursuitParallelEnv", "raw_env", "parallel_env", "env"]
+__all__ = ["NO_GOAL", "PursuitParallelEnv", "PursuitAECEnv", "raw_env", "parallel_env", "env"]
+
+
+NO_GOAL = -1
+"""``infos[agent]["goal_index"]`` of an agent without a goal (the chaser)."""
 
 
 class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
@@ -160,8 +165,22 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     ``"gaze"`` (float, own gaze/heading in radians), ``"step"`` (int t), ``"detected"`` (bool:
     the chaser detected the runner this step, which ends the episode), ``"observed_other"``
     (bool: the agent has the other in view; flag 9 of the observation, except that with
-    ``detection=False`` a sighting is reported here but masked in the chaser's observation); the
-    runner also ``"goal"`` (landmark name) and ``"at_goal"`` (bool).
+    ``detection=False`` a sighting is reported here but masked in the chaser's observation),
+    ``"goal_index"`` (int: the runner's goal as an index into ``env.unwrapped.landmark_names``,
+    the city's ``landmark_names``; :data:`NO_GOAL` (-1) for the chaser, which has none) and
+    ``"at_goal"`` (bool: the runner is at its goal; always False for the chaser).  Both agents
+    have the same keys, and every value is a bool, an int, a float or a float64 array, so
+    multi-agent libraries that batch infos into tensors (one group for both agents included)
+    accept them; landmark names live on the env, not in the infos.
+
+    ## Attributes
+
+    Those PettingZoo's own envs set: ``metadata`` (with ``"name"``), ``possible_agents``,
+    ``agents``, ``num_agents``, ``max_num_agents``, ``agent_name_mapping`` (agent -> index in
+    ``possible_agents``), the dicts ``observation_spaces`` and ``action_spaces`` (the same
+    space objects the methods return), ``state_space``, ``render_mode`` and ``max_cycles``;
+    also ``city``, ``landmark_names``, ``config`` and ``world``.  The AEC form
+    (:func:`env`) exposes the same, through its wrappers.
 
     ## Bad input
 
@@ -221,6 +240,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
             render.require_display()
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
+        self.agent_name_mapping = {a: i for i, a in enumerate(AGENTS)}
         self._action_space = core.action_space()
         self._build_spaces()
         self._np_random: np.random.Generator | None = None
@@ -233,14 +253,20 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     # -- spaces and attributes ---------------------------------------------------------------
     def _build_spaces(self) -> None:
         obs = core.observation_space(self.config)
-        self._observation_spaces = {a: obs for a in AGENTS}
-        self._action_spaces = {a: self._action_space for a in AGENTS}
+        self.observation_spaces: dict[str, spaces.Box] = {a: obs for a in AGENTS}
+        self.action_spaces: dict[str, spaces.Box] = {a: self._action_space for a in AGENTS}
         self.state_space = core.state_space(self.config)
+        self._goal_index = {n: i for i, n in enumerate(self.city.landmark_names)}
 
     @property
     def city(self) -> City:
         """The map."""
         return self.config.resolved_city
+
+    @property
+    def landmark_names(self) -> tuple[str, ...]:
+        """The city's landmark names; ``infos[runner]["goal_index"]`` indexes this tuple."""
+        return self.city.landmark_names
 
     @property
     def max_cycles(self) -> int:
@@ -270,13 +296,13 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
 
     def observation_space(self, agent: str) -> spaces.Box:
         try:
-            return self._observation_spaces[agent]
+            return self.observation_spaces[agent]
         except KeyError:
             raise ValueError(f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}") from None
 
     def action_space(self, agent: str) -> spaces.Box:
         try:
-            return self._action_spaces[agent]
+            return self.action_spaces[agent]
         except KeyError:
             raise ValueError(f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}") from None
 
@@ -352,6 +378,8 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
                 "step": world.t,
                 "detected": world.detected,
                 "observed_other": chaser_sees,
+                "goal_index": NO_GOAL,
+                "at_goal": False,
             },
             RUNNER: {
                 "position": pos[1].copy(),
@@ -359,7 +387,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
                 "step": world.t,
                 "detected": world.detected,
                 "observed_other": runner_sees,
-                "goal": world.goal_name,
+                "goal_index": self._goal_index[world.goal_name],
                 "at_goal": world.at_goal,
             },
         }
@@ -451,6 +479,41 @@ def parallel_env(**kwargs: Any) -> PursuitParallelEnv:
     return PursuitParallelEnv(**kwargs)
 
 
+class PursuitAECEnv(parallel_to_aec_wrapper):  # type: ignore[misc]
+    """PettingZoo's ``parallel_to_aec_wrapper`` of :class:`PursuitParallelEnv`, with the
+    attributes PettingZoo's AEC envs set as plain attributes of the wrapped env:
+    ``observation_spaces`` and ``action_spaces`` (the base wrapper derives them with a
+    deprecation warning), ``max_cycles``, ``agent_name_mapping`` and ``landmark_names``."""
+
+    def __init__(self, parallel_env: PursuitParallelEnv) -> None:
+        super().__init__(parallel_env)
+        self.agent_name_mapping = dict(parallel_env.agent_name_mapping)
+
+    @property
+    def observation_spaces(self) -> dict[str, spaces.Box]:
+        return dict(self.env.observation_spaces)
+
+    @property
+    def action_spaces(self) -> dict[str, spaces.Box]:
+        return dict(self.env.action_spaces)
+
+    @property
+    def max_cycles(self) -> int:
+        return int(self.env.max_cycles)
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        self.env.max_cycles = value
+
+    @property
+    def landmark_names(self) -> tuple[str, ...]:
+        return tuple(self.env.landmark_names)
+
+    def __str__(self) -> str:
+        return str(self.env)
+
+
 def env(**kwargs: Any) -> AECEnv:
-    """The AEC version (chaser acts first, then runner), via ``parallel_to_aec``."""
-    return parallel_to_aec(PursuitParallelEnv(**kwargs))
+    """The AEC version (chaser acts first, then runner): :class:`PursuitAECEnv` inside
+    PettingZoo's ``OrderEnforcingWrapper``, as ``parallel_to_aec`` builds it."""
+    return OrderEnforcingWrapper(PursuitAECEnv(PursuitParallelEnv(**kwargs)))

@@ -135,7 +135,7 @@ def test_observations_in_space_float32_and_flags_bool():
                 n_steps += 1
                 assert type(term[a]) is bool and type(trunc[a]) is bool
                 assert type(rew[a]) is float
-        assert set(infos[RUNNER]) >= {"goal", "at_goal"}
+        assert set(infos[RUNNER]) >= {"goal_index", "at_goal"}
         assert env.state_space.contains(env.state())
     assert n_steps > 300
 
@@ -162,7 +162,8 @@ def test_info_contents_match_state():
     env = pursuit_v0.parallel_env()
     obs, infos = env.reset(seed=3, options={"runner_goal": "J"})
     w = env.world
-    assert infos[RUNNER]["goal"] == "J"
+    assert type(infos[RUNNER]["goal_index"]) is int
+    assert env.landmark_names[infos[RUNNER]["goal_index"]] == "J" == w.goal_name
     assert infos[RUNNER]["at_goal"] is False
     assert infos[CHASER]["step"] == 0 and infos[CHASER]["detected"] is False
     np.testing.assert_array_equal(infos[CHASER]["position"], w.positions[0])

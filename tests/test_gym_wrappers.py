@@ -59,7 +59,8 @@ def test_vector_env_without_arguments(env_id):
 def test_episode_runs_with_gym_make_kwargs():
     env = gym.make("pursuit_env/Runner-v0", max_cycles=5, opponent="random")
     obs, info = env.reset(seed=1)
-    assert info["goal"] in env.unwrapped.parallel_env.city.landmark_names
+    names = env.unwrapped.parallel_env.landmark_names
+    assert names[info["goal_index"]] == env.unwrapped.parallel_env.world.goal_name
     n = 0
     done = False
     while not done:
@@ -118,7 +119,7 @@ def test_opponent_gets_its_own_observation_and_info():
     env.reset(seed=0)
     env.step(np.zeros(3, dtype=np.float32))
     obs, info = spy.obs[0]
-    assert obs[5] == 1.0 and "goal" in info  # the runner's view
+    assert obs[5] == 1.0 and "goal_index" in info  # the runner's view
 
 
 def test_opponent_resolution():
