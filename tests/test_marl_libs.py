@@ -152,7 +152,7 @@ def _changed(before: list[Any], module: Any, torch: Any) -> bool:
 def test_torchrl_wrappers_rollout_and_mappo_loss_steps(torch: Any) -> None:
     pz = pytest.importorskip("torchrl.envs.libs.pettingzoo")
     from tensordict.nn import NormalParamExtractor, TensorDictModule
-    from torchrl.collectors import SyncDataCollector
+    from torchrl.collectors import Collector
     from torchrl.data import LazyTensorStorage, ReplayBuffer, SamplerWithoutReplacement
     from torchrl.envs.utils import MarlGroupMapType, check_env_specs
     from torchrl.modules import MultiAgentMLP, ProbabilisticActor, TanhNormal
@@ -224,7 +224,7 @@ def test_torchrl_wrappers_rollout_and_mappo_loss_steps(torch: Any) -> None:
     loss.make_value_estimator(ValueEstimators.GAE, gamma=0.99, lmbda=0.95)
     optim = torch.optim.Adam(loss.parameters(), 3e-4)
     frames = 64
-    collector = SyncDataCollector(env, policy, frames_per_batch=frames, total_frames=5 * frames)
+    collector = Collector(env, policy, frames_per_batch=frames, total_frames=5 * frames)
     buffer = ReplayBuffer(
         storage=LazyTensorStorage(frames), sampler=SamplerWithoutReplacement(), batch_size=32
     )
