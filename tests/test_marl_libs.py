@@ -295,7 +295,7 @@ def test_tianshou_pettingzoo_env_and_multi_agent_ppo(torch: Any) -> None:
     from tianshou.algorithm.modelfree.reinforce import ProbabilisticActorPolicy
     from tianshou.algorithm.multiagent.marl import MultiAgentOnPolicyAlgorithm
     from tianshou.algorithm.optim import AdamOptimizerFactory
-    from tianshou.data import Collector, CollectStats, VectorReplayBuffer
+    from tianshou.data import Collector, CollectStats, ReplayBuffer
     from tianshou.env import DummyVectorEnv
     from tianshou.env.pettingzoo_env import PettingZooEnv
     from tianshou.trainer import OnPolicyTrainerParams
@@ -339,9 +339,9 @@ def test_tianshou_pettingzoo_env_and_multi_agent_ppo(torch: Any) -> None:
         )
         algorithms.append(PPO(policy=policy, critic=critic, optim=AdamOptimizerFactory(lr=3e-4)))
     marl = MultiAgentOnPolicyAlgorithm(algorithms=algorithms, env=env)
-    envs = DummyVectorEnv([make, make])
+    envs = DummyVectorEnv([make])  # one env and a plain buffer: fewer numba compilations
     envs.seed(0)
-    collector = Collector[CollectStats](marl, envs, VectorReplayBuffer(2000, len(envs)))
+    collector = Collector[CollectStats](marl, envs, ReplayBuffer(2000))
     before = _params(marl)
     EnvLogger.suppress_output()  # the clipping warning, once per clipped action
     try:
