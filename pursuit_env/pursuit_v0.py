@@ -241,6 +241,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self.agent_name_mapping = {a: i for i, a in enumerate(AGENTS)}
+        self._goal_index = {n: i for i, n in enumerate(self.city.landmark_names)}
         self._action_space = core.action_space()
         self._build_spaces()
         self._np_random: np.random.Generator | None = None
@@ -256,7 +257,6 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         self.observation_spaces: dict[str, spaces.Box] = {a: obs for a in AGENTS}
         self.action_spaces: dict[str, spaces.Box] = {a: self._action_space for a in AGENTS}
         self.state_space = core.state_space(self.config)
-        self._goal_index = {n: i for i, n in enumerate(self.city.landmark_names)}
 
     @property
     def city(self) -> City:
@@ -480,10 +480,10 @@ def parallel_env(**kwargs: Any) -> PursuitParallelEnv:
 
 
 class PursuitAECEnv(parallel_to_aec_wrapper):  # type: ignore[misc]
-    """PettingZoo's ``parallel_to_aec_wrapper`` of :class:`PursuitParallelEnv`, with the
-    attributes PettingZoo's AEC envs set as plain attributes of the wrapped env:
+    """PettingZoo's ``parallel_to_aec_wrapper`` of :class:`PursuitParallelEnv` that also has
+    the attributes PettingZoo's own AEC envs set, taken from the parallel env:
     ``observation_spaces`` and ``action_spaces`` (the base wrapper derives them with a
-    deprecation warning), ``max_cycles``, ``agent_name_mapping`` and ``landmark_names``."""
+    deprecation warning), ``max_cycles``, ``agent_name_mapping``; and ``landmark_names``."""
 
     def __init__(self, parallel_env: PursuitParallelEnv) -> None:
         super().__init__(parallel_env)
