@@ -159,14 +159,16 @@ def test_torchrl_wrappers_rollout_and_mappo_loss_steps(torch: Any) -> None:
     from torchrl.objectives import ClipPPOLoss, ValueEstimators
 
     # one group per role (the default), the AEC form, and both agents in one group
-    per_role = pz.PettingZooWrapper(pursuit_v0.parallel_env(), return_state=True, use_mask=False)
+    per_role = pz.PettingZooWrapper(
+        pursuit_v0.parallel_env(), return_state=True, use_mask=False, seed=0
+    )
     assert per_role.group_map == {"chaser": [CHASER], "runner": [RUNNER]}
     check_env_specs(per_role)
-    td = per_role.rollout(60, break_when_any_done=False)
-    assert td.batch_size == (60,) and bool(td["next", "done"].any())  # crosses an episode end
-    aec = pz.PettingZooWrapper(pursuit_v0.env(), return_state=True, use_mask=True)
+    td = per_role.rollout(60, break_when_any_done=False)  # random actions: episodes may end early
+    assert td.batch_size == (60,) and bool(td["next", "done"].any())  # > max_cycles: crosses an end
+    aec = pz.PettingZooWrapper(pursuit_v0.env(), return_state=True, use_mask=True, seed=0)
     check_env_specs(aec)
-    assert aec.rollout(10).batch_size == (10,)
+    assert aec.rollout(40, break_when_any_done=False).batch_size == (40,)
 
     env = pz.PettingZooWrapper(
         pursuit_v0.parallel_env(),
