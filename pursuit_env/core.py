@@ -117,6 +117,7 @@ AGENTS: tuple[str, str] = (CHASER, RUNNER)
 ROLES: tuple[str, str] = ("chaser", "runner")  # row i of every per-agent array is AGENTS[i]
 
 DEFAULT_SPEED = 0.0583  # distance per step, as in the paper's code
+NO_GOAL = -1  # infos[agent]["goal_index"] of an agent without a goal (the chaser)
 GOAL_RADIUS = 1e-6  # the runner counts as at its goal (and is snapped onto it) within this
 WALL_BACKOFF = 1e-9  # a move blocked by a wall stops this far (in distance) short of it
 _BISECT_ITERS = 40  # bisection steps of a blocked move: 2**-40 of a step is far below backoff

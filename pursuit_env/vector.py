@@ -33,8 +33,8 @@ next episode's first observation and infos; the final ones are in ``infos["final
 
 **Infos** are dicts of arrays with one row per world (role env: Gymnasium's layout, each key
 ``k`` with its mask ``_k``): ``position (N, 2)``, ``gaze``, ``step``, ``detected``,
-``observed_other``, and for the runner ``goal_index`` (index into ``city.landmark_names``: the
-single env's ``goal`` name as a number, which batches into tensors) and ``at_goal``.
+``observed_other``, ``goal_index`` (the runner's goal as an index into ``city.landmark_names``;
+``NO_GOAL`` = -1 for the chaser) and ``at_goal``, as in the single env.
 
 **Bad actions** raise the single env's typed errors, naming the world
 (``InvalidActionError: action of 'chaser_0' in env 3 contains NaN or inf``); the actions of
@@ -55,7 +55,15 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from pursuit_env import core
-from pursuit_env.core import AGENTS, CHASER, RUNNER, ConfigError, EnvConfig, StepOrderError
+from pursuit_env.core import (
+    AGENTS,
+    CHASER,
+    NO_GOAL,
+    RUNNER,
+    ConfigError,
+    EnvConfig,
+    StepOrderError,
+)
 from pursuit_env.scripted import greedy_batch, normalize_role
 
 __all__ = ["PursuitVectorEnv", "PursuitRoleVectorEnv", "make_sb3_vec_env", "vector_env"]
@@ -132,6 +140,9 @@ class _Worlds:
         if i == 1:
             out["goal_index"] = self.goal_index[sel].copy()
             out["at_goal"] = self.at_goal[sel].copy()
+        else:  # the single env gives both agents the same keys; the chaser has no goal
+            out["goal_index"] = np.full(self.t[sel].shape, NO_GOAL, dtype=np.int64)
+            out["at_goal"] = np.zeros(self.t[sel].shape, dtype=np.bool_)
         return out
 
 
@@ -421,7 +432,6 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
     def _single_infos(self, agent: str, rows: np.ndarray) -> dict[int, dict[str, Any]]:
         """The single env's info dicts of ``agent`` (for opponents that act in Python)."""
         arrays = self._w.infos(agent)
-        names = self.city.landmark_names
         out = {}
         for i in np.flatnonzero(rows):
             d: dict[str, Any] = {
@@ -430,10 +440,9 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
                 "step": int(arrays["step"][i]),
                 "detected": bool(arrays["detected"][i]),
                 "observed_other": bool(arrays["observed_other"][i]),
+                "goal_index": int(arrays["goal_index"][i]),
+                "at_goal": bool(arrays["at_goal"][i]),
             }
-            if agent == RUNNER:
-                d["goal"] = names[int(arrays["goal_index"][i])]
-                d["at_goal"] = bool(arrays["at_goal"][i])
             out[int(i)] = d
         return out
 

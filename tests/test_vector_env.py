@@ -33,15 +33,11 @@ ENV_OPTIONS = [
     {"max_cycles": 9, "chaser_gaze": "oracle"},
     {"max_cycles": 10, "detection": False, "goal_reward": 1.0, "view_range": 0.5},
 ]
-INFO_KEYS = ("position", "gaze", "step", "detected", "observed_other")
+INFO_KEYS = ("position", "gaze", "step", "detected", "observed_other", "goal_index", "at_goal")
 
 
 def _single_info_numbers(info: dict[str, Any], names: list[str]) -> dict[str, Any]:
-    out = {k: info[k] for k in INFO_KEYS}
-    if "goal" in info:
-        out["goal_index"] = names.index(info["goal"])
-        out["at_goal"] = info["at_goal"]
-    return out
+    return {k: info[k] for k in INFO_KEYS}
 
 
 def _actions(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -110,10 +106,6 @@ def _compare_infos(got: dict, exp: dict, names: list[str], keys: tuple[str, ...]
     for k in keys:
         np.testing.assert_array_equal(got[k], exp[k], err_msg=k)
         np.testing.assert_array_equal(got[f"_{k}"], exp[f"_{k}"], err_msg=k)
-    if "goal" in exp:
-        want = [names.index(g) if m else 0 for g, m in zip(exp["goal"], exp["_goal"], strict=True)]
-        np.testing.assert_array_equal(got["goal_index"], want)
-        np.testing.assert_array_equal(got["at_goal"], exp["at_goal"])
 
 
 @pytest.mark.parametrize("role", ["chaser", "runner"])
