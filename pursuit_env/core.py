@@ -41,6 +41,9 @@ __all__ = [
     "AGENTS",
     "ROLES",
     "DEFAULT_SPEED",
+    "DEFAULT_MAX_CYCLES",
+    "DEFAULT_FOV_DEG",
+    "DEFAULT_ORACLE_RANGE",
     "GOAL_RADIUS",
     "WALL_BACKOFF",
     "ACT_VX",
@@ -109,6 +112,9 @@ AGENTS: tuple[str, str] = (CHASER, RUNNER)
 ROLES: tuple[str, str] = ("chaser", "runner")  # row i of every per-agent array is AGENTS[i]
 
 DEFAULT_SPEED = 0.0583  # distance per step, as in the paper's code
+DEFAULT_MAX_CYCLES = 28  # episode length T, as in the paper
+DEFAULT_FOV_DEG = 45.0  # full angle of the chaser's view cone, as in the paper
+DEFAULT_ORACLE_RANGE = 0.4  # range of the oracle gaze rule, as in the paper's code
 GOAL_RADIUS = 1e-6  # the runner counts as at its goal (and is snapped onto it) within this
 WALL_BACKOFF = 1e-9  # a move blocked by a wall stops this far (in distance) short of it
 _BISECT_ITERS = 40  # bisection steps of a blocked move: 2**-40 of a step is far below backoff
@@ -168,7 +174,7 @@ class StepOrderError(PursuitEnvError, RuntimeError):
 # -- the agent interface ---------------------------------------------------------------------
 @runtime_checkable
 class Agent(Protocol):
-    """The interface of every policy (scripted agents, planners, Gym-wrapper opponents).
+    """The interface of every policy (scripted agents, planning agents, Gym-wrapper opponents).
 
     ``reset(seed)`` starts a new episode (all randomness of the agent must come from a
     Generator seeded by ``seed``); ``act(observation, info)`` gets the agent's own observation
@@ -194,34 +200,22 @@ def _real(name: str, value: Any) -> float:
 class EnvConfig:
     """Validated options of the pursuit env (all defaults are the paper's).
 
-    ============================  =============  ===============================================
-    option                        default        meaning
-    ============================  =============  ===============================================
-    ``city``                      ``"bremen"``   bundled map name, path to a GeoJSON, or a City
-    ``max_cycles``                28             episode length T (truncation after T steps)
-    ``speed``                     0.0583         maximum distance moved per step
-    ``fov_deg``                   45.0           full opening angle of the chaser's view cone
-    ``view_range``                ``inf``        maximum detection distance (paper: unlimited)
-    ``runner_observes_chaser``    True           runner sees the chaser every step (worst case)
-    ``chaser_gaze``               ``"action"``   ``"action"`` or ``"oracle"`` (paper's rule)
-    ``oracle_range``              0.4            distance within which the oracle gazes at runner
-    ``goal_reward``               0.0            extra runner reward on reaching its goal
-    ``detection``                 True           False: sightings never end the episode
-    ``render_mode``               None           None, ``"rgb_array"`` or ``"human"``
-    ============================  =============  ===============================================
+    The fields are the env's constructor options; their table (defaults and meaning) is the
+    env's specification, :class:`pursuit_env.pursuit_v0.PursuitParallelEnv`'s docstring
+    (``help(pursuit_v0.raw_env)``), and the README.
 
     ``city`` is resolved with :func:`pursuit_env.load_city` (a :class:`City` after
     construction).  Every invalid value raises :class:`ConfigError` (a ``ValueError``).
     """
 
     city: City | str | os.PathLike[str] = "bremen"
-    max_cycles: int = 28
+    max_cycles: int = DEFAULT_MAX_CYCLES
     speed: float = DEFAULT_SPEED
-    fov_deg: float = 45.0
+    fov_deg: float = DEFAULT_FOV_DEG
     view_range: float = math.inf
     runner_observes_chaser: bool = True
     chaser_gaze: Literal["action", "oracle"] = "action"
-    oracle_range: float = 0.4
+    oracle_range: float = DEFAULT_ORACLE_RANGE
     goal_reward: float = 0.0
     detection: bool = True
     render_mode: str | None = None

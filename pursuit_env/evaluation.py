@@ -1,7 +1,7 @@
 """Evaluation loops: whole episodes between two policies, single-agent rollouts and scoring.
 
 A *policy* is any object with ``reset(seed)`` and ``act(observation, info) -> action`` (the
-planners, the scripted agents, a wrapped SB3 model).
+planning agents, the scripted agents, a wrapped SB3 model).
 
 Why rollouts.  Before detection the chaser never observes the runner, so the chaser's moves do
 not depend on the runner; a runner that plans once from the chaser's start (the naive runner,

@@ -152,7 +152,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
 
     ``state()`` (float32, ``state_space``): chaser x, y, gaze cos, sin; runner x, y; runner
     goal x, y; t; detected flag (``pursuit_env.core.ST_*``).  ``env.unwrapped.world`` is the
-    exact float64 :class:`~pursuit_env.core.WorldState` (for planners).
+    exact float64 :class:`~pursuit_env.core.WorldState` (for planning agents).
 
     ## Infos
 
@@ -190,13 +190,13 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     def __init__(
         self,
         city: City | str | os.PathLike[str] = "bremen",
-        max_cycles: int = 28,
+        max_cycles: int = core.DEFAULT_MAX_CYCLES,
         speed: float = core.DEFAULT_SPEED,
-        fov_deg: float = 45.0,
+        fov_deg: float = core.DEFAULT_FOV_DEG,
         view_range: float = math.inf,
         runner_observes_chaser: bool = True,
         chaser_gaze: str = "action",
-        oracle_range: float = 0.4,
+        oracle_range: float = core.DEFAULT_ORACLE_RANGE,
         goal_reward: float = 0.0,
         detection: bool = True,
         render_mode: str | None = None,

@@ -1,11 +1,13 @@
 """Single-agent Gymnasium views of the two-agent pursuit env, for evaluation loops and RL.
 
-:class:`SingleAgentEnv` plays one role; the other role is played by an *opponent*, any object
-with the :class:`~pursuit_env.core.Agent` interface (``reset(seed)``, ``act(obs, info)``).
+:class:`SingleAgentEnv` plays one role; the other role is played by an *opponent*: a name
+looked up in :mod:`pursuit_env.opponents` (``"scripted"``, ``"random"``, and whatever
+installed packages register, such as the planning agents' levels ``"naive"``, ``"smart"``) or any
+object with the :class:`~pursuit_env.core.Agent` interface (``reset(seed)``, ``act(obs, info)``).
 Registered ids (on ``import pursuit_env``)::
 
-    gymnasium.make("pursuit_env/Chaser-v0")   # you are the chaser, opponent: scripted runner
-    gymnasium.make("pursuit_env/Runner-v0")   # you are the runner, opponent: scripted chaser
+    gymnasium.make("pursuit_env/Chaser-v0")                      # opponent: "naive" runner
+    gymnasium.make("pursuit_env/Runner-v0", opponent="scripted") # a straight-line chaser
 
 Any keyword of :class:`~pursuit_env.pursuit_v0.PursuitParallelEnv` can be passed through
 ``gymnasium.make(id, **kwargs)``.
@@ -13,7 +15,6 @@ Any keyword of :class:`~pursuit_env.pursuit_v0.PursuitParallelEnv` can be passed
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Mapping
 from typing import Any
 
@@ -23,11 +24,15 @@ import numpy as np
 from pursuit_env import core
 from pursuit_env.city import City
 from pursuit_env.pursuit_v0 import PursuitParallelEnv
-from pursuit_env.scripted import GreedyAgent, RandomAgent, normalize_role
+from pursuit_env.opponents import make_opponent
+from pursuit_env.scripted import normalize_role
 
-__all__ = ["SingleAgentEnv", "resolve_opponent", "register_envs", "ENV_IDS"]
+__all__ = ["SingleAgentEnv", "resolve_opponent", "register_envs", "ENV_IDS", "DEFAULT_OPPONENT"]
 
 ENV_IDS = {"chaser": "pursuit_env/Chaser-v0", "runner": "pursuit_env/Runner-v0"}
+
+
+DEFAULT_OPPONENT = "naive"
 
 
 def resolve_opponent(
@@ -35,42 +40,30 @@ def resolve_opponent(
     role: str,
     city: City,
     speed: float = core.DEFAULT_SPEED,
-    max_cycles: int = 28,
+    max_cycles: int = core.DEFAULT_MAX_CYCLES,
     options: Mapping[str, Any] | None = None,
 ) -> Any:
     """Turn ``opponent`` into an agent object playing ``role``.
 
-    ``None`` or ``"naive"``: the naive planner (``planners.make_agent(role, "naive")``, the
-    default); ``"scripted"``: :class:`~pursuit_env.scripted.GreedyAgent`; ``"random"``:
-    :class:`~pursuit_env.scripted.RandomAgent`; any other string is a planner level
-    (``"smart"``, ``"smartest"``, ``"smarter"``, ``"2"``, ...), created by
-    ``planners.make_agent(role, level, city=city, max_cycles=..., speed=..., **options)``
-    (imported only then, so the env itself holds no planner code); any other object must have
-    callable ``reset`` and ``act``.  ``options`` are planner options such as ``K`` and ``L``.
+    A string is an opponent name of :mod:`pursuit_env.opponents`, built as
+    ``make_opponent(name, role, city=city, speed=speed, max_cycles=max_cycles, **options)``;
+    ``None`` means :data:`DEFAULT_OPPONENT` (``"naive"``, the level-0 planning agent, present
+    when a package registers it); any other object must have callable ``reset`` and ``act``
+    and is used as is.  An unknown name raises
+    :class:`~pursuit_env.opponents.UnknownOpponentError` listing the registered ones.
     """
     role = normalize_role(role)
     if opponent is None:
-        opponent = "naive"
-    if opponent == "scripted":
-        x0, y0, x1, y1 = city.bounds
-        return GreedyAgent(role, speed=speed, centre=(0.5 * (x0 + x1), 0.5 * (y0 + y1)))
-    if opponent == "random":
-        return RandomAgent(core.action_space())
+        opponent = DEFAULT_OPPONENT
     if isinstance(opponent, str):
-        try:
-            planners = importlib.import_module("planners")
-        except ImportError as exc:
-            raise ValueError(
-                f"opponent {opponent!r} needs the 'planners' package, which cannot be imported "
-                f"({exc}); use 'scripted', 'random' or an agent object"
-            ) from exc
-        opts = {"max_cycles": max_cycles, "speed": speed, **dict(options or {})}
-        return planners.make_agent(role, opponent, city=city, **opts)
+        return make_opponent(
+            opponent, role, city=city, speed=speed, max_cycles=max_cycles, **dict(options or {})
+        )
     if not (
         callable(getattr(opponent, "reset", None)) and callable(getattr(opponent, "act", None))
     ):
         raise TypeError(
-            "opponent must be None, a name ('scripted', 'random' or a planner level) or an "
+            "opponent must be None, a registered opponent name or an "
             f"object with reset(seed) and act(observation, info); got {opponent!r}"
         )
     return opponent
@@ -84,10 +77,10 @@ class SingleAgentEnv(gym.Env):  # type: ignore[misc]
     role:
         ``"chaser"`` or ``"runner"``: the role the Gym user controls.
     opponent:
-        Who plays the other role (see :func:`resolve_opponent`); default: the naive planner.
+        Who plays the other role (see :func:`resolve_opponent`); default ``"naive"``.
         An agent object is used as is (not copied): give every env of a vector env its own.
     opponent_options:
-        Planner options for a named opponent, e.g. ``{"K": 16, "L": 4}``.
+        Options of a named opponent's factory, e.g. ``{"K": 32, "L": 8}`` for a planner.
     **env_kwargs:
         Options of :class:`~pursuit_env.pursuit_v0.PursuitParallelEnv` (``city``,
         ``max_cycles``, ``render_mode``, ...).

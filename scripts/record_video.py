@@ -89,7 +89,7 @@ def write_video(path: Path, frames: list[Any], fps: float) -> None:
 def build_agent(role: str, spec: str, args: argparse.Namespace) -> Any:
     """An agent from a spec: planner level, ``scripted``, ``random`` or ``ppo:PATH.zip``."""
     if spec.startswith("ppo:"):
-        from pursuit_env.sb3_policy import SB3Policy
+        from planners.learned import SB3Policy
 
         return SB3Policy(spec[4:])
     if spec in ("scripted", "random"):

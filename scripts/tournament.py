@@ -87,7 +87,7 @@ class AgentSpec:
 
 def build_policy(spec: AgentSpec, city: str, options: dict[str, Any]) -> Any:
     if spec.spec.startswith(("ppo:", "ppo-sample:")):
-        from pursuit_env.sb3_policy import SB3Policy  # optional extra "rl"
+        from planners.learned import SB3Policy  # optional extra "rl"
 
         # ppo: the mean action; ppo-sample: actions sampled from the policy, seeded by reset()
         sampled = spec.spec.startswith("ppo-sample:")

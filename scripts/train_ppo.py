@@ -91,7 +91,7 @@ def build_opponent(role: str, spec: str, args: argparse.Namespace) -> Any:
     if spec in ("scripted", "random"):
         return spec
     if spec.startswith("ppo:"):
-        from pursuit_env.sb3_policy import SB3Policy
+        from planners.learned import SB3Policy
 
         return SB3Policy(spec[4:], device=args.device)
     from planners import make_agent
@@ -351,7 +351,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         choices=["box", "none"],
         default="box",
         help="box: map the observation box onto [-1, 1] inside the policy "
-        "(pursuit_env.sb3_policy.BoxScaler, saved with the model); none: raw",
+        "(planners.learned.BoxScaler, saved with the model); none: raw",
     )
     g.add_argument("--device", default="cpu", help="torch device (default cpu)")
     g.add_argument(
@@ -434,7 +434,7 @@ def _import_rl() -> None:
         if importlib.util.find_spec(m) is None
     ]
     if missing:
-        from pursuit_env.sb3_policy import RL_EXTRA_HINT
+        from planners.learned import RL_EXTRA_HINT
 
         raise SystemExit(f"train_ppo.py needs {', '.join(missing)}: {RL_EXTRA_HINT}")
 
@@ -485,7 +485,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "log_std_init": args.log_std_init,
     }
     if args.obs_scaling == "box":
-        from pursuit_env.sb3_policy import box_scaler_class
+        from planners.learned import box_scaler_class
 
         policy_kwargs["features_extractor_class"] = box_scaler_class()
     model = PPO(

@@ -48,3 +48,22 @@ def fake_display(monkeypatch):
     monkeypatch.setattr(render, "HumanWindow", FakeWindow)
     FakeWindow.frames = []
     yield FakeWindow.frames
+
+
+def _register_planner_opponents() -> None:
+    """The planner opponents come from the entry point ``pursuit_env.opponents`` of the
+    installed project; a checkout run through PYTHONPATH against an install made before the
+    entry point existed lacks it, so register them by hand then (tests/test_opponents.py checks
+    the entry point itself where the metadata has it)."""
+    import importlib.metadata
+
+    from pursuit_env import opponents
+
+    names = {ep.name for ep in importlib.metadata.entry_points(group=opponents.ENTRY_POINT_GROUP)}
+    if "planners" not in names:
+        from planners.opponents import register
+
+        register(opponents.REGISTRY)
+
+
+_register_planner_opponents()

@@ -141,20 +141,24 @@ def test_opponent_resolution():
         SingleAgentEnv("referee")
 
 
-def test_planner_names_go_through_planners_make_agent(monkeypatch):
+def test_named_opponents_go_through_the_registry(monkeypatch):
+    from pursuit_env import opponents
+
     calls = []
 
-    def make_agent(role, level, city, max_cycles, speed):
-        calls.append((role, level, city.name, max_cycles))
+    def factory(role, *, city, speed, max_cycles, **options):
+        calls.append((role, city.name, speed, max_cycles, options))
         return GreedyAgent(role)
 
-    fake = types.ModuleType("planners")
-    fake.make_agent = make_agent  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "planners", fake)
-    env = SingleAgentEnv("chaser", opponent="naive")
-    assert calls == [("runner", "naive", "bremen", 28)]
+    registry = opponents.OpponentRegistry(group="pursuit_env.no-such-group")
+    registry.register("mine", factory)
+    monkeypatch.setattr(opponents, "REGISTRY", registry)
+    env = SingleAgentEnv("chaser", opponent="mine", opponent_options={"x": 1}, max_cycles=9)
+    assert calls == [("runner", "bremen", pytest.approx(0.0583), 9, {"x": 1})]
     env.reset(seed=0)
     env.step(np.zeros(3, dtype=np.float32))
+    with pytest.raises(opponents.UnknownOpponentError, match="registered: mine"):
+        SingleAgentEnv("chaser", opponent="naive")
 
 
 def test_bad_action_is_rejected_before_the_opponent_moves():

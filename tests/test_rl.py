@@ -116,7 +116,7 @@ def test_train_ppo_parameter_sharing_script(sb3: Any, tmp_path: Path) -> None:
 def test_train_ppo_subprocess_planner_opponent_save_and_reload(sb3: Any, tmp_path: Path) -> None:
     import train_ppo
 
-    from pursuit_env.sb3_policy import SB3Policy
+    from planners.learned import SB3Policy
 
     argv = cli(
         "--role chaser --opponent naive --timesteps 256 --n-envs 2 --vec subproc -T 8 --seed 1 "
@@ -152,7 +152,7 @@ def test_planner_opponent_pickles_for_subprocess_envs() -> None:
 
 
 def test_sb3_policy_pickles_and_stochastic_mode_is_seeded(trained_chaser: Path) -> None:
-    from pursuit_env.sb3_policy import SB3Policy
+    from planners.learned import SB3Policy
 
     obs = np.linspace(0, 1, 14, dtype=np.float32)
     det = SB3Policy(trained_chaser)
@@ -170,7 +170,7 @@ def test_sb3_policy_pickles_and_stochastic_mode_is_seeded(trained_chaser: Path) 
 
 
 def test_sb3_policy_errors(tmp_path: Path) -> None:
-    from pursuit_env.sb3_policy import SB3Policy
+    from planners.learned import SB3Policy
 
     policy = SB3Policy(tmp_path / "missing.zip")  # lazy: constructing does not load
     with pytest.raises((FileNotFoundError, ImportError)):
@@ -180,7 +180,7 @@ def test_sb3_policy_errors(tmp_path: Path) -> None:
 def test_sb3_policy_without_stable_baselines3(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
-    from pursuit_env.sb3_policy import SB3Policy
+    from planners.learned import SB3Policy
 
     monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # import raises ImportError
     with pytest.raises(ImportError, match=r'"rl" extra'):
@@ -329,7 +329,7 @@ def test_ppo_chaser_beats_random_chaser_against_naive_runner(sb3: Any, tmp_path:
 
     import train_ppo
 
-    from pursuit_env.sb3_policy import SB3Policy
+    from planners.learned import SB3Policy
     from pursuit_env.scripted import RandomAgent
 
     timesteps = 100_000

@@ -1,36 +1,22 @@
 """A saved Stable-Baselines3 model as a pursuit agent (``reset(seed)``, ``act(obs, info)``).
 
-Optional: needs the ``rl`` extra (``pip install "pursuit[rl]"``: stable-baselines3, supersuit,
-torch).  Nothing is imported from Stable-Baselines3 until the model is first needed, so this
-module imports without it::
+Needs the ``rl`` extra (stable-baselines3, torch) only when a model is loaded; the module
+imports without it::
 
-    from pursuit_env.sb3_policy import SB3Policy
+    from planners.learned import SB3Policy
     chaser = SB3Policy("runs/ppo-chaser/model.zip")        # deterministic (the mean action)
     chaser.reset(seed=0)
     action = chaser.act(observation, info)                 # float32 (3,), inside [-1, 1]
 
-The scripts use it for agent specs ``ppo:PATH.zip`` (``scripts/tournament.py``,
-``scripts/record_video.py``) and ``scripts/train_ppo.py`` writes such models.
+Actions are clipped to the env's action box, as SB3's ``predict`` does (the env itself rejects
+actions outside it).  With ``deterministic=False`` the action is sampled with torch's
+generator forked and seeded from the agent's own Generator (seeded by ``reset(seed)``): a
+seeded episode is reproducible and torch's global random state is left unchanged.  PPO
+optimizes the sampled policy, so rank learned agents with ``deterministic=False`` too (the
+README's PPO result compares both).
 
-Actions are clipped to the env's action box.  PPO's Gaussian policy is unbounded, so a sampled
-(or even the mean) action can leave ``[-1, 1]``; clipping the learned policy's output to the
-action space is what SB3 itself does in ``predict`` and is the usual practice.  (The env,
-by contrast, *rejects* actions outside its box: it never clips a caller's input silently.)
-
-Seeding: with ``deterministic=True`` (default) the action is a function of the observation
-and ``reset(seed)`` changes nothing.  With ``deterministic=False`` the action is sampled from
-the policy's distribution with torch's generator forked and seeded from this agent's own
-``numpy.random.Generator`` (seeded by ``reset(seed)``), so a seeded episode is reproducible
-and torch's global random state is left as it was.
-
-Which mode to rank: PPO optimizes the *sampled* policy, and at modest budgets its mean action
-can be much weaker.  Our PPO chaser trained for 100k steps against the naive runner detected
-it in 29.5% of 600 held-out episodes when sampling, 23.8% with the mean action, against 22.0%
-for a uniformly random chaser (``tests/test_rl.py``, slow test).  So rank a learned agent with
-``deterministic=False`` as well.
-
-Models trained by ``scripts/train_ppo.py`` scale the observation inside the policy
-(:func:`box_scaler_class`, saved with the model by name: ``pursuit_env.sb3_policy.BoxScaler``).
+Models written by ``scripts/train_ppo.py`` scale observations inside the policy with
+:func:`box_scaler_class`, saved with the model by name (``planners.learned.BoxScaler``).
 """
 
 from __future__ import annotations
@@ -118,7 +104,7 @@ _BOX_SCALER: Any = None
 
 
 def __getattr__(name: str) -> Any:
-    # ``pursuit_env.sb3_policy.BoxScaler`` without importing SB3 at import time: a saved
+    # ``planners.learned.BoxScaler`` without importing SB3 at import time: a saved
     # model names the class by this path, and loading it looks the name up here
     if name == "BoxScaler":
         return box_scaler_class()
