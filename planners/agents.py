@@ -592,22 +592,29 @@ class PlannerAgent:
             w = normalized_weights(d["belief_log_weights"])
             heavy = np.argsort(-w, kind="stable")[:256]
             out["belief"] = Overlay(
-                points=d["belief_positions"][heavy], color=(200, 0, 200), label="believed runner"
+                points=d["belief_positions"][heavy],
+                color=(200, 0, 200),
+                label="chaser's believed runner positions",
             )
             rs = d["runner_samples"].reshape(-1, *d["runner_samples"].shape[2:])
             out["imagined_runners"] = Overlay(
-                paths=tuple(rs[i, t:] for i in heavy[:max_paths]), color=(230, 120, 230), alpha=0.35
+                paths=tuple(rs[i, t:] for i in heavy[:max_paths]),
+                color=(230, 120, 230),
+                alpha=0.35,
+                label="runner paths the chaser imagines",
             )
             out["plans"] = Overlay(
                 paths=tuple(p[t:] for p in d["particles"][:max_paths]),
-                color=(60, 60, 230),
-                alpha=0.3,
+                color=(20, 150, 70),
+                alpha=0.35,
+                label="chaser's plans (resampled)",
             )
         elif "particles" in d:
             out["imagined_chasers"] = Overlay(
                 paths=tuple(p[t:] for p in d["imagined_chasers"][:max_paths]),
-                color=(60, 60, 230),
-                alpha=0.3,
+                color=(0, 160, 190),
+                alpha=0.35,
+                label="chasers the runner imagines",
             )
         return out
 

@@ -389,7 +389,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     def _frame(self) -> np.ndarray:
         world = self.world
         cfg = self.config
-        status = " DETECTED" if world.detected else (" runner at goal" if world.at_goal else "")
+        status = "\nDETECTED" if world.detected else ("\nrunner at goal" if world.at_goal else "")
         return render.draw_frame(
             self.city,
             world,

@@ -151,13 +151,16 @@ def draw_frame(
     overlays: Iterable[Overlay] | Mapping[str, Overlay] = (),
     size: int = 512,
     caption: str | None = None,
+    legend: bool | None = None,
 ) -> np.ndarray:
     """Draw ``city`` (and, when given, ``state``) to an ``H x W x 3`` uint8 RGB array.
 
     Layers from bottom to top: bounds, the chaser's isovist (translucent yellow), buildings,
     landmarks with labels, the runner's goal (red ring), the trails ``(chaser (n, 2), runner
     (m, 2))``, both agents (chaser: blue triangle pointing along its gaze; runner: red disc with
-    a heading tick), the overlays in order with a legend, and ``caption`` (top left).
+    a heading tick), the overlays in order, ``caption`` (top left; one line per ``\\n``) and a
+    legend (top right) naming what is drawn: the agents, the cone, the goal, the trails and
+    every overlay with a ``label``.  ``legend=None`` draws it on frames of at least 256 pixels.
     ``size`` is the longer side in pixels.
     """
     if int(size) < 16:
@@ -211,7 +214,7 @@ def draw_frame(
         for trail, color in zip(trails, (CHASER_COLOR, RUNNER_COLOR), strict=True):
             pts = tf(trail)
             if len(pts) >= 2:
-                draw.line(pts, fill=color, width=max(1, int(size) // 300))
+                draw.line(pts, fill=color, width=max(1, int(size) // 200))
 
     if state is not None:
         r_ag = max(4.0, size / 70)
@@ -252,14 +255,75 @@ def draw_frame(
 
         translucent(paint_overlay, float(ov.alpha))
 
-    legend = [ov for ov in items if ov.label]
-    for i, ov in enumerate(legend):
-        y = 4 + i * (small.size + 4 if hasattr(small, "size") else 14)
-        draw.rectangle([tf.width - 14, y + 2, tf.width - 6, y + 10], fill=ov.color)
-        draw.text((tf.width - 18, y), ov.label, fill=(0, 0, 0), font=small, anchor="ra")
+    if legend is None:
+        legend = int(size) >= 256
+    if legend:
+        entries: list[tuple[str, Any]] = []
+        if state is not None:
+            entries += [
+                ("chaser (tip: its gaze)", "chaser"),
+                ("runner", "runner"),
+                ("chaser's view cone", "cone"),
+                ("runner's goal", "goal"),
+            ]
+        if trails is not None:
+            entries += [("chaser's trail", ("line", CHASER_COLOR, 1.0))]
+            entries += [("runner's trail", ("line", RUNNER_COLOR, 1.0))]
+        for ov in items:
+            if ov.label:
+                kind = "dot" if ov.points is not None and not ov.paths else "line"
+                entries.append((ov.label, (kind, ov.color, max(float(ov.alpha), 0.6))))
+        if entries:
+            img = _draw_legend(img, entries, small, int(size))
+            draw = ImageDraw.Draw(img)
     if caption:
-        draw.text((4, 4), caption, fill=(0, 0, 0), font=small)
+        draw.multiline_text(
+            (5, 4), caption, fill=(0, 0, 0), font=small, spacing=3, stroke_width=2,
+            stroke_fill=BACKGROUND,
+        )
     return np.asarray(img.convert("RGB"), dtype=np.uint8).copy()
+
+
+def _draw_legend(img: Any, entries: list[tuple[str, Any]], font: Any, size: int) -> Any:
+    """A translucent box in the top right corner: one swatch and label per entry."""
+    Image, ImageDraw, _ = _pil()
+    probe = ImageDraw.Draw(img)
+    line_h = int(getattr(font, "size", 11)) + 4
+    sw = max(14, line_h)  # swatch width
+    text_w = max(int(probe.textlength(label, font=font)) for label, _ in entries)
+    w, h = sw + 8 + text_w + 8, len(entries) * line_h + 6
+    x0, y0 = img.size[0] - w - 4, 4
+    layer = Image.new("RGBA", img.size, (0, 0, 0, 0))
+    d = ImageDraw.Draw(layer)
+    d.rectangle([x0, y0, x0 + w, y0 + h], fill=(255, 255, 255, 215), outline=(150, 150, 150, 255))
+    r = max(3.0, size / 110)
+    for i, (label, kind) in enumerate(entries):
+        cx, cy = x0 + 4 + sw / 2, y0 + 3 + i * line_h + line_h / 2
+        if kind == "chaser":
+            d.polygon(
+                [(cx + 1.6 * r, cy), (cx - r, cy - r), (cx - r, cy + r)],
+                fill=(*CHASER_COLOR, 255),
+                outline=(0, 0, 0, 255),
+            )
+        elif kind == "runner":
+            d.ellipse([cx - r, cy - r, cx + r, cy + r], fill=(*RUNNER_COLOR, 255), outline=(0, 0, 0, 255))
+        elif kind == "cone":
+            d.polygon(
+                [(cx - sw / 2, cy), (cx + sw / 2, cy - r * 1.2), (cx + sw / 2, cy + r * 1.2)],
+                fill=(*ISOVIST_COLOR, int(255 * 0.6)),
+            )
+        elif kind == "goal":
+            d.ellipse([cx - r, cy - r, cx + r, cy + r], outline=(*RUNNER_COLOR, 255), width=2)
+        else:
+            style, color, alpha = kind
+            a = int(round(255 * alpha))
+            if style == "dot":
+                for dx in (-sw / 3, 0.0, sw / 3):
+                    d.ellipse([cx + dx - 2, cy - 2, cx + dx + 2, cy + 2], fill=(*color, a))
+            else:
+                d.line([(cx - sw / 2, cy), (cx + sw / 2, cy)], fill=(*color, a), width=3)
+        d.text((x0 + sw + 12, cy), label, fill=(0, 0, 0, 255), font=font, anchor="lm")
+    return Image.alpha_composite(img, layer)
 
 
 # -- human mode ------------------------------------------------------------------------------

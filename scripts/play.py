@@ -5,20 +5,20 @@ recorded as an animated GIF with the chaser's isovist and beliefs.
 Levels are ints or names: chaser ``naive`` (0), ``smart`` (1), ``smartest`` (2); runner
 ``naive`` (0), ``smarter`` (1).  The episode ends at the first detection or after T steps.
 
-GIF (``--gif PATH``): one frame per step from the env's ``rgb_array`` renderer: buildings,
-landmarks, both agents with their trails, the chaser's view cone (yellow isovist), the runner's
-goal (red ring) and, after each decision, the chaser's beliefs drawn through
-``env.unwrapped.set_overlay`` from ``agent.overlays()``: believed runner positions (magenta
-dots), imagined runner paths (pink) and its resampled plans (blue).  ``--show-runner`` adds
-a smarter runner's imagined chasers.  The overlays in a frame at step t+1 are those of the
-decision taken at step t.
+GIF (``--gif PATH``): one frame per step from the env's ``rgb_array`` renderer (a legend in
+the top right names everything drawn): buildings, landmarks, both agents with their trails,
+the chaser's view cone (yellow), the runner's goal (red ring) and, after each decision, the
+chaser's beliefs from ``agent.overlays()``: believed runner positions (magenta dots), imagined
+runner paths (pink) and its resampled plans (green).  ``--show-runner`` adds a smarter
+runner's imagined chasers.  The overlays in a frame at step t+1 are those of the decision
+taken at step t (:mod:`planners.experiments.episodes`).
 
 Output: the outcome (detected or not, at which step, run times) on stderr-friendly lines and a
 one-line JSON summary as the last line of stdout.
 
 Example (the README's first command; well under a minute on 2 cores)::
 
-    python scripts/play.py --chaser smart --runner naive -K 32 -L 8 --gif demo.gif
+    python scripts/play.py --chaser smart --runner naive -K 32 -L 8 --gif out/demo.gif
 """
 
 from __future__ import annotations
@@ -32,24 +32,15 @@ from typing import Any
 
 import numpy as np
 
-
-class Timed:
-    """A policy wrapper that adds up the time spent in ``act``."""
-
-    def __init__(self, policy: Any) -> None:
-        self.policy = policy
-        self.seconds = 0.0
-        self.calls = 0
-
-    def reset(self, seed: Any = None) -> None:
-        self.policy.reset(seed=seed)
-
-    def act(self, observation: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        t0 = time.perf_counter()
-        a = self.policy.act(observation, info)
-        self.seconds += time.perf_counter() - t0
-        self.calls += 1
-        return a
+from planners.experiments.cli import ScriptError, add_debug_flag, run_cli
+from planners.experiments.episodes import (
+    TimedAgent,
+    check_video_path,
+    outcome_text,
+    record_episode,
+    write_video,
+)
+from pursuit_env.core import DEFAULT_MAX_CYCLES
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -66,7 +57,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     p.add_argument("-K", type=int, default=32, help="chaser particles (level >= 1; default 32)")
     p.add_argument("-L", type=int, default=8, help="runner samples per particle (default 8)")
-    p.add_argument("-T", type=int, default=28, help="episode length in steps (default 28)")
+    p.add_argument(
+        "-T", type=int, default=DEFAULT_MAX_CYCLES, help="episode length in steps (default %(default)s)"
+    )
     p.add_argument(
         "--runner-candidates",
         type=int,
@@ -103,6 +96,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         action="store_true",
         help="also draw a smarter runner's imagined chaser paths",
     )
+    add_debug_flag(p)
     args = p.parse_args(argv)
     if args.known_runner_start and args.runner_start is None:
         p.error("--known-runner-start needs --runner-start")
@@ -110,6 +104,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         p.error("-K, -L, -T, --runner-candidates and --workers must be >= 1")
     if args.fps <= 0:
         p.error("--fps must be > 0")
+    if args.gif is not None:
+        try:
+            check_video_path(args.gif)  # before an episode is played
+        except ValueError as exc:
+            p.error(str(exc))
     return args
 
 
@@ -123,10 +122,12 @@ def main(argv: list[str] | None = None) -> int:
     from planners import make_agent
     from planners.agents import LEVEL_NAMES, parse_level
     from pursuit_env import pursuit_v0
-    from pursuit_env.evaluation import run_episode
 
-    c_level = parse_level("chaser", args.chaser)
-    r_level = parse_level("runner", args.runner)
+    try:
+        c_level = parse_level("chaser", args.chaser)
+        r_level = parse_level("runner", args.runner)
+    except ValueError as exc:
+        raise ScriptError(str(exc)) from None
     names = {role: {v: k for k, v in LEVEL_NAMES[role].items()} for role in LEVEL_NAMES}
     c_name = names["chaser"].get(c_level, f"level-{c_level}")
     r_name = names["runner"].get(r_level, f"level-{r_level}")
@@ -142,9 +143,9 @@ def main(argv: list[str] | None = None) -> int:
     chaser_opts["workers"] = args.workers
     if args.known_runner_start:
         chaser_opts["runner_start"] = args.runner_start
-    chaser = make_agent("chaser", c_level, city=args.city, **chaser_opts)
+    chaser = make_agent("chaser", c_level, city=env.city, **chaser_opts)
     runner = make_agent(
-        "runner", r_level, city=args.city, max_cycles=args.T, n_candidates=args.runner_candidates
+        "runner", r_level, city=env.city, max_cycles=args.T, n_candidates=args.runner_candidates
     )
     t_build = time.perf_counter() - t_build
     options = {
@@ -156,64 +157,42 @@ def main(argv: list[str] | None = None) -> int:
         )
         if v is not None
     }
-    timed_c, timed_r = Timed(chaser), Timed(runner)
-    frames: list[np.ndarray] = []
-    render_s = [0.0]
-    n_steps = [0]
-    keys: set[str] = set()
-
-    def on_step(e: Any, obs: Any, infos: Any) -> None:
-        t0 = time.perf_counter()
-        if args.gif:
-            u = e.unwrapped
-            new = {f"chaser:{k}": v for k, v in chaser.overlays().items()}
-            if args.show_runner:
-                new.update({f"runner:{k}": v for k, v in runner.overlays().items()})
-            for k in keys - set(new):
-                u.set_overlay(k, None)
-            for k, v in new.items():
-                u.set_overlay(k, v)
-            keys.clear()
-            keys.update(new)
-            frames.append(e.render())
-        render_s[0] += time.perf_counter() - t0
-        if n_steps[0] > 0:
-            bar.update(1)
-        n_steps[0] += 1
-
+    timed_c, timed_r = TimedAgent(chaser), TimedAgent(runner)
     from tqdm import tqdm
 
     bar = tqdm(total=args.T, desc=f"{c_name} chaser vs {r_name} runner", dynamic_ncols=True)
-    res = run_episode(env, timed_c, timed_r, args.seed, options or None, on_step)
+    drawn = {"chaser": chaser, **({"runner": runner} if args.show_runner else {})}
+    res, rec = record_episode(
+        env,
+        timed_c,
+        timed_r,
+        args.seed,
+        options or None,
+        overlays=drawn,
+        render=args.gif is not None,
+        on_frame=lambda i: bar.update(1) if i > 0 else None,
+    )
     bar.close()
     chaser.close()
     runner.close()
     env.close()
+    frames = rec.frames
 
     gif_s = 0.0
     if args.gif:
-        import imageio.v3 as iio
-
         t0 = time.perf_counter()
-        hold = max(1, int(round(args.fps * 1.5)))  # keep the last frame on screen for 1.5 s
-        seq = np.stack(frames + [frames[-1]] * hold)
-        args.gif.parent.mkdir(parents=True, exist_ok=True)
-        iio.imwrite(args.gif, seq, extension=".gif", duration=int(round(1000 / args.fps)), loop=0)
+        write_video(args.gif, frames, args.fps, hold_s=1.5)  # the last frame stays 1.5 s
         gif_s = time.perf_counter() - t0
 
     city = env.unwrapped.city
-    outcome = (
-        f"DETECTED at step {res.detection_step}"
-        if res.detected
-        else f"not detected in {res.steps} steps"
-    )
+    outcome = outcome_text(res)
     print(
         f"{c_name} chaser vs {r_name} runner (K={args.K}, L={args.L}, gaze={args.gaze}): {outcome}"
     )
     print(
         f"episode {res.runtime_s:.1f} s: chaser {timed_c.seconds:.1f} s "
         f"({timed_c.seconds / max(timed_c.calls, 1):.2f} s/step), runner {timed_r.seconds:.1f} s, "
-        f"render {render_s[0]:.1f} s"
+        f"render {rec.render_s:.1f} s"
         + (f", GIF {gif_s:.1f} s -> {args.gif}" if args.gif else "")
         + f"; agents built in {t_build:.1f} s"
     )
@@ -234,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
         "runtime_s": round(res.runtime_s, 3),
         "chaser_s": round(timed_c.seconds, 3),
         "runner_s": round(timed_r.seconds, 3),
-        "render_s": round(render_s[0], 3),
+        "render_s": round(rec.render_s, 3),
         "gif": str(args.gif) if args.gif else None,
         "frames": len(frames),
     }
@@ -244,4 +223,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_cli(main))

@@ -1,4 +1,3 @@
-#!/usr/bin/env python
 """Sample-budget sweep (Section 7.3, Figs. 4 and 5 of the paper): how to split a fixed number
 K*L of runner samples between chaser particles K and runner samples per particle L.
 
@@ -21,7 +20,7 @@ paired.  At each decision step t the unit records, from the agent's diagnostics:
 * the K particle log weights and the K x L runner log weights and chaser visibility counts
   (for the box plots of Fig. 5).
 
-Output (all in ``--out``): ``units/<K>x<L>-r<restart>.npz`` (one file per unit, written
+Output (all in ``out``): ``units/<K>x<L>-r<restart>.npz`` (one file per unit, written
 atomically), ``rows.jsonl`` (one summary row per finished unit, appended as it finishes),
 ``config.json``, ``fig4_logz_ess.png`` (top: log Z^R_t left, log Z^C_t right, averaged over
 restarts as in the paper; bottom: fractional ESS of the runner (left) and chaser (right)
@@ -31,38 +30,57 @@ weights; one line per (K, L)), ``fig5_boxplots.png`` (box plots per time step of
 spread of per-restart slopes, to compare with the paper's trends: log Z^C falls over time,
 log Z^R is flat, the chaser's ESS rises).
 
-Resume.  Re-running with the same ``--out`` skips every unit whose file exists; a unit whose
-file is missing is (re)computed.  ``--restarts`` and ``--pairs`` may grow between runs; the
-arguments that change results (seed, T, level, city, chaser start, alpha) may not.
+Resume.  Re-running with the same ``out`` skips every unit whose file exists; a unit whose
+file is missing is (re)computed.  ``restarts`` and ``pairs`` may grow between runs; the
+arguments that change results (seed, T, level, city, chaser start, alpha, path bank) may not,
+once a unit finished.
 
 Cost.  A level-2 unit plans K + 2 K L RRT paths per step (K chaser plans, K L runner paths,
-K L imagined naive chasers): 118,000 to 172,000 RRT calls per unit at K*L = 2048, T = 28, and
-about 8.8 million for the paper-size sweep (7 pairs x 10 restarts; the paper counts the
-4 million runner paths).  One (128, 16) unit took about 3.5 minutes on one core (2 min CPU).
-Use ``--workers`` (one process per unit) or ``--backend ray`` on a cluster.
+K L imagined naive chasers); measured unit times are in ``results/README.md``.  Use
+``workers`` (one process per unit) or ``backend="ray"`` on a cluster.
 
-Example (the paper's experiment)::
+``scripts/budget_sweep.py`` is its command line; from Python::
 
-    python scripts/budget_sweep.py --restarts 10 --workers 16 --out results/budget-sweep
+    from planners.experiments.budget_sweep import SweepConfig, run_budget_sweep
+    summary = run_budget_sweep(SweepConfig(out="out/sweep", pairs=((8, 2), (4, 4)), T=6))
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import os
 import sys
 import time
 from collections.abc import Collection
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from planners.experiments.parallel import run_units, unit_seed
+from planners.experiments.stats import nanmean as _nanmean
+from planners.experiments.stats import trend
+from planners.experiments.storage import (
+    JsonlLog,
+    atomic_write_json,
+    check_run_config,
+    save_npz_atomic,
+    write_run_config,
+)
+from pursuit_env import core
 
-from experiment_utils import JsonlLog, run_units, unit_seed  # noqa: E402
+__all__ = [
+    "DEFAULT_LS",
+    "SweepConfig",
+    "run_budget_sweep",
+    "default_pairs",
+    "step_record",
+    "sweep_unit",
+    "load_unit",
+    "aggregate",
+    "report",
+]
 
 DEFAULT_LS = (1, 4, 16, 64, 128, 256, 512)  # the paper's L values at K*L = 2048
 UNIT_ARRAYS = (
@@ -77,25 +95,11 @@ UNIT_ARRAYS = (
 
 
 # -- pairs -----------------------------------------------------------------------------------
-def parse_pair(text: str) -> tuple[int, int]:
-    """``"128x16"`` -> ``(128, 16)``."""
-    try:
-        k, l_ = text.lower().split("x")
-        pair = (int(k), int(l_))
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"a (K, L) pair is written KxL, e.g. 128x16; got {text!r}"
-        ) from None
-    if min(pair) < 1:
-        raise argparse.ArgumentTypeError(f"K and L must be >= 1, got {text!r}")
-    return pair
-
-
 def default_pairs(budget: int) -> list[tuple[int, int]]:
     """The paper's L values with K = budget / L (those that divide the budget)."""
     pairs = [(budget // L, L) for L in DEFAULT_LS if budget >= L and budget % L == 0]
     if not pairs:
-        raise SystemExit(f"no default (K, L) pairs for --budget {budget}; give --pairs")
+        raise ValueError(f"no default (K, L) pairs for budget {budget}; give the pairs")
     return pairs
 
 
@@ -222,16 +226,6 @@ def sweep_unit(
     }
 
 
-def save_npz_atomic(path: Path, **arrays: Any) -> None:
-    """Write an npz so that the file is either complete or absent (tmp file, then rename)."""
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("wb") as f:
-        np.savez(f, **arrays)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 def load_unit(path: Path) -> dict[str, Any]:
     with np.load(path) as z:
         out = {k: z[k] for k in z.files if k != "meta"}
@@ -240,73 +234,6 @@ def load_unit(path: Path) -> dict[str, Any]:
 
 
 # -- aggregation -------------------------------------------------------------------------------
-def _slope(t: np.ndarray, y: np.ndarray) -> float:
-    ok = np.isfinite(y)
-    if ok.sum() < 2:
-        return math.nan
-    return float(np.polyfit(t[ok], y[ok], 1)[0])
-
-
-# two-sided 95% quantiles of Student's t by degrees of freedom (no scipy needed)
-_T975 = {
-    1: 12.706,
-    2: 4.303,
-    3: 3.182,
-    4: 2.776,
-    5: 2.571,
-    6: 2.447,
-    7: 2.365,
-    8: 2.306,
-    9: 2.262,
-    10: 2.228,
-    12: 2.179,
-    15: 2.131,
-    20: 2.086,
-    30: 2.042,
-    60: 2.000,
-}
-
-
-def t_quantile_975(df: int) -> float:
-    """Student's t 97.5% quantile (conservative: the next tabulated df below; 1.96 past 120)."""
-    if df > 120:
-        return 1.96
-    return _T975[max(k for k in _T975 if k <= df)]
-
-
-def trend(t: np.ndarray, per_restart: np.ndarray) -> dict[str, Any]:
-    """Least-squares slope over t of the restart mean, with a 95% t-interval from the spread of
-    the per-restart slopes, and a verdict: falls / rises / flat (the interval holds 0)."""
-    mean = _nanmean(per_restart, axis=0)
-    slope = _slope(t, mean)
-    slopes = np.array([_slope(t, y) for y in per_restart])
-    slopes = slopes[np.isfinite(slopes)]
-    if slopes.size >= 2:
-        half = t_quantile_975(slopes.size - 1) * float(np.std(slopes, ddof=1))
-        half /= math.sqrt(slopes.size)
-        ci = [slope - half, slope + half]
-        verdict = "falls" if ci[1] < 0 else ("rises" if ci[0] > 0 else "flat (95% CI holds 0)")
-    else:
-        ci = [math.nan, math.nan]
-        verdict = "undecided (one restart: no interval)"
-    n3 = max(1, len(t) // 3)
-    return {
-        "slope_per_step": slope,
-        "slope_ci95": ci,
-        "verdict": verdict,
-        "first_third_mean": float(np.nanmean(mean[:n3])),
-        "last_third_mean": float(np.nanmean(mean[-n3:])),
-    }
-
-
-def _nanmean(a: np.ndarray, axis: int) -> np.ndarray:
-    """Mean over finite entries (NaN where none)."""
-    a = np.where(np.isfinite(a), a, np.nan)
-    cnt = np.sum(np.isfinite(a), axis=axis)
-    s = np.nansum(a, axis=axis)
-    return np.where(cnt > 0, s / np.maximum(cnt, 1), np.nan)
-
-
 def aggregate(units: dict[tuple[int, int], list[dict[str, Any]]]) -> dict[str, Any]:
     """Per-(K, L) curves averaged over restarts (the paper's mean of per-restart log Z)."""
     out: dict[str, Any] = {}
@@ -439,16 +366,6 @@ def plot_fig5(
     plt.close(fig)
 
 
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_jsonable(v) for v in x]
-    return x
-
-
 def report(
     out: Path, keys: Collection[tuple[int, int, int]] | None, logz_c: str, box_of: str, level: int
 ) -> dict[str, Any]:
@@ -464,7 +381,7 @@ def report(
             continue
         units.setdefault((int(u["K"]), int(u["L"])), []).append(u)
     if not units:
-        raise SystemExit(f"no finished units in {out / 'units'}")
+        raise FileNotFoundError(f"no finished units in {out / 'units'}")
     for us in units.values():
         us.sort(key=lambda u: u["restart"])
     agg = aggregate(units)
@@ -483,7 +400,7 @@ def report(
         },
         "pairs": agg,
     }
-    (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=1))
+    atomic_write_json(out / "summary.json", summary, indent=1)
     return summary
 
 
@@ -504,157 +421,109 @@ def print_trends(summary: dict[str, Any]) -> None:
 
 
 # -- the run -----------------------------------------------------------------------------------
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    p.add_argument(
-        "--budget",
-        type=int,
-        default=2048,
-        help="total runner samples K*L per step; the default pairs are (budget/L, L) for "
-        "L in 1, 4, 16, 64, 128, 256, 512 dividing it (default 2048: the paper's 7 pairs)",
-    )
-    p.add_argument(
-        "--pairs",
-        nargs="+",
-        type=parse_pair,
-        default=None,
-        metavar="KxL",
-        help="(K, L) pairs to run instead of the defaults, e.g. --pairs 64x1 16x4 (overrides "
-        "--budget)",
-    )
-    p.add_argument("--restarts", type=int, default=10, help="restarts R per pair (default 10)")
-    p.add_argument("-T", type=int, default=28, help="episode length, decision steps (default 28)")
-    p.add_argument(
-        "--chaser-level",
-        default="2",
-        help="chaser level: int >= 1 or name smart/smartest (default 2 = smartest)",
-    )
-    p.add_argument(
-        "--chaser-start",
-        default=None,
-        metavar="LANDMARK",
-        help="fixed chaser start landmark for every restart (default: drawn per restart from "
-        "--seed, the same for every pair)",
-    )
-    p.add_argument(
-        "--alpha", type=float, default=1.0, help="utility scale alpha of the models (default 1)"
-    )
-    p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
-    p.add_argument("--seed", type=int, default=0, help="seed of the whole run (default 0)")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=1,
-        help="parallel processes, one unit each (local backend; each agent uses 1 worker)",
-    )
-    p.add_argument("--backend", choices=["local", "ray"], default="local", help="where units run")
-    p.add_argument(
-        "--logz-c",
-        choices=["mean", "paper"],
-        default="mean",
-        help="which log Z^C Fig. 4 plots: 'mean' = log-mean-exp over all K*L (default), "
-        "'paper' = the paper's sum over l (= mean + log L); summary.json has both",
-    )
-    p.add_argument(
-        "--box-of",
-        choices=["weights", "restarts"],
-        default="weights",
-        help="Fig. 5 boxes: 'weights' = log weights pooled over particles and restarts "
-        "(default), 'restarts' = per-restart log Z",
-    )
-    p.add_argument(
-        "--plot-only",
-        action="store_true",
-        help="compute nothing: re-plot and re-summarise every unit saved in --out",
-    )
-    p.add_argument(
-        "--path-bank",
-        type=int,
-        default=None,
-        metavar="M",
-        help="opt-in speed-up: draw the runner model's landmark-to-landmark paths from a bank of "
-        "M RRT paths per landmark pair (built once, saved in OUT) instead of fresh RRT calls; "
-        "imagined chasers and chaser plans stay fresh (default: off, every path fresh)",
-    )
-    p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
-    args = p.parse_args(argv)
-    if args.restarts < 1 or args.T < 1 or args.budget < 1:
-        p.error("--restarts, -T and --budget must be >= 1")
-    return args
+@dataclass(frozen=True)
+class SweepConfig:
+    """Arguments of a budget sweep (the options of ``scripts/budget_sweep.py``); ``pairs``
+    None means :func:`default_pairs` of ``budget``.  Invalid values raise ``ValueError``."""
+
+    out: Path
+    budget: int = 2048
+    pairs: tuple[tuple[int, int], ...] | None = None
+    restarts: int = 10
+    T: int = core.DEFAULT_MAX_CYCLES
+    chaser_level: int | str = 2
+    chaser_start: str | None = None
+    alpha: float = 1.0
+    city: str = "bremen"
+    seed: int = 0
+    workers: int = 1
+    backend: str = "local"
+    logz_c: str = "mean"
+    box_of: str = "weights"
+    path_bank: int | None = None
+
+    def __post_init__(self) -> None:
+        from planners.agents import parse_level
+
+        set_ = object.__setattr__
+        set_(self, "out", Path(self.out))
+        for name in ("budget", "restarts", "T", "workers"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if self.pairs is not None:
+            pairs = tuple((int(k), int(l_)) for k, l_ in self.pairs)
+            if not pairs or min(min(p) for p in pairs) < 1:
+                raise ValueError(f"pairs must be (K, L) with K, L >= 1, got {self.pairs!r}")
+            set_(self, "pairs", pairs)
+        level = parse_level("chaser", self.chaser_level)
+        if level < 1:
+            raise ValueError("the chaser level must be >= 1 (a naive chaser has no weights)")
+        set_(self, "chaser_level", level)
+        for name, allowed in (
+            ("backend", ("local", "ray")),
+            ("logz_c", ("mean", "paper")),
+            ("box_of", ("weights", "restarts")),
+        ):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        if self.path_bank is not None and self.path_bank < 1:
+            raise ValueError(f"path_bank must be >= 1, got {self.path_bank}")
+
+    @property
+    def level(self) -> int:
+        return int(self.chaser_level)
+
+    def pair_list(self) -> list[tuple[int, int]]:
+        return list(self.pairs) if self.pairs is not None else default_pairs(self.budget)
+
+    def identity(self) -> dict[str, Any]:
+        """The arguments that change what a unit computes: a resumed run must keep them."""
+        return {
+            "seed": self.seed,
+            "T": self.T,
+            "chaser_level": self.level,
+            "city": self.city,
+            "chaser_start": self.chaser_start,
+            "alpha": self.alpha,
+            "path_bank": self.path_bank,
+        }
 
 
-def _identity(args: argparse.Namespace, level: int) -> dict[str, Any]:
-    """The arguments that change what a unit computes: a resumed run must keep them."""
-    return {
-        "seed": args.seed,
-        "T": args.T,
-        "chaser_level": level,
-        "city": args.city,
-        "chaser_start": args.chaser_start,
-        "alpha": args.alpha,
-        "path_bank": args.path_bank,
-    }
-
-
-def _drop_stale_rows(rows_file: Path, units_dir: Path) -> None:
-    """Remove rows whose unit file is gone (it will be recomputed and its row re-appended)."""
-    if not rows_file.exists():
-        return
-    keep, dropped = [], 0
-    for line in rows_file.read_text().splitlines():
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError:
-            continue
-        if (units_dir / row["file"]).exists():
-            keep.append(line)
-        else:
-            dropped += 1
-    if dropped:
-        tmp = rows_file.with_name(rows_file.name + ".tmp")
-        tmp.write_text("".join(line + "\n" for line in keep))
-        os.replace(tmp, rows_file)
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
-    from planners.agents import parse_level
-
-    level = parse_level("chaser", args.chaser_level)
-    if level < 1:
-        raise SystemExit("--chaser-level must be >= 1 (a naive chaser has no weights)")
-    out: Path = args.out
-    units_dir = out / "units"
-    units_dir.mkdir(parents=True, exist_ok=True)
-    if args.plot_only:
-        cfg = (
-            json.loads((out / "config.json").read_text()) if (out / "config.json").exists() else {}
-        )
-        summary = report(out, None, args.logz_c, args.box_of, cfg.get("chaser_level", level))
-        print_trends(summary)
-        return 0
-
-    pairs = args.pairs if args.pairs is not None else default_pairs(args.budget)
-    if args.pairs is not None and len({K * L for K, L in pairs}) > 1:
-        print(f"note: the pairs' budgets K*L differ: {[K * L for K, L in pairs]}", file=sys.stderr)
-    identity = _identity(args, level)
+def replot(out: str | Path, logz_c: str = "mean", box_of: str = "weights") -> dict[str, Any]:
+    """Re-plot and re-summarise every unit saved in ``out`` (computes nothing)."""
+    out = Path(out)
     cfg_file = out / "config.json"
-    if cfg_file.exists():
-        old = json.loads(cfg_file.read_text())
-        diff = {k: (old.get(k), v) for k, v in identity.items() if old.get(k) != v}
-        if diff:
-            raise SystemExit(
-                f"{out} holds a sweep with other arguments {diff} (old, new); use another --out"
-            )
-    cfg_file.write_text(json.dumps({**identity, "argv": sys.argv[1:] if argv is None else argv}))
+    cfg = json.loads(cfg_file.read_text()) if cfg_file.exists() else {}
+    return report(out, None, logz_c, box_of, int(cfg.get("chaser_level", 2)))
 
+
+def run_budget_sweep(
+    args: SweepConfig, argv: list[str] | None = None, step_bars: bool | None = None
+) -> dict[str, Any]:
+    """Run (or resume) the sweep in ``args.out``; returns the summary.
+
+    ``argv`` (the command line, if any) is kept in ``config.json``; ``step_bars`` shows a
+    progress bar per decision step (default: when running in-process on a terminal).
+    Nothing is written before the arguments and the city check out.
+    """
     from pursuit_env.city import load_city
 
+    out: Path = args.out
+    pairs = args.pair_list()
+    if args.pairs is not None and len({K * L for K, L in pairs}) > 1:
+        print(f"note: the pairs' budgets K*L differ: {[K * L for K, L in pairs]}", file=sys.stderr)
     names = load_city(args.city).landmark_names
     if args.chaser_start is not None and args.chaser_start not in names:
-        raise SystemExit(f"unknown --chaser-start {args.chaser_start!r}; landmarks: {names}")
+        raise ValueError(
+            f"unknown chaser start {args.chaser_start!r}; landmarks: {', '.join(names)}"
+        )
+    units_dir = out / "units"
+    identity = args.identity()
+    started = units_dir.is_dir() and any(units_dir.glob("*.npz"))
+    check_run_config(out, identity, ignore=("argv",), started=started)
+    units_dir.mkdir(parents=True, exist_ok=True)
+    write_run_config(out, {**identity, "argv": argv})
     bank_file = None
     if args.path_bank is not None:
         from planners.agents import ensure_path_bank_file
@@ -666,21 +535,20 @@ def main(argv: list[str] | None = None) -> int:
             args.path_bank,
             args.seed,
         )
-    rows_file = out / "rows.jsonl"
-    _drop_stale_rows(rows_file, units_dir)
-    log = JsonlLog(rows_file, key=lambda r: (r["K"], r["L"], r["restart"]))
+    log = JsonlLog(out / "rows.jsonl", key=lambda r: (r["K"], r["L"], r["restart"]))
+    log.retain(lambda row: (units_dir / row["file"]).exists())  # recomputed, re-appended
     keys = [(K, L, r) for r in range(args.restarts) for K, L in pairs]
+    if step_bars is None:
+        step_bars = args.workers <= 1 and args.backend == "local" and sys.stderr.isatty()
     todo: list[tuple[Any, ...]] = []
     for K, L, r in keys:
         f = units_dir / f"{unit_name(K, L, r)}.npz"
         if f.exists():
             if (K, L, r) not in log:  # killed between the rename and the row: restore the row
-                u = load_unit(f)
-                log.append(_row_from_unit(u, f.name))
+                log.append(_row_from_unit(load_unit(f), f.name))
             continue
         seed = unit_seed(args.seed, "restart", r)  # paired across budgets
         start = chaser_start_for(names, args.seed, r, args.chaser_start)
-        step_bar = args.workers <= 1 and args.backend == "local" and sys.stderr.isatty()
         todo.append(
             (
                 K,
@@ -688,12 +556,12 @@ def main(argv: list[str] | None = None) -> int:
                 r,
                 seed,
                 start,
-                level,
+                args.level,
                 args.T,
                 args.city,
                 args.alpha,
                 str(f),
-                step_bar,
+                step_bars,
                 bank_file,
             )
         )
@@ -704,13 +572,9 @@ def main(argv: list[str] | None = None) -> int:
         f"(pairs {', '.join(f'{K}x{L}' for K, L in pairs)}, R={args.restarts}, T={args.T})",
         file=sys.stderr,
     )
-    t0 = time.time()
     for _, row in run_units(sweep_unit, todo, args.workers, args.backend, desc="units"):
         log.append(row)
-    summary = report(out, set(keys), args.logz_c, args.box_of, level)
-    print_trends(summary)
-    print(f"done in {time.time() - t0:.0f} s; figures and summary.json in {out}")
-    return 0
+    return report(out, set(keys), args.logz_c, args.box_of, args.level)
 
 
 def _row_from_unit(u: dict[str, Any], file: str) -> dict[str, Any]:
@@ -726,5 +590,3 @@ def _row_from_unit(u: dict[str, Any], file: str) -> dict[str, Any]:
     }
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())

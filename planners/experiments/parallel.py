@@ -1,10 +1,7 @@
-"""Shared pieces of the experiment scripts: resumable JSONL output, seeds, statistics, the
-local/Ray backends."""
+"""Units of work: their seeds and where they run (in-process, a local process pool, Ray)."""
 
 from __future__ import annotations
 
-import json
-import math
 import multiprocessing as mp
 import os
 import sys
@@ -15,53 +12,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = [
-    "JsonlLog",
-    "unit_seed",
-    "wilson_interval",
-    "mcnemar_exact",
-    "run_units",
-    "progress",
-]
-
-
-class JsonlLog:
-    """An append-only JSONL file of result rows, keyed for resuming.
-
-    Each row is written and flushed (and fsync'd) as soon as it is known, so an interrupted run
-    loses nothing it finished; a torn last line (killed mid-write) is ignored on reading.
-    """
-
-    def __init__(self, path: Path, key: Callable[[dict[str, Any]], tuple[Any, ...]]) -> None:
-        self.path = Path(path)
-        self.key = key
-        self.rows: list[dict[str, Any]] = []
-        self.keys: set[tuple[Any, ...]] = set()
-        if self.path.exists():
-            for line in self.path.read_text().splitlines():
-                try:
-                    row = json.loads(line)
-                except json.JSONDecodeError:
-                    continue  # torn final line of an interrupted run
-                self.rows.append(row)
-                self.keys.add(self.key(row))
-            # rewrite without a torn tail so that appends start on a fresh line
-            self.path.write_text("".join(json.dumps(r) + "\n" for r in self.rows))
-
-    def __contains__(self, key: tuple[Any, ...]) -> bool:
-        return key in self.keys
-
-    def append(self, row: dict[str, Any]) -> None:
-        k = self.key(row)
-        if k in self.keys:
-            raise ValueError(f"row {k} written twice")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        with self.path.open("a") as f:
-            f.write(json.dumps(row) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-        self.rows.append(row)
-        self.keys.add(k)
+__all__ = ["unit_seed", "run_units", "progress"]
 
 
 def unit_seed(base: int, *key: int | str) -> int:
@@ -74,36 +25,6 @@ def unit_seed(base: int, *key: int | str) -> int:
         np.random.SeedSequence(words).generate_state(2, np.uint32).view(np.uint64)[0]
         >> np.uint64(1)
     )
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """95% Wilson score interval of a binomial proportion."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = successes / n
-    den = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
-def mcnemar_exact(a: Iterable[bool], b: Iterable[bool]) -> dict[str, Any]:
-    """Exact (binomial) two-sided McNemar test on paired outcomes.
-
-    Returns the discordant counts ``b_only`` (a False, b True) and ``a_only`` and the p-value
-    ``P(X <= min | X ~ Bin(n_discordant, 1/2))`` doubled (capped at 1).
-    """
-    a_, b_ = list(a), list(b)
-    if len(a_) != len(b_):
-        raise ValueError("paired outcomes must have equal length")
-    a_only = sum(1 for x, y in zip(a_, b_, strict=True) if x and not y)
-    b_only = sum(1 for x, y in zip(a_, b_, strict=True) if y and not x)
-    n = a_only + b_only
-    if n == 0:
-        return {"a_only": 0, "b_only": 0, "p_value": 1.0}
-    k = min(a_only, b_only)
-    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2**n
-    return {"a_only": a_only, "b_only": b_only, "p_value": min(1.0, 2 * tail)}
 
 
 def progress(iterable: Iterable[Any], total: int | None = None, desc: str = "") -> Iterator[Any]:

@@ -1,4 +1,3 @@
-#!/usr/bin/env python
 """Detection tournament: every chaser level against every runner level, paired restarts.
 
 Two protocols:
@@ -26,32 +25,50 @@ Output (all in ``--out``): ``episodes.jsonl`` (one row per episode, appended as 
 95% Wilson intervals, exact McNemar tests between scenarios, per-path tables).  Re-running with
 the same arguments resumes: finished rollouts and episodes are neither lost nor run twice.
 
-Example::
+``scripts/tournament.py`` is its command line; from Python::
 
-    python scripts/tournament.py --protocol paper --restarts 50 --runner-path-seeds 20 \\
-        -K 128 -L 16 --workers 2 --out results/tournament-paper
+    from planners.experiments.tournament import TournamentConfig, run_tournament
+    summary = run_tournament(TournamentConfig(out="out/t", restarts=5, K=16, L=4))
 """
 
 from __future__ import annotations
 
-import argparse
-import json
+import dataclasses
 import math
-import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import combinations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from planners.experiments.parallel import run_units, unit_seed
+from planners.experiments.stats import mcnemar_exact, wilson_interval
+from planners.experiments.storage import (
+    JsonlLog,
+    atomic_write_json,
+    atomic_write_text,
+    check_run_config,
+    save_npz_atomic,
+    write_run_config,
+)
+from pursuit_env import core
+
 if TYPE_CHECKING:
     from planners.agents import Role
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from experiment_utils import JsonlLog, mcnemar_exact, run_units, unit_seed, wilson_interval  # noqa: E402
+__all__ = [
+    "PAPER",
+    "TournamentConfig",
+    "AgentSpec",
+    "run_tournament",
+    "summarize",
+    "summary_markdown",
+    "restart_draw",
+    "rollout_unit",
+    "direct_unit",
+]
 
 PAPER: dict[str, Any] = {
     "chaser_start": "I",
@@ -85,7 +102,8 @@ class AgentSpec:
         return self.spec.startswith(("ppo:", "ppo-sample:")) and self.role == "runner"
 
 
-def build_policy(spec: AgentSpec, city: str, options: dict[str, Any]) -> Any:
+def build_policy(spec: AgentSpec, city: Any, options: dict[str, Any]) -> Any:
+    """The agent of ``spec`` (a planner level or a saved SB3 model ``ppo:PATH``)."""
     if spec.spec.startswith(("ppo:", "ppo-sample:")):
         from planners.learned import SB3Policy  # optional extra "rl"
 
@@ -141,9 +159,7 @@ def rollout_unit(
         k: np.array([s[k] for s in traj.steps])
         for k in ("log_z_chaser", "log_z_runner", "fractional_ess")
     }
-    tmp = Path(out_file + ".tmp.npz")
-    np.savez(tmp, **arrays)
-    tmp.replace(out_file)  # atomic: a rollout file is either complete or absent
+    save_npz_atomic(out_file, **arrays)  # a rollout file is either complete or absent
     return {"file": out_file, "runtime_s": traj.runtime_s}
 
 
@@ -184,129 +200,145 @@ def restart_draw(city_name: str, seed: int, restart: int) -> dict[str, str]:
     return {"chaser_start": names[c], "runner_start": names[r], "runner_goal": names[g]}
 
 
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    p.add_argument(
-        "--chasers",
-        nargs="+",
-        default=["smart", "smartest"],
-        help="chaser levels: ints or names naive/smart/smartest, or ppo:PATH.zip (default: smart smartest)",
-    )
-    p.add_argument(
-        "--runners",
-        nargs="+",
-        default=["naive", "smarter"],
-        help="runner levels: ints or names naive/smarter, or ppo:PATH.zip (default: naive smarter)",
-    )
-    p.add_argument(
-        "--protocol",
-        choices=["general", "paper"],
-        default="general",
-        help="general: random paired starts/goals; paper: the original code's fixed scenario",
-    )
-    p.add_argument(
-        "--restarts", type=int, default=50, help="restarts per scenario (chaser restarts for paper)"
-    )
-    p.add_argument("-K", type=int, default=128, help="chaser particles")
-    p.add_argument("-L", type=int, default=16, help="runner samples per chaser particle")
-    p.add_argument(
-        "-T", type=int, default=None, help="episode length (default: 28 general, 15 paper)"
-    )
-    p.add_argument(
-        "--runner-candidates", type=int, default=64, help="paths a smarter runner weighs"
-    )
-    p.add_argument(
-        "--gaze",
-        nargs="+",
-        choices=["belief", "oracle"],
-        default=None,
-        help="gaze rules to score (default: belief for general, both for paper)",
-    )
-    p.add_argument(
-        "--runner-path-seeds",
-        type=int,
-        default=20,
-        help="paper protocol: number of fixed runner paths per runner type",
-    )
-    p.add_argument(
-        "--fov",
-        type=float,
-        default=None,
-        help="env cone in degrees (default: 45 general, 40 paper)",
-    )
-    p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
-    p.add_argument("--seed", type=int, default=0, help="seed of the whole run")
-    p.add_argument("--workers", type=int, default=1, help="parallel processes (local backend) ")
-    p.add_argument("--backend", choices=["local", "ray"], default="local", help="where units run")
-    p.add_argument(
-        "--direct", action="store_true", help="play real env episodes instead of scoring rollouts"
-    )
-    p.add_argument(
-        "--path-bank",
-        type=int,
-        default=None,
-        metavar="M",
-        help="opt-in speed-up: the chasers' runner models draw landmark-to-landmark paths "
-        "from a bank of M RRT paths per landmark pair (built once, saved in OUT); "
-        "chaser plans and imagined chasers stay fresh (default: off)",
-    )
-    p.add_argument(
-        "--summary-only",
-        action="store_true",
-        help="only rewrite summary.md/summary.json from the episodes already in --out",
-    )
-    p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
-    args = p.parse_args(argv)
-    if args.T is None:
-        args.T = PAPER["T"] if args.protocol == "paper" else 28
-    if args.fov is None:
-        args.fov = PAPER["fov_deg"] if args.protocol == "paper" else 45.0
-    if args.gaze is None:
-        args.gaze = ["oracle", "belief"] if args.protocol == "paper" else ["belief"]
-    return args
+RUN_KEYS_FREE = ("workers", "backend", "out", "restarts")  # may change when resuming a run
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
-    out: Path = args.out
-    (out / "rollouts").mkdir(parents=True, exist_ok=True)
-    config = {
-        k: (str(v) if isinstance(v, Path) else v)
-        for k, v in vars(args).items()
-        if k != "summary_only"
-    }
-    cfg_file = out / "config.json"
-    if args.summary_only:
-        log = JsonlLog(
-            out / "episodes.jsonl",
-            key=lambda r: (r["scenario"], r["restart"], r.get("runner_path"), r["gaze"]),
-        )
-        summary = summarize(log.rows, args)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2))
-        (out / "summary.md").write_text(summary_markdown(summary))
-        print(summary_markdown(summary))
-        return 0
-    if cfg_file.exists():
-        old = json.loads(cfg_file.read_text())
-        keep = ("workers", "backend", "out", "restarts")  # more restarts extend a run
-        if {k: v for k, v in old.items() if k not in keep} != {
-            k: v for k, v in config.items() if k not in keep
-        }:
-            raise SystemExit(
-                f"{out} holds a run with other arguments ({cfg_file}); use another --out"
+@dataclass(frozen=True)
+class TournamentConfig:
+    """Arguments of a tournament (the options of ``scripts/tournament.py``).
+
+    ``T``, ``fov`` and ``gaze`` default by protocol (general: 28, 45, belief; paper: 15, 40,
+    both rules).  Invalid values raise ``ValueError`` naming the field.
+    """
+
+    out: Path
+    chasers: tuple[str, ...] = ("smart", "smartest")
+    runners: tuple[str, ...] = ("naive", "smarter")
+    protocol: str = "general"
+    restarts: int = 50
+    K: int = 128
+    L: int = 16
+    T: int | None = None
+    runner_candidates: int = 64
+    gaze: tuple[str, ...] | None = None
+    runner_path_seeds: int = 20
+    fov: float | None = None
+    city: str = "bremen"
+    seed: int = 0
+    workers: int = 1
+    backend: str = "local"
+    direct: bool = False
+    path_bank: int | None = None
+    extra: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "out", Path(self.out))
+        if self.protocol not in ("general", "paper"):
+            raise ValueError(f"protocol must be 'general' or 'paper', got {self.protocol!r}")
+        paper = self.protocol == "paper"
+        if self.T is None:
+            set_(self, "T", PAPER["T"] if paper else core.DEFAULT_MAX_CYCLES)
+        if self.fov is None:
+            set_(self, "fov", PAPER["fov_deg"] if paper else core.DEFAULT_FOV_DEG)
+        if self.gaze is None:
+            set_(self, "gaze", ("oracle", "belief") if paper else ("belief",))
+        for name in ("chasers", "runners", "gaze"):
+            set_(self, name, tuple(getattr(self, name)))
+        if not self.chasers or not self.runners:
+            raise ValueError("give at least one chaser and one runner")
+        bad_gaze = sorted(set(self.gaze or ()) - {"belief", "oracle"})
+        if bad_gaze or not self.gaze:
+            raise ValueError(f"gaze must be 'belief' and/or 'oracle', got {list(self.gaze or ())}")
+        for name in ("restarts", "K", "L", "T", "runner_candidates", "runner_path_seeds"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if self.backend not in ("local", "ray"):
+            raise ValueError(f"backend must be 'local' or 'ray', got {self.backend!r}")
+        if self.path_bank is not None and self.path_bank < 1:
+            raise ValueError(f"path_bank must be >= 1, got {self.path_bank}")
+        if not (self.fov is not None and 0.0 < self.fov <= 360.0):
+            raise ValueError(f"fov must be in (0, 360] degrees, got {self.fov!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        """The arguments with their types (the run's ``config.json`` and summary ``args``)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "extra"}
+        d["out"] = str(self.out)
+        return d
+
+
+def validate(args: TournamentConfig) -> None:
+    """Check what would otherwise fail inside the first unit: the city, the agent specs and
+    options, the paper protocol's landmarks (raises before anything is written)."""
+    from pursuit_env import load_city
+
+    city = load_city(args.city)
+    if args.protocol == "paper":
+        missing = [
+            PAPER[k]
+            for k in ("chaser_start", "runner_start", "runner_goal")
+            if PAPER[k] not in city.landmark_names
+        ]
+        if missing:
+            raise ValueError(
+                f"the paper protocol needs landmarks {sorted(set(missing))} that city "
+                f"{city.name!r} lacks (it has {', '.join(city.landmark_names)})"
             )
-    cfg_file.write_text(json.dumps(config, indent=2))
+    base = {"max_cycles": args.T}
+    for role, specs in (("chaser", args.chasers), ("runner", args.runners)):
+        for text in specs:
+            spec = AgentSpec(role, text)
+            if text.startswith(("ppo:", "ppo-sample:")):
+                path = Path(text.split(":", 1)[1])
+                if not path.exists() and not path.with_suffix(".zip").exists():
+                    raise FileNotFoundError(f"no SB3 model at {str(path)!r} ({role} {text!r})")
+                continue
+            opts = _chaser_opts(args, base, spec) if role == "chaser" else _runner_opts(
+                args, base, spec
+            )
+            opts.pop("runner_path_bank", None)  # the bank file is built once the run starts
+            build_policy(spec, city, opts).close()
+
+
+def _episode_key(r: dict[str, Any]) -> tuple[Any, ...]:
+    return (r["scenario"], r["restart"], r.get("runner_path"), r["gaze"])
+
+
+def write_summary(args: TournamentConfig, log: JsonlLog) -> dict[str, Any]:
+    """Write ``summary.json`` and ``summary.md`` from the rows of ``log``."""
+    summary = summarize(log.rows, args)
+    atomic_write_json(args.out / "summary.json", summary)
+    atomic_write_text(args.out / "summary.md", summary_markdown(summary))
+    return summary
+
+
+def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[str, Any]:
+    """Run (or resume) the tournament in ``args.out``; returns the summary.
+
+    Nothing is written before the arguments, the city and the agents check out, and an old
+    ``config.json`` locks the folder only once a unit of its run finished.
+    """
+    out = args.out
+    log_file = out / "episodes.jsonl"
+    if summary_only:
+        if not log_file.exists():
+            raise FileNotFoundError(f"no episodes to summarise in {out}")
+        return write_summary(args, JsonlLog(log_file, key=_episode_key))
+    validate(args)
+    config = args.as_dict()
+    started = log_file.exists() and log_file.stat().st_size > 0
+    started = started or any((out / "rollouts").glob("*.npz"))
+    check_run_config(out, config, ignore=RUN_KEYS_FREE, started=started)
+    (out / "rollouts").mkdir(parents=True, exist_ok=True)
+    write_run_config(out, config)
     chasers = [AgentSpec("chaser", s) for s in args.chasers]
     runners = [AgentSpec("runner", s) for s in args.runners]
     env_kwargs = {"city": args.city, "max_cycles": args.T, "fov_deg": args.fov}
     base_opts = {"max_cycles": args.T}
-    log = JsonlLog(
-        out / "episodes.jsonl",
-        key=lambda r: (r["scenario"], r["restart"], r.get("runner_path"), r["gaze"]),
-    )
-    t_start = time.time()
+    log = JsonlLog(log_file, key=_episode_key)
     if args.path_bank is not None:
         from planners.agents import ensure_path_bank_file
 
@@ -321,17 +353,10 @@ def main(argv: list[str] | None = None) -> int:
         run_direct(args, chasers, runners, env_kwargs, base_opts, log)
     else:
         run_scored(args, chasers, runners, env_kwargs, base_opts, log)
-    summary = summarize(log.rows, args)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    (out / "summary.md").write_text(summary_markdown(summary))
-    print(summary_markdown(summary))
-    print(
-        f"done in {time.time() - t_start:.0f} s; {len(log.rows)} episodes in {out / 'episodes.jsonl'}"
-    )
-    return 0
+    return write_summary(args, log)
 
 
-def _chaser_opts(args: argparse.Namespace, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
+def _chaser_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
     if spec.spec.startswith(("ppo:", "ppo-sample:")):
         return {}
     opts = dict(base, K=args.K, L=args.L)
@@ -342,14 +367,14 @@ def _chaser_opts(args: argparse.Namespace, base: dict[str, Any], spec: AgentSpec
     return opts
 
 
-def _runner_opts(args: argparse.Namespace, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
+def _runner_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
     if spec.spec.startswith(("ppo:", "ppo-sample:")):
         return {}
     return dict(base, n_candidates=args.runner_candidates)
 
 
 def _episode_list(
-    args: argparse.Namespace,
+    args: TournamentConfig,
 ) -> list[tuple[int, int | None, dict[str, str], int, int]]:
     """(restart, runner_path, options, chaser seed, runner seed) of every episode."""
     if args.protocol == "paper":
@@ -372,7 +397,7 @@ def _episode_list(
 
 
 def episode_row(
-    args: argparse.Namespace,
+    args: TournamentConfig,
     scenario: str,
     chaser: AgentSpec,
     runner: AgentSpec,
@@ -407,7 +432,7 @@ def episode_row(
 
 
 def run_scored(
-    args: argparse.Namespace,
+    args: TournamentConfig,
     chasers: list[AgentSpec],
     runners: list[AgentSpec],
     env_kwargs: dict[str, Any],
@@ -515,7 +540,7 @@ def run_scored(
 
 
 def run_direct(
-    args: argparse.Namespace,
+    args: TournamentConfig,
     chasers: list[AgentSpec],
     runners: list[AgentSpec],
     env_kwargs: dict[str, Any],
@@ -564,11 +589,11 @@ def run_direct(
 
 
 # -- summary -----------------------------------------------------------------------------------
-def summarize(rows: list[dict[str, Any]], args: argparse.Namespace) -> dict[str, Any]:
+def summarize(rows: list[dict[str, Any]], args: TournamentConfig) -> dict[str, Any]:
     groups: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = {}
     for r in rows:
         groups.setdefault((r["protocol"], r["gaze"]), {}).setdefault(r["scenario"], []).append(r)
-    out: dict[str, Any] = {"args": {k: str(v) for k, v in vars(args).items()}, "tables": []}
+    out: dict[str, Any] = {"args": args.as_dict(), "tables": []}
     for (protocol, gaze), scen in sorted(groups.items()):
         views: list[tuple[str, int | None]] = [("all paths", None)]
         if protocol == "paper":
@@ -658,5 +683,3 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())

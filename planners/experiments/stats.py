@@ -1,0 +1,120 @@
+"""Statistics of the experiments: binomial intervals, paired tests, trend intervals."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "wilson_interval",
+    "mcnemar_exact",
+    "t_quantile_975",
+    "slope",
+    "nanmean",
+    "trend",
+]
+
+Z975 = 1.959963984540054  # standard normal 97.5% quantile
+
+
+def wilson_interval(successes: int, n: int, z: float = Z975) -> tuple[float, float]:
+    """95% Wilson score interval of a binomial proportion (``(0, 1)`` when ``n == 0``)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def mcnemar_exact(a: Iterable[bool], b: Iterable[bool]) -> dict[str, Any]:
+    """Exact (binomial) two-sided McNemar test on paired outcomes.
+
+    Returns the discordant counts ``b_only`` (a False, b True) and ``a_only`` and the p-value
+    ``P(X <= min | X ~ Bin(n_discordant, 1/2))`` doubled (capped at 1).
+    """
+    a_, b_ = list(a), list(b)
+    if len(a_) != len(b_):
+        raise ValueError("paired outcomes must have equal length")
+    a_only = sum(1 for x, y in zip(a_, b_, strict=True) if x and not y)
+    b_only = sum(1 for x, y in zip(a_, b_, strict=True) if y and not x)
+    n = a_only + b_only
+    if n == 0:
+        return {"a_only": 0, "b_only": 0, "p_value": 1.0}
+    k = min(a_only, b_only)
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2**n
+    return {"a_only": a_only, "b_only": b_only, "p_value": min(1.0, 2 * tail)}
+
+
+# two-sided 95% quantiles of Student's t by degrees of freedom (no scipy needed)
+_T975 = {
+    1: 12.706,
+    2: 4.303,
+    3: 3.182,
+    4: 2.776,
+    5: 2.571,
+    6: 2.447,
+    7: 2.365,
+    8: 2.306,
+    9: 2.262,
+    10: 2.228,
+    12: 2.179,
+    15: 2.131,
+    20: 2.086,
+    30: 2.042,
+    60: 2.000,
+}
+
+
+def t_quantile_975(df: int) -> float:
+    """Student's t 97.5% quantile (conservative: the next tabulated df below; 1.96 past 120)."""
+    if df < 1:
+        raise ValueError(f"degrees of freedom must be >= 1, got {df}")
+    if df > 120:
+        return 1.96
+    return _T975[max(k for k in _T975 if k <= df)]
+
+
+def slope(t: np.ndarray, y: np.ndarray) -> float:
+    """Least-squares slope of ``y`` over ``t`` on the finite entries (NaN with fewer than 2)."""
+    ok = np.isfinite(y)
+    if ok.sum() < 2:
+        return math.nan
+    return float(np.polyfit(t[ok], y[ok], 1)[0])
+
+
+def nanmean(a: np.ndarray, axis: int) -> np.ndarray:
+    """Mean over finite entries (NaN where none)."""
+    a = np.where(np.isfinite(a), a, np.nan)
+    cnt = np.sum(np.isfinite(a), axis=axis)
+    s = np.nansum(a, axis=axis)
+    return np.where(cnt > 0, s / np.maximum(cnt, 1), np.nan)
+
+
+def trend(t: np.ndarray, per_restart: np.ndarray) -> dict[str, Any]:
+    """Least-squares slope over t of the restart mean, with a 95% t-interval from the spread of
+    the per-restart slopes, and a verdict: falls / rises / flat (the interval holds 0)."""
+    mean = nanmean(per_restart, axis=0)
+    s = slope(t, mean)
+    slopes = np.array([slope(t, y) for y in per_restart])
+    slopes = slopes[np.isfinite(slopes)]
+    if slopes.size >= 2:
+        half = t_quantile_975(slopes.size - 1) * float(np.std(slopes, ddof=1))
+        half /= math.sqrt(slopes.size)
+        ci = [s - half, s + half]
+        verdict = "falls" if ci[1] < 0 else ("rises" if ci[0] > 0 else "flat (95% CI holds 0)")
+    else:
+        ci = [math.nan, math.nan]
+        verdict = "undecided (one restart: no interval)"
+    n3 = max(1, len(t) // 3)
+    return {
+        "slope_per_step": s,
+        "slope_ci95": ci,
+        "verdict": verdict,
+        "first_third_mean": float(np.nanmean(mean[:n3])),
+        "last_third_mean": float(np.nanmean(mean[-n3:])),
+    }

@@ -1,0 +1,112 @@
+#!/usr/bin/env python
+"""Detection tournament (Table 1): every chaser level against every runner level, paired
+restarts.  The protocols, outputs and resume rules are those of
+:mod:`planners.experiments.tournament`.
+
+Example::
+
+    python scripts/tournament.py --protocol paper --restarts 50 --runner-path-seeds 20 \\
+        -K 128 -L 16 --workers 2 --out results/tournament-paper
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from planners.experiments.cli import add_debug_flag, run_cli
+from planners.experiments.tournament import TournamentConfig, run_tournament, summary_markdown
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--chasers",
+        nargs="+",
+        default=["smart", "smartest"],
+        help="chaser levels: ints or names naive/smart/smartest, or ppo:PATH.zip (default: smart smartest)",
+    )
+    p.add_argument(
+        "--runners",
+        nargs="+",
+        default=["naive", "smarter"],
+        help="runner levels: ints or names naive/smarter, or ppo:PATH.zip (default: naive smarter)",
+    )
+    p.add_argument(
+        "--protocol",
+        choices=["general", "paper"],
+        default="general",
+        help="general: random paired starts/goals; paper: the original code's fixed scenario",
+    )
+    p.add_argument(
+        "--restarts", type=int, default=50, help="restarts per scenario (chaser restarts for paper)"
+    )
+    p.add_argument("-K", type=int, default=128, help="chaser particles")
+    p.add_argument("-L", type=int, default=16, help="runner samples per chaser particle")
+    p.add_argument(
+        "-T", type=int, default=None, help="episode length (default: 28 general, 15 paper)"
+    )
+    p.add_argument(
+        "--runner-candidates", type=int, default=64, help="paths a smarter runner weighs"
+    )
+    p.add_argument(
+        "--gaze",
+        nargs="+",
+        choices=["belief", "oracle"],
+        default=None,
+        help="gaze rules to score (default: belief for general, both for paper)",
+    )
+    p.add_argument(
+        "--runner-path-seeds",
+        type=int,
+        default=20,
+        help="paper protocol: number of fixed runner paths per runner type",
+    )
+    p.add_argument(
+        "--fov",
+        type=float,
+        default=None,
+        help="env cone in degrees (default: 45 general, 40 paper)",
+    )
+    p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
+    p.add_argument("--seed", type=int, default=0, help="seed of the whole run")
+    p.add_argument("--workers", type=int, default=1, help="parallel processes (local backend) ")
+    p.add_argument("--backend", choices=["local", "ray"], default="local", help="where units run")
+    p.add_argument(
+        "--direct", action="store_true", help="play real env episodes instead of scoring rollouts"
+    )
+    p.add_argument(
+        "--path-bank",
+        type=int,
+        default=None,
+        metavar="M",
+        help="opt-in speed-up: the chasers' runner models draw landmark-to-landmark paths "
+        "from a bank of M RRT paths per landmark pair (built once, saved in OUT); "
+        "chaser plans and imagined chasers stay fresh (default: off)",
+    )
+    p.add_argument(
+        "--summary-only",
+        action="store_true",
+        help="only rewrite summary.md/summary.json from the episodes already in --out",
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
+    add_debug_flag(p)
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    options = {k: v for k, v in vars(args).items() if k not in ("summary_only", "debug")}
+    t0 = time.time()
+    summary = run_tournament(TournamentConfig(**options), summary_only=args.summary_only)
+    print(summary_markdown(summary))
+    if not args.summary_only:
+        print(f"done in {time.time() - t0:.0f} s; episodes in {args.out / 'episodes.jsonl'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(run_cli(main))
