@@ -90,10 +90,11 @@ def run_episode(
     runner: Policy,
     seed: int,
     options: dict[str, Any] | None = None,
-    on_step: Callable[[Any, dict[str, Any], dict[str, Any]], None] | None = None,
+    on_step: Callable[[Any, dict[str, Any], dict[str, Any]], bool | None] | None = None,
 ) -> EpisodeResult:
     """Play one episode of a parallel env; ``on_step(env, observations, infos)`` is called after
-    reset and after every step (for rendering, overlays, logging)."""
+    reset and after every step (for rendering, overlays, logging); when it returns True the
+    episode stops there (``steps`` counts the steps played)."""
     env_seed, c_seed, r_seed = episode_seeds(seed)
     t0 = time.perf_counter()
     obs, infos = env.reset(seed=env_seed, options=options)
@@ -103,10 +104,9 @@ def run_episode(
     gaze: dict[str, list[float]] = {a: [infos[a]["gaze"]] for a in (CHASER, RUNNER)}
     totals = {CHASER: 0.0, RUNNER: 0.0}
     detected_at: int | None = None
-    if on_step is not None:
-        on_step(env, obs, infos)
+    stop = on_step is not None and on_step(env, obs, infos) is True
     steps = 0
-    while env.agents:
+    while env.agents and not stop:
         actions = {
             CHASER: chaser.act(obs[CHASER], infos[CHASER]),
             RUNNER: runner.act(obs[RUNNER], infos[RUNNER]),
@@ -120,7 +120,7 @@ def run_episode(
         if infos[CHASER]["detected"] and detected_at is None:
             detected_at = steps
         if on_step is not None:
-            on_step(env, obs, infos)
+            stop = on_step(env, obs, infos) is True
     runtime = time.perf_counter() - t0
     trajs = {a: Trajectory(np.array(track[a]), np.array(gaze[a])) for a in (CHASER, RUNNER)}
     return EpisodeResult(

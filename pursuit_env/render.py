@@ -278,7 +278,12 @@ def draw_frame(
             draw = ImageDraw.Draw(img)
     if caption:
         draw.multiline_text(
-            (5, 4), caption, fill=(0, 0, 0), font=small, spacing=3, stroke_width=2,
+            (5, 4),
+            caption,
+            fill=(0, 0, 0),
+            font=small,
+            spacing=3,
+            stroke_width=2,
             stroke_fill=BACKGROUND,
         )
     return np.asarray(img.convert("RGB"), dtype=np.uint8).copy()
@@ -306,7 +311,9 @@ def _draw_legend(img: Any, entries: list[tuple[str, Any]], font: Any, size: int)
                 outline=(0, 0, 0, 255),
             )
         elif kind == "runner":
-            d.ellipse([cx - r, cy - r, cx + r, cy + r], fill=(*RUNNER_COLOR, 255), outline=(0, 0, 0, 255))
+            d.ellipse(
+                [cx - r, cy - r, cx + r, cy + r], fill=(*RUNNER_COLOR, 255), outline=(0, 0, 0, 255)
+            )
         elif kind == "cone":
             d.polygon(
                 [(cx - sw / 2, cy), (cx + sw / 2, cy - r * 1.2), (cx + sw / 2, cy + r * 1.2)],

@@ -23,8 +23,8 @@ import numpy as np
 
 from pursuit_env import core
 from pursuit_env.city import City
-from pursuit_env.pursuit_v0 import PursuitParallelEnv
 from pursuit_env.opponents import make_opponent
+from pursuit_env.pursuit_v0 import PursuitParallelEnv
 from pursuit_env.scripted import normalize_role
 
 __all__ = ["SingleAgentEnv", "resolve_opponent", "register_envs", "ENV_IDS", "DEFAULT_OPPONENT"]

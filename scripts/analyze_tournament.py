@@ -25,13 +25,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 def _rank(x: np.ndarray) -> np.ndarray:
@@ -68,7 +65,7 @@ def analyze(out: Path, perimeter: float = 0.28) -> dict[str, Any]:
     centre = np.array(city.footprint.centroid.coords[0])
 
     def runner_file(r: dict[str, Any]) -> Path:
-        from tournament import AgentSpec
+        from planners.experiments.tournament import AgentSpec
 
         name = AgentSpec("runner", r["runner"]).name
         if r["runner_path"] is None:
@@ -76,7 +73,7 @@ def analyze(out: Path, perimeter: float = 0.28) -> dict[str, Any]:
         return roll / f"runner-{name}-path{r['runner_path']:04d}.npz"
 
     def chaser_file(r: dict[str, Any]) -> Path:
-        from tournament import AgentSpec
+        from planners.experiments.tournament import AgentSpec
 
         return (
             roll / f"chaser-{AgentSpec('chaser', r['chaser']).name}-restart{r['restart']:04d}.npz"

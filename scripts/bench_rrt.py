@@ -34,17 +34,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from planners.rrt import PathSampler  # noqa: E402
-from pursuit_env.city import load_city  # noqa: E402
+from planners.rrt import PathSampler
+from pursuit_env.city import load_city
 
 
 def landmark_pairs(n: int, rng: np.random.Generator, n_landmarks: int) -> np.ndarray:

@@ -26,12 +26,9 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 from typing import Any
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 BENCHES = ("env", "rrt", "agents", "mpe")
 

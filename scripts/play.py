@@ -58,7 +58,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("-K", type=int, default=32, help="chaser particles (level >= 1; default 32)")
     p.add_argument("-L", type=int, default=8, help="runner samples per particle (default 8)")
     p.add_argument(
-        "-T", type=int, default=DEFAULT_MAX_CYCLES, help="episode length in steps (default %(default)s)"
+        "-T",
+        type=int,
+        default=DEFAULT_MAX_CYCLES,
+        help="episode length in steps (default %(default)s)",
     )
     p.add_argument(
         "--runner-candidates",

@@ -85,14 +85,20 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "-L", type=int, default=16, help="runner samples per particle (default 16, paper)"
     )
     p.add_argument(
-        "-T", type=int, default=DEFAULT_MAX_CYCLES, help="episode length (default %(default)s, paper)"
+        "-T",
+        type=int,
+        default=DEFAULT_MAX_CYCLES,
+        help="episode length (default %(default)s, paper)",
     )
     p.add_argument(
         "--n-candidates", type=int, default=64, help="paths a smarter runner weighs (default 64)"
     )
     p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
     p.add_argument(
-        "--fov", type=float, default=DEFAULT_FOV_DEG, help="view cone in degrees (default %(default)s)"
+        "--fov",
+        type=float,
+        default=DEFAULT_FOV_DEG,
+        help="view cone in degrees (default %(default)s)",
     )
     p.add_argument("--size", type=int, default=512, help="frame size in pixels (default 512)")
     p.add_argument("--chaser-start", default=None, help="landmark the chaser starts at")

@@ -11,15 +11,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from planners.rrt import PathSampler, RRTConfig  # noqa: E402
-from pursuit_env.city import City, load_city  # noqa: E402
+from planners.rrt import PathSampler, RRTConfig
+from pursuit_env.city import City, load_city
 
 
 def draw_paths(

@@ -64,6 +64,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from planners.experiments.cli import ScriptError, add_debug_flag, run_cli
+from planners.experiments.storage import atomic_write_json
+
 ROLES = ("chaser", "runner")
 OPPONENT_HELP = (
     "who plays the other role: a planner level (for a runner opponent: naive, smarter; for a "
@@ -391,6 +394,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     g.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard logs")
     g.add_argument("--verbose", type=int, default=0, choices=[0, 1, 2], help="SB3 verbosity")
+    add_debug_flag(p)
     args = p.parse_args(argv)
     for name in (
         "timesteps",
@@ -436,7 +440,7 @@ def _import_rl() -> None:
     if missing:
         from planners.learned import RL_EXTRA_HINT
 
-        raise SystemExit(f"train_ppo.py needs {', '.join(missing)}: {RL_EXTRA_HINT}")
+        raise ScriptError(f"train_ppo.py needs {', '.join(missing)}: {RL_EXTRA_HINT}")
 
 
 def train(args: argparse.Namespace) -> dict[str, Any]:
@@ -450,10 +454,13 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
 
     torch.set_num_threads(args.torch_threads)
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     opp_role = _opponent_role(args)
     learner_role = "runner" if opp_role == "chaser" else "chaser"
     opponent = build_opponent(opp_role, args.opponent, args)  # validates --opponent early
+    from pursuit_env import load_city
+
+    load_city(args.city)  # a bad --city fails before anything is written
+    out.mkdir(parents=True, exist_ok=True)
     vec = args.vec
     if vec == "auto":
         vec = "subproc" if args.n_envs > 1 and _is_planning(opp_role, args.opponent) else "dummy"
@@ -468,7 +475,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
             "numpy": np.__version__,
         },
     )
-    (out / "config.json").write_text(json.dumps(config, indent=2))
+    atomic_write_json(out / "config.json", config)
 
     # SB3 and torch draw from their global generators (weights, minibatch order, action
     # sampling); this seeds them.  Our envs and opponents are seeded through reset(seed).
@@ -545,7 +552,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         )
     train_env.close()
     eval_env.close()
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    atomic_write_json(out / "summary.json", summary)
     return summary
 
 
@@ -557,4 +564,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_cli(main))

@@ -67,3 +67,25 @@ def _register_planner_opponents() -> None:
 
 
 _register_planner_opponents()
+
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+SCRIPTS = ROOT / "scripts"
+
+
+def run_script(name: str, *args: str, timeout: float = 600, cwd: str | None = None):
+    """Run ``scripts/<name>`` as a subprocess of this interpreter, importing this checkout
+    (PYTHONPATH = the repository root); returns the ``CompletedProcess`` (text output)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, str(SCRIPTS / name), *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        cwd=cwd,
+    )

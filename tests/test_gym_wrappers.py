@@ -4,8 +4,6 @@ seeding and pickling."""
 from __future__ import annotations
 
 import pickle
-import sys
-import types
 
 import gymnasium as gym
 import numpy as np

@@ -1,19 +1,25 @@
-"""The tournament script end to end at tiny budgets: both protocols, resume, statistics, Ray."""
+"""The tournament end to end at tiny budgets (library and script): both protocols, resume,
+statistics, Ray, clean CLI errors."""
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
+from conftest import run_script
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+from planners.experiments import JsonlLog, mcnemar_exact, unit_seed, wilson_interval
+from planners.experiments.storage import RunConfigError
+from planners.experiments.tournament import TournamentConfig, run_tournament
 
-import tournament  # noqa: E402
-from experiment_utils import JsonlLog, mcnemar_exact, unit_seed, wilson_interval  # noqa: E402
+TINY_ARGV = ["-K", "3", "-L", "2", "--runner-candidates", "3", "-T", "4"]
+TINY: dict[str, Any] = {"K": 3, "L": 2, "runner_candidates": 3, "T": 4}
 
-TINY = ["-K", "3", "-L", "2", "--runner-candidates", "3", "-T", "4"]
+
+def run(out: Path, **kw: Any) -> dict[str, Any]:
+    return run_tournament(TournamentConfig(out=out, **{**TINY, **kw}))
 
 
 def rows(out: Path) -> list[dict]:
@@ -22,7 +28,8 @@ def rows(out: Path) -> list[dict]:
 
 def test_general_protocol_pairs_scenarios(tmp_path: Path) -> None:
     out = tmp_path / "general"
-    assert tournament.main([*TINY, "--restarts", "3", "--out", str(out)]) == 0
+    res = run_script("tournament.py", *TINY_ARGV, "--restarts", "3", "--out", out)
+    assert res.returncode == 0, res.stderr
     rs = rows(out)
     assert len(rs) == 4 * 3
     by_restart: dict[int, set[tuple[str, str, str]]] = {}
@@ -41,27 +48,26 @@ def test_general_protocol_pairs_scenarios(tmp_path: Path) -> None:
     }
     assert len(table["mcnemar"]) == 6
     assert "| scenario |" in (out / "summary.md").read_text()
+    # arguments keep their types in summary.json and config.json
+    args = summary["args"]
+    assert args["restarts"] == 3 and args["direct"] is False and args["chasers"] == [
+        "smart",
+        "smartest",
+    ]
+    assert args["path_bank"] is None and args["fov"] == 45.0
+    assert json.loads((out / "config.json").read_text())["K"] == 3
 
 
 def test_paper_protocol_and_resume(tmp_path: Path) -> None:
     out = tmp_path / "paper"
-    args = [
-        *TINY,
-        "--protocol",
-        "paper",
-        "--restarts",
-        "2",
-        "--runner-path-seeds",
-        "2",
-        "--chasers",
-        "smart",
-        "--runners",
-        "naive",
-        "smarter",
-        "--out",
-        str(out),
-    ]
-    assert tournament.main(args) == 0
+    kw = dict(
+        protocol="paper",
+        restarts=2,
+        runner_path_seeds=2,
+        chasers=("smart",),
+        runners=("naive", "smarter"),
+    )
+    run(out, **kw)
     first = rows(out)
     assert len(first) == 2 * 2 * 2 * 2  # runners x paths x restarts x gaze rules
     assert {r["runner_start"] for r in first} == {"E"} and {r["chaser_start"] for r in first} == {
@@ -74,7 +80,7 @@ def test_paper_protocol_and_resume(tmp_path: Path) -> None:
     victim.unlink()
     lines = (out / "episodes.jsonl").read_text().splitlines()
     (out / "episodes.jsonl").write_text("\n".join(lines[:-3]) + "\n" + lines[-3][:10])
-    assert tournament.main(args) == 0
+    run(out, **kw)
     again = rows(out)
     key = lambda r: (r["scenario"], r["restart"], r["runner_path"], r["gaze"])  # noqa: E731
     assert sorted(map(key, again)) == sorted(map(key, first))  # nothing lost, nothing twice
@@ -89,60 +95,81 @@ def test_paper_protocol_and_resume(tmp_path: Path) -> None:
 
 def test_changed_arguments_refuse_to_resume(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    assert (
-        tournament.main(
-            [
-                *TINY,
-                "--restarts",
-                "1",
-                "--chasers",
-                "naive",
-                "--runners",
-                "naive",
-                "--out",
-                str(out),
-            ]
+    run(out, restarts=1, chasers=("naive",), runners=("naive",))
+    with pytest.raises(RunConfigError, match=r"other arguments \(K: 3 -> 5\)"):
+        run(out, restarts=1, K=5, chasers=("naive",), runners=("naive",))
+    run(out, restarts=2, workers=2, chasers=("naive",), runners=("naive",))  # may grow
+    assert len(rows(out)) == 2
+
+
+def test_a_failed_start_does_not_lock_the_output_folder(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    bad = run_script("tournament.py", *TINY_ARGV, "--city", tmp_path / "broken.geojson", "--out", out)
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines() == [
+        f"error: city file not found: {tmp_path / 'broken.geojson'}"
+    ]
+    assert not out.exists()  # nothing half-written
+    # a folder whose old run never finished a unit does not lock the corrected command
+    out.mkdir()
+    (out / "config.json").write_text(json.dumps({"city": "broken.geojson", "K": 99}))
+    run(out, restarts=1, chasers=("naive",), runners=("naive",))
+    assert json.loads((out / "config.json").read_text())["city"] == "bremen"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--chasers", "clever"], "unknown chaser level 'clever'"),
+        (["-K", "0"], "K must be an integer >= 1, got 0"),
+        (["--chasers", "ppo:/no/such/model.zip"], "no SB3 model at"),
+        (["--protocol", "paper", "--city", "SQUARE"], "landmarks"),
+    ],
+)
+def test_script_errors_are_one_line_with_status_2(
+    tmp_path: Path, argv: list[str], message: str
+) -> None:
+    if "SQUARE" in argv:
+        city = tmp_path / "square.geojson"
+        city.write_text(
+            json.dumps(
+                {
+                    "type": "FeatureCollection",
+                    "features": [
+                        {
+                            "type": "Feature",
+                            "properties": {"kind": "building"},
+                            "geometry": {
+                                "type": "Polygon",
+                                "coordinates": [[[0.4, 0.4], [0.6, 0.4], [0.6, 0.6], [0.4, 0.4]]],
+                            },
+                        },
+                        *(
+                            {
+                                "type": "Feature",
+                                "properties": {"kind": "landmark", "name": n},
+                                "geometry": {"type": "Point", "coordinates": xy},
+                            }
+                            for n, xy in (("W", [0.1, 0.5]), ("E", [0.9, 0.5]))
+                        ),
+                    ],
+                }
+            )
         )
-        == 0
-    )
-    with pytest.raises(SystemExit, match="other arguments"):
-        tournament.main(
-            [
-                *TINY,
-                "--restarts",
-                "1",
-                "-K",
-                "5",
-                "--chasers",
-                "naive",
-                "--runners",
-                "naive",
-                "--out",
-                str(out),
-            ]
-        )
+        argv = [str(city) if a == "SQUARE" else a for a in argv]
+    out = tmp_path / "out"
+    res = run_script("tournament.py", *TINY_ARGV, "--restarts", "1", *argv, "--out", out)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], lines
+    assert not out.exists()
+    debug = run_script("tournament.py", *TINY_ARGV, *argv, "--out", out, "--debug")
+    assert debug.returncode == 1 and "Traceback" in debug.stderr
 
 
 def test_path_bank_option(tmp_path: Path) -> None:
     out = tmp_path / "bank"
-    assert (
-        tournament.main(
-            [
-                *TINY,
-                "--restarts",
-                "1",
-                "--chasers",
-                "smart",
-                "--runners",
-                "naive",
-                "--path-bank",
-                "2",
-                "--out",
-                str(out),
-            ]
-        )
-        == 0
-    )
+    run(out, restarts=1, chasers=("smart",), runners=("naive",), path_bank=2)
     assert (out / "path_bank_M2_T4.npz").exists()
     assert len(rows(out)) == 1
 
@@ -178,13 +205,23 @@ def test_jsonl_log_refuses_duplicates(tmp_path: Path) -> None:
     assert (1,) in JsonlLog(tmp_path / "r.jsonl", key=lambda r: (r["k"],))
 
 
+def test_jsonl_log_drops_a_torn_line_and_duplicates(tmp_path: Path) -> None:
+    f = tmp_path / "r.jsonl"
+    f.write_text('{"k": 1}\n{"k": 2}\n{"k": 1}\n{"k": 3')
+    log = JsonlLog(f, key=lambda r: (r["k"],))
+    assert [r["k"] for r in log.rows] == [1, 2] and log.dropped_lines == 2
+    assert f.read_text() == '{"k": 1}\n{"k": 2}\n'  # rewritten: appends start on a fresh line
+    log.append({"k": 3})
+    assert len(JsonlLog(f, key=lambda r: (r["k"],))) == 3
+
+
 def test_ray_backend_gives_the_local_results(tmp_path: Path) -> None:
     ray = pytest.importorskip("ray")
-    base = [*TINY, "--restarts", "2", "--chasers", "smart", "--runners", "naive", "smarter"]
-    assert tournament.main([*base, "--out", str(tmp_path / "local")]) == 0
+    base = dict(restarts=2, chasers=("smart",), runners=("naive", "smarter"))
+    run(tmp_path / "local", **base)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        assert tournament.main([*base, "--backend", "ray", "--out", str(tmp_path / "ray")]) == 0
+        run(tmp_path / "ray", backend="ray", **base)
     finally:
         ray.shutdown()
     key = lambda r: (r["scenario"], r["restart"], r["gaze"], r["detected"], r["detection_step"])  # noqa: E731
@@ -192,6 +229,5 @@ def test_ray_backend_gives_the_local_results(tmp_path: Path) -> None:
 
 
 def test_help() -> None:
-    with pytest.raises(SystemExit) as e:
-        tournament.main(["--help"])
-    assert e.value.code == 0
+    res = run_script("tournament.py", "--help")
+    assert res.returncode == 0 and "--debug" in res.stdout and "--protocol" in res.stdout

@@ -588,5 +588,3 @@ def _row_from_unit(u: dict[str, Any], file: str) -> dict[str, Any]:
             for k in ("log_zc", "log_zc_paper", "log_zr", "chaser_ess", "runner_ess")
         },
     }
-
-

@@ -35,9 +35,7 @@ EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
 
 def add_debug_flag(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add ``--debug`` (show the traceback of an error) to ``parser``."""
-    parser.add_argument(
-        "--debug", action="store_true", help="on an error, show the full traceback"
-    )
+    parser.add_argument("--debug", action="store_true", help="on an error, show the full traceback")
     return parser
 
 

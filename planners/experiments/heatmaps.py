@@ -1,4 +1,3 @@
-#!/usr/bin/env python
 """Path-density heat maps of the nested models (Fig. 2 of the paper, Section 7.1).
 
 Panels (start and goal are the landmarks ``--start`` and ``--goal``; "fixed" means known to
@@ -29,28 +28,28 @@ Output (``--out``): ``fig2_heatmaps.png`` (all panels), ``fig2<panel>_<name>.png
 alone), ``panels/<panel>.npz`` (the density and the paths, written as each panel finishes) and
 ``config.json``.  Re-running with the same arguments re-uses finished panels (resume).
 
-Example (the paper's setting)::
+``scripts/heatmaps.py`` is its command line; from Python::
 
-    python scripts/heatmaps.py --start J --goal B -K 128 -L 16 --samples 2048 \\
-        --out results/heatmaps
+    from planners.experiments.heatmaps import HeatmapConfig, run_heatmaps
+    run_heatmaps(HeatmapConfig(out="out/hm", K=16, L=4, samples=256))
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import os
-import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from planners.experiments.parallel import unit_seed
+from planners.experiments.storage import atomic_write_bytes, check_run_config, write_run_config
+from pursuit_env.core import DEFAULT_MAX_CYCLES
 
-from experiment_utils import unit_seed  # noqa: E402
+__all__ = ["PANELS", "HeatmapConfig", "run_heatmaps", "path_points", "density"]
 
 PANELS = {
     "a": "naive_chaser",
@@ -108,7 +107,7 @@ def density(
 
 
 # -- the panels --------------------------------------------------------------------------------
-def _model(args: argparse.Namespace) -> Any:
+def _model(args: HeatmapConfig) -> Any:
     from planners import make_agent
 
     return make_agent(
@@ -116,7 +115,7 @@ def _model(args: argparse.Namespace) -> Any:
     )
 
 
-def panel_a(args: argparse.Namespace, agent: Any, rng: np.random.Generator) -> dict[str, Any]:
+def panel_a(args: HeatmapConfig, agent: Any, rng: np.random.Generator) -> dict[str, Any]:
     from planners.models import Situation
 
     city = agent.city
@@ -132,7 +131,7 @@ def panel_a(args: argparse.Namespace, agent: Any, rng: np.random.Generator) -> d
     }
 
 
-def _fixed_situation(args: argparse.Namespace, city: Any) -> Any:
+def _fixed_situation(args: HeatmapConfig, city: Any) -> Any:
     """Fig. 2 a-c: chaser start -> goal, runner goal -> start, both known to both agents."""
     from planners.models import Situation
 
@@ -140,7 +139,7 @@ def _fixed_situation(args: argparse.Namespace, city: Any) -> Any:
     return Situation(0, s[None], runner_start=g, runner_goal=s, chaser_goal=g)
 
 
-def panel_b(args: argparse.Namespace, agent: Any, rng: np.random.Generator) -> dict[str, Any]:
+def panel_b(args: HeatmapConfig, agent: Any, rng: np.random.Generator) -> dict[str, Any]:
     from planners.inference import ess, systematic_resample
 
     r = agent.model.runner(_fixed_situation(args, agent.city), 1, args.samples, rng)
@@ -159,9 +158,7 @@ def panel_b(args: argparse.Namespace, agent: Any, rng: np.random.Generator) -> d
     }
 
 
-def panel_c(
-    args: argparse.Namespace, agent: Any, rng: np.random.Generator, bar: Any
-) -> dict[str, Any]:
+def panel_c(args: HeatmapConfig, agent: Any, rng: np.random.Generator, bar: Any) -> dict[str, Any]:
     from planners.inference import ess, systematic_resample
 
     sit = _fixed_situation(args, agent.city)
@@ -186,19 +183,19 @@ def panel_c(
     }
 
 
-def _env(args: argparse.Namespace) -> Any:
+def _env(args: HeatmapConfig) -> Any:
     from pursuit_env import pursuit_v0
 
     return pursuit_v0.parallel_env(city=args.city, max_cycles=args.T, detection=False)
 
 
 def panels_de(
-    args: argparse.Namespace, rng: np.random.Generator, seed: int, bar: Any
+    args: HeatmapConfig, rng: np.random.Generator, seed: int, bar: Any
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Play ``t`` steps of a smartest chaser, then draw one particle at step ``t``."""
     from planners import make_agent
     from planners.inference import multinomial_resample
-    from pursuit_env.evaluation import CHASER, RUNNER, StandStill
+    from pursuit_env.evaluation import CHASER, StandStill, run_episode
 
     agent = make_agent(
         "chaser",
@@ -211,21 +208,16 @@ def panels_de(
         runner_start=args.goal,
     )
     env = _env(args)
-    obs, infos = env.reset(
-        seed=seed,
-        options={"chaser_start": args.start, "runner_start": args.goal, "runner_goal": args.start},
-    )
-    agent.reset(seed=seed)
-    still = StandStill()
-    past = [np.asarray(infos[CHASER]["position"], dtype=np.float64)]
-    for step in range(args.t + 1):  # detection is off: the episode runs T steps
-        act = agent.act(obs[CHASER], infos[CHASER])
-        bar.update(1)
-        if step == args.t:
-            break
-        obs, _, _, _, infos = env.step({CHASER: act, RUNNER: still.act(obs[RUNNER], infos[RUNNER])})
-        past.append(np.asarray(infos[CHASER]["position"], dtype=np.float64))
+    options = {"chaser_start": args.start, "runner_start": args.goal, "runner_goal": args.start}
+
+    def stop_after_decision_t(_env: Any, _obs: Any, infos: Any) -> bool:
+        if infos[CHASER]["step"] > 0:
+            bar.update(1)
+        return bool(infos[CHASER]["step"] > args.t)  # the agent has decided at step t
+
+    res = run_episode(env, agent, StandStill(), seed, options, on_step=stop_after_decision_t)
     env.close()
+    past = res.chaser.positions[: args.t + 1]
     d = agent.diagnostics
     assert d["t"] == args.t
     k = int(multinomial_resample(rng, d["particle_log_weights"], 1)[0])
@@ -235,7 +227,7 @@ def panels_de(
     r_logw = np.asarray(d["runner_log_weights"][k], dtype=np.float64)
     from planners.inference import ess, normalized_weights
 
-    common = {"past": np.array(past), "k": k, "particle_log_weights": d["particle_log_weights"]}
+    common = {"past": np.asarray(past), "k": k, "particle_log_weights": d["particle_log_weights"]}
     pd = {
         **common,
         "paths": imagined,
@@ -314,7 +306,7 @@ def draw_panel(ax: Any, city: Any, dens: np.ndarray, panel: dict[str, Any]) -> N
     ax.set_title(panel["title"], fontsize=9)
 
 
-def _legend_text(args: argparse.Namespace) -> str:
+def _legend_text(args: HeatmapConfig) -> str:
     return "\n".join(
         [
             f"chaser start {args.start}, goal {args.goal}",
@@ -331,66 +323,53 @@ def _legend_text(args: argparse.Namespace) -> str:
 
 
 # -- the run -----------------------------------------------------------------------------------
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    p.add_argument(
-        "--start", default="J", help="chaser's start landmark (default J, top of the map)"
-    )
-    p.add_argument(
-        "--goal", default="B", help="chaser's goal = runner's start landmark (default B, bottom)"
-    )
-    p.add_argument("-K", type=int, default=128, help="chaser particles for (c)-(e) (default 128)")
-    p.add_argument("-L", type=int, default=16, help="runner samples per particle (default 16)")
-    p.add_argument("-T", type=int, default=28, help="episode length, path steps (default 28)")
-    p.add_argument("--samples", type=int, default=2048, help="paths for panels (a) and (b)")
-    p.add_argument(
-        "--batches", type=int, default=4, help="independent K-particle batches for panel (c)"
-    )
-    p.add_argument(
-        "--t", type=int, default=3, help="decision step of panels (d)-(e) (paper: t >= 3)"
-    )
-    p.add_argument(
-        "--panels",
-        nargs="+",
-        choices=sorted(PANELS),
-        default=sorted(PANELS),
-        help="panels to draw (default: all; d and e are computed together)",
-    )
-    p.add_argument("--grid", type=int, default=200, help="histogram cells per side (default 200)")
-    p.add_argument(
-        "--smooth", type=float, default=1.0, help="Gaussian smoothing in cells (0: none)"
-    )
-    p.add_argument("--alpha", type=float, default=1.0, help="utility scale alpha (default 1)")
-    p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
-    p.add_argument("--seed", type=int, default=0, help="seed of the whole run (default 0)")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=1,
-        help="accepted for a uniform interface; ignored: the model calls run in this process",
-    )
-    p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
-    args = p.parse_args(argv)
-    for name in ("K", "L", "T", "samples", "batches", "grid"):
-        if getattr(args, name) < 1:
-            p.error(f"{name} must be >= 1")
-    if not 0 <= args.t < args.T:
-        p.error("--t must be in [0, T)")
-    if args.start == args.goal:
-        p.error("--start and --goal must differ")
-    return args
+@dataclass(frozen=True)
+class HeatmapConfig:
+    """Arguments of the heat maps (the options of ``scripts/heatmaps.py``)."""
+
+    out: Path
+    start: str = "J"
+    goal: str = "B"
+    K: int = 128
+    L: int = 16
+    T: int = DEFAULT_MAX_CYCLES
+    samples: int = 2048
+    batches: int = 4
+    t: int = 3
+    panels: tuple[str, ...] = tuple(sorted(PANELS))
+    grid: int = 200
+    smooth: float = 1.0
+    alpha: float = 1.0
+    city: str = "bremen"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "out", Path(self.out))
+        object.__setattr__(self, "panels", tuple(self.panels))
+        for name in ("K", "L", "T", "samples", "batches", "grid"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if not 0 <= self.t < self.T:
+            raise ValueError(f"t must be in [0, T) = [0, {self.T}), got {self.t}")
+        if self.start == self.goal:
+            raise ValueError("start and goal must differ")
+        bad = sorted(set(self.panels) - set(PANELS))
+        if bad or not self.panels:
+            raise ValueError(f"panels must be among {sorted(PANELS)}, got {list(self.panels)}")
+        if self.smooth < 0:
+            raise ValueError(f"smooth must be >= 0, got {self.smooth}")
 
 
 def _save_panel(path: Path, panel: dict[str, Any], dens: np.ndarray) -> None:
     meta = {k: v for k, v in panel.items() if not isinstance(v, np.ndarray)}
     arrays: dict[str, Any] = {"density": dens, "meta": json.dumps(meta)}
     arrays |= {k: v for k, v in panel.items() if isinstance(v, np.ndarray)}
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("wb") as f:
-        np.savez_compressed(f, **arrays)
-    os.replace(tmp, path)
+    import io
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def _load_panel(path: Path) -> tuple[dict[str, Any], np.ndarray]:
@@ -400,8 +379,12 @@ def _load_panel(path: Path) -> tuple[dict[str, Any], np.ndarray]:
         return panel, z["density"]
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
+def run_heatmaps(args: HeatmapConfig) -> list[Path]:
+    """Compute (or re-use) the panels in ``args.out`` and draw the figures; returns the PNGs.
+
+    Nothing is written before the arguments and the landmarks check out; an old
+    ``config.json`` locks the folder only once a panel of its run finished.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -412,17 +395,17 @@ def main(argv: list[str] | None = None) -> int:
 
     city = load_city(args.city)
     for name in (args.start, args.goal):
-        city.landmark(name)  # KeyError naming the valid landmarks
+        if name not in city.landmark_names:
+            raise ValueError(
+                f"unknown landmark {name!r}; {city.name} has {', '.join(city.landmark_names)}"
+            )
     out: Path = args.out
-    (out / "panels").mkdir(parents=True, exist_ok=True)
     identity = {k: getattr(args, k) for k in IDENTITY}
     identity["grid"], identity["smooth"] = args.grid, args.smooth
-    cfg_file = out / "config.json"
-    if cfg_file.exists():
-        old = json.loads(cfg_file.read_text())
-        if {k: old.get(k) for k in identity} != identity:
-            raise SystemExit(f"{out} holds heat maps made with other arguments; use another --out")
-    cfg_file.write_text(json.dumps(identity, indent=1))
+    started = any((out / "panels").glob("*.npz")) if (out / "panels").is_dir() else False
+    check_run_config(out, identity, started=started)
+    (out / "panels").mkdir(parents=True, exist_ok=True)
+    write_run_config(out, identity)
 
     wanted = sorted(set(args.panels) | ({"d", "e"} if {"d", "e"} & set(args.panels) else set()))
     todo = [p for p in wanted if not (out / "panels" / f"{p}.npz").exists()]
@@ -489,8 +472,4 @@ def main(argv: list[str] | None = None) -> int:
         f"panels {', '.join(shown)} in {out / 'fig2_heatmaps.png'} "
         f"({time.perf_counter() - t0:.1f} s)"
     )
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+    return [out / "fig2_heatmaps.png", *(out / f"fig2{p}_{PANELS[p]}.png" for p in shown)]

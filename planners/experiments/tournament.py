@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from dataclasses import dataclass, field
 from itertools import combinations
 from pathlib import Path
@@ -296,8 +295,10 @@ def validate(args: TournamentConfig) -> None:
                 if not path.exists() and not path.with_suffix(".zip").exists():
                     raise FileNotFoundError(f"no SB3 model at {str(path)!r} ({role} {text!r})")
                 continue
-            opts = _chaser_opts(args, base, spec) if role == "chaser" else _runner_opts(
-                args, base, spec
+            opts = (
+                _chaser_opts(args, base, spec)
+                if role == "chaser"
+                else _runner_opts(args, base, spec)
             )
             opts.pop("runner_path_bank", None)  # the bank file is built once the run starts
             build_policy(spec, city, opts).close()
@@ -681,5 +682,3 @@ def summary_markdown(summary: dict[str, Any]) -> str:
             lines.append(f"| {j} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
-
-

@@ -1,0 +1,87 @@
+#!/usr/bin/env python
+"""Path-density heat maps of the nested models (Fig. 2 of the paper, Section 7.1).  The
+panels, outputs and resume rules are those of :mod:`planners.experiments.heatmaps`.
+
+Example (the paper's setting)::
+
+    python scripts/heatmaps.py --start J --goal B -K 128 -L 16 --samples 2048 \\
+        --out results/heatmaps
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from planners.experiments.cli import add_debug_flag, run_cli
+from planners.experiments.heatmaps import PANELS, HeatmapConfig, run_heatmaps
+from pursuit_env.core import DEFAULT_MAX_CYCLES
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--start", default="J", help="chaser's start landmark (default J, top of the map)"
+    )
+    p.add_argument(
+        "--goal", default="B", help="chaser's goal = runner's start landmark (default B, bottom)"
+    )
+    p.add_argument("-K", type=int, default=128, help="chaser particles for (c)-(e) (default 128)")
+    p.add_argument("-L", type=int, default=16, help="runner samples per particle (default 16)")
+    p.add_argument(
+        "-T",
+        type=int,
+        default=DEFAULT_MAX_CYCLES,
+        help="episode length, path steps (default %(default)s)",
+    )
+    p.add_argument("--samples", type=int, default=2048, help="paths for panels (a) and (b)")
+    p.add_argument(
+        "--batches", type=int, default=4, help="independent K-particle batches for panel (c)"
+    )
+    p.add_argument(
+        "--t", type=int, default=3, help="decision step of panels (d)-(e) (paper: t >= 3)"
+    )
+    p.add_argument(
+        "--panels",
+        nargs="+",
+        choices=sorted(PANELS),
+        default=sorted(PANELS),
+        help="panels to draw (default: all; d and e are computed together)",
+    )
+    p.add_argument("--grid", type=int, default=200, help="histogram cells per side (default 200)")
+    p.add_argument(
+        "--smooth", type=float, default=1.0, help="Gaussian smoothing in cells (0: none)"
+    )
+    p.add_argument("--alpha", type=float, default=1.0, help="utility scale alpha (default 1)")
+    p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
+    p.add_argument("--seed", type=int, default=0, help="seed of the whole run (default 0)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="accepted for a uniform interface; ignored: the model calls run in this process",
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
+    add_debug_flag(p)
+    args = p.parse_args(argv)
+    for name in ("K", "L", "T", "samples", "batches", "grid"):
+        if getattr(args, name) < 1:
+            p.error(f"{name} must be >= 1")
+    if not 0 <= args.t < args.T:
+        p.error("--t must be in [0, T)")
+    if args.start == args.goal:
+        p.error("--start and --goal must differ")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    options = {k: v for k, v in vars(args).items() if k not in ("workers", "debug")}
+    run_heatmaps(HeatmapConfig(**options))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(run_cli(main))
