@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from planners.experiments.cli import add_debug_flag, run_cli
+
 
 def _rank(x: np.ndarray) -> np.ndarray:
     order = np.argsort(x, kind="stable")
@@ -258,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
         help="runner paths whose mean distance from the centre is at least this count as "
         "'perimeter' routes (default 0.28: the gap between Bremen's two groups of E-I routes)",
     )
+    add_debug_flag(p)
     args = p.parse_args(argv)
     a = analyze(args.out, args.perimeter)
     (args.out / "analysis.json").write_text(json.dumps(a, indent=2))
@@ -268,4 +271,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_cli(main))

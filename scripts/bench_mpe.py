@@ -2,106 +2,29 @@
 
     python scripts/bench_mpe.py --seconds 5 --seed 0     # prints one JSON object
 
-:func:`bench_mpe` measures exactly as ``scripts/bench_env.py``'s ``bench_env`` does: random
-actions drawn up front from a seeded Generator (a pool cycled through), a 200-step warm-up,
-then chunks of 2000 steps until ``seconds`` have passed, resets counted in the time (every
-``max_cycles`` = 25 steps, simple_tag's default).  One step moves all agents (simple_tag: 3
-adversaries and 1 good agent with the default arguments; pursuit_v0: 2 agents), so the two
-figures are env steps per second of the parallel API.  ``scripts/benchmark.py`` prints the
-ratio.  Needs the ``bench`` extra (``pip install mpe2``); without it ``bench_mpe`` returns
-``{"skipped": reason}``.
+Measured as ``scripts/bench_env.py`` measures ``pursuit_v0``
+(:func:`planners.experiments.benchmarks.bench_mpe`).  Needs the ``bench`` extra
+(``pip install mpe2``); without it the result is ``{"skipped": reason}``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import platform
-import time
-from typing import Any
 
-import numpy as np
-
-__all__ = ["bench_mpe"]
+from planners.experiments.benchmarks import bench_mpe
+from planners.experiments.cli import add_debug_flag, run_cli
 
 
-def _action_pool(
-    env: Any, agents: list[str], rng: np.random.Generator, n: int
-) -> list[dict[str, Any]]:
-    """``n`` joint random actions (ints for Discrete spaces, float32 arrays for Box)."""
-    from gymnasium import spaces
-
-    columns: dict[str, list[Any]] = {}
-    for a in agents:
-        space = env.action_space(a)
-        if isinstance(space, spaces.Discrete):
-            ints = rng.integers(space.start, space.start + space.n, size=n)
-            columns[a] = [int(x) for x in ints]
-        elif isinstance(space, spaces.Box):
-            draws = rng.uniform(space.low, space.high, size=(n, *space.shape))
-            columns[a] = list(draws.astype(space.dtype))
-        else:
-            raise TypeError(f"unsupported action space {space!r} of {a}")
-    return [{a: columns[a][i] for a in agents} for i in range(n)]
-
-
-def bench_mpe(seconds: float, seed: int, **env_kwargs: Any) -> dict[str, Any]:
-    """Step ``mpe2.simple_tag_v3.parallel_env(**env_kwargs)`` with random actions for about
-    ``seconds`` and report the rate (same keys as ``bench_env``), or ``{"skipped": reason}``
-    when mpe2 is not installed."""
-    if not seconds > 0:
-        raise ValueError(f"seconds must be > 0, got {seconds}")
-    try:
-        from mpe2 import simple_tag_v3
-    except ImportError as exc:
-        return {"skipped": f"mpe2 is not installed ({exc}); pip install mpe2 (extra 'bench')"}
-    env = simple_tag_v3.parallel_env(**env_kwargs)
-    env.reset(seed=seed)
-    agents = list(env.possible_agents)
-    rng = np.random.default_rng(seed)
-    pool = _action_pool(env, agents, rng, 4096)
-
-    def run(n_steps: int, first_seed: int) -> tuple[int, int]:
-        env.reset(seed=first_seed)
-        episodes = 1
-        for i in range(n_steps):
-            env.step(pool[i % len(pool)])
-            if not env.agents:  # every agent terminated or truncated
-                env.reset()
-                episodes += 1
-        return n_steps, episodes
-
-    run(200, seed)  # warm-up, as in bench_env
-    steps = episodes = 0
-    chunk = 2000
-    start = time.perf_counter()
-    elapsed = 0.0
-    while elapsed < seconds:
-        s, e = run(chunk, seed + 1 + episodes)
-        steps, episodes = steps + s, episodes + e
-        elapsed = time.perf_counter() - start
-    env.close()
-    return {
-        "benchmark": "mpe2 simple_tag_v3 parallel env, random actions, no rendering",
-        "steps_per_s": steps / elapsed,
-        "steps": steps,
-        "episodes": episodes,
-        "agents": len(agents),
-        "seconds": elapsed,
-        "seed": seed,
-        "env_kwargs": {k: repr(v) for k, v in env_kwargs.items()},
-        "python": platform.python_version(),
-        "machine": platform.machine(),
-    }
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0, help="measuring time (default 5)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random actions")
-    args = parser.parse_args()
+    add_debug_flag(parser)
+    args = parser.parse_args(argv)
     print(json.dumps(bench_mpe(args.seconds, args.seed), indent=2))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_cli(main))

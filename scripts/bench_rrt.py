@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.experiments.cli import add_debug_flag, run_cli
 from planners.rrt import PathSampler
 from pursuit_env.city import load_city
 
@@ -248,6 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0, help="seed of the pairs and of the planner")
     p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
     p.add_argument("--out", type=Path, default=None, help="also write the result as JSON here")
+    add_debug_flag(p)
     args = p.parse_args(argv)
     result = bench_rrt(args.plans, args.seed, args.city)
     text = json.dumps(result, indent=2)
@@ -259,4 +261,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_cli(main))

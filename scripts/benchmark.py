@@ -30,64 +30,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+from planners.experiments.benchmarks import bench_agents, bench_env, bench_mpe
+from planners.experiments.cli import add_debug_flag, run_cli
+
 BENCHES = ("env", "rrt", "agents", "mpe")
-
-
-def bench_agents(
-    seed: int,
-    workers: tuple[int, ...] = (1, 2),
-    K: int = 128,
-    L: int = 16,
-    T: int = 28,
-    episode: bool = True,
-    path_bank: int | None = None,
-) -> dict[str, Any]:
-    """Time one smartest-chaser decision at t = 0 and one whole T-step chaser episode (a rollout
-    with detection off, so that every episode has T decisions) at (K, L)."""
-    import numpy as np
-
-    from planners import make_agent
-    from pursuit_env import pursuit_v0
-    from pursuit_env.evaluation import rollout
-
-    opts = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
-    out: dict[str, Any] = {"K": K, "L": L, "T": T, "path_bank": path_bank, "runs": []}
-    for w in workers:
-        t0 = time.perf_counter()
-        agent = make_agent(
-            "chaser", "smartest", K=K, L=L, max_cycles=T, workers=w, runner_path_bank=path_bank
-        )
-        build_s = time.perf_counter() - t0
-        env = pursuit_v0.parallel_env(max_cycles=T)
-        obs, infos = env.reset(seed=seed, options=opts)
-        agent.reset(seed=seed)
-        agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up: worker start-up, JIT caches
-        times = []
-        for rep in range(3):
-            agent.reset(seed=seed + 1 + rep)
-            t0 = time.perf_counter()
-            agent.act(obs["chaser_0"], infos["chaser_0"])
-            times.append(time.perf_counter() - t0)
-        row: dict[str, Any] = {
-            "workers": w,
-            "decision_s": float(np.median(times)),
-            "decision_runs_s": times,
-            "agent_build_s": build_s,
-        }
-        if episode:
-            traj = rollout(
-                lambda **kw: pursuit_v0.parallel_env(max_cycles=T, **kw),
-                agent,
-                "chaser",
-                seed,
-                opts,
-            )
-            row["episode_s"] = traj.runtime_s
-            row["episode_steps"] = len(traj.positions) - 1
-        agent.close()
-        out["runs"].append(row)
-        print(f"agents (bank={path_bank}): workers={w}: {row}", flush=True)
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         default=[0],
         help="agents: runner path bank sizes to time (0 = off, every path fresh)",
     )
+    add_debug_flag(p)
     args = p.parse_args(argv)
     todo = args.only or [b for b in BENCHES]
     results: dict[str, Any] = {
@@ -129,13 +76,9 @@ def main(argv: list[str] | None = None) -> int:
         "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
     if "env" in todo:
-        from bench_env import bench_env
-
         results["env"] = bench_env(seconds=args.env_seconds, seed=args.seed)
         print("env:", results["env"], flush=True)
     if "mpe" in todo:
-        from bench_mpe import bench_mpe
-
         results["mpe"] = bench_mpe(seconds=args.env_seconds, seed=args.seed)
         ours = results.get("env", {}).get("steps_per_s")
         theirs = results["mpe"].get("steps_per_s")
@@ -143,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
             results["mpe"]["ratio_pursuit_over_simple_tag"] = ours / theirs
         print("mpe:", results["mpe"], flush=True)
     if "rrt" in todo:
-        from bench_rrt import bench_rrt
+        from bench_rrt import bench_rrt  # the sibling script (scripts/ is on sys.path)
 
         results["rrt"] = bench_rrt(n_plans=args.rrt_plans, seed=args.seed)
         print("rrt:", results["rrt"], flush=True)
@@ -164,4 +107,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_cli(main))

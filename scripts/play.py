@@ -160,6 +160,12 @@ def main(argv: list[str] | None = None) -> int:
         )
         if v is not None
     }
+    for key, name in options.items():
+        if name not in env.city.landmark_names:
+            raise ScriptError(
+                f"--{key.replace('_', '-')} {name!r} is not a landmark of {env.city.name}; "
+                f"landmarks: {', '.join(env.city.landmark_names)}"
+            )
     timed_c, timed_r = TimedAgent(chaser), TimedAgent(runner)
     from tqdm import tqdm
 

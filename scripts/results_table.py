@@ -16,6 +16,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from planners.experiments.cli import add_debug_flag, run_cli
+
 PAPER = {
     "smart chaser vs naive runner": (49, 50),
     "smart chaser vs smarter runner": (18, 50),
@@ -44,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--paper", type=Path, help="tournament directory of --protocol paper")
     p.add_argument("--general", type=Path, help="tournament directory of --protocol general")
+    add_debug_flag(p)
     args = p.parse_args(argv)
     rows = []
     if args.paper:
@@ -93,4 +96,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_cli(main))

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planners.experiments.cli import add_debug_flag, run_cli
 from planners.rrt import PathSampler, RRTConfig
 from pursuit_env.city import City, load_city
 
@@ -67,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--out", type=Path, default=Path("results/rrt_paths.png"), help="PNG file to write"
     )
+    add_debug_flag(p)
     args = p.parse_args(argv)
     if args.n_paths < 1:
         p.error("--n-paths must be >= 1")
@@ -88,4 +90,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_cli(main))

@@ -4,14 +4,12 @@ reset options, state, rendering and the scripts."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import shapely
+from conftest import run_script
 
 from pursuit_env import GreedyAgent, Overlay, RandomAgent, core, draw_frame, geometry, pursuit_v0
 from pursuit_env.core import (
@@ -23,17 +21,6 @@ from pursuit_env.core import (
     EnvConfig,
     WorldState,
 )
-
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
-
-
-def load_script(name):
-    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def act(vx=0.0, vy=0.0, gaze=0.0):
@@ -546,20 +533,18 @@ def test_random_agent_is_seeded_and_in_space():
     assert all(space.contains(x) for x in a)
 
 
-def test_demo_script_runs_and_writes_a_gif(tmp_path, capsys):
-    demo = load_script("demo_scripted")
+def test_demo_script_runs_and_writes_a_gif(tmp_path):
     gif = tmp_path / "demo.gif"
-    assert demo.main(["--seed", "1", "--gif", str(gif), "--max-cycles", "6"]) == 0
+    res = run_script("demo_scripted.py", "--seed", "1", "--gif", gif, "--max-cycles", "6")
+    assert res.returncode == 0, res.stderr
     assert gif.stat().st_size > 1000
-    out = capsys.readouterr().out
-    assert "seed 1 on bremen" in out
-    result = demo.run_episode(seed=2, max_cycles=5)
-    assert result["steps"] <= 5 and isinstance(result["detected"], bool)
+    assert "seed 1 on bremen" in res.stdout
 
 
 def test_bench_env_reports_steps_per_second():
-    bench = load_script("bench_env")
-    out = bench.bench_env(0.2, seed=0)
+    from planners.experiments.benchmarks import bench_env
+
+    out = bench_env(0.2, seed=0)
     assert out["steps_per_s"] > 0 and out["steps"] >= 2000 and out["seed"] == 0
 
 

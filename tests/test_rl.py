@@ -18,9 +18,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-
-SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
-sys.path.insert(0, str(SCRIPTS))
+from conftest import run_script
 
 # tiny PPO settings shared by the smoke tests: one update of 2 envs x 64 steps
 TINY = "--n-steps 64 --batch-size 64 --n-epochs 1 --net-arch 16"
@@ -29,6 +27,12 @@ TINY = "--n-steps 64 --batch-size 64 --n-epochs 1 --net-arch 16"
 def cli(line: str) -> list[str]:
     """Command-line arguments from one line (shell quoting rules)."""
     return shlex.split(line)
+
+
+def train_ppo(argv: list[str], timeout: float = 600) -> None:
+    """``scripts/train_ppo.py`` as a subprocess; fails the test with its stderr."""
+    res = run_script("train_ppo.py", *argv, timeout=timeout)
+    assert res.returncode == 0, res.stderr[-3000:]
 
 
 @pytest.fixture(scope="module")
@@ -43,14 +47,13 @@ def sb3() -> Any:
 @pytest.fixture(scope="module")
 def trained_chaser(sb3: Any, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A PPO chaser trained for 128 steps against the scripted runner (dummy vec env)."""
-    import train_ppo
 
     out = tmp_path_factory.mktemp("ppo-chaser")
     argv = cli(
         "--role chaser --opponent scripted --timesteps 128 --n-envs 2 --vec dummy -T 8 "
         f"--eval-freq 0 --final-eval-episodes 2 --seed 3 --out {out} {TINY}"
     )
-    assert train_ppo.main(argv) == 0
+    train_ppo(argv)
     return out / "model.zip"
 
 
@@ -100,13 +103,12 @@ def test_supersuit_seeding_through_reset_is_reproducible(sb3: Any) -> None:
 
 
 def test_train_ppo_parameter_sharing_script(sb3: Any, tmp_path: Path) -> None:
-    import train_ppo
 
     argv = cli(
         "--parameter-sharing --opponent scripted --timesteps 256 --n-envs 1 --vec dummy -T 8 "
         f"--eval-freq 128 --eval-episodes 2 --final-eval-episodes 2 --out {tmp_path} {TINY}"
     )
-    assert train_ppo.main(argv) == 0
+    train_ppo(argv)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["parameter_sharing"] and summary["timesteps"] >= 256
     assert (tmp_path / "model.zip").exists() and (tmp_path / "evaluations.npz").exists()
@@ -114,7 +116,6 @@ def test_train_ppo_parameter_sharing_script(sb3: Any, tmp_path: Path) -> None:
 
 # -- single-agent training against a planner in subprocesses -----------------------------------
 def test_train_ppo_subprocess_planner_opponent_save_and_reload(sb3: Any, tmp_path: Path) -> None:
-    import train_ppo
 
     from planners.learned import SB3Policy
 
@@ -122,7 +123,7 @@ def test_train_ppo_subprocess_planner_opponent_save_and_reload(sb3: Any, tmp_pat
         "--role chaser --opponent naive --timesteps 256 --n-envs 2 --vec subproc -T 8 --seed 1 "
         f"--eval-freq 128 --eval-episodes 2 --final-eval-episodes 2 --out {tmp_path} {TINY}"
     )
-    assert train_ppo.main(argv) == 0
+    train_ppo(argv)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["vec"] == "subproc" and summary["timesteps"] >= 256
     for name in ("model.zip", "best_model.zip", "progress.csv", "evaluations.npz", "config.json"):
@@ -189,13 +190,13 @@ def test_sb3_policy_without_stable_baselines3(
 
 # -- the tournament ranks a saved model ---------------------------------------------------------
 def test_tournament_accepts_a_saved_model(trained_chaser: Path, tmp_path: Path) -> None:
-    import tournament
+    from planners.experiments.tournament import TournamentConfig, run_tournament
 
-    argv = cli(
-        f"--chasers smart ppo:{trained_chaser} ppo-sample:{trained_chaser} --runners naive --restarts 2 -K 4 -L 2 -T 5 "
-        f"--out {tmp_path}"
+    chasers = ("smart", f"ppo:{trained_chaser}", f"ppo-sample:{trained_chaser}")
+    cfg = TournamentConfig(
+        out=tmp_path, chasers=chasers, runners=("naive",), restarts=2, K=4, L=2, T=5
     )
-    assert tournament.main(argv) == 0
+    run_tournament(cfg)
     summary = json.loads((tmp_path / "summary.json").read_text())
     rates = {r["scenario"]: r["n"] for t in summary["tables"] for r in t["rates"]}
     assert rates == {
@@ -214,33 +215,32 @@ def _frames(path: Path) -> list[np.ndarray]:
 
 def test_record_video_gif_with_planner_overlays(tmp_path: Path) -> None:
     pytest.importorskip("imageio")
-    import record_video
-
     from planners import make_agent
+    from planners.experiments.episodes import record_episode
     from pursuit_env import pursuit_v0
 
     out = tmp_path / "episode.gif"
     argv = cli(f"--chaser smart --runner naive -K 4 -L 2 -T 4 --seed 2 --size 128 --out {out}")
-    assert record_video.main(argv) == 0
+    res = run_script("record_video.py", *argv)
+    assert res.returncode == 0, res.stderr
     frames = _frames(out)
     assert 2 <= len(frames) <= 5 and frames[0].shape[:2] == (128, 128)
     # the overlay is drawn: frames with and without the smart chaser's belief differ
     env = pursuit_v0.parallel_env(render_mode="rgb_array", render_size=128, max_cycles=4)
     chaser = make_agent("chaser", "smart", K=4, L=2, max_cycles=4)
     runner = make_agent("runner", "naive", max_cycles=4)
-    with_ov = record_video.record_episode(env, chaser, runner, seed=2)
-    without = record_video.record_episode(env, chaser, runner, seed=2, overlays=False)
-    assert with_ov["steps"] == without["steps"] == len(frames) - 1
-    assert not np.array_equal(with_ov["frames"][0], without["frames"][0])
+    res_ov, with_ov = record_episode(env, chaser, runner, seed=2)
+    res_bare, without = record_episode(env, chaser, runner, seed=2, overlays=False)
+    assert res_ov.steps == res_bare.steps == len(frames) - 1
+    assert not np.array_equal(with_ov.frames[1], without.frames[1])
 
 
 def test_record_video_mp4_and_learned_agent(trained_chaser: Path, tmp_path: Path) -> None:
     pytest.importorskip("imageio_ffmpeg")
-    import record_video
-
     out = tmp_path / "learned.mp4"
     argv = cli(f"--chaser ppo:{trained_chaser} --runner naive -T 3 --size 96 --fps 2 --out {out}")
-    assert record_video.main(argv) == 0
+    res = run_script("record_video.py", *argv)
+    assert res.returncode == 0, res.stderr
     assert out.stat().st_size > 0
     assert len(_frames(out)) >= 2
 
@@ -248,18 +248,18 @@ def test_record_video_mp4_and_learned_agent(trained_chaser: Path, tmp_path: Path
 def test_record_video_format_errors(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     import importlib.util
 
-    import record_video
+    from planners.experiments.episodes import VideoFormatError, check_video_path
 
-    with pytest.raises(record_video.VideoFormatError, match=r"\.gif or \.mp4"):
-        record_video.check_format(tmp_path / "x.avi")
+    with pytest.raises(VideoFormatError, match=r"\.gif or \.mp4"):
+        check_video_path(tmp_path / "x.avi")
     real = importlib.util.find_spec
     monkeypatch.setattr(
         importlib.util,
         "find_spec",
         lambda name, *a: None if name == "imageio_ffmpeg" else real(name, *a),
     )
-    with pytest.raises(record_video.VideoFormatError, match=r"imageio-ffmpeg.*\.gif"):
-        record_video.check_format(tmp_path / "x.mp4")
+    with pytest.raises(VideoFormatError, match=r"imageio-ffmpeg.*\.gif"):
+        check_video_path(tmp_path / "x.mp4")
 
 
 # -- RLlib-style rendering -----------------------------------------------------------------------
@@ -279,21 +279,22 @@ def test_render_accepts_rllib_style_argument() -> None:
 
 # -- mpe2 benchmark -------------------------------------------------------------------------------
 def test_bench_mpe_skips_without_mpe2(monkeypatch: pytest.MonkeyPatch) -> None:
-    import bench_mpe
+    from planners.experiments import benchmarks
 
     monkeypatch.setitem(sys.modules, "mpe2", None)
-    assert set(bench_mpe.bench_mpe(0.1, 0)) == {"skipped"}
+    assert set(benchmarks.bench_mpe(0.1, 0)) == {"skipped"}
 
 
 def test_bench_mpe_action_pool_covers_box_and_discrete() -> None:
-    import bench_mpe
     from gymnasium import spaces
+
+    from planners.experiments import benchmarks
 
     class Env:
         def action_space(self, agent: str) -> Any:
             return spaces.Discrete(5) if agent == "d" else spaces.Box(-1, 1, (3,), np.float32)
 
-    pool = bench_mpe._action_pool(Env(), ["d", "b"], np.random.default_rng(0), 50)
+    pool = benchmarks._action_pool(Env(), ["d", "b"], np.random.default_rng(0), 50)
     assert len(pool) == 50
     assert all(0 <= p["d"] < 5 and p["b"].shape == (3,) for p in pool)
 
@@ -327,8 +328,6 @@ def test_ppo_chaser_beats_random_chaser_against_naive_runner(sb3: Any, tmp_path:
     """
     import time
 
-    import train_ppo
-
     from planners.learned import SB3Policy
     from pursuit_env.scripted import RandomAgent
 
@@ -338,7 +337,7 @@ def test_ppo_chaser_beats_random_chaser_against_naive_runner(sb3: Any, tmp_path:
         f"--role chaser --opponent naive --timesteps {timesteps} --n-envs 8 --vec dummy "
         f"--eval-freq 0 --final-eval-episodes 0 --seed 0 --out {tmp_path}"
     )
-    assert train_ppo.main(argv) == 0
+    train_ppo(argv)
     train_s = time.perf_counter() - t0
     seeds = range(1_000_000, 1_000_600)  # held out: episode seeds the training never used
     n = len(seeds)

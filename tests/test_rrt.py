@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from conftest import run_script
 from shapely.geometry import Point, Polygon
 
 from planners.rrt import PathSampler, PlanningError, RRTConfig
@@ -396,29 +397,21 @@ def test_config_defaults_are_the_papers() -> None:
 
 # -- scripts ---------------------------------------------------------------------------------------
 def test_rrt_paths_script_help_and_png(tmp_path: Path) -> None:
-    script = str(SCRIPTS / "rrt_paths.py")
-    res = subprocess.run(
-        [sys.executable, script, "--help"], capture_output=True, text=True, timeout=60
-    )
+    res = run_script("rrt_paths.py", "--help", timeout=60)
     assert res.returncode == 0, res.stderr
     for opt in ("--start", "--goal", "-n", "--seed", "--out", "--city"):
         assert opt in res.stdout
     out = tmp_path / "fig.png"
-    res = subprocess.run(
-        [sys.executable, script, "--start", "A", "--goal", "J", "-n", "5", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    res = run_script("rrt_paths.py", "--start", "A", "--goal", "J", "-n", "5", "--out", out)
     assert res.returncode == 0, res.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_bench_rrt_reports_rates() -> None:
-    sys.path.insert(0, str(SCRIPTS))
-    from bench_rrt import bench_rrt
-
-    result = bench_rrt(n_plans=20, seed=0)
+def test_bench_rrt_reports_rates(tmp_path: Path) -> None:
+    out = tmp_path / "rrt.json"
+    res = run_script("bench_rrt.py", "--plans", "20", "--seed", "0", "--out", out, timeout=600)
+    assert res.returncode == 0, res.stderr
+    result = json.loads(out.read_text())
     for key in ("plans_per_s", "median_ms", "p95_ms", "batch_plans_per_s"):
         assert result[key] > 0
     assert result["plans"] == 20 and result["median_ms"] <= result["p95_ms"]

@@ -1,23 +1,25 @@
-"""Smoke tests of the figure scripts at tiny budgets: budget sweep (Figs. 4-5, with resume),
-heat maps (Fig. 2) and the episode animation (play.py)."""
+"""Smoke tests of the figure experiments at tiny budgets: budget sweep (Figs. 4-5, with
+resume), heat maps (Fig. 2) and the episode animation (play.py), through the library and as
+scripts (subprocesses)."""
 
 from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
+import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from conftest import ROOT, run_script
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
-sys.path.insert(0, str(SCRIPTS))
+from planners.experiments import budget_sweep, heatmaps
+from planners.experiments.storage import RunConfigError
 
-import budget_sweep  # noqa: E402
-import heatmaps  # noqa: E402
-import play  # noqa: E402
+
+def sweep(out: Path, argv: list[str] | None = None, **kw: Any) -> dict[str, Any]:
+    return budget_sweep.run_budget_sweep(budget_sweep.SweepConfig(out=out, **kw), argv)
 
 
 def assert_png(path: Path) -> None:
@@ -39,14 +41,9 @@ def assert_png(path: Path) -> None:
     ],
 )
 def test_help_explains_every_option(script: str, options: list[str]) -> None:
-    res = subprocess.run(
-        [sys.executable, str(SCRIPTS / script), "--help"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    res = run_script(script, "--help", timeout=60)
     assert res.returncode == 0, res.stderr
-    for opt in [*options, "--seed", "--out" if script != "play.py" else "--city"]:
+    for opt in [*options, "--seed", "--debug", "--out" if script != "play.py" else "--city"]:
         assert opt in res.stdout
 
 
@@ -102,12 +99,27 @@ def _rows(out: Path) -> list[dict]:
 
 def test_budget_sweep_resumes_without_recomputing(tmp_path: Path) -> None:
     out = tmp_path / "sweep"
-    common = ["--pairs", "4x2", "2x4", "-T", "3", "--seed", "5", "--out", str(out)]
-    assert budget_sweep.main([*common, "--restarts", "1"]) == 0  # "interrupted" after restart 0
+    common: dict[str, Any] = {"pairs": ((4, 2), (2, 4)), "T": 3, "seed": 5}
+    res = run_script(
+        "budget_sweep.py",
+        "--pairs",
+        "4x2",
+        "2x4",
+        "-T",
+        "3",
+        "--seed",
+        "5",
+        "--restarts",
+        "1",
+        "--out",
+        out,
+    )  # "interrupted" after restart 0
+    assert res.returncode == 0, res.stderr
     first = {f.name: f.stat().st_mtime_ns for f in (out / "units").glob("*.npz")}
     assert sorted(first) == ["2x4-r0.npz", "4x2-r0.npz"]
+    assert json.loads((out / "config.json").read_text())["argv"][:2] == ["--pairs", "4x2"]
 
-    assert budget_sweep.main([*common, "--restarts", "2"]) == 0  # resume: only restart 1 runs
+    sweep(out, restarts=2, **common)  # resume: only restart 1 runs
     units = {f.name: f.stat().st_mtime_ns for f in (out / "units").glob("*.npz")}
     assert sorted(units) == ["2x4-r0.npz", "2x4-r1.npz", "4x2-r0.npz", "4x2-r1.npz"]
     assert all(units[n] == first[n] for n in first)  # finished units were not recomputed
@@ -132,7 +144,7 @@ def test_budget_sweep_resumes_without_recomputing(tmp_path: Path) -> None:
     kept = [r for r in rows if (r["K"], r["L"], r["restart"]) != (4, 2, 1)]
     (out / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in kept))
     mtime_421 = (out / "units" / "4x2-r1.npz").stat().st_mtime_ns
-    assert budget_sweep.main([*common, "--restarts", "2"]) == 0
+    sweep(out, restarts=2, **common)
     rows = _rows(out)
     assert len(rows) == 4 and len({(r["K"], r["L"], r["restart"]) for r in rows}) == 4
     assert (out / "units" / "4x2-r1.npz").stat().st_mtime_ns == mtime_421
@@ -155,18 +167,18 @@ def test_budget_sweep_resumes_without_recomputing(tmp_path: Path) -> None:
     assert {"log_zc", "log_zr", "chaser_ess"} <= set(e["trends"])
 
     # a resumed run must not change what units compute; --plot-only re-plots
-    with pytest.raises(SystemExit):
-        budget_sweep.main([*common, "--restarts", "2", "--seed", "6"])
+    with pytest.raises(RunConfigError, match=r"seed: 5 -> 6"):
+        sweep(out, restarts=2, **{**common, "seed": 6})
     (out / "fig4_logz_ess.png").unlink()
-    assert budget_sweep.main(["--plot-only", "--box-of", "restarts", "--out", str(out)]) == 0
+    res = run_script("budget_sweep.py", "--plot-only", "--box-of", "restarts", "--out", out)
+    assert res.returncode == 0, res.stderr
     assert_png(out / "fig4_logz_ess.png")
 
 
 def test_heatmaps_writes_all_panels_and_resumes(tmp_path: Path) -> None:
     out = tmp_path / "hm"
-    argv = ["-K", "4", "-L", "2", "-T", "6", "--t", "3", "--samples", "16", "--batches", "1"]
-    argv += ["--grid", "40", "--out", str(out)]
-    assert heatmaps.main(argv) == 0
+    kw: dict[str, Any] = dict(K=4, L=2, T=6, t=3, samples=16, batches=1, grid=40)
+    heatmaps.run_heatmaps(heatmaps.HeatmapConfig(out=out, **kw))
     assert_png(out / "fig2_heatmaps.png")
     for p, name in heatmaps.PANELS.items():
         assert_png(out / f"fig2{p}_{name}.png")
@@ -174,18 +186,27 @@ def test_heatmaps_writes_all_panels_and_resumes(tmp_path: Path) -> None:
         assert z["paths"].shape == (2, 7, 2)  # the drawn particle's L runner paths, T + 1 points
         assert z["density"].shape == (40, 40)
         assert z["density"].sum() == pytest.approx(1.0)
+    with np.load(out / "panels" / "d.npz") as z:
+        assert z["past"].shape == (4, 2)  # the chaser's positions x_0..x_t
     mtimes = {f.name: f.stat().st_mtime_ns for f in (out / "panels").glob("*.npz")}
-    assert heatmaps.main(argv) == 0  # resume: every panel re-used
+    argv = ["-K", "4", "-L", "2", "-T", "6", "--t", "3", "--samples", "16", "--batches", "1"]
+    res = run_script("heatmaps.py", *argv, "--grid", "40", "--out", out)
+    assert res.returncode == 0, res.stderr  # resume: every panel re-used
     assert mtimes == {f.name: f.stat().st_mtime_ns for f in (out / "panels").glob("*.npz")}
 
 
-def test_play_writes_gif_and_json_summary(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+def _last_json(stdout: str) -> dict[str, Any]:
+    return json.loads(stdout.strip().splitlines()[-1])
+
+
+def test_play_writes_gif_and_json_summary(tmp_path: Path) -> None:
     from PIL import Image
 
     gif = tmp_path / "demo.gif"
     argv = ["--chaser", "smart", "--runner", "naive", "-K", "4", "-L", "2", "-T", "4"]
-    assert play.main([*argv, "--seed", "1", "--gif", str(gif), "--size", "160"]) == 0
-    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    res = run_script("play.py", *argv, "--seed", "1", "--gif", gif, "--size", "160")
+    assert res.returncode == 0, res.stderr
+    summary = _last_json(res.stdout)
     assert summary["chaser"] == "smart" and summary["runner"] == "naive"
     assert 1 <= summary["steps"] <= 4
     assert summary["detected"] == (summary["detection_step"] is not None)
@@ -195,12 +216,13 @@ def test_play_writes_gif_and_json_summary(tmp_path: Path, capsys: pytest.Capture
     assert summary["frames"] == summary["steps"] + 1
 
 
-def test_play_levels_by_int_and_oracle_gaze(capsys: pytest.CaptureFixture) -> None:
+def test_play_levels_by_int_and_oracle_gaze() -> None:
     argv = ["--chaser", "2", "--runner", "smarter", "-K", "2", "-L", "2", "-T", "3"]
     argv += ["--runner-candidates", "4", "--gaze", "oracle", "--chaser-start", "I"]
     argv += ["--runner-start", "E", "--runner-goal", "I", "--known-runner-start"]
-    assert play.main(argv) == 0
-    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    res = run_script("play.py", *argv)
+    assert res.returncode == 0, res.stderr
+    summary = _last_json(res.stdout)
     assert summary["chaser"] == "smartest" and summary["runner"] == "smarter"
     assert (summary["chaser_start"], summary["runner_start"], summary["runner_goal"]) == (
         "I",
@@ -208,3 +230,71 @@ def test_play_levels_by_int_and_oracle_gaze(capsys: pytest.CaptureFixture) -> No
         "I",
     )
     assert summary["gif"] is None
+
+
+# -- the frames a person reads -------------------------------------------------------------------
+def test_frames_have_a_legend_and_separate_status_line() -> None:
+    from planners import make_agent
+    from planners.experiments.episodes import record_episode
+    from pursuit_env import pursuit_v0
+    from pursuit_env.render import CHASER_COLOR
+
+    env = pursuit_v0.parallel_env(render_mode="rgb_array", render_size=400, max_cycles=3)
+    chaser = make_agent("chaser", "smart", city=env.city, K=4, L=2, max_cycles=3)
+    runner = make_agent("runner", "naive", city=env.city, max_cycles=3)
+    _, rec = record_episode(env, chaser, runner, seed=2)
+    _, bare = record_episode(env, chaser, runner, seed=2, overlays=False)
+    assert len(rec.frames) == len(bare.frames) >= 2
+    assert np.array_equal(rec.frames[0], bare.frames[0])  # nothing decided yet at frame 0
+    assert not np.array_equal(rec.frames[1], bare.frames[1])  # the chaser's beliefs are drawn
+    labels = [ov.label for ov in chaser.overlays().values()]
+    assert all(labels) and len(set(labels)) == len(labels)
+    colors = {k: ov.color for k, ov in chaser.overlays().items()}
+    assert colors["plans"] != CHASER_COLOR  # plans and the chaser's trail differ in colour
+    assert len(set(colors.values())) == len(colors)
+    # the legend (top right) grows by one row per labelled overlay
+    from pursuit_env.render import draw_frame
+
+    world, ovs = env.unwrapped.world, chaser.overlays()
+    plain = draw_frame(env.city, world, size=400, legend=False)
+    base = draw_frame(env.city, world, size=400, legend=True)
+    full = draw_frame(env.city, world, size=400, overlays=ovs, legend=True)
+    nolegend = draw_frame(env.city, world, size=400, overlays=ovs, legend=False)
+    changed = np.any(base != plain, axis=2)
+    rows, cols = np.nonzero(changed)
+    assert rows.max() < 200 and cols.min() > 150  # a box in the top right corner
+    grown = np.any(full != nolegend, axis=2)
+    assert np.nonzero(grown)[0].max() > rows.max() + 2 * len(ovs)
+    # status text goes on its own line: the caption is drawn from "t = n/T\nstatus"
+    src = (ROOT / "pursuit_env" / "pursuit_v0.py").read_text()
+    assert re.search(r'"\\n(DETECTED|runner at goal)"', src)
+
+
+# -- scripts with nonsense arguments ----------------------------------------------------------
+@pytest.mark.parametrize(
+    ("script", "argv", "message"),
+    [
+        ("play.py", ["--city", "broken.geojson"], "city file not found"),
+        ("play.py", ["--chaser", "genius"], "unknown chaser level 'genius'"),
+        ("play.py", ["--chaser-start", "Q", "-K", "2", "-L", "2", "-T", "2"], "'Q'"),
+        ("play.py", ["--gif", "x.avi"], "must end in .gif or .mp4"),
+        ("heatmaps.py", ["--start", "Q", "--out", "OUT"], "unknown landmark 'Q'"),
+        ("budget_sweep.py", ["--chaser-level", "0", "--out", "OUT"], "level must be >= 1"),
+        ("budget_sweep.py", ["--pairs", "4x0", "--out", "OUT"], "K and L must be >= 1"),
+        ("budget_sweep.py", ["--city", "nowhere", "--out", "OUT"], "nowhere"),
+        ("record_video.py", ["--chaser", "genius", "--out", "OUT/v.gif"], "genius"),
+        ("record_video.py", ["--out", "OUT/v.avi"], "must end in .gif or .mp4"),
+        ("demo_scripted.py", ["--max-cycles", "0"], "max_cycles must be an integer >= 1"),
+    ],
+)
+def test_nonsense_arguments_give_one_clean_line(
+    tmp_path: Path, script: str, argv: list[str], message: str
+) -> None:
+    out = tmp_path / "out"
+    argv = [a.replace("OUT", str(out)) for a in argv]
+    res = run_script(script, *argv, timeout=120)
+    assert res.returncode == 2, (res.stdout, res.stderr)
+    last = res.stderr.strip().splitlines()[-1]
+    assert "Traceback" not in res.stderr
+    assert ("error: " in last) and message in last, res.stderr
+    assert not out.exists()  # nothing half-written

@@ -50,10 +50,15 @@ def test_general_protocol_pairs_scenarios(tmp_path: Path) -> None:
     assert "| scenario |" in (out / "summary.md").read_text()
     # arguments keep their types in summary.json and config.json
     args = summary["args"]
-    assert args["restarts"] == 3 and args["direct"] is False and args["chasers"] == [
-        "smart",
-        "smartest",
-    ]
+    assert (
+        args["restarts"] == 3
+        and args["direct"] is False
+        and args["chasers"]
+        == [
+            "smart",
+            "smartest",
+        ]
+    )
     assert args["path_bank"] is None and args["fov"] == 45.0
     assert json.loads((out / "config.json").read_text())["K"] == 3
 
@@ -104,7 +109,9 @@ def test_changed_arguments_refuse_to_resume(tmp_path: Path) -> None:
 
 def test_a_failed_start_does_not_lock_the_output_folder(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    bad = run_script("tournament.py", *TINY_ARGV, "--city", tmp_path / "broken.geojson", "--out", out)
+    bad = run_script(
+        "tournament.py", *TINY_ARGV, "--city", tmp_path / "broken.geojson", "--out", out
+    )
     assert bad.returncode == 2
     assert bad.stderr.strip().splitlines() == [
         f"error: city file not found: {tmp_path / 'broken.geojson'}"
