@@ -206,8 +206,8 @@ RUN_KEYS_FREE = ("workers", "backend", "out", "restarts")  # may change when res
 class TournamentConfig:
     """Arguments of a tournament (the options of ``scripts/tournament.py``).
 
-    ``T``, ``fov`` and ``gaze`` default by protocol (general: 28, 45, belief; paper: 15, 40,
-    both rules).  Invalid values raise ``ValueError`` naming the field.
+    ``T``, ``fov`` and ``gaze`` left unset (or None) default by protocol (general: 28, 45,
+    belief; paper: 15, 40, both rules).  Invalid values raise ``ValueError`` naming the field.
     """
 
     out: Path
@@ -217,11 +217,11 @@ class TournamentConfig:
     restarts: int = 50
     K: int = 128
     L: int = 16
-    T: int | None = None
+    T: int = 0  # 0 or None: by protocol
     runner_candidates: int = 64
-    gaze: tuple[str, ...] | None = None
+    gaze: tuple[str, ...] = ()  # empty or None: by protocol
     runner_path_seeds: int = 20
-    fov: float | None = None
+    fov: float = 0.0  # 0 or None: by protocol
     city: str = "bremen"
     seed: int = 0
     workers: int = 1
@@ -236,19 +236,19 @@ class TournamentConfig:
         if self.protocol not in ("general", "paper"):
             raise ValueError(f"protocol must be 'general' or 'paper', got {self.protocol!r}")
         paper = self.protocol == "paper"
-        if self.T is None:
+        if not self.T:
             set_(self, "T", PAPER["T"] if paper else core.DEFAULT_MAX_CYCLES)
-        if self.fov is None:
+        if not self.fov:
             set_(self, "fov", PAPER["fov_deg"] if paper else core.DEFAULT_FOV_DEG)
-        if self.gaze is None:
+        if not self.gaze:
             set_(self, "gaze", ("oracle", "belief") if paper else ("belief",))
         for name in ("chasers", "runners", "gaze"):
             set_(self, name, tuple(getattr(self, name)))
         if not self.chasers or not self.runners:
             raise ValueError("give at least one chaser and one runner")
-        bad_gaze = sorted(set(self.gaze or ()) - {"belief", "oracle"})
-        if bad_gaze or not self.gaze:
-            raise ValueError(f"gaze must be 'belief' and/or 'oracle', got {list(self.gaze or ())}")
+        bad_gaze = sorted(set(self.gaze) - {"belief", "oracle"})
+        if bad_gaze:
+            raise ValueError(f"gaze must be 'belief' and/or 'oracle', got {list(self.gaze)}")
         for name in ("restarts", "K", "L", "T", "runner_candidates", "runner_path_seeds"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -259,7 +259,7 @@ class TournamentConfig:
             raise ValueError(f"backend must be 'local' or 'ray', got {self.backend!r}")
         if self.path_bank is not None and self.path_bank < 1:
             raise ValueError(f"path_bank must be >= 1, got {self.path_bank}")
-        if not (self.fov is not None and 0.0 < self.fov <= 360.0):
+        if not 0.0 < self.fov <= 360.0:
             raise ValueError(f"fov must be in (0, 360] degrees, got {self.fov!r}")
 
     def as_dict(self) -> dict[str, Any]:
