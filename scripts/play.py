@@ -53,7 +53,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="chaser level: int or naive/smart/smartest (default smart)",
     )
     p.add_argument(
-        "--runner", default="naive", help="runner level: int or naive/smarter (default naive)"
+        "--runner",
+        default="naive",
+        help="runner level: int or naive/smarter/smartest (default naive)",
     )
     p.add_argument("-K", type=int, default=32, help="chaser particles (level >= 1; default 32)")
     p.add_argument("-L", type=int, default=8, help="runner samples per particle (default 8)")

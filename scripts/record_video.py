@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Record one episode of any pairing to an mp4 or a GIF, with the planners' beliefs drawn.
 
-Each side is a planner level (chaser: naive, smart, smartest; runner: naive, smarter; or an int
+Each side is a planner level (chaser: naive, smart, smartest; runner: naive, smarter, smartest; or an int
 level), ``scripted``, ``random`` or a saved SB3 model ``ppo:PATH.zip``.  The format follows the
 extension of ``--out``: ``.gif`` (pillow, always available with the ``plot`` extra) or ``.mp4``
 (needs ``imageio-ffmpeg``: ``pip install imageio-ffmpeg``).
@@ -73,7 +73,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--runner",
         default="naive",
-        help="runner: naive|smarter|<int>|scripted|random|ppo:PATH.zip (default: naive)",
+        help="runner: naive|smarter|smartest|<int>|scripted|random|ppo:PATH.zip (default: naive)",
     )
     p.add_argument("--out", type=Path, required=True, help="video file, .gif or .mp4")
     p.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")

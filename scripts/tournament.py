@@ -33,7 +33,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--runners",
         nargs="+",
         default=["naive", "smarter"],
-        help="runner levels: ints or names naive/smarter, or ppo:PATH.zip (default: naive smarter)",
+        help="runner levels: ints or names naive/smarter/smartest, or ppo:PATH.zip (default: naive smarter)",
     )
     p.add_argument(
         "--protocol",

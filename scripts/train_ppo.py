@@ -8,7 +8,7 @@ logs are written only when ``tensorboard`` is installed.
 Single-agent mode (default)
     The learner plays ``--role`` through ``gymnasium.make("pursuit_env/Chaser-v0")`` (or
     ``Runner-v0``) with ``opponent=`` the other role: a planner level (chaser: naive, smart,
-    smartest; runner: naive, smarter; small budgets ``-K -L --n-candidates`` by default so
+    smartest; runner: naive, smarter, smartest; small budgets ``-K -L --n-candidates`` by default so
     that training is not dominated by planning), ``scripted`` (the greedy agent), ``random``,
     or a saved model ``ppo:PATH.zip``.  ``--n-envs`` copies run in a ``DummyVecEnv`` or a
     ``SubprocVecEnv`` (``--vec``): every env gets its own copy of the opponent, made by
@@ -69,7 +69,7 @@ from planners.experiments.storage import atomic_write_json
 
 ROLES = ("chaser", "runner")
 OPPONENT_HELP = (
-    "who plays the other role: a planner level (for a runner opponent: naive, smarter; for a "
+    "who plays the other role: a planner level (for a runner opponent: naive, smarter, smartest; for a "
     "chaser opponent: naive, smart, smartest; or an int level), scripted, random, or "
     "ppo:PATH.zip (default: naive)"
 )
