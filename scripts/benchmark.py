@@ -10,6 +10,8 @@ env                    parallel env steps/s, random actions, no render     >= 10
 rrt                    plans/s incl. smoothing + resampling, Bremen        >= 2,000 /s
 agents                 smartest-chaser decision at (K, L) = (128, 16) and  <= 1 s and
                        a whole 28-step episode, 1 and 2 workers            <= 30 s (2 w.)
+gym                    ms per step of the Gym ids with each named          (reported)
+                       opponent at its default (RL) budget
 =====================  ==================================================  ==============
 
 Usage::
@@ -30,10 +32,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from planners.experiments.benchmarks import bench_agents, bench_env, bench_mpe
+from planners.experiments.benchmarks import (
+    bench_agents,
+    bench_env,
+    bench_gym_opponents,
+    bench_mpe,
+)
 from planners.experiments.cli import add_debug_flag, run_cli
 
-BENCHES = ("env", "rrt", "agents", "mpe")
+BENCHES = ("env", "rrt", "agents", "mpe", "gym")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -90,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
 
         results["rrt"] = bench_rrt(n_plans=args.rrt_plans, seed=args.seed)
         print("rrt:", results["rrt"], flush=True)
+    if "gym" in todo:
+        results["gym"] = bench_gym_opponents(seed=args.seed)
+        print("gym:", results["gym"], flush=True)
     if "agents" in todo:
         results["agents"] = [
             bench_agents(

@@ -18,7 +18,7 @@ import numpy as np
 
 from pursuit_env.core import DEFAULT_MAX_CYCLES
 
-__all__ = ["bench_env", "bench_mpe", "bench_agents"]
+__all__ = ["bench_env", "bench_mpe", "bench_agents", "bench_gym_opponents"]
 
 
 def bench_env(seconds: float, seed: int, **env_kwargs: Any) -> dict[str, Any]:
@@ -199,3 +199,50 @@ def bench_agents(
         out["runs"].append(row)
         print(f"agents (bank={path_bank}): workers={w}: {row}", flush=True)
     return out
+
+
+GYM_OPPONENTS = (
+    ("pursuit_env/Chaser-v0", "naive"),
+    ("pursuit_env/Chaser-v0", "smarter"),
+    ("pursuit_env/Runner-v0", "naive"),
+    ("pursuit_env/Runner-v0", "smart"),
+    ("pursuit_env/Runner-v0", "smartest"),
+    ("pursuit_env/Chaser-v0", "scripted"),
+)
+
+
+def bench_gym_opponents(
+    steps: int = 200, seed: int = 0, pairs: tuple[tuple[str, str], ...] = GYM_OPPONENTS
+) -> list[dict[str, Any]]:
+    """Milliseconds per ``env.step`` of the Gym ids with each named opponent at its default
+    budget (zero actions, 3 warm-up steps, episodes reset with consecutive seeds)."""
+    import gymnasium as gym
+
+    import pursuit_env  # noqa: F401  (registers the ids)
+
+    rows = []
+    for env_id, opponent in pairs:
+        env = gym.make(env_id, opponent=opponent)
+        env.reset(seed=seed)
+        zero = np.zeros(3, dtype=np.float32)
+        for _ in range(3):
+            env.step(zero)
+        episode = 0
+        env.reset(seed=seed + 1)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            _, _, term, trunc, _ = env.step(zero)
+            if term or trunc:
+                episode += 1
+                env.reset(seed=seed + 1 + episode)
+        elapsed = time.perf_counter() - t0
+        env.close()
+        rows.append(
+            {
+                "id": env_id,
+                "opponent": opponent,
+                "steps": steps,
+                "ms_per_step": 1e3 * elapsed / steps,
+            }
+        )
+    return rows

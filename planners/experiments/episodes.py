@@ -152,9 +152,7 @@ def check_video_path(path: str | Path) -> str:
     return ext[1:]
 
 
-def write_video(
-    path: str | Path, frames: list[Any], fps: float, hold_s: float = 0.0
-) -> None:
+def write_video(path: str | Path, frames: list[Any], fps: float, hold_s: float = 0.0) -> None:
     """Write ``frames`` (``H x W x 3`` uint8) to ``path`` as GIF or mp4 (by extension),
     atomically; the last frame stays on screen ``hold_s`` seconds longer."""
     import imageio.v2 as imageio
