@@ -65,6 +65,7 @@ from planners.experiments.storage import (
     JsonlLog,
     atomic_write_json,
     check_run_config,
+    npz_complete,
     save_npz_atomic,
     write_run_config,
 )
@@ -536,6 +537,8 @@ def run_budget_sweep(
             args.seed,
         )
     log = JsonlLog(out / "rows.jsonl", key=lambda r: (r["K"], r["L"], r["restart"]))
+    for f in sorted(units_dir.glob("*.npz")):
+        npz_complete(f)  # a damaged (half-written, truncated) unit file is deleted: redone
     log.retain(lambda row: (units_dir / row["file"]).exists())  # recomputed, re-appended
     keys = [(K, L, r) for r in range(args.restarts) for K, L in pairs]
     if step_bars is None:

@@ -7,6 +7,7 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import numpy as np
@@ -42,10 +43,14 @@ def run_units(
     workers: int,
     backend: str = "local",
     desc: str = "",
+    max_retries: int = 3,
 ) -> Iterator[tuple[tuple[Any, ...], Any]]:
     """Run ``fn(*unit)`` for every unit and yield ``(unit, result)`` as each one finishes.
 
-    ``backend="local"``: in-process for ``workers == 1``, else a spawn-context process pool.
+    ``backend="local"``: in-process for ``workers == 1``, else a spawn-context process pool;
+    a unit whose worker process died is run again in a fresh pool (up to ``max_retries``
+    times; an exception raised *by* ``fn`` is not retried but raised).  On an error, Ctrl-C or
+    when the caller stops iterating, the pool's workers are terminated.
     ``backend="ray"``: Ray tasks on whatever cluster ``ray.init()`` connects to (``RAY_ADDRESS``
     or a local instance).  Each unit carries its own seed, so results do not depend on the
     backend, the worker count or the completion order.
@@ -53,7 +58,7 @@ def run_units(
     if not units:
         return
     if backend == "ray":
-        yield from _run_ray(fn, units, desc)
+        yield from _run_ray(fn, units, desc, max_retries)
         return
     if backend != "local":
         raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
@@ -61,21 +66,73 @@ def run_units(
         for u in progress(units, total=len(units), desc=desc):
             yield u, fn(*u)
         return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-        pending: dict[Future[Any], tuple[Any, ...]] = {pool.submit(fn, *u): u for u in units}
-        bar = progress(range(len(units)), total=len(units), desc=desc)
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for f in done:
-                u = pending.pop(f)
-                next(bar, None)
-                yield u, f.result()
-        for _ in bar:
-            pass
+    yield from _run_pool(fn, units, workers, desc, max_retries)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel what has not started and end the worker processes now (no orphans)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    for p in processes:
+        p.join(timeout=5)
+        if p.is_alive():  # pragma: no cover - a worker ignoring SIGTERM
+            p.kill()
+            p.join(timeout=5)
+
+
+def _run_pool(
+    fn: Callable[..., Any],
+    units: list[tuple[Any, ...]],
+    workers: int,
+    desc: str,
+    max_retries: int,
+) -> Iterator[tuple[tuple[Any, ...], Any]]:
+    """The process-pool backend: a worker that dies (killed, out of memory) breaks the pool;
+    the units it lost are resubmitted to a fresh pool, each at most ``max_retries`` times."""
+    todo = list(range(len(units)))
+    lost = [0] * len(units)
+    bar = progress(range(len(units)), total=len(units), desc=desc)
+    ctx = mp.get_context("spawn")
+    while todo:
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx)
+        clean = False
+        try:
+            pending: dict[Future[Any], int] = {pool.submit(fn, *units[i]): i for i in todo}
+            todo = []
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                broken = False
+                for f in done:
+                    i = pending.pop(f)
+                    try:
+                        result = f.result()
+                    except BrokenProcessPool:
+                        lost[i] += 1
+                        if lost[i] > max_retries:
+                            raise
+                        todo.append(i)
+                        broken = True
+                        continue
+                    next(bar, None)
+                    yield units[i], result
+                if broken:  # every unit still in the broken pool is redone in a fresh one
+                    todo.extend(pending.values())
+                    pending = {}
+            clean = True
+        finally:
+            if clean:
+                pool.shutdown(wait=True)
+            else:  # an error, Ctrl-C or the consumer stopping early
+                _stop_pool(pool)
+    for _ in bar:
+        pass
 
 
 def _run_ray(
-    fn: Callable[..., Any], units: list[tuple[Any, ...]], desc: str
+    fn: Callable[..., Any], units: list[tuple[Any, ...]], desc: str, max_retries: int
 ) -> Iterator[tuple[tuple[Any, ...], Any]]:
     try:
         import ray
@@ -94,7 +151,7 @@ def _run_ray(
         module = sys.modules.get(name)
         if module is not None and name != "__main__":
             cloudpickle.register_pickle_by_value(module)
-    remote = ray.remote(fn)
+    remote = ray.remote(max_retries=max_retries)(fn)  # Ray reruns tasks whose worker died
     refs = {remote.remote(*u): u for u in units}
     bar = progress(range(len(units)), total=len(units), desc=desc)
     while refs:

@@ -22,6 +22,7 @@ __all__ = [
     "atomic_write_text",
     "atomic_write_json",
     "save_npz_atomic",
+    "npz_complete",
     "JsonlLog",
     "RunConfigError",
     "check_run_config",
@@ -62,6 +63,22 @@ def save_npz_atomic(path: str | os.PathLike[str], **arrays: Any) -> None:
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
+
+
+def npz_complete(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` is a readable npz (every array loads); a damaged one (half-written,
+    truncated) is deleted, so that its unit is redone."""
+    path = Path(path)
+    if not path.exists():
+        return False
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            for k in z.files:
+                z[k]
+        return True
+    except Exception:
+        path.unlink(missing_ok=True)
+        return False
 
 
 def jsonable(x: Any, finite: bool = True) -> Any:

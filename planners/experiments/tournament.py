@@ -49,6 +49,7 @@ from planners.experiments.storage import (
     atomic_write_json,
     atomic_write_text,
     check_run_config,
+    npz_complete,
     save_npz_atomic,
     write_run_config,
 )
@@ -453,7 +454,7 @@ def run_scored(
             f = roll / f"chaser-{c.name}-restart{restart:04d}.npz"
             if (c.name, restart) not in chaser_files:
                 chaser_files[(c.name, restart)] = f
-                if not f.exists():
+                if not npz_complete(f):
                     units.append(
                         (
                             "chaser",
@@ -471,7 +472,7 @@ def run_scored(
             f = roll / f"runner-{r.name}-{'path' if path is not None else 'restart'}{rkey:04d}.npz"
             if (r.name, rkey) not in runner_files:
                 runner_files[(r.name, rkey)] = f
-                if not f.exists():
+                if not npz_complete(f):
                     units.append(
                         (
                             "runner",
