@@ -90,8 +90,8 @@ class AgentConfig:
     K: int = 128  # chaser particles (level >= 1)
     L: int = 16  # runner samples per chaser particle
     n_candidates: int = 64  # our choice: paths a level >= 1 runner weighs per (re)plan
-    max_cycles: int = 28  # T, must match the env's max_cycles
-    speed: float = 0.0583  # must match the env's speed
+    max_cycles: int = core.DEFAULT_MAX_CYCLES  # T, must match the env's max_cycles
+    speed: float = core.DEFAULT_SPEED  # must match the env's speed
     alpha: float = 1.0  # not given in the paper; 1 per visible step
     fov_deg: float = 45.0  # isovist inside the models
     view_range: float = 0.4  # range inside the models (the paper's code)
@@ -185,7 +185,7 @@ def ensure_path_bank_file(
     horizon: int,
     size: int,
     seed: int = 0,
-    speed: float = 0.0583,
+    speed: float = core.DEFAULT_SPEED,
 ) -> str:
     """Build the landmark path bank once and save it (``.npz``) unless the file exists; the
     experiment scripts pass the file to every agent (``runner_path_bank=path``) so that worker

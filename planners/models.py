@@ -42,6 +42,7 @@ import numpy as np
 
 from planners.inference import log_mean_exp
 from pursuit_env.city import City
+from pursuit_env.core import DEFAULT_MAX_CYCLES
 from pursuit_env.geometry import visible
 
 __all__ = [
@@ -90,7 +91,7 @@ class ModelConfig:
         landmarks, the paper's literal ``Uniform(A..J)`` (False).
     """
 
-    horizon: int = 28
+    horizon: int = DEFAULT_MAX_CYCLES
     alpha: float = 1.0
     fov_deg: float = 45.0
     view_range: float = 0.4

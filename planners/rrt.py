@@ -73,6 +73,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from pursuit_env.city import City, load_city
+from pursuit_env.core import DEFAULT_SPEED
 from pursuit_env.geometry import any_blocked, point_strictly_inside
 
 __all__ = ["RRTConfig", "PathSampler", "PlanningError", "set_ompl_log_level"]
@@ -128,7 +129,7 @@ class RRTConfig:
     goal_bias: float = 0.25
     goal_tolerance: float = 0.01
     max_iterations: int = 200_000
-    speed: float = 0.0583
+    speed: float = DEFAULT_SPEED
     shortcut: bool = True
     shortcut_range_ratio: float = 0.33
     smooth_iterations: int = 2

@@ -11,7 +11,7 @@ lookup of a name that is not registered yet, so importing the env loads no other
     from pursuit_env import opponents
     opponents.register_opponent("mine", lambda role, **kw: MyAgent(role))
     opponents.available_opponents()        # ('random', 'scripted', 'mine', ...)
-    opponents.make_opponent("mine", "runner", city=city, speed=0.0583, max_cycles=28)
+    opponents.make_opponent("mine", "runner", city=city, speed=speed, max_cycles=T)
 """
 
 from __future__ import annotations

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from planners.experiments.budget_sweep import SweepConfig, print_trends, replot, run_budget_sweep
 from planners.experiments.cli import add_debug_flag, run_cli
+from pursuit_env.core import DEFAULT_MAX_CYCLES
 
 
 def parse_pair(text: str) -> tuple[int, int]:
@@ -54,7 +55,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--budget)",
     )
     p.add_argument("--restarts", type=int, default=10, help="restarts R per pair (default 10)")
-    p.add_argument("-T", type=int, default=28, help="episode length, decision steps (default 28)")
+    p.add_argument(
+        "-T",
+        type=int,
+        default=DEFAULT_MAX_CYCLES,
+        help="episode length, decision steps (default %(default)s)",
+    )
     p.add_argument(
         "--chaser-level",
         default="2",

@@ -66,6 +66,7 @@ import numpy as np
 
 from planners.experiments.cli import ScriptError, add_debug_flag, run_cli
 from planners.experiments.storage import atomic_write_json
+from pursuit_env.core import DEFAULT_MAX_CYCLES
 
 ROLES = ("chaser", "runner")
 OPPONENT_HELP = (
@@ -302,7 +303,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="paths a smarter planner runner weighs (default 16)",
     )
     g = p.add_argument_group("env options (pursuit_v0.parallel_env)")
-    g.add_argument("-T", type=int, default=28, help="episode length max_cycles (default 28, paper)")
+    g.add_argument(
+        "-T",
+        type=int,
+        default=DEFAULT_MAX_CYCLES,
+        help="episode length max_cycles (default %(default)s, paper)",
+    )
     g.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
     g.add_argument("--fov", type=float, default=45.0, help="view cone in degrees (default 45)")
     g.add_argument(
@@ -362,7 +368,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         type=int,
         default=1,
         help="torch CPU threads (default 1: for these tiny nets more threads only "
-        "contend with the envs; we measured a 10x slowdown on 2 busy cores)",
+        "contend with the envs)",
     )
     g = p.add_argument_group("evaluation and logging")
     g.add_argument(

@@ -12,10 +12,11 @@ import pytest
 
 import pursuit_env
 from pursuit_env import GreedyAgent, load_city
+from pursuit_env.core import DEFAULT_MAX_CYCLES, DEFAULT_SPEED
 from pursuit_env.opponents import ENTRY_POINT_GROUP, OpponentRegistry, UnknownOpponentError
 
 ROOT = Path(__file__).resolve().parents[1]
-KW = {"city": load_city("bremen"), "speed": 0.0583, "max_cycles": 28}
+KW = {"city": load_city("bremen"), "speed": DEFAULT_SPEED, "max_cycles": DEFAULT_MAX_CYCLES}
 
 
 class FakeEntryPoint:

@@ -2,25 +2,25 @@
 
 Two protocols:
 
-``--protocol general`` (default)
+``protocol="general"`` (default)
     Restart ``i`` draws the chaser's start and the runner's start and goal (distinct landmarks)
     from the run's seed; every scenario uses the same draws and agent seeds (paired design), so
     scenarios differ only by the agents.  T = 28, belief gaze.
 
-``--protocol paper``
+``protocol="paper"``
     The scenario of the paper's original code: the chaser starts at I and knows the runner
     starts at E; the runner goes E -> I along ONE fixed path per runner type, drawn once per
-    ``--runner-path-seeds`` seed and recorded; restarts vary only the chaser.  T = 15, a 40 deg
+    ``runner_path_seeds`` seed and recorded; restarts vary only the chaser.  T = 15, a 40 deg
     cone, scored with both gaze rules (``oracle``: the original's ground-truth gaze; ``belief``).
 
 How an episode is computed.  Before detection the chaser never observes the runner, and these
 runners plan once from the chaser's start, so neither trajectory depends on the other: the
 script rolls each chaser restart and each runner path out once (detection off) and scores every
 pairing with the env's own detection rule (``pursuit_env.evaluation.first_detection``); the
-tests check this against direct env episodes.  ``--direct`` plays real env episodes instead
+tests check this against direct env episodes.  ``direct=True`` plays real env episodes instead
 (needed for runners that re-plan, or learned runners that react to the chaser).
 
-Output (all in ``--out``): ``episodes.jsonl`` (one row per episode, appended as it finishes),
+Output (all in ``out``): ``episodes.jsonl`` (one row per episode, appended as it finishes),
 ``rollouts/*.npz`` (trajectories), ``summary.json`` and ``summary.md`` (detection rates with
 95% Wilson intervals, exact McNemar tests between scenarios, per-path tables).  Re-running with
 the same arguments resumes: finished rollouts and episodes are neither lost nor run twice.
