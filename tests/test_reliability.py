@@ -307,6 +307,7 @@ def test_soak_env_steps_and_planner_decisions_keep_memory_flat() -> None:
         return made
 
     decisions(100, 1, 10_000)  # warm-up of the planner's caches
+    decisions(30, 2, 15_000)  # and of multiprocessing (its resource tracker keeps one pipe)
     rss1, fds1 = _rss_kb(), _fds()
     t1 = time.perf_counter()
     decisions(1_500, 1, 20_000)
@@ -328,5 +329,5 @@ def test_soak_env_steps_and_planner_decisions_keep_memory_flat() -> None:
     print(json.dumps(report))
     assert rss_env / rss0 - 1 < 0.05, report
     assert rss2 / rss1 - 1 < 0.05, report
-    assert fds2 <= fds1 and fds1 <= fds0 + 2, report
+    assert fds2 <= fds1 and fds1 <= fds0 + 1, report
     assert not kids, report
