@@ -8,8 +8,10 @@
   backends;
 * :mod:`~planners.experiments.episodes`: one recorded episode (frames with the agents'
   overlays and legend) for ``play.py``, ``record_video.py`` and ``demo_scripted.py``;
-* :mod:`~planners.experiments.tournament`, :mod:`~planners.experiments.budget_sweep`: the
-  paper's Table 1 and Figs. 4-5;
+* :mod:`~planners.experiments.tournament`, :mod:`~planners.experiments.budget_sweep`,
+  :mod:`~planners.experiments.heatmaps`: the paper's Table 1, Figs. 4-5 and Fig. 2;
+* :mod:`~planners.experiments.training`: PPO against a fixed opponent (the ``rl`` extra);
+* :mod:`~planners.experiments.benchmarks`: env, mpe2, planner and Gym-opponent timings;
 * :mod:`~planners.experiments.cli`: one-line errors and ``--debug`` for every script.
 """
 
