@@ -2,10 +2,11 @@
 
 ``from pursuit_env import pursuit_v0; pursuit_v0.parallel_env()`` is the two-agent env;
 importing the package also registers the Gym ids ``pursuit_env/Chaser-v0`` and
-``pursuit_env/Runner-v0`` (see :mod:`pursuit_env.wrappers`).
+``pursuit_env/Runner-v0`` (see :mod:`pursuit_env.wrappers`), whose opponents are looked up by
+name in :mod:`pursuit_env.opponents` (filled by installed packages through entry points).
 """
 
-from pursuit_env import pursuit_v0
+from pursuit_env import opponents, pursuit_v0
 from pursuit_env.city import City, CityError, bundled_cities, load_city
 from pursuit_env.core import (
     AGENTS,
@@ -32,6 +33,7 @@ __all__ = [
     "bundled_cities",
     "load_city",
     "pursuit_v0",
+    "opponents",
     "PursuitParallelEnv",
     "EnvConfig",
     "WorldState",

@@ -267,8 +267,8 @@ def draw_frame(
                 ("runner's goal", "goal"),
             ]
         if trails is not None:
-            entries += [("chaser's trail", ("line", CHASER_COLOR, 1.0))]
-            entries += [("runner's trail", ("line", RUNNER_COLOR, 1.0))]
+            entries += [("chaser trail", ("line", CHASER_COLOR, 1.0))]
+            entries += [("runner trail", ("line", RUNNER_COLOR, 1.0))]
         for ov in items:
             if ov.label:
                 kind = "dot" if ov.points is not None and not ov.paths else "line"

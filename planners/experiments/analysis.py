@@ -1,4 +1,3 @@
-#!/usr/bin/env python
 """Explain a tournament's detection rates from its saved rollouts.
 
 For every (chaser rollout, runner path) pairing of a tournament directory this replays the
@@ -15,22 +14,18 @@ It also reports how far from the city centre (the centroid of the buildings) eac
 agent is at each step, on average over its rollouts, and, per fixed runner path (paper protocol), the path's mean distance from the city
 centre (the centroid of the buildings) and the detection rate, with their rank correlation.
 
-    python scripts/analyze_tournament.py results/tournament-paper
-
-writes ``analysis.json`` and ``analysis.md`` into the directory.
+``scripts/analyze_tournament.py DIR`` writes :func:`analyze`'s result as ``analysis.json`` and
+:func:`markdown`'s as ``analysis.md`` into the directory.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from planners.experiments.cli import add_debug_flag, run_cli
 
 
 def _rank(x: np.ndarray) -> np.ndarray:
@@ -246,29 +241,3 @@ def markdown(a: dict[str, Any]) -> str:
                 + " |"
             )
     return "\n".join(lines) + "\n"
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    p.add_argument("out", type=Path, help="a tournament output directory (scored-rollout mode)")
-    p.add_argument(
-        "--perimeter",
-        type=float,
-        default=0.28,
-        help="runner paths whose mean distance from the centre is at least this count as "
-        "'perimeter' routes (default 0.28: the gap between Bremen's two groups of E-I routes)",
-    )
-    add_debug_flag(p)
-    args = p.parse_args(argv)
-    a = analyze(args.out, args.perimeter)
-    (args.out / "analysis.json").write_text(json.dumps(a, indent=2))
-    md = markdown(a)
-    (args.out / "analysis.md").write_text(md)
-    print(md)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(run_cli(main))
