@@ -774,16 +774,22 @@ class PlannerAgent:
             w = normalized_weights(runners.log_weights.reshape(-1))
             heavy = np.argsort(-w, kind="stable")[:256]
             out["belief"] = Overlay(
-                points=belief[heavy], color=(200, 0, 200), label="believed runner"
+                points=belief[heavy],
+                color=(200, 0, 200),
+                label="chaser's believed runner positions",
             )
             rs = runners.paths.reshape(-1, *runners.paths.shape[2:])
             out["imagined_runners"] = Overlay(
-                paths=tuple(rs[i, t:] for i in heavy[:max_paths]), color=(230, 120, 230), alpha=0.35
+                paths=tuple(rs[i, t:] for i in heavy[:max_paths]),
+                color=(230, 120, 230),
+                alpha=0.35,
+                label="runner paths the chaser imagines",
             )
             out["plans"] = Overlay(
                 paths=tuple(p[t:] for p in d.step.particles.paths[:max_paths]),
-                color=(60, 60, 230),
-                alpha=0.3,
+                color=(20, 150, 70),
+                alpha=0.35,
+                label="chaser's plans (resampled)",
             )
         else:
             r: RunnerSamples = d.step.proposed
@@ -791,8 +797,9 @@ class PlannerAgent:
             imagined = r.imagined_chasers.reshape(-1, *r.imagined_chasers.shape[2:])
             out["imagined_chasers"] = Overlay(
                 paths=tuple(p[t:] for p in imagined[:max_paths]),
-                color=(60, 60, 230),
-                alpha=0.3,
+                color=(0, 160, 190),
+                alpha=0.35,
+                label="chasers the runner imagines",
             )
         return out
 

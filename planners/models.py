@@ -46,6 +46,7 @@ import numpy as np
 from planners.errors import check_bool, check_choice, check_int, check_real
 from planners.inference import Sampler, importance_sample, log_mean_exp
 from pursuit_env.city import City
+from pursuit_env.core import DEFAULT_FOV_DEG
 from pursuit_env.geometry import visible
 
 __all__ = [
@@ -102,7 +103,7 @@ class ModelConfig:
     """
 
     alpha: float = 1.0
-    fov_deg: float = 45.0
+    fov_deg: float = DEFAULT_FOV_DEG
     view_range: float = 0.4
     model_gaze: Literal["target", "motion"] = "target"
     inner_L: int = 4

@@ -10,6 +10,8 @@ env                    parallel env steps/s, random actions, no render     >= 10
 rrt                    plans/s incl. smoothing + resampling, Bremen        >= 2,000 /s
 agents                 smartest-chaser decision at (K, L) = (128, 16) and  <= 1 s and
                        a whole 28-step episode, 1 and 2 workers            <= 30 s (2 w.)
+gym                    ms per step of the Gym ids with each named          (reported)
+                       opponent at its default (RL) budget
 vector                 batched env (``vector_env``) env steps/s at N = 1,  >= 1,000,000 /s
                        64, 1024, random actions, one core; the single env  at N = 1024 and
                        and mpe2's simple_tag in the same run               >= 40x single
@@ -18,7 +20,6 @@ vector                 batched env (``vector_env``) env steps/s at N = 1,  >= 1,
 Usage::
 
     python scripts/benchmark.py --only env rrt --out results/benchmark.json
-    python scripts/benchmark.py --only vector --out results/benchmark-vector.json
     python scripts/benchmark.py            # everything (takes a few minutes)
 
 The JSON holds one object per benchmark with the machine's description.
@@ -30,100 +31,20 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from planners.experiments.benchmarks import (
+    bench_agents,
+    bench_env,
+    bench_gym_opponents,
+    bench_mpe,
+    bench_vector_section,
+)
+from planners.experiments.cli import add_debug_flag, run_cli
 
-BENCHES = ("env", "rrt", "agents", "mpe", "vector")
-
-
-def bench_agents(
-    seed: int,
-    workers: tuple[int, ...] = (1, 2),
-    K: int = 128,
-    L: int = 16,
-    T: int = 28,
-    episode: bool = True,
-    path_bank: int | None = None,
-) -> dict[str, Any]:
-    """Time one smartest-chaser decision at t = 0 and one whole T-step chaser episode (a rollout
-    with detection off, so that every episode has T decisions) at (K, L)."""
-    import numpy as np
-
-    from planners import make_agent
-    from pursuit_env import pursuit_v0
-    from pursuit_env.evaluation import rollout
-
-    opts = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
-    out: dict[str, Any] = {"K": K, "L": L, "T": T, "path_bank": path_bank, "runs": []}
-    for w in workers:
-        t0 = time.perf_counter()
-        agent = make_agent(
-            "chaser", "smartest", K=K, L=L, max_cycles=T, workers=w, runner_path_bank=path_bank
-        )
-        build_s = time.perf_counter() - t0
-        env = pursuit_v0.parallel_env(max_cycles=T)
-        obs, infos = env.reset(seed=seed, options=opts)
-        agent.reset(seed=seed)
-        agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up: worker start-up, JIT caches
-        times = []
-        for rep in range(3):
-            agent.reset(seed=seed + 1 + rep)
-            t0 = time.perf_counter()
-            agent.act(obs["chaser_0"], infos["chaser_0"])
-            times.append(time.perf_counter() - t0)
-        row: dict[str, Any] = {
-            "workers": w,
-            "decision_s": float(np.median(times)),
-            "decision_runs_s": times,
-            "agent_build_s": build_s,
-        }
-        if episode:
-            traj = rollout(
-                lambda **kw: pursuit_v0.parallel_env(max_cycles=T, **kw),
-                agent,
-                "chaser",
-                seed,
-                opts,
-            )
-            row["episode_s"] = traj.runtime_s
-            row["episode_steps"] = len(traj.positions) - 1
-        agent.close()
-        out["runs"].append(row)
-        print(f"agents (bank={path_bank}): workers={w}: {row}", flush=True)
-    return out
-
-
-def bench_vector_section(seconds: float, seed: int) -> dict[str, Any]:
-    """The batched env at N = 1, 64, 1024, the single env (PettingZoo dict API; ``bench_env``
-    and the batched benchmark's own harness, ``batched.single``, which the ratios use) and
-    mpe2's simple_tag, measured one after the other in this run, with the ratios and
-    targets."""
-    from bench_env import bench_env
-    from bench_mpe import bench_mpe
-    from bench_vector import bench_vector
-
-    single = bench_env(seconds=seconds, seed=seed)
-    print(f"vector section, single env: {single['steps_per_s']:,.0f} steps/s", flush=True)
-    mpe = bench_mpe(seconds=seconds, seed=seed)
-    batched = bench_vector(seconds=seconds, seed=seed)
-    runs = {r["num_envs"]: r for r in batched["runs"]}
-    out: dict[str, Any] = {"single_env": single, "mpe": mpe, "batched": batched}
-    if 1024 in runs:
-        top, one = runs[1024], batched["single"]
-        out["env_steps_per_s_at_1024"] = top["env_steps_per_s"]
-        out["env_steps_per_cpu_s_at_1024"] = top["env_steps_per_cpu_s"]
-        out["ratio_1024_over_single"] = top["env_steps_per_s"] / one["env_steps_per_s"]
-        out["ratio_1024_over_single_cpu"] = top["env_steps_per_cpu_s"] / one["env_steps_per_cpu_s"]
-        out["target_1e6_met"] = top["env_steps_per_s"] >= 1e6
-        out["target_40x_met"] = out["ratio_1024_over_single"] >= 40
-        if mpe.get("steps_per_s"):
-            out["ratio_1024_over_simple_tag"] = top["env_steps_per_s"] / mpe["steps_per_s"]
-    print("vector:", {k: v for k, v in out.items() if not isinstance(v, dict)}, flush=True)
-    return out
+BENCHES = ("env", "rrt", "agents", "mpe", "gym", "vector")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -154,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         default=[0],
         help="agents: runner path bank sizes to time (0 = off, every path fresh)",
     )
+    add_debug_flag(p)
     args = p.parse_args(argv)
     todo = args.only or [b for b in BENCHES]
     results: dict[str, Any] = {
@@ -165,13 +87,9 @@ def main(argv: list[str] | None = None) -> int:
         "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
     if "env" in todo:
-        from bench_env import bench_env
-
         results["env"] = bench_env(seconds=args.env_seconds, seed=args.seed)
         print("env:", results["env"], flush=True)
     if "mpe" in todo:
-        from bench_mpe import bench_mpe
-
         results["mpe"] = bench_mpe(seconds=args.env_seconds, seed=args.seed)
         ours = results.get("env", {}).get("steps_per_s")
         theirs = results["mpe"].get("steps_per_s")
@@ -181,10 +99,13 @@ def main(argv: list[str] | None = None) -> int:
     if "vector" in todo:
         results["vector"] = bench_vector_section(args.env_seconds, args.seed)
     if "rrt" in todo:
-        from bench_rrt import bench_rrt
+        from bench_rrt import bench_rrt  # the sibling script (scripts/ is on sys.path)
 
         results["rrt"] = bench_rrt(n_plans=args.rrt_plans, seed=args.seed)
         print("rrt:", results["rrt"], flush=True)
+    if "gym" in todo:
+        results["gym"] = bench_gym_opponents(seed=args.seed)
+        print("gym:", results["gym"], flush=True)
     if "agents" in todo:
         results["agents"] = [
             bench_agents(
@@ -202,4 +123,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_cli(main))

@@ -11,15 +11,13 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from planners.rrt import PathSampler, RRTConfig  # noqa: E402
-from pursuit_env.city import City, load_city  # noqa: E402
+from planners.experiments.cli import add_debug_flag, run_cli
+from planners.rrt import PathSampler, RRTConfig
+from pursuit_env.city import City, load_city
 
 
 def draw_paths(
@@ -70,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--out", type=Path, default=Path("results/rrt_paths.png"), help="PNG file to write"
     )
+    add_debug_flag(p)
     args = p.parse_args(argv)
     if args.n_paths < 1:
         p.error("--n-paths must be >= 1")
@@ -91,4 +90,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_cli(main))

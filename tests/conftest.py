@@ -48,3 +48,44 @@ def fake_display(monkeypatch):
     monkeypatch.setattr(render, "HumanWindow", FakeWindow)
     FakeWindow.frames = []
     yield FakeWindow.frames
+
+
+def _register_planner_opponents() -> None:
+    """The planner opponents come from the entry point ``pursuit_env.opponents`` of the
+    installed project; a checkout run through PYTHONPATH against an install made before the
+    entry point existed lacks it, so register them by hand then (tests/test_opponents.py checks
+    the entry point itself where the metadata has it)."""
+    import importlib.metadata
+
+    from pursuit_env import opponents
+
+    names = {ep.name for ep in importlib.metadata.entry_points(group=opponents.ENTRY_POINT_GROUP)}
+    if "planners" not in names:
+        from planners.opponents import register
+
+        register(opponents.REGISTRY)
+
+
+_register_planner_opponents()
+
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+SCRIPTS = ROOT / "scripts"
+
+
+def run_script(name: str, *args: str, timeout: float = 600, cwd: str | None = None):
+    """Run ``scripts/<name>`` as a subprocess of this interpreter, importing this checkout
+    (PYTHONPATH = the repository root); returns the ``CompletedProcess`` (text output)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, str(SCRIPTS / name), *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        cwd=cwd,
+    )

@@ -1,0 +1,394 @@
+"""Benchmarks (JSON-ready dicts): env throughput (single and batched), mpe2's ``simple_tag``
+(v4, or v3 before mpe2 1.2.0) for comparison, and planner decisions.  ``scripts/benchmark.py`` runs them all; ``scripts/bench_env.py`` and
+``scripts/bench_mpe.py`` one each.  Speed is measured here, never asserted by tests.
+
+Env benchmarks draw random actions up front from a seeded Generator (a pool cycled through),
+so the figure measures the env, not the sampler; a 200-step warm-up compiles the kernels, then
+chunks of 2000 steps run until ``seconds`` have passed, resets counted in the time.  One step
+moves all agents (simple_tag: 3 adversaries and 1 good agent; pursuit_v0: 2 agents).
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from typing import Any
+
+import numpy as np
+
+from pursuit_env.core import DEFAULT_MAX_CYCLES
+
+__all__ = [
+    "bench_env",
+    "bench_mpe",
+    "bench_agents",
+    "bench_gym_opponents",
+    "bench_vector",
+    "bench_vector_section",
+]
+
+
+def bench_env(seconds: float, seed: int, **env_kwargs: Any) -> dict[str, Any]:
+    """Step ``pursuit_v0.parallel_env(**env_kwargs)`` with random actions for about
+    ``seconds`` (after a short warm-up that compiles the kernels) and report the rate.
+
+    Returns a dict with ``steps_per_s``, ``steps``, ``episodes``, ``detections``,
+    ``seconds`` and the settings.
+    """
+    from pursuit_env import pursuit_v0
+    from pursuit_env.core import AGENTS
+
+    if not seconds > 0:
+        raise ValueError(f"seconds must be > 0, got {seconds}")
+    env = pursuit_v0.parallel_env(**env_kwargs)
+    rng = np.random.default_rng(seed)
+    pool = rng.uniform(-1.0, 1.0, size=(4096, len(AGENTS), 3)).astype(np.float32)
+    chaser, runner = AGENTS
+
+    def run(n_steps: int, first_seed: int) -> tuple[int, int, int]:
+        env.reset(seed=first_seed)
+        episodes, detections = 1, 0
+        for i in range(n_steps):
+            a = pool[i % len(pool)]
+            _, rew, term, trunc, _ = env.step({chaser: a[0], runner: a[1]})
+            if term[chaser] or trunc[chaser]:
+                detections += int(term[chaser])
+                env.reset()
+                episodes += 1
+        return n_steps, episodes, detections
+
+    run(200, seed)  # warm-up: compile / load the numba kernels
+    steps = episodes = detections = 0
+    chunk = 2000
+    start = time.perf_counter()
+    elapsed = 0.0
+    while elapsed < seconds:
+        s, e, d = run(chunk, seed + 1 + episodes)
+        steps, episodes, detections = steps + s, episodes + e, detections + d
+        elapsed = time.perf_counter() - start
+    env.close()
+    return {
+        "benchmark": "pursuit_v0 parallel env, random actions, no rendering",
+        "steps_per_s": steps / elapsed,
+        "steps": steps,
+        "episodes": episodes,
+        "detections": detections,
+        "seconds": elapsed,
+        "seed": seed,
+        "env_kwargs": {k: repr(v) for k, v in env_kwargs.items()},
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+    }
+
+
+def _action_pool(
+    env: Any, agents: list[str], rng: np.random.Generator, n: int
+) -> list[dict[str, Any]]:
+    """``n`` joint random actions (ints for Discrete spaces, float32 arrays for Box)."""
+    from gymnasium import spaces
+
+    columns: dict[str, list[Any]] = {}
+    for a in agents:
+        space = env.action_space(a)
+        if isinstance(space, spaces.Discrete):
+            ints = rng.integers(space.start, space.start + space.n, size=n)
+            columns[a] = [int(x) for x in ints]
+        elif isinstance(space, spaces.Box):
+            draws = rng.uniform(space.low, space.high, size=(n, *space.shape))
+            columns[a] = list(draws.astype(space.dtype))
+        else:
+            raise TypeError(f"unsupported action space {space!r} of {a}")
+    return [{a: columns[a][i] for a in agents} for i in range(n)]
+
+
+def bench_mpe(seconds: float, seed: int, **env_kwargs: Any) -> dict[str, Any]:
+    """Step mpe2's ``simple_tag_v4`` (or, before mpe2 1.2.0, ``simple_tag_v3``)
+    ``parallel_env(**env_kwargs)`` with random actions for about ``seconds`` and report the
+    rate (same keys as ``bench_env``), or ``{"skipped": reason}`` when mpe2 is not
+    installed."""
+    if not seconds > 0:
+        raise ValueError(f"seconds must be > 0, got {seconds}")
+    import importlib
+
+    try:
+        mpe2 = importlib.import_module("mpe2")
+    except ImportError as exc:
+        return {"skipped": f"mpe2 is not installed ({exc}); pip install mpe2 (extra 'bench')"}
+    module = name = None
+    for name in ("simple_tag_v4", "simple_tag_v3"):
+        try:
+            module = importlib.import_module(f"mpe2.{name}")
+            break
+        except ImportError:
+            continue
+    if module is None:
+        return {"skipped": f"mpe2 {getattr(mpe2, '__version__', '?')} has no simple_tag_v4/v3"}
+    env = module.parallel_env(**env_kwargs)
+    env.reset(seed=seed)
+    agents = list(env.possible_agents)
+    rng = np.random.default_rng(seed)
+    pool = _action_pool(env, agents, rng, 4096)
+
+    def run(n_steps: int, first_seed: int) -> tuple[int, int]:
+        env.reset(seed=first_seed)
+        episodes = 1
+        for i in range(n_steps):
+            env.step(pool[i % len(pool)])
+            if not env.agents:  # every agent terminated or truncated
+                env.reset()
+                episodes += 1
+        return n_steps, episodes
+
+    run(200, seed)  # warm-up, as in bench_env
+    steps = episodes = 0
+    chunk = 2000
+    start = time.perf_counter()
+    elapsed = 0.0
+    while elapsed < seconds:
+        s, e = run(chunk, seed + 1 + episodes)
+        steps, episodes = steps + s, episodes + e
+        elapsed = time.perf_counter() - start
+    env.close()
+    return {
+        "benchmark": f"mpe2 {name} parallel env, random actions, no rendering",
+        "env": f"mpe2.{name}",
+        "mpe2_version": _mpe2_version(mpe2),
+        "steps_per_s": steps / elapsed,
+        "steps": steps,
+        "episodes": episodes,
+        "agents": len(agents),
+        "seconds": elapsed,
+        "seed": seed,
+        "env_kwargs": {k: repr(v) for k, v in env_kwargs.items()},
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+    }
+
+
+def _mpe2_version(mpe2: Any) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("mpe2")
+    except PackageNotFoundError:
+        return str(getattr(mpe2, "__version__", "unknown"))
+
+
+def bench_agents(
+    seed: int,
+    workers: tuple[int, ...] = (1, 2),
+    K: int = 128,
+    L: int = 16,
+    T: int = DEFAULT_MAX_CYCLES,
+    episode: bool = True,
+    path_bank: int | None = None,
+) -> dict[str, Any]:
+    """Time one smartest-chaser decision at t = 0 and one whole T-step chaser episode (a rollout
+    with detection off, so that every episode has T decisions) at (K, L)."""
+    import numpy as np
+
+    from planners import make_agent
+    from pursuit_env import pursuit_v0
+    from pursuit_env.evaluation import rollout
+
+    opts = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
+    out: dict[str, Any] = {"K": K, "L": L, "T": T, "path_bank": path_bank, "runs": []}
+    for w in workers:
+        t0 = time.perf_counter()
+        agent = make_agent(
+            "chaser", "smartest", K=K, L=L, max_cycles=T, workers=w, runner_path_bank=path_bank
+        )
+        build_s = time.perf_counter() - t0
+        env = pursuit_v0.parallel_env(max_cycles=T)
+        obs, infos = env.reset(seed=seed, options=opts)
+        agent.reset(seed=seed)
+        agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up: worker start-up, JIT caches
+        times = []
+        for rep in range(3):
+            agent.reset(seed=seed + 1 + rep)
+            t0 = time.perf_counter()
+            agent.act(obs["chaser_0"], infos["chaser_0"])
+            times.append(time.perf_counter() - t0)
+        row: dict[str, Any] = {
+            "workers": w,
+            "decision_s": float(np.median(times)),
+            "decision_runs_s": times,
+            "agent_build_s": build_s,
+        }
+        if episode:
+            traj = rollout(
+                lambda **kw: pursuit_v0.parallel_env(max_cycles=T, **kw),
+                agent,
+                "chaser",
+                seed,
+                opts,
+            )
+            row["episode_s"] = traj.runtime_s
+            row["episode_steps"] = len(traj.positions) - 1
+        agent.close()
+        out["runs"].append(row)
+        print(f"agents (bank={path_bank}): workers={w}: {row}", flush=True)
+    return out
+
+
+GYM_OPPONENTS = (
+    ("pursuit_env/Chaser-v0", "naive"),
+    ("pursuit_env/Chaser-v0", "smarter"),
+    ("pursuit_env/Runner-v0", "naive"),
+    ("pursuit_env/Runner-v0", "smart"),
+    ("pursuit_env/Runner-v0", "smartest"),
+    ("pursuit_env/Chaser-v0", "scripted"),
+)
+
+
+def bench_gym_opponents(
+    steps: int = 200, seed: int = 0, pairs: tuple[tuple[str, str], ...] = GYM_OPPONENTS
+) -> list[dict[str, Any]]:
+    """Milliseconds per ``env.step`` of the Gym ids with each named opponent at its default
+    budget (zero actions, 3 warm-up steps, episodes reset with consecutive seeds)."""
+    import gymnasium as gym
+
+    import pursuit_env  # noqa: F401  (registers the ids)
+
+    rows = []
+    for env_id, opponent in pairs:
+        env = gym.make(env_id, opponent=opponent)
+        env.reset(seed=seed)
+        zero = np.zeros(3, dtype=np.float32)
+        for _ in range(3):
+            env.step(zero)
+        episode = 0
+        env.reset(seed=seed + 1)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            _, _, term, trunc, _ = env.step(zero)
+            if term or trunc:
+                episode += 1
+                env.reset(seed=seed + 1 + episode)
+        elapsed = time.perf_counter() - t0
+        env.close()
+        rows.append(
+            {
+                "id": env_id,
+                "opponent": opponent,
+                "steps": steps,
+                "ms_per_step": 1e3 * elapsed / steps,
+            }
+        )
+    return rows
+
+
+# -- the batched env ---------------------------------------------------------------------
+def _rate(step: Any, n: int, pool: list[Any], seconds: float) -> dict[str, Any]:
+    for i in range(20):  # warm-up: compile / load the kernels
+        step(pool[i % len(pool)])
+    calls = 0
+    start, cpu_start = time.perf_counter(), time.process_time()
+    elapsed = 0.0
+    while elapsed < seconds:
+        for _ in range(50):
+            step(pool[calls % len(pool)])
+            calls += 1
+        elapsed = time.perf_counter() - start
+    cpu = time.process_time() - cpu_start
+    return {
+        "num_envs": n,
+        "env_steps_per_s": n * calls / elapsed,
+        "env_steps_per_cpu_s": n * calls / cpu,
+        "calls_per_s": calls / elapsed,
+        "env_steps": n * calls,
+        "seconds": elapsed,
+        "cpu_seconds": cpu,
+    }
+
+
+def bench_vector(
+    seconds: float,
+    seed: int,
+    sizes: tuple[int, ...] = (1, 64, 1024),
+    role_sizes: tuple[int, ...] = (1024,),
+    **env_kwargs: Any,
+) -> dict[str, Any]:
+    """Env steps/s of ``vector_env(N)`` (both agents, random actions) for each ``N`` in
+    ``sizes``, of the single parallel env through the same harness (``single``), and of the
+    chaser role against the batched scripted runner for each ``N`` in ``role_sizes`` (about
+    ``seconds`` each).  Each run reports wall-clock (``env_steps_per_s``) and process CPU time
+    (``env_steps_per_cpu_s``: what one core does, less sensitive to a loaded machine)."""
+    from pursuit_env import pursuit_v0
+    from pursuit_env.core import AGENTS
+
+    if not seconds > 0:
+        raise ValueError(f"seconds must be > 0, got {seconds}")
+    rng = np.random.default_rng(seed)
+    # the single env through the same harness (PettingZoo dict API, reset on episode end)
+    env = pursuit_v0.parallel_env(**env_kwargs)
+    env.reset(seed=seed)
+
+    def single_step(actions: dict[str, np.ndarray]) -> None:
+        env.step(actions)
+        if not env.agents:
+            env.reset()
+
+    pool1 = [
+        {a: rng.uniform(-1.0, 1.0, size=3).astype(np.float32) for a in AGENTS} for _ in range(4096)
+    ]
+    single = _rate(single_step, 1, pool1, seconds)
+    single["form"] = "pursuit_v0.parallel_env (dict API), random actions"
+    print(f"single env: {single['env_steps_per_s']:,.0f} env steps/s", flush=True)
+    runs = []
+    for n in sizes:
+        venv = pursuit_v0.vector_env(n, **env_kwargs)
+        venv.reset(seed=seed)
+        m = max(4, 4096 // n)  # pool of joint actions, ~4096 worlds' worth
+        pool = [
+            {a: rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32) for a in AGENTS}
+            for _ in range(m)
+        ]
+        row = _rate(venv.step, n, pool, seconds)
+        row["form"] = "multi-agent (dict of (N, 14) arrays), random actions"
+        runs.append(row)
+        print(f"vector N={n}: {row['env_steps_per_s']:,.0f} env steps/s", flush=True)
+    role_runs = []
+    for n in role_sizes:
+        renv = pursuit_v0.vector_env(n, role="chaser", opponent="scripted", **env_kwargs)
+        renv.reset(seed=seed)
+        pool_r = [rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32) for _ in range(4)]
+        row = _rate(renv.step, n, pool_r, seconds)
+        row["form"] = "Gymnasium VectorEnv, chaser vs batched scripted runner, random actions"
+        role_runs.append(row)
+        print(f"vector chaser-vs-scripted N={n}: {row['env_steps_per_s']:,.0f} env steps/s")
+    return {
+        "benchmark": "pursuit_v0.vector_env: N worlds per compiled step, no rendering",
+        "single": single,
+        "runs": runs,
+        "role_runs": role_runs,
+        "seed": seed,
+        "env_kwargs": {k: repr(v) for k, v in env_kwargs.items()},
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+    }
+
+
+def bench_vector_section(seconds: float, seed: int) -> dict[str, Any]:
+    """The batched env at N = 1, 64, 1024, the single env (PettingZoo dict API; ``bench_env``
+    and the batched benchmark's own harness, ``batched.single``, which the ratios use) and
+    mpe2's simple_tag, measured one after the other in this run, with the ratios and
+    targets (>= 1,000,000 env steps/s at N = 1024, >= 40x the single env)."""
+    single = bench_env(seconds=seconds, seed=seed)
+    print(f"vector section, single env: {single['steps_per_s']:,.0f} steps/s", flush=True)
+    mpe = bench_mpe(seconds=seconds, seed=seed)
+    batched = bench_vector(seconds=seconds, seed=seed)
+    runs = {r["num_envs"]: r for r in batched["runs"]}
+    out: dict[str, Any] = {"single_env": single, "mpe": mpe, "batched": batched}
+    if 1024 in runs:
+        top, one = runs[1024], batched["single"]
+        out["env_steps_per_s_at_1024"] = top["env_steps_per_s"]
+        out["env_steps_per_cpu_s_at_1024"] = top["env_steps_per_cpu_s"]
+        out["ratio_1024_over_single"] = top["env_steps_per_s"] / one["env_steps_per_s"]
+        out["ratio_1024_over_single_cpu"] = top["env_steps_per_cpu_s"] / one["env_steps_per_cpu_s"]
+        out["target_1e6_met"] = top["env_steps_per_s"] >= 1e6
+        out["target_40x_met"] = out["ratio_1024_over_single"] >= 40
+        if mpe.get("steps_per_s"):
+            out["ratio_1024_over_simple_tag"] = top["env_steps_per_s"] / mpe["steps_per_s"]
+    print("vector:", {k: v for k, v in out.items() if not isinstance(v, dict)}, flush=True)
+    return out

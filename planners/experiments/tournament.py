@@ -1,0 +1,685 @@
+"""Detection tournament: every chaser level against every runner level, paired restarts.
+
+Two protocols:
+
+``protocol="general"`` (default)
+    Restart ``i`` draws the chaser's start and the runner's start and goal (distinct landmarks)
+    from the run's seed; every scenario uses the same draws and agent seeds (paired design), so
+    scenarios differ only by the agents.  T = 28, belief gaze.
+
+``protocol="paper"``
+    The scenario of the paper's original code: the chaser starts at I and knows the runner
+    starts at E; the runner goes E -> I along ONE fixed path per runner type, drawn once per
+    ``runner_path_seeds`` seed and recorded; restarts vary only the chaser.  T = 15, a 40 deg
+    cone, scored with both gaze rules (``oracle``: the original's ground-truth gaze; ``belief``).
+
+How an episode is computed.  Before detection the chaser never observes the runner, and these
+runners plan once from the chaser's start, so neither trajectory depends on the other: the
+script rolls each chaser restart and each runner path out once (detection off) and scores every
+pairing with the env's own detection rule (``pursuit_env.evaluation.first_detection``); the
+tests check this against direct env episodes.  ``direct=True`` plays real env episodes instead
+(needed for runners that re-plan, or learned runners that react to the chaser).
+
+Output (all in ``out``): ``episodes.jsonl`` (one row per episode, appended as it finishes),
+``rollouts/*.npz`` (trajectories), ``summary.json`` and ``summary.md`` (detection rates with
+95% Wilson intervals, exact McNemar tests between scenarios, per-path tables).  Re-running with
+the same arguments resumes: finished rollouts and episodes are neither lost nor run twice.
+
+``scripts/tournament.py`` is its command line; from Python::
+
+    from planners.experiments.tournament import TournamentConfig, run_tournament
+    summary = run_tournament(TournamentConfig(out="out/t", restarts=5, K=16, L=4))
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from itertools import combinations
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
+
+import numpy as np
+
+from planners.experiments.parallel import run_units, unit_seed
+from planners.experiments.stats import mcnemar_exact, wilson_interval
+from planners.experiments.storage import (
+    JsonlLog,
+    atomic_write_json,
+    atomic_write_text,
+    check_run_config,
+    npz_complete,
+    save_npz_atomic,
+    write_run_config,
+)
+from pursuit_env import core
+
+if TYPE_CHECKING:
+    from planners.agents import Role
+
+__all__ = [
+    "PAPER",
+    "TournamentConfig",
+    "AgentSpec",
+    "run_tournament",
+    "summarize",
+    "summary_markdown",
+    "restart_draw",
+    "rollout_unit",
+    "direct_unit",
+]
+
+PAPER: dict[str, Any] = {
+    "chaser_start": "I",
+    "runner_start": "E",
+    "runner_goal": "I",
+    "T": 15,
+    "fov_deg": 40.0,
+}
+
+
+# -- agents --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class AgentSpec:
+    role: str
+    spec: str  # "smart", "2", "ppo:path/model.zip", ...
+
+    @property
+    def name(self) -> str:
+        from planners.agents import LEVEL_NAMES, parse_level
+
+        if self.spec.startswith(("ppo:", "ppo-sample:")):
+            kind, path = self.spec.split(":", 1)
+            return f"{kind}({Path(path).stem})"
+        lvl = parse_level(self.role, self.spec)
+        names = {v: k for k, v in LEVEL_NAMES[self.role].items()}
+        return names.get(lvl, f"level-{lvl}")
+
+    @property
+    def reacts(self) -> bool:
+        """Does this agent react to the other agent's moves (then rollouts are not valid)?"""
+        return self.spec.startswith(("ppo:", "ppo-sample:")) and self.role == "runner"
+
+
+def build_policy(spec: AgentSpec, city: Any, options: dict[str, Any]) -> Any:
+    """The agent of ``spec`` (a planner level or a saved SB3 model ``ppo:PATH``)."""
+    if spec.spec.startswith(("ppo:", "ppo-sample:")):
+        from planners.learned import SB3Policy  # optional extra "rl"
+
+        # ppo: the mean action; ppo-sample: actions sampled from the policy, seeded by reset()
+        sampled = spec.spec.startswith("ppo-sample:")
+        return SB3Policy(spec.spec.split(":", 1)[1], deterministic=not sampled)
+    from planners import make_agent
+
+    return make_agent(cast("Role", spec.role), spec.spec, city=city, **options)
+
+
+# -- units of work (top level: picklable for process pools and Ray) -------------------------------
+def rollout_unit(
+    role: str,
+    spec: str,
+    key: str,
+    seed: int,
+    options: dict[str, Any],
+    agent_opts: dict[str, Any],
+    env_kwargs: dict[str, Any],
+    out_file: str,
+) -> dict[str, Any]:
+    """Roll one agent out (detection off) and save its trajectory to ``out_file`` (npz)."""
+    from pursuit_env import pursuit_v0
+    from pursuit_env.evaluation import rollout
+
+    policy = build_policy(AgentSpec(role, spec), env_kwargs["city"], agent_opts)
+
+    def record(p: Any) -> dict[str, Any]:
+        d = getattr(p, "diagnostics", {}) or {}
+        return {
+            "log_z_chaser": d.get("log_z", {}).get("chaser", math.nan),
+            "log_z_runner": d.get("log_z", {}).get("runner", math.nan),
+            "fractional_ess": d.get("fractional_ess", math.nan),
+        }
+
+    traj = rollout(
+        lambda **kw: pursuit_v0.parallel_env(**env_kwargs, **kw),
+        policy,
+        role,
+        seed,
+        options,
+        record,
+    )
+    if hasattr(policy, "close"):
+        policy.close()
+    arrays: dict[str, Any] = {
+        "positions": traj.positions,
+        "gazes": traj.gazes,
+        "runtime_s": traj.runtime_s,
+    }
+    arrays |= {
+        k: np.array([s[k] for s in traj.steps])
+        for k in ("log_z_chaser", "log_z_runner", "fractional_ess")
+    }
+    save_npz_atomic(out_file, **arrays)  # a rollout file is either complete or absent
+    return {"file": out_file, "runtime_s": traj.runtime_s}
+
+
+def direct_unit(
+    chaser: str,
+    runner: str,
+    seed: int,
+    options: dict[str, Any],
+    chaser_opts: dict[str, Any],
+    runner_opts: dict[str, Any],
+    env_kwargs: dict[str, Any],
+) -> dict[str, Any]:
+    """One real env episode."""
+    from pursuit_env import pursuit_v0
+    from pursuit_env.evaluation import run_episode
+
+    c = build_policy(AgentSpec("chaser", chaser), env_kwargs["city"], chaser_opts)
+    r = build_policy(AgentSpec("runner", runner), env_kwargs["city"], runner_opts)
+    res = run_episode(pursuit_v0.parallel_env(**env_kwargs), c, r, seed, options)
+    for p in (c, r):
+        if hasattr(p, "close"):
+            p.close()
+    return {
+        "detected": res.detected,
+        "detection_step": res.detection_step,
+        "runtime_s": res.runtime_s,
+    }
+
+
+# -- the run -----------------------------------------------------------------------------------
+def restart_draw(city_name: str, seed: int, restart: int) -> dict[str, str]:
+    """Starts and goal of a general-protocol restart (paired across scenarios)."""
+    from pursuit_env import load_city
+
+    names = list(load_city(city_name).landmark_names)
+    rng = np.random.default_rng(unit_seed(seed, "starts", restart))
+    c, r, g = rng.choice(len(names), size=3, replace=False)
+    return {"chaser_start": names[c], "runner_start": names[r], "runner_goal": names[g]}
+
+
+RUN_KEYS_FREE = ("workers", "backend", "out", "restarts")  # may change when resuming a run
+
+
+@dataclass(frozen=True)
+class TournamentConfig:
+    """Arguments of a tournament (the options of ``scripts/tournament.py``).
+
+    ``T``, ``fov`` and ``gaze`` left unset (or None) default by protocol (general: 28, 45,
+    belief; paper: 15, 40, both rules).  Invalid values raise ``ValueError`` naming the field.
+    """
+
+    out: Path
+    chasers: tuple[str, ...] = ("smart", "smartest")
+    runners: tuple[str, ...] = ("naive", "smarter")
+    protocol: str = "general"
+    restarts: int = 50
+    K: int = 128
+    L: int = 16
+    T: int = 0  # 0 or None: by protocol
+    runner_candidates: int = 64
+    gaze: tuple[str, ...] = ()  # empty or None: by protocol
+    runner_path_seeds: int = 20
+    fov: float = 0.0  # 0 or None: by protocol
+    city: str = "bremen"
+    seed: int = 0
+    workers: int = 1
+    backend: str = "local"
+    direct: bool = False
+    path_bank: int | None = None
+    extra: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "out", Path(self.out))
+        if self.protocol not in ("general", "paper"):
+            raise ValueError(f"protocol must be 'general' or 'paper', got {self.protocol!r}")
+        paper = self.protocol == "paper"
+        if not self.T:
+            set_(self, "T", PAPER["T"] if paper else core.DEFAULT_MAX_CYCLES)
+        if not self.fov:
+            set_(self, "fov", PAPER["fov_deg"] if paper else core.DEFAULT_FOV_DEG)
+        if not self.gaze:
+            set_(self, "gaze", ("oracle", "belief") if paper else ("belief",))
+        for name in ("chasers", "runners", "gaze"):
+            set_(self, name, tuple(getattr(self, name)))
+        if not self.chasers or not self.runners:
+            raise ValueError("give at least one chaser and one runner")
+        bad_gaze = sorted(set(self.gaze) - {"belief", "oracle"})
+        if bad_gaze:
+            raise ValueError(f"gaze must be 'belief' and/or 'oracle', got {list(self.gaze)}")
+        for name in ("restarts", "K", "L", "T", "runner_candidates", "runner_path_seeds"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if self.backend not in ("local", "ray"):
+            raise ValueError(f"backend must be 'local' or 'ray', got {self.backend!r}")
+        if self.path_bank is not None and self.path_bank < 1:
+            raise ValueError(f"path_bank must be >= 1, got {self.path_bank}")
+        if not 0.0 < self.fov <= 360.0:
+            raise ValueError(f"fov must be in (0, 360] degrees, got {self.fov!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        """The arguments with their types (the run's ``config.json`` and summary ``args``)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "extra"}
+        d["out"] = str(self.out)
+        return d
+
+
+def validate(args: TournamentConfig) -> None:
+    """Check what would otherwise fail inside the first unit: the city, the agent specs and
+    options, the paper protocol's landmarks (raises before anything is written)."""
+    from pursuit_env import load_city
+
+    city = load_city(args.city)
+    if args.protocol == "paper":
+        missing = [
+            PAPER[k]
+            for k in ("chaser_start", "runner_start", "runner_goal")
+            if PAPER[k] not in city.landmark_names
+        ]
+        if missing:
+            raise ValueError(
+                f"the paper protocol needs landmarks {sorted(set(missing))} that city "
+                f"{city.name!r} lacks (it has {', '.join(city.landmark_names)})"
+            )
+    base = {"max_cycles": args.T}
+    for role, specs in (("chaser", args.chasers), ("runner", args.runners)):
+        for text in specs:
+            spec = AgentSpec(role, text)
+            if text.startswith(("ppo:", "ppo-sample:")):
+                path = Path(text.split(":", 1)[1])
+                if not path.exists() and not path.with_suffix(".zip").exists():
+                    raise FileNotFoundError(f"no SB3 model at {str(path)!r} ({role} {text!r})")
+                continue
+            opts = (
+                _chaser_opts(args, base, spec)
+                if role == "chaser"
+                else _runner_opts(args, base, spec)
+            )
+            opts.pop("runner_path_bank", None)  # the bank file is built once the run starts
+            build_policy(spec, city, opts).close()
+
+
+def _episode_key(r: dict[str, Any]) -> tuple[Any, ...]:
+    return (r["scenario"], r["restart"], r.get("runner_path"), r["gaze"])
+
+
+def write_summary(args: TournamentConfig, log: JsonlLog) -> dict[str, Any]:
+    """Write ``summary.json`` and ``summary.md`` from the rows of ``log``."""
+    summary = summarize(log.rows, args)
+    atomic_write_json(args.out / "summary.json", summary)
+    atomic_write_text(args.out / "summary.md", summary_markdown(summary))
+    return summary
+
+
+def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[str, Any]:
+    """Run (or resume) the tournament in ``args.out``; returns the summary.
+
+    Nothing is written before the arguments, the city and the agents check out, and an old
+    ``config.json`` locks the folder only once a unit of its run finished.
+    """
+    out = args.out
+    log_file = out / "episodes.jsonl"
+    if summary_only:
+        if not log_file.exists():
+            raise FileNotFoundError(f"no episodes to summarise in {out}")
+        return write_summary(args, JsonlLog(log_file, key=_episode_key))
+    validate(args)
+    config = args.as_dict()
+    started = log_file.exists() and log_file.stat().st_size > 0
+    started = started or any((out / "rollouts").glob("*.npz"))
+    check_run_config(out, config, ignore=RUN_KEYS_FREE, started=started)
+    (out / "rollouts").mkdir(parents=True, exist_ok=True)
+    write_run_config(out, config)
+    chasers = [AgentSpec("chaser", s) for s in args.chasers]
+    runners = [AgentSpec("runner", s) for s in args.runners]
+    env_kwargs = {"city": args.city, "max_cycles": args.T, "fov_deg": args.fov}
+    base_opts = {"max_cycles": args.T}
+    log = JsonlLog(log_file, key=_episode_key)
+    if args.path_bank is not None:
+        from planners.agents import ensure_path_bank_file
+
+        ensure_path_bank_file(
+            args.out / f"path_bank_M{args.path_bank}_T{args.T}.npz",
+            args.city,
+            args.T,
+            args.path_bank,
+            args.seed,
+        )
+    if args.direct or any(r.reacts for r in runners):
+        run_direct(args, chasers, runners, env_kwargs, base_opts, log)
+    else:
+        run_scored(args, chasers, runners, env_kwargs, base_opts, log)
+    return write_summary(args, log)
+
+
+def _chaser_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
+    if spec.spec.startswith(("ppo:", "ppo-sample:")):
+        return {}
+    opts = dict(base, K=args.K, L=args.L)
+    if args.path_bank is not None:
+        opts["runner_path_bank"] = str(args.out / f"path_bank_M{args.path_bank}_T{args.T}.npz")
+    if args.protocol == "paper":
+        opts["runner_start"] = PAPER["runner_start"]
+    return opts
+
+
+def _runner_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
+    if spec.spec.startswith(("ppo:", "ppo-sample:")):
+        return {}
+    return dict(base, n_candidates=args.runner_candidates)
+
+
+def _episode_list(
+    args: TournamentConfig,
+) -> list[tuple[int, int | None, dict[str, str], int, int]]:
+    """(restart, runner_path, options, chaser seed, runner seed) of every episode."""
+    if args.protocol == "paper":
+        opts = {k: PAPER[k] for k in ("chaser_start", "runner_start", "runner_goal")}
+        return [
+            (i, j, opts, unit_seed(args.seed, "chaser", i), unit_seed(args.seed, "runner-path", j))
+            for j in range(args.runner_path_seeds)
+            for i in range(args.restarts)
+        ]
+    return [
+        (
+            i,
+            None,
+            restart_draw(args.city, args.seed, i),
+            unit_seed(args.seed, "chaser", i),
+            unit_seed(args.seed, "runner", i),
+        )
+        for i in range(args.restarts)
+    ]
+
+
+def episode_row(
+    args: TournamentConfig,
+    scenario: str,
+    chaser: AgentSpec,
+    runner: AgentSpec,
+    restart: int,
+    path: int | None,
+    gaze: str,
+    seed: int,
+    options: dict[str, str],
+    step: int | None,
+    runtime_s: float,
+    mode: str,
+) -> dict[str, Any]:
+    """One row of ``episodes.jsonl``."""
+    return {
+        "protocol": args.protocol,
+        "scenario": scenario,
+        "chaser": chaser.spec,
+        "runner": runner.spec,
+        "restart": restart,
+        "runner_path": path,
+        "gaze": gaze,
+        "seed": seed,
+        **options,
+        "detected": step is not None,
+        "detection_step": step,
+        "K": args.K,
+        "L": args.L,
+        "T": args.T,
+        "runtime_s": runtime_s,
+        "mode": mode,
+    }
+
+
+def run_scored(
+    args: TournamentConfig,
+    chasers: list[AgentSpec],
+    runners: list[AgentSpec],
+    env_kwargs: dict[str, Any],
+    base: dict[str, Any],
+    log: JsonlLog,
+) -> None:
+    from pursuit_env import load_city
+    from pursuit_env.evaluation import Trajectory, first_detection
+
+    episodes = _episode_list(args)
+    roll = args.out / "rollouts"
+    units: list[tuple[Any, ...]] = []
+    chaser_files: dict[tuple[str, int], Path] = {}
+    runner_files: dict[tuple[str, int], Path] = {}
+    for restart, path, opts, c_seed, r_seed in episodes:
+        for c in chasers:
+            f = roll / f"chaser-{c.name}-restart{restart:04d}.npz"
+            if (c.name, restart) not in chaser_files:
+                chaser_files[(c.name, restart)] = f
+                if not npz_complete(f):
+                    units.append(
+                        (
+                            "chaser",
+                            c.spec,
+                            str(restart),
+                            c_seed,
+                            opts,
+                            _chaser_opts(args, base, c),
+                            env_kwargs,
+                            str(f),
+                        )
+                    )
+        rkey = path if path is not None else restart
+        for r in runners:
+            f = roll / f"runner-{r.name}-{'path' if path is not None else 'restart'}{rkey:04d}.npz"
+            if (r.name, rkey) not in runner_files:
+                runner_files[(r.name, rkey)] = f
+                if not npz_complete(f):
+                    units.append(
+                        (
+                            "runner",
+                            r.spec,
+                            str(rkey),
+                            r_seed,
+                            opts,
+                            _runner_opts(args, base, r),
+                            env_kwargs,
+                            str(f),
+                        )
+                    )
+    # runners first (cheap), then chasers; rows are scored as soon as both sides exist
+    units.sort(key=lambda u: u[0] != "runner")
+    city = load_city(args.city)
+
+    def load(f: Path) -> Trajectory:
+        z = np.load(f)
+        return Trajectory(z["positions"], z["gazes"], runtime_s=float(z["runtime_s"]))
+
+    def score_ready() -> None:
+        for restart, path, opts, c_seed, _ in episodes:
+            rkey = path if path is not None else restart
+            for c in chasers:
+                cf = chaser_files[(c.name, restart)]
+                if not cf.exists():
+                    continue
+                ct = None
+                for r in runners:
+                    rf = runner_files[(r.name, rkey)]
+                    if not rf.exists():
+                        continue
+                    for gaze in args.gaze:
+                        scen = f"{c.name} chaser vs {r.name} runner"
+                        if (scen, restart, path, gaze) in log:
+                            continue
+                        ct = ct or load(cf)
+                        rt = load(rf)
+                        step = first_detection(
+                            city,
+                            ct,
+                            rt.positions,
+                            args.fov,
+                            math.inf,
+                            "oracle" if gaze == "oracle" else "action",
+                        )
+                        log.append(
+                            episode_row(
+                                args,
+                                scen,
+                                c,
+                                r,
+                                restart,
+                                path,
+                                gaze,
+                                c_seed,
+                                opts,
+                                step,
+                                ct.runtime_s + rt.runtime_s,
+                                "scored-rollouts",
+                            )
+                        )
+
+    score_ready()
+    for _ in run_units(rollout_unit, units, args.workers, args.backend, desc="rollouts"):
+        score_ready()  # each rollout saved its trajectory file; score what is now complete
+
+
+def run_direct(
+    args: TournamentConfig,
+    chasers: list[AgentSpec],
+    runners: list[AgentSpec],
+    env_kwargs: dict[str, Any],
+    base: dict[str, Any],
+    log: JsonlLog,
+) -> None:
+    units = []
+    meta = {}
+    for gaze in args.gaze:
+        ek = dict(env_kwargs, chaser_gaze="oracle" if gaze == "oracle" else "action")
+        for restart, path, opts, c_seed, _ in _episode_list(args):
+            for c in chasers:
+                for r in runners:
+                    scen = f"{c.name} chaser vs {r.name} runner"
+                    if (scen, restart, path, gaze) in log:
+                        continue
+                    u = (
+                        c.spec,
+                        r.spec,
+                        c_seed,
+                        opts,
+                        _chaser_opts(args, base, c),
+                        _runner_opts(args, base, r),
+                        ek,
+                    )
+                    units.append(u)
+                    meta[id(u)] = (scen, restart, path, gaze, c, r, opts, c_seed)
+    for u, res in run_units(direct_unit, units, args.workers, args.backend, desc="episodes"):
+        scen, restart, path, gaze, c, r, opts, c_seed = meta[id(u)]
+        log.append(
+            episode_row(
+                args,
+                scen,
+                c,
+                r,
+                restart,
+                path,
+                gaze,
+                c_seed,
+                opts,
+                res["detection_step"],
+                res["runtime_s"],
+                "direct",
+            )
+        )
+
+
+# -- summary -----------------------------------------------------------------------------------
+def summarize(rows: list[dict[str, Any]], args: TournamentConfig) -> dict[str, Any]:
+    groups: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = {}
+    for r in rows:
+        groups.setdefault((r["protocol"], r["gaze"]), {}).setdefault(r["scenario"], []).append(r)
+    out: dict[str, Any] = {"args": args.as_dict(), "tables": []}
+    for (protocol, gaze), scen in sorted(groups.items()):
+        views: list[tuple[str, int | None]] = [("all paths", None)]
+        if protocol == "paper":
+            views = [("first path", 0), ("all paths", None)]
+        for view, only_path in views:
+            table: dict[str, Any] = {
+                "protocol": protocol,
+                "gaze": gaze,
+                "view": view,
+                "rates": [],
+                "mcnemar": [],
+            }
+            outcome: dict[str, dict[tuple[int, Any], bool]] = {}
+            for name, rs in sorted(scen.items()):
+                sel = [r for r in rs if only_path is None or r["runner_path"] == only_path]
+                x, n = sum(r["detected"] for r in sel), len(sel)
+                lo, hi = wilson_interval(x, n)
+                table["rates"].append(
+                    {
+                        "scenario": name,
+                        "detected": x,
+                        "n": n,
+                        "rate": x / n if n else math.nan,
+                        "wilson95": [lo, hi],
+                    }
+                )
+                outcome[name] = {(r["restart"], r["runner_path"]): bool(r["detected"]) for r in sel}
+            for a, b in combinations(sorted(outcome), 2):
+                keys = sorted(set(outcome[a]) & set(outcome[b]), key=str)
+                if keys:
+                    t = mcnemar_exact([outcome[a][k] for k in keys], [outcome[b][k] for k in keys])
+                    table["mcnemar"].append({"a": a, "b": b, "pairs": len(keys), **t})
+            out["tables"].append(table)
+        if protocol == "paper":
+            per_path: dict[str, dict[int, list[bool]]] = {}
+            for name, rs in scen.items():
+                for r in rs:
+                    per_path.setdefault(name, {}).setdefault(r["runner_path"], []).append(
+                        bool(r["detected"])
+                    )
+            out.setdefault("per_path", []).append(
+                {
+                    "gaze": gaze,
+                    "rates": {
+                        name: {str(j): (sum(v), len(v)) for j, v in sorted(d.items())}
+                        for name, d in sorted(per_path.items())
+                    },
+                }
+            )
+    return out
+
+
+def summary_markdown(summary: dict[str, Any]) -> str:
+    lines = []
+    for t in summary["tables"]:
+        lines.append(f"### {t['protocol']} protocol, {t['gaze']} gaze, {t['view']}\n")
+        lines.append("| scenario | detected | rate | 95% Wilson |")
+        lines.append("|---|---|---|---|")
+        for r in t["rates"]:
+            lo, hi = r["wilson95"]
+            lines.append(
+                f"| {r['scenario']} | {r['detected']}/{r['n']} | {r['rate']:.2f} | [{lo:.2f}, {hi:.2f}] |"
+            )
+        if t["mcnemar"]:
+            lines.append("\n| McNemar: A | B | pairs | only A | only B | p |")
+            lines.append("|---|---|---|---|---|---|")
+            for m in t["mcnemar"]:
+                lines.append(
+                    f"| {m['a']} | {m['b']} | {m['pairs']} | {m['a_only']} | {m['b_only']} | {m['p_value']:.3g} |"
+                )
+        lines.append("")
+    for pp in summary.get("per_path", []):
+        names = sorted(pp["rates"])
+        paths = sorted({j for n in names for j in pp["rates"][n]}, key=int)
+        lines.append(
+            f"### paper protocol, {pp['gaze']} gaze: detection rate per fixed runner path\n"
+        )
+        lines.append("| path | " + " | ".join(names) + " |")
+        lines.append("|---|" + "---|" * len(names))
+        for j in paths:
+            cells = []
+            for n in names:
+                x, m = pp["rates"][n].get(j, (0, 0))
+                cells.append(f"{x}/{m}" if m else "")
+            lines.append(f"| {j} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
