@@ -1,4 +1,4 @@
-"""Planners for the pursuit env: OMPL RRT path sampling (:mod:`planners.rrt`), a log-space
+"""Planners for the pursuit env: RRT path sampling (:mod:`planners.rrt`), a log-space
 importance sampling / SMC core (:mod:`planners.inference`), the nested chaser-runner models
 (:mod:`planners.models`, samplers of that core), the agents that play the env
 (:mod:`planners.agents`) and their typed errors (:mod:`planners.errors`).
@@ -8,7 +8,14 @@ importance sampling / SMC core (:mod:`planners.inference`), the nested chaser-ru
 
 from __future__ import annotations
 
+from pathlib import Path as _Path
 from typing import TYPE_CHECKING, Any
+
+import pursuit_env as _pursuit_env
+from pursuit_env.kernel_cache import use_kernel_cache as _use_kernel_cache
+
+# the path kernels call the world's compiled geometry: key their cache by both packages' sources
+_use_kernel_cache(_Path(_pursuit_env.__file__).parent, _Path(__file__).parent)
 
 from planners.errors import (
     AgentConfigError,

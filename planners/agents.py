@@ -144,6 +144,7 @@ class AgentConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     rrt: RRTConfig | None = None
+    rrt_backend: Literal["compiled", "ompl"] = "compiled"
     K: int = 128
     L: int = 16
     M: int = 1
@@ -168,6 +169,7 @@ class AgentConfig:
             check_int(_OWN, name, getattr(self, name))
         check_int(_OWN, "bank_seed", self.bank_seed, low=0)
         check_choice(_OWN, "gaze", self.gaze, ("belief", "motion"))
+        check_choice(_OWN, "rrt_backend", self.rrt_backend, ("compiled", "ompl"))
         if self.replan_every is not None:
             check_int(_OWN, "replan_every", self.replan_every)
         if self.runner_start is not None and not isinstance(self.runner_start, str):
@@ -196,7 +198,7 @@ class AgentConfig:
 def make_path_sampler(city: City, config: AgentConfig) -> PathSampler:
     """The one place where the agents build a path sampler (in the agent, in each worker
     process and for path banks)."""
-    return PathSampler(city, config.rrt_config())
+    return PathSampler(city, config.rrt_config(), backend=config.rrt_backend)
 
 
 # -- landmark path banks, built once per process ------------------------------------------------
@@ -219,6 +221,7 @@ def get_path_bank(city: City, config: AgentConfig, sampler: PathSampler) -> Land
             city.bounds,
             len(city.buildings),
             repr(config.rrt_config()),
+            config.rrt_backend,
             config.max_cycles,
             spec,
             config.bank_seed,
@@ -237,6 +240,7 @@ def ensure_path_bank_file(
     size: int,
     seed: int = 0,
     speed: float = core.DEFAULT_SPEED,
+    backend: Literal["compiled", "ompl"] = "compiled",
 ) -> str:
     """Build the landmark path bank once and save it (``.npz``) unless the file exists; the
     experiment scripts pass the file to every agent (``runner_path_bank=path``) so that worker
@@ -246,7 +250,7 @@ def ensure_path_bank_file(
         env = EnvConfig(city=load_city(city), max_cycles=horizon, speed=speed)
         c = env.resolved_city
         bank = LandmarkPathBank.build(
-            c, make_path_sampler(c, AgentConfig(env=env)), horizon, size, seed
+            c, make_path_sampler(c, AgentConfig(env=env, rrt_backend=backend)), horizon, size, seed
         )
         tmp = path + ".tmp.npz"
         bank.save(tmp)
@@ -843,6 +847,10 @@ AGENT_OPTIONS: dict[str, tuple[str, str]] = {
     "env": ("AgentConfig", "the env's config (EnvConfig) or an env: horizon, speed and city"),
     "model": ("AgentConfig", "a ModelConfig (flat model options override its fields)"),
     "rrt": ("AgentConfig", "an RRTConfig for the path sampler (its speed becomes the env's)"),
+    "rrt_backend": (
+        "AgentConfig",
+        "the path sampler's RRT: 'compiled' (default) or 'ompl' (the reference backend)",
+    ),
 }
 """Every keyword option of :func:`make_agent`: the config it lands in and its meaning."""
 

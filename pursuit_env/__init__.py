@@ -6,6 +6,12 @@ importing the package also registers the Gym ids ``pursuit_env/Chaser-v0`` and
 name in :mod:`pursuit_env.opponents` (filled by installed packages through entry points).
 """
 
+from pathlib import Path as _Path
+
+from pursuit_env.kernel_cache import use_kernel_cache as _use_kernel_cache
+
+_use_kernel_cache(_Path(__file__).parent)  # before any kernel is decorated
+
 from pursuit_env import opponents, pursuit_v0
 from pursuit_env.city import City, CityError, bundled_cities, load_city
 from pursuit_env.core import (

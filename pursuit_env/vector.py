@@ -311,7 +311,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
     from a Generator seeded per episode, as :class:`~pursuit_env.scripted.RandomAgent`), a
     planner level name (one planner per world, resolved as by
     :func:`~pursuit_env.wrappers.resolve_opponent`), or a callable ``factory(i)`` returning
-    world ``i``'s agent; planners and agent objects act in Python, one call per world.
+    world ``i``'s agent; planner opponents and agent objects act in Python, one call per world.
     """
 
     def __init__(

@@ -1,28 +1,40 @@
 #!/usr/bin/env python
-"""Benchmarks: env steps/s, RRT plans/s, planner decision and episode times.
+"""Benchmarks: env steps/s (single and batched), RRT plans/s (both backends side by side),
+planner decision and episode times, the smart chaser at an RL opponent's budget, the Gym ids'
+opponents and the cold start.  The measurements are :mod:`planners.experiments.benchmarks`.
 
-Speed targets are checked here, never by timed unit tests:
+Speed targets are checked here, never by timed unit tests (a 2-core machine):
 
-=====================  ==================================================  ==============
-what                   measured                                            target
-=====================  ==================================================  ==============
-env                    parallel env steps/s, random actions, no render     >= 10,000 /s
-rrt                    plans/s incl. smoothing + resampling, Bremen        >= 2,000 /s
-agents                 smartest-chaser decision at (K, L) = (128, 16) and  <= 1 s and
-                       a whole 28-step episode, 1 and 2 workers            <= 30 s (2 w.)
-gym                    ms per step of the Gym ids with each named          (reported)
-                       opponent at its default (RL) budget
-vector                 batched env (``vector_env``) env steps/s at N = 1,  >= 1,000,000 /s
-                       64, 1024, random actions, one core; the single env  at N = 1024 and
-                       and mpe2's simple_tag in the same run               >= 40x single
-=====================  ==================================================  ==============
+===========  ===========================================================  ======================
+what         measured                                                     target
+===========  ===========================================================  ======================
+env          parallel env steps/s, random actions, no render              >= 10,000 /s
+rrt          plans/s on one core, Bremen, random landmark pairs, incl.    >= 12,000 /s and
+             shortcut, smoothing and walk: compiled and OMPL backends in  >= 8x OMPL
+             the same run (one batched ``sample_many`` call; per-call
+             ``sample()`` median / p95 ms beside it)
+agents       smartest-chaser decision at (K, L) = (128, 16), fresh paths  <= 0.30 s (1 worker),
+             (no path bank); a whole 28-step episode                      <= 0.16 s (2 workers),
+                                                                          episode <= 5 s (2 w.)
+smart        smart-chaser decision at (16, 4), one worker                 <= 3 ms
+cold_start   the README's first command (``scripts/play.py ...``) with    <= 40 s
+             an empty numba cache (``NUMBA_CACHE_DIR`` -> a fresh folder)
+gym          ms per step of the Gym ids with each named opponent at its   (reported)
+             default (RL) budget
+vector       batched env (``vector_env``) env steps/s at N = 1, 64, 1024, >= 1,000,000 /s at
+             random actions, one core; the single env and mpe2's          N = 1024 and >= 40x
+             simple_tag in the same run                                   the single env
+mpe          mpe2's simple_tag (v4, or v3) steps/s beside the env         (reported)
+===========  ===========================================================  ======================
 
-Usage::
+Usage (from the repository root)::
 
-    python scripts/benchmark.py --only env rrt --out results/benchmark.json
-    python scripts/benchmark.py            # everything (takes a few minutes)
+    python scripts/benchmark.py --out results/benchmark.json              # everything
+    python scripts/benchmark.py --only rrt smart --out /tmp/b.json
+    python scripts/benchmark.py --only agents --agents-backends compiled ompl
 
-The JSON holds one object per benchmark with the machine's description.
+The JSON holds one object per benchmark, the machine's description (CPU, cores, load average
+before and after) and ``targets``: each target, the measured value and whether it was met.
 """
 
 from __future__ import annotations
@@ -30,21 +42,24 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import time
 from pathlib import Path
 from typing import Any
 
 from planners.experiments.benchmarks import (
     bench_agents,
+    bench_cold_start,
     bench_env,
     bench_gym_opponents,
     bench_mpe,
+    bench_smart,
     bench_vector_section,
+    check_targets,
+    machine,
 )
 from planners.experiments.cli import add_debug_flag, run_cli
 
-BENCHES = ("env", "rrt", "agents", "mpe", "gym", "vector")
+BENCHES = ("env", "rrt", "agents", "smart", "cold_start", "mpe", "gym", "vector")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,6 +84,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--no-episode", action="store_true", help="agents: time one decision only")
     p.add_argument(
+        "--breakdown", action="store_true", help="rrt: also OMPL's cost per iteration (slower)"
+    )
+    p.add_argument(
+        "--agents-backends",
+        nargs="+",
+        choices=("compiled", "ompl"),
+        default=["compiled"],
+        help="agents: RRT backends to time (ompl for reference: slower)",
+    )
+    p.add_argument(
         "--path-bank",
         type=int,
         nargs="+",
@@ -78,14 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     add_debug_flag(p)
     args = p.parse_args(argv)
     todo = args.only or [b for b in BENCHES]
-    results: dict[str, Any] = {
-        "machine": {
-            "platform": platform.platform(),
-            "python": platform.python_version(),
-            "cpus": os.cpu_count(),
-        },
-        "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
-    }
+    results: dict[str, Any] = {"machine": machine(), "date": time.strftime("%Y-%m-%dT%H:%M:%S")}
     if "env" in todo:
         results["env"] = bench_env(seconds=args.env_seconds, seed=args.seed)
         print("env:", results["env"], flush=True)
@@ -99,10 +117,10 @@ def main(argv: list[str] | None = None) -> int:
     if "vector" in todo:
         results["vector"] = bench_vector_section(args.env_seconds, args.seed)
     if "rrt" in todo:
-        from bench_rrt import bench_rrt  # the sibling script (scripts/ is on sys.path)
+        from bench_rrt import bench_rrt  # the sibling script (it imports OMPL itself)
 
-        results["rrt"] = bench_rrt(n_plans=args.rrt_plans, seed=args.seed)
-        print("rrt:", results["rrt"], flush=True)
+        results["rrt"] = bench_rrt(n_plans=args.rrt_plans, seed=args.seed, breakdown=args.breakdown)
+        print("rrt:", {k: v for k, v in results["rrt"].items() if k != "backends"}, flush=True)
     if "gym" in todo:
         results["gym"] = bench_gym_opponents(seed=args.seed)
         print("gym:", results["gym"], flush=True)
@@ -113,9 +131,20 @@ def main(argv: list[str] | None = None) -> int:
                 workers=tuple(args.workers),
                 episode=not args.no_episode,
                 path_bank=m or None,
+                rrt_backend=backend,
             )
+            for backend in args.agents_backends
             for m in args.path_bank
         ]
+    if "smart" in todo:
+        results["smart"] = bench_smart(seed=args.seed)
+        print("smart:", results["smart"], flush=True)
+    if "cold_start" in todo:
+        results["cold_start"] = bench_cold_start()
+    results["machine"]["load_average_after"] = os.getloadavg()
+    results["targets"] = check_targets(results)
+    for name, row in results["targets"].items():
+        print(f"target {name}: {row}", flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2))
     print(f"wrote {args.out}")

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from planners.experiments.budget_sweep import SweepConfig, print_trends, replot, run_budget_sweep
-from planners.experiments.cli import add_debug_flag, run_cli
+from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
 from pursuit_env.core import DEFAULT_MAX_CYCLES
 
 
@@ -113,6 +113,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "M RRT paths per landmark pair (built once, saved in OUT) instead of fresh RRT calls; "
         "imagined chasers and chaser plans stay fresh (default: off, every path fresh)",
     )
+    add_rrt_backend_flag(p)
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
     add_debug_flag(p)
     args = p.parse_args(argv)

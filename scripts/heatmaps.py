@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from planners.experiments.cli import add_debug_flag, run_cli
+from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
 from planners.experiments.heatmaps import PANELS, HeatmapConfig, run_heatmaps
 from pursuit_env.core import DEFAULT_MAX_CYCLES
 
@@ -64,6 +64,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="accepted for a uniform interface; ignored: the model calls run in this process",
     )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
+    add_rrt_backend_flag(p)
     add_debug_flag(p)
     args = p.parse_args(argv)
     for name in ("K", "L", "T", "samples", "batches", "grid"):

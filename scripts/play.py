@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.experiments.cli import ScriptError, add_debug_flag, run_cli
+from planners.experiments.cli import ScriptError, add_debug_flag, add_rrt_backend_flag, run_cli
 from planners.experiments.episodes import (
     TimedAgent,
     check_video_path,
@@ -101,6 +101,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         action="store_true",
         help="also draw a smarter runner's imagined chaser paths",
     )
+    add_rrt_backend_flag(p)
     add_debug_flag(p)
     args = p.parse_args(argv)
     if args.known_runner_start and args.runner_start is None:
@@ -146,11 +147,17 @@ def main(argv: list[str] | None = None) -> int:
     t_build = time.perf_counter()
     chaser_opts: dict[str, Any] = {"K": args.K, "L": args.L, "max_cycles": args.T}
     chaser_opts["workers"] = args.workers
+    chaser_opts["rrt_backend"] = args.rrt_backend
     if args.known_runner_start:
         chaser_opts["runner_start"] = args.runner_start
     chaser = make_agent("chaser", c_level, city=env.city, **chaser_opts)
     runner = make_agent(
-        "runner", r_level, city=env.city, max_cycles=args.T, n_candidates=args.runner_candidates
+        "runner",
+        r_level,
+        city=env.city,
+        max_cycles=args.T,
+        n_candidates=args.runner_candidates,
+        rrt_backend=args.rrt_backend,
     )
     t_build = time.perf_counter() - t_build
     options = {

@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
-from planners.experiments.cli import add_debug_flag, run_cli
+from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
 from planners.experiments.episodes import check_video_path, record_episode, write_video
 from pursuit_env.core import DEFAULT_FOV_DEG, DEFAULT_MAX_CYCLES
 
@@ -58,6 +58,7 @@ def build_agent(role: str, spec: str, args: argparse.Namespace) -> Any:
         n_candidates=args.n_candidates,
         max_cycles=args.T,
         fov_deg=args.fov,
+        rrt_backend=args.rrt_backend,
     )
 
 
@@ -105,6 +106,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--runner-start", default=None, help="landmark the runner starts at")
     p.add_argument("--runner-goal", default=None, help="landmark the runner heads for")
     p.add_argument("--no-overlay", action="store_true", help="do not draw the planners' beliefs")
+    add_rrt_backend_flag(p)
     add_debug_flag(p)
     args = p.parse_args(argv)
     if args.fps <= 0:

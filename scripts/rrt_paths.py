@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Fig. 1b of the paper: N sampled RRT paths between two landmarks, drawn over the map.
 
-Each path is one sample of :class:`planners.rrt.PathSampler` (OMPL RRT, exact motion checks,
+Each path is one sample of :class:`planners.rrt.PathSampler` (RRT, exact motion checks,
 shortcutting, smoothing, constant-speed walk), drawn as a thin line with a dot per time step.
 Usage::
 
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.experiments.cli import add_debug_flag, run_cli
+from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
 from planners.rrt import PathSampler, RRTConfig
 from pursuit_env.city import City, load_city
 
@@ -68,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--out", type=Path, default=Path("results/rrt_paths.png"), help="PNG file to write"
     )
+    add_rrt_backend_flag(p)
     add_debug_flag(p)
     args = p.parse_args(argv)
     if args.n_paths < 1:
@@ -76,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in (args.start, args.goal):
         if name not in city.landmarks:
             p.error(f"unknown landmark {name!r}; known: {', '.join(city.landmark_names)}")
-    sampler = PathSampler(city, RRTConfig(speed=args.speed))
+    sampler = PathSampler(city, RRTConfig(speed=args.speed), backend=args.rrt_backend)
     rng = np.random.default_rng(args.seed)
     paths = sampler.sample_many(args.start, [args.goal] * args.n_paths, None, rng)
     steps = [len(path) - 1 for path in paths]

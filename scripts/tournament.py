@@ -15,7 +15,7 @@ import argparse
 import time
 from pathlib import Path
 
-from planners.experiments.cli import add_debug_flag, run_cli
+from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
 from planners.experiments.tournament import TournamentConfig, run_tournament, summary_markdown
 
 
@@ -86,6 +86,22 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="opt-in speed-up: the chasers' runner models draw landmark-to-landmark paths "
         "from a bank of M RRT paths per landmark pair (built once, saved in OUT); "
         "chaser plans and imagined chasers stay fresh (default: off)",
+    )
+    add_rrt_backend_flag(p)
+    p.add_argument(
+        "--alpha", type=float, default=1.0, help="utility scale of every planner (default 1)"
+    )
+    p.add_argument(
+        "-M",
+        type=int,
+        default=1,
+        help="imagined chasers per candidate path of a level >= 1 runner (default 1)",
+    )
+    p.add_argument(
+        "--inner-M",
+        type=int,
+        default=1,
+        help="imagined chasers per runner sample inside a level >= 2 chaser's model (default 1)",
     )
     p.add_argument(
         "--summary-only",

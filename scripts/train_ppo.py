@@ -57,7 +57,7 @@ import json
 import sys
 from pathlib import Path
 
-from planners.experiments.cli import add_debug_flag, run_cli
+from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
 from planners.experiments.training import ROLES, train
 from pursuit_env.core import DEFAULT_MAX_CYCLES
 
@@ -216,6 +216,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     g.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard logs")
     g.add_argument("--verbose", type=int, default=0, choices=[0, 1, 2], help="SB3 verbosity")
+    add_rrt_backend_flag(p)
     add_debug_flag(p)
     args = p.parse_args(argv)
     for name in (

@@ -10,8 +10,11 @@ moves all agents (simple_tag: 3 adversaries and 1 good agent; pursuit_v0: 2 agen
 
 from __future__ import annotations
 
+import os
 import platform
+import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,6 +22,11 @@ import numpy as np
 from pursuit_env.core import DEFAULT_MAX_CYCLES
 
 __all__ = [
+    "TARGETS",
+    "bench_cold_start",
+    "bench_smart",
+    "check_targets",
+    "machine",
     "bench_env",
     "bench_mpe",
     "bench_agents",
@@ -174,6 +182,21 @@ def _mpe2_version(mpe2: Any) -> str:
         return str(getattr(mpe2, "__version__", "unknown"))
 
 
+README_FIRST_COMMAND = [
+    "scripts/play.py", "--chaser", "smart", "--runner", "naive", "-K", "32", "-L", "8",
+]  # fmt: skip
+TARGETS: dict[str, tuple[str, float]] = {
+    # name: (comparison, value); the measured value comes from the benchmark's JSON
+    "rrt_compiled_plans_per_s": (">=", 12_000.0),
+    "rrt_compiled_over_ompl": (">=", 8.0),
+    "smartest_decision_1_worker_s": ("<=", 0.30),
+    "smartest_decision_2_workers_s": ("<=", 0.16),
+    "smartest_episode_2_workers_s": ("<=", 5.0),
+    "smart_decision_ms": ("<=", 3.0),
+    "cold_start_s": ("<=", 40.0),
+}
+
+
 def bench_agents(
     seed: int,
     workers: tuple[int, ...] = (1, 2),
@@ -182,6 +205,7 @@ def bench_agents(
     T: int = DEFAULT_MAX_CYCLES,
     episode: bool = True,
     path_bank: int | None = None,
+    rrt_backend: str = "compiled",
 ) -> dict[str, Any]:
     """Time one smartest-chaser decision at t = 0 and one whole T-step chaser episode (a rollout
     with detection off, so that every episode has T decisions) at (K, L)."""
@@ -192,11 +216,25 @@ def bench_agents(
     from pursuit_env.evaluation import rollout
 
     opts = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
-    out: dict[str, Any] = {"K": K, "L": L, "T": T, "path_bank": path_bank, "runs": []}
+    out: dict[str, Any] = {
+        "K": K,
+        "L": L,
+        "T": T,
+        "path_bank": path_bank,
+        "rrt_backend": rrt_backend,
+        "runs": [],
+    }
     for w in workers:
         t0 = time.perf_counter()
         agent = make_agent(
-            "chaser", "smartest", K=K, L=L, max_cycles=T, workers=w, runner_path_bank=path_bank
+            "chaser",
+            "smartest",
+            K=K,
+            L=L,
+            max_cycles=T,
+            workers=w,
+            runner_path_bank=path_bank,
+            rrt_backend=rrt_backend,
         )
         build_s = time.perf_counter() - t0
         env = pursuit_v0.parallel_env(max_cycles=T)
@@ -227,7 +265,113 @@ def bench_agents(
             row["episode_steps"] = len(traj.positions) - 1
         agent.close()
         out["runs"].append(row)
-        print(f"agents (bank={path_bank}): workers={w}: {row}", flush=True)
+        print(f"agents ({rrt_backend}, bank={path_bank}): workers={w}: {row}", flush=True)
+    return out
+
+
+def bench_smart(seed: int, K: int = 16, L: int = 4, decisions: int = 50) -> dict[str, Any]:
+    """Smart-chaser decisions at (K, L), one worker: ``decisions`` first decisions (t = 0) of
+    fresh episodes, after a warm-up; median and p95 milliseconds."""
+    import numpy as np
+
+    from planners import make_agent
+    from pursuit_env import pursuit_v0
+
+    opts = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
+    agent = make_agent("chaser", "smart", K=K, L=L, max_cycles=28, workers=1)
+    env = pursuit_v0.parallel_env(max_cycles=28)
+    obs, infos = env.reset(seed=seed, options=opts)
+    agent.reset(seed=seed)
+    agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up
+    times = []
+    for rep in range(decisions):
+        agent.reset(seed=seed + 1 + rep)
+        t0 = time.perf_counter()
+        agent.act(obs["chaser_0"], infos["chaser_0"])
+        times.append(time.perf_counter() - t0)
+    agent.close()
+    ms = np.array(times) * 1e3
+    return {
+        "K": K,
+        "L": L,
+        "decisions": decisions,
+        "decision_ms": float(np.median(ms)),
+        "p95_ms": float(np.percentile(ms, 95)),
+        "mean_ms": float(ms.mean()),
+    }
+
+
+def bench_cold_start() -> dict[str, Any]:
+    """Wall time of the README's first command (after the install) with an empty numba cache,
+    and once more with the cache it left (warm); stderr's compile notice is recorded."""
+    import subprocess
+    import tempfile
+
+    root = Path.cwd()  # the repository root: the README's command runs from there
+    out: dict[str, Any] = {"command": " ".join(["python", *README_FIRST_COMMAND, "--gif ..."])}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba")}
+        cmd = [sys.executable, *README_FIRST_COMMAND, "--gif", str(Path(tmp) / "demo.gif")]
+        for label in ("cold", "warm"):
+            t0 = time.perf_counter()
+            res = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True)
+            out[f"{label}_s"] = time.perf_counter() - t0
+            out[f"{label}_returncode"] = res.returncode
+            out[f"{label}_compile_notice"] = "compiling planner kernels" in res.stderr
+    out["cold_start_s"] = out["cold_s"]
+    print("cold_start:", out, flush=True)
+    return out
+
+
+def machine() -> dict[str, Any]:
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import numba
+    import numpy as np
+
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpu": cpu,
+        "cpus": os.cpu_count(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "load_average_before": os.getloadavg(),
+    }
+
+
+def check_targets(results: dict[str, Any]) -> dict[str, Any]:
+    """Each target with its measured value (None when not run) and whether it was met."""
+    measured: dict[str, float | None] = dict.fromkeys(TARGETS)
+    rrt = results.get("rrt", {}).get("backends", {})
+    if "compiled" in rrt:
+        measured["rrt_compiled_plans_per_s"] = rrt["compiled"]["batch_plans_per_s"]
+    if "compiled" in rrt and "ompl" in rrt:
+        measured["rrt_compiled_over_ompl"] = results["rrt"]["compiled_over_ompl_batch"]
+    for block in results.get("agents", []):
+        if block["rrt_backend"] != "compiled" or block["path_bank"] is not None:
+            continue
+        for run in block["runs"]:
+            if run["workers"] == 1:
+                measured["smartest_decision_1_worker_s"] = run["decision_s"]
+            if run["workers"] == 2:
+                measured["smartest_decision_2_workers_s"] = run["decision_s"]
+                measured["smartest_episode_2_workers_s"] = run.get("episode_s")
+    if "smart" in results:
+        measured["smart_decision_ms"] = results["smart"]["decision_ms"]
+    if "cold_start" in results:
+        measured["cold_start_s"] = results["cold_start"]["cold_start_s"]
+    out = {}
+    for name, (op, target) in TARGETS.items():
+        value = measured[name]
+        met = None if value is None else (value >= target if op == ">=" else value <= target)
+        out[name] = {"target": f"{op} {target:g}", "measured": value, "met": met}
     return out
 
 

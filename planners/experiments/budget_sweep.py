@@ -152,6 +152,7 @@ def sweep_unit(
     out_file: str,
     step_bar: bool = False,
     path_bank: str | None = None,
+    rrt_backend: str = "compiled",
 ) -> dict[str, Any]:
     """Roll one chaser out at (K, L) and save its per-step records to ``out_file`` (npz)."""
     from planners import make_agent
@@ -168,6 +169,7 @@ def sweep_unit(
         alpha=alpha,
         workers=1,
         runner_path_bank=path_bank,
+        rrt_backend=rrt_backend,
     )
     steps: list[dict[str, Any]] = []
     clock = [time.perf_counter()]
@@ -436,6 +438,7 @@ class SweepConfig:
     logz_c: str = "mean"
     box_of: str = "weights"
     path_bank: int | None = None
+    rrt_backend: str = "compiled"
 
     def __post_init__(self) -> None:
         from planners.agents import parse_level
@@ -482,6 +485,7 @@ class SweepConfig:
             "chaser_start": self.chaser_start,
             "alpha": self.alpha,
             "path_bank": self.path_bank,
+            "rrt_backend": self.rrt_backend,
         }
 
 
@@ -529,6 +533,7 @@ def run_budget_sweep(
             args.T,
             args.path_bank,
             args.seed,
+            backend=args.rrt_backend,  # type: ignore[arg-type]
         )
     log = JsonlLog(out / "rows.jsonl", key=lambda r: (r["K"], r["L"], r["restart"]))
     for f in sorted(units_dir.glob("*.npz")):
@@ -560,6 +565,7 @@ def run_budget_sweep(
                 str(f),
                 step_bars,
                 bank_file,
+                args.rrt_backend,
             )
         )
     # restart-major order: the pairs of a restart finish together (plots are paired early)

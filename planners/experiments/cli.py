@@ -12,8 +12,9 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from typing import Any
 
-__all__ = ["ScriptError", "EXPECTED_ERRORS", "add_debug_flag", "run_cli"]
+__all__ = ["ScriptError", "EXPECTED_ERRORS", "add_debug_flag", "add_rrt_backend_flag", "run_cli"]
 
 
 class ScriptError(Exception):
@@ -36,6 +37,17 @@ EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
 def add_debug_flag(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add ``--debug`` (show the traceback of an error) to ``parser``."""
     parser.add_argument("--debug", action="store_true", help="on an error, show the full traceback")
+    return parser
+
+
+def add_rrt_backend_flag(parser: Any) -> Any:
+    """Add ``--rrt-backend {compiled,ompl}`` (the path sampler's RRT) to ``parser`` (or a group)."""
+    parser.add_argument(
+        "--rrt-backend",
+        choices=("compiled", "ompl"),
+        default="compiled",
+        help="RRT path sampler: compiled kernel (default) or OMPL's RRT (the reference)",
+    )
     return parser
 
 

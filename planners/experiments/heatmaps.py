@@ -111,7 +111,14 @@ def _model(args: HeatmapConfig) -> Any:
     from planners import make_agent
 
     return make_agent(
-        "chaser", 2, city=args.city, K=args.K, L=args.L, max_cycles=args.T, alpha=args.alpha
+        "chaser",
+        2,
+        city=args.city,
+        K=args.K,
+        L=args.L,
+        max_cycles=args.T,
+        alpha=args.alpha,
+        rrt_backend=args.rrt_backend,
     )
 
 
@@ -206,6 +213,7 @@ def panels_de(
         max_cycles=args.T,
         alpha=args.alpha,
         runner_start=args.goal,
+        rrt_backend=args.rrt_backend,
     )
     env = _env(args)
     options = {"chaser_start": args.start, "runner_start": args.goal, "runner_goal": args.start}
@@ -342,10 +350,13 @@ class HeatmapConfig:
     alpha: float = 1.0
     city: str = "bremen"
     seed: int = 0
+    rrt_backend: str = "compiled"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "out", Path(self.out))
         object.__setattr__(self, "panels", tuple(self.panels))
+        if self.rrt_backend not in ("compiled", "ompl"):
+            raise ValueError(f"rrt_backend must be 'compiled' or 'ompl', got {self.rrt_backend!r}")
         for name in ("K", "L", "T", "samples", "batches", "grid"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from itertools import combinations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -229,7 +229,10 @@ class TournamentConfig:
     backend: str = "local"
     direct: bool = False
     path_bank: int | None = None
-    extra: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    rrt_backend: str = "compiled"
+    alpha: float = 1.0
+    M: int = 1
+    inner_M: int = 1
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -250,7 +253,16 @@ class TournamentConfig:
         bad_gaze = sorted(set(self.gaze) - {"belief", "oracle"})
         if bad_gaze:
             raise ValueError(f"gaze must be 'belief' and/or 'oracle', got {list(self.gaze)}")
-        for name in ("restarts", "K", "L", "T", "runner_candidates", "runner_path_seeds"):
+        for name in (
+            "restarts",
+            "K",
+            "L",
+            "T",
+            "runner_candidates",
+            "runner_path_seeds",
+            "M",
+            "inner_M",
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
@@ -260,12 +272,18 @@ class TournamentConfig:
             raise ValueError(f"backend must be 'local' or 'ray', got {self.backend!r}")
         if self.path_bank is not None and self.path_bank < 1:
             raise ValueError(f"path_bank must be >= 1, got {self.path_bank}")
+        if self.rrt_backend not in ("compiled", "ompl"):
+            raise ValueError(f"rrt_backend must be 'compiled' or 'ompl', got {self.rrt_backend!r}")
+        if isinstance(self.alpha, bool) or not (
+            isinstance(self.alpha, (int, float)) and math.isfinite(self.alpha) and self.alpha >= 0
+        ):
+            raise ValueError(f"alpha must be a finite number >= 0, got {self.alpha!r}")
         if not 0.0 < self.fov <= 360.0:
             raise ValueError(f"fov must be in (0, 360] degrees, got {self.fov!r}")
 
     def as_dict(self) -> dict[str, Any]:
         """The arguments with their types (the run's ``config.json`` and summary ``args``)."""
-        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "extra"}
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["out"] = str(self.out)
         return d
 
@@ -287,7 +305,7 @@ def validate(args: TournamentConfig) -> None:
                 f"the paper protocol needs landmarks {sorted(set(missing))} that city "
                 f"{city.name!r} lacks (it has {', '.join(city.landmark_names)})"
             )
-    base = {"max_cycles": args.T}
+    base = _base_opts(args)
     for role, specs in (("chaser", args.chasers), ("runner", args.runners)):
         for text in specs:
             spec = AgentSpec(role, text)
@@ -339,7 +357,7 @@ def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[s
     chasers = [AgentSpec("chaser", s) for s in args.chasers]
     runners = [AgentSpec("runner", s) for s in args.runners]
     env_kwargs = {"city": args.city, "max_cycles": args.T, "fov_deg": args.fov}
-    base_opts = {"max_cycles": args.T}
+    base_opts = _base_opts(args)
     log = JsonlLog(log_file, key=_episode_key)
     if args.path_bank is not None:
         from planners.agents import ensure_path_bank_file
@@ -350,12 +368,23 @@ def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[s
             args.T,
             args.path_bank,
             args.seed,
+            backend=args.rrt_backend,  # type: ignore[arg-type]
         )
     if args.direct or any(r.reacts for r in runners):
         run_direct(args, chasers, runners, env_kwargs, base_opts, log)
     else:
         run_scored(args, chasers, runners, env_kwargs, base_opts, log)
     return write_summary(args, log)
+
+
+def _base_opts(args: TournamentConfig) -> dict[str, Any]:
+    """Planner options shared by both roles."""
+    return {
+        "max_cycles": args.T,
+        "rrt_backend": args.rrt_backend,
+        "alpha": args.alpha,
+        "inner_M": args.inner_M,
+    }
 
 
 def _chaser_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
@@ -372,7 +401,7 @@ def _chaser_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) 
 def _runner_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
     if spec.spec.startswith(("ppo:", "ppo-sample:")):
         return {}
-    return dict(base, n_candidates=args.runner_candidates)
+    return dict(base, n_candidates=args.runner_candidates, M=args.M)
 
 
 def _episode_list(

@@ -56,6 +56,7 @@ def build_opponent(role: str, spec: str, args: Any) -> Any:
         n_candidates=args.n_candidates,
         max_cycles=args.T,
         fov_deg=args.fov,
+        rrt_backend=getattr(args, "rrt_backend", "compiled"),
     )
 
 
