@@ -355,3 +355,20 @@ def test_ompl_backend_leaks_no_objects_at_exit() -> None:
     )
     assert proc.returncode == 0, proc.stderr
     assert "leak" not in proc.stderr.lower(), proc.stderr
+
+
+def test_ray_redoes_the_units_of_a_killed_worker(tmp_path: Path) -> None:
+    """The Ray backend: a task whose worker process is SIGKILLed is rerun (``max_retries``);
+    every unit's result arrives once, as undisturbed (skipped without the ``ray`` extra)."""
+    ray = pytest.importorskip("ray")
+    marker = str(tmp_path / "killed")
+    units = [(x, marker) for x in range(6)]
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        got = dict(
+            (u[0], r) for u, r in run_units(_square_or_die_once, units, workers=2, backend="ray")
+        )
+    finally:
+        ray.shutdown()
+    assert Path(marker).exists()  # a worker really died
+    assert got == {x: x * x for x in range(6)}
