@@ -108,9 +108,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--path-bank",
         type=int,
         default=None,
-        metavar="M",
+        metavar="SIZE",
         help="opt-in speed-up: draw the runner model's landmark-to-landmark paths from a bank of "
-        "M RRT paths per landmark pair (built once, saved in OUT) instead of fresh RRT calls; "
+        "SIZE RRT paths per landmark pair (built once, saved in OUT) instead of fresh RRT calls; "
         "imagined chasers and chaser plans stay fresh (default: off, every path fresh)",
     )
     add_rrt_backend_flag(p)

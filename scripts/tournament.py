@@ -82,9 +82,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--path-bank",
         type=int,
         default=None,
-        metavar="M",
+        metavar="SIZE",
         help="opt-in speed-up: the chasers' runner models draw landmark-to-landmark paths "
-        "from a bank of M RRT paths per landmark pair (built once, saved in OUT); "
+        "from a bank of SIZE RRT paths per landmark pair (built once, saved in OUT); "
         "chaser plans and imagined chasers stay fresh (default: off)",
     )
     add_rrt_backend_flag(p)

@@ -320,7 +320,11 @@ def _detections(chaser: Any, seeds: range) -> int:
 @pytest.mark.slow
 def test_ppo_chaser_beats_random_chaser_against_naive_runner(sb3: Any, tmp_path: Path) -> None:
     """PPO trained for 100k steps against the naive runner vs a uniformly random chaser, on the
-    same 600 held-out episodes; one-sided two-proportion z-test at the 1% level.
+    same 2,400 held-out episodes; one-sided two-proportion z-test at the 1% level.
+
+    2,400 episodes per arm give 80% power at the 1% level for an improvement of 0.04 over the
+    random chaser's ~0.21 (600 had that power only for ~0.08; the gain PPO reaches in 100k steps
+    varies with the training seed and the runner's random paths, 0.03-0.08 seen).
 
     The trained policy is played as trained: stochastic (seeded per episode).  Its mean action
     alone (``deterministic=True``) is reported too but not tested: a fixed gaze per position
@@ -339,7 +343,7 @@ def test_ppo_chaser_beats_random_chaser_against_naive_runner(sb3: Any, tmp_path:
     )
     train_ppo(argv)
     train_s = time.perf_counter() - t0
-    seeds = range(1_000_000, 1_000_600)  # held out: episode seeds the training never used
+    seeds = range(1_000_000, 1_002_400)  # held out: episode seeds the training never used
     n = len(seeds)
     t1 = time.perf_counter()
     x_ppo = _detections(SB3Policy(tmp_path / "model.zip", deterministic=False), seeds)

@@ -181,6 +181,38 @@ def test_path_bank_option(tmp_path: Path) -> None:
     assert len(rows(out)) == 1
 
 
+def test_deeper_levels_and_the_runner_risk_options(tmp_path: Path) -> None:
+    """Levels by number beyond the named ones (a level-3 chaser, a level-2 runner), the
+    runner's M and the chaser model's inner_M reach the agents and the run's config."""
+    out = tmp_path / "deep"
+    summary = run(
+        out,
+        restarts=1,
+        chasers=("3",),
+        runners=("2",),
+        M=2,
+        inner_M=2,
+        alpha=0.5,
+        K=2,
+        L=1,
+        T=3,
+    )
+    assert len(rows(out)) == 1
+    args = summary["args"]
+    assert (args["M"], args["inner_M"], args["alpha"], args["rrt_backend"]) == (
+        2,
+        2,
+        0.5,
+        "compiled",
+    )
+    row = rows(out)[0]
+    assert "level-3 chaser" in row["scenario"] and (row["M"], row["inner_M"]) == (2, 2)
+    with pytest.raises(ValueError, match="M must be"):
+        TournamentConfig(out=out, M=0)
+    with pytest.raises(ValueError, match="rrt_backend"):
+        TournamentConfig(out=out, rrt_backend="fast")
+
+
 def test_wilson_interval_known_values() -> None:
     lo, hi = wilson_interval(49, 50)
     assert lo == pytest.approx(0.8950, abs=1e-3) and hi == pytest.approx(0.9965, abs=1e-3)

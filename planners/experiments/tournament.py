@@ -457,6 +457,10 @@ def episode_row(
         "K": args.K,
         "L": args.L,
         "T": args.T,
+        "M": args.M,
+        "inner_M": args.inner_M,
+        "alpha": args.alpha,
+        "rrt_backend": args.rrt_backend,
         "runtime_s": runtime_s,
         "mode": mode,
     }
