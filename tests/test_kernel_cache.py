@@ -1,0 +1,41 @@
+"""The on-disk kernel cache folder is keyed by the kernels' sources."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numba
+import pytest
+
+import pursuit_env
+from pursuit_env.kernel_cache import kernel_cache_dir
+
+
+def test_folder_changes_with_any_source_and_honours_numba_cache_dir(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "a.py").write_text("x = 1\n")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    first = kernel_cache_dir(pkg)
+    assert first.parent == tmp_path / "cache" and first.name.startswith("kernels-")
+    assert kernel_cache_dir(pkg) == first  # deterministic
+    (pkg / "a.py").write_text("x = 2\n")
+    assert kernel_cache_dir(pkg) != first  # an edited kernel file: a fresh folder
+    (pkg / "a.py").write_text("x = 1\n")
+    (pkg / "b.py").write_text("")
+    assert kernel_cache_dir(pkg) != first  # a new file too
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert kernel_cache_dir(pkg).parent == tmp_path / "xdg" / "pursuit"
+
+
+def test_the_packages_kernels_use_a_source_keyed_folder() -> None:
+    import planners  # noqa: F401  (sets the folder for the planners' kernels)
+
+    folder = Path(numba.config.CACHE_DIR)  # type: ignore[attr-defined]
+    assert folder.name.startswith("kernels-")
+    assert folder == kernel_cache_dir(
+        Path(pursuit_env.__file__).parent, Path(planners.__file__).parent
+    )
