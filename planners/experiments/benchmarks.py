@@ -278,8 +278,8 @@ def bench_smart(seed: int, K: int = 16, L: int = 4, decisions: int = 50) -> dict
     from pursuit_env import pursuit_v0
 
     opts = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
-    agent = make_agent("chaser", "smart", K=K, L=L, max_cycles=28, workers=1)
-    env = pursuit_v0.parallel_env(max_cycles=28)
+    agent = make_agent("chaser", "smart", K=K, L=L, max_cycles=DEFAULT_MAX_CYCLES, workers=1)
+    env = pursuit_v0.parallel_env(max_cycles=DEFAULT_MAX_CYCLES)
     obs, infos = env.reset(seed=seed, options=opts)
     agent.reset(seed=seed)
     agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up
