@@ -611,8 +611,9 @@ def _entry_fraction(
     touches: np.ndarray,
     cand: np.ndarray,
 ) -> float:
-    """For a blocked segment a-b: the fraction where it first enters a building, or -1.0 if
-    the candidates are inconsistent (the caller then bisects).
+    """For a blocked segment a-b (``any_blocked`` true: the caller's precondition): the fraction
+    where it first enters a building, or -1.0 if the candidates are inconsistent (the caller
+    then bisects).
 
     The entry point lies on a building edge, so it is one of the segment's intersection
     parameters with the edges; between consecutive parameters the segment is entirely inside
@@ -637,14 +638,22 @@ def _entry_fraction(
             if -1e-12 <= u <= 1.0 + 1e-12 and 0.0 <= t <= 1.0:
                 cand[n] = t
                 n += 1
-    ts = cand[:n]
-    ts.sort()  # in place: no allocation in the hot loop
+    # insertion sort in place (n is a handful; no allocation in the hot loop)
+    for i in range(1, n):
+        v = cand[i]
+        j = i - 1
+        while j >= 0 and cand[j] > v:
+            cand[j + 1] = cand[j]
+            j -= 1
+        cand[j + 1] = v
     prev = 0.0
     for i in range(n + 1):
-        nxt = ts[i] if i < n else 1.0
+        nxt = cand[i] if i < n else 1.0
         if nxt - prev <= 1e-12:
             continue
-        if any_blocked(ax, ay, ax + nxt * dx, ay + nxt * dy, edges, starts, bboxes, touches):
+        cx, cy = ax + nxt * dx, ay + nxt * dy
+        # the whole segment a-b is blocked (the caller's test): no need to test it again
+        if (cx == bx and cy == by) or any_blocked(ax, ay, cx, cy, edges, starts, bboxes, touches):
             return prev
         prev = nxt
     return -1.0
