@@ -103,8 +103,27 @@ def _segment_blocked_by(
     mag = abs(ax) + abs(ay) + abs(bx) + abs(by)
     lox, hix = min(ax, bx), max(ax, bx)
     loy, hiy = min(ay, by), max(ay, by)
+    # The midpoint test that decides when no vertex touches the open segment, fused into this
+    # pass: the same arithmetic as point_strictly_inside(mx, my, edges, e0, e1), hence the
+    # same boolean (m_on: the midpoint is on the boundary; m_in: the ray-casting parity).
+    mx, my = ax + 0.5 * dx, ay + 0.5 * dy
+    m_on = False
+    m_in = False
     for e in range(e0, e1):
         cx, cy, ex, ey = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+        if not m_on:
+            if (
+                min(cx, ex) - EPS <= mx <= max(cx, ex) + EPS
+                and min(cy, ey) - EPS <= my <= max(cy, ey) + EPS
+            ):
+                mcr = _cross(cx, cy, ex, ey, mx, my)
+                mscale = abs(ex - cx) + abs(ey - cy)
+                if abs(mcr) <= EPS * mscale * (mscale + abs(mx - cx) + abs(my - cy)):
+                    m_on = True
+            if (cy > my) != (ey > my):
+                xint = cx + (my - cy) * (ex - cx) / (ey - cy)
+                if mx < xint:
+                    m_in = not m_in
         near = _NEAR * (1.0 + mag + abs(cx) + abs(cy) + abs(ex) + abs(ey))
         if (
             max(cx, ex) < lox - near
@@ -133,7 +152,7 @@ def _segment_blocked_by(
                 touches[n_touch] = t
                 n_touch += 1
     if n_touch == 0:
-        return point_strictly_inside(ax + 0.5 * dx, ay + 0.5 * dy, edges, e0, e1)
+        return m_in and not m_on
     ts = touches[:n_touch]
     ts.sort()  # in place: no allocation in the hot loop
     prev = 0.0
