@@ -33,7 +33,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pursuit_env.city import City, load_city
-from pursuit_env.geometry import any_blocked, free_fraction_bisect, visible_pair
+from pursuit_env.geometry import any_blocked, free_fraction_bisect, sort_prefix, visible_pair
 
 __all__ = [
     "CHASER",
@@ -638,14 +638,7 @@ def _entry_fraction(
             if -1e-12 <= u <= 1.0 + 1e-12 and 0.0 <= t <= 1.0:
                 cand[n] = t
                 n += 1
-    # insertion sort in place (n is a handful; no allocation in the hot loop)
-    for i in range(1, n):
-        v = cand[i]
-        j = i - 1
-        while j >= 0 and cand[j] > v:
-            cand[j + 1] = cand[j]
-            j -= 1
-        cand[j + 1] = v
+    sort_prefix(cand, n)  # in place: no allocation in the hot loop
     prev = 0.0
     for i in range(n + 1):
         nxt = cand[i] if i < n else 1.0

@@ -40,6 +40,7 @@ __all__ = [
     "visible_kernel",
     "visible_pair",
     "free_fraction_bisect",
+    "sort_prefix",
 ]
 
 EPS = 1e-12  # relative tolerance of the orientation (cross product) tests
@@ -53,6 +54,20 @@ _NEAR = 1e-9  # relative margin of the segment test's edge pre-filter (>> the EP
 @numba.njit(cache=True, inline="always")
 def _cross(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
+@numba.njit(cache=True)
+def sort_prefix(a: np.ndarray, n: int) -> None:
+    """Sort ``a[:n]`` ascending in place (insertion sort: the scratch arrays of the segment
+    tests hold a handful of values; no allocation, and no quicksort to compile).  For values
+    without NaN the result is the one of ``a[:n].sort()``."""
+    for i in range(1, n):
+        v = a[i]
+        j = i - 1
+        while j >= 0 and a[j] > v:
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = v
 
 
 @numba.njit(cache=True)
@@ -153,11 +168,10 @@ def _segment_blocked_by(
                 n_touch += 1
     if n_touch == 0:
         return m_in and not m_on
-    ts = touches[:n_touch]
-    ts.sort()  # in place: no allocation in the hot loop
+    sort_prefix(touches, n_touch)
     prev = 0.0
     for i in range(n_touch + 1):
-        nxt = ts[i] if i < n_touch else 1.0
+        nxt = touches[i] if i < n_touch else 1.0
         if nxt - prev > 1e-12:
             tm = 0.5 * (prev + nxt)
             if point_strictly_inside(ax + tm * dx, ay + tm * dy, edges, e0, e1):
