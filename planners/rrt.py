@@ -338,7 +338,11 @@ class PathSampler:
     def _check_free(self, pts: np.ndarray, name: str) -> None:
         city = self.city
         status = kernels.points_status(
-            pts, self._bounds, city.edges, city.building_edge_start, city.building_bboxes
+            np.ascontiguousarray(pts),
+            self._bounds,
+            city.edges,
+            city.building_edge_start,
+            city.building_bboxes,
         )
         if status.any():
             k = int(np.flatnonzero(status)[0])

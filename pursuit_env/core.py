@@ -1001,7 +1001,8 @@ def step_batch(
             goal_index[k] = ig
             t[k] = 0
             detected[k] = False
-            _observe_kernel(out_obs[k], pos[k], gaze[k], goal[k], 0, False, runner_sees)
+            # t[k] / detected[k] (0 / False), not literals: one compiled specialization
+            _observe_kernel(out_obs[k], pos[k], gaze[k], goal[k], t[k], detected[k], runner_sees)
             out_rew[k, 0] = 0.0
             out_rew[k, 1] = 0.0
             out_term[k] = False
@@ -1225,11 +1226,13 @@ def observations(
     The other agent's entries (10-13) are zeros unless it is observed (entry 9 = 1).
     """
     obs = np.empty((2, OBS_DIM), dtype=np.float32)
+    # writable copies of the (read-only) state arrays: the kernel's one specialization, the
+    # one step_batch uses (numba compiles read-only arrays separately)
     _observe_kernel(
         obs,
-        state.positions,
-        state.gaze,
-        state.goal,
+        np.array(state.positions, dtype=np.float64),
+        np.array(state.gaze, dtype=np.float64),
+        np.array(state.goal, dtype=np.float64),
         state.t,
         bool(chaser_sees_runner),
         bool(runner_sees_chaser),

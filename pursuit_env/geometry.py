@@ -446,10 +446,11 @@ def visible(
     g = np.broadcast_to(g, shape).reshape(-1)
     cos_half = -1.0 if fov_deg >= 360.0 else math.cos(math.radians(fov_deg) / 2.0)
     range2 = math.inf if math.isinf(view_range) else view_range * view_range
+    # C-contiguous and writable (copies where needed): one compiled specialization
     out = visible_kernel(
-        np.ascontiguousarray(p),
-        np.ascontiguousarray(g),
-        np.ascontiguousarray(q),
+        np.require(p, requirements="CW"),
+        np.require(g, requirements="CW"),
+        np.require(q, requirements="CW"),
         cos_half,
         range2,
         city.edges,
