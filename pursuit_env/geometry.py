@@ -448,9 +448,9 @@ def visible(
     range2 = math.inf if math.isinf(view_range) else view_range * view_range
     # C-contiguous and writable (copies where needed): one compiled specialization
     out = visible_kernel(
-        np.require(p, requirements="CW"),
-        np.require(g, requirements="CW"),
-        np.require(q, requirements="CW"),
+        np.require(p, requirements=("C", "W")),
+        np.require(g, requirements=("C", "W")),
+        np.require(q, requirements=("C", "W")),
         cos_half,
         range2,
         city.edges,
