@@ -33,7 +33,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pursuit_env.city import City, load_city
-from pursuit_env.geometry import any_blocked, free_fraction_bisect, visible_pair
+from pursuit_env.geometry import any_blocked, free_fraction_bisect, sort_prefix, visible_pair
 
 __all__ = [
     "CHASER",
@@ -611,8 +611,9 @@ def _entry_fraction(
     touches: np.ndarray,
     cand: np.ndarray,
 ) -> float:
-    """For a blocked segment a-b: the fraction where it first enters a building, or -1.0 if
-    the candidates are inconsistent (the caller then bisects).
+    """For a blocked segment a-b (``any_blocked`` true: the caller's precondition): the fraction
+    where it first enters a building, or -1.0 if the candidates are inconsistent (the caller
+    then bisects).
 
     The entry point lies on a building edge, so it is one of the segment's intersection
     parameters with the edges; between consecutive parameters the segment is entirely inside
@@ -637,14 +638,15 @@ def _entry_fraction(
             if -1e-12 <= u <= 1.0 + 1e-12 and 0.0 <= t <= 1.0:
                 cand[n] = t
                 n += 1
-    ts = cand[:n]
-    ts.sort()  # in place: no allocation in the hot loop
+    sort_prefix(cand, n)  # in place: no allocation in the hot loop
     prev = 0.0
     for i in range(n + 1):
-        nxt = ts[i] if i < n else 1.0
+        nxt = cand[i] if i < n else 1.0
         if nxt - prev <= 1e-12:
             continue
-        if any_blocked(ax, ay, ax + nxt * dx, ay + nxt * dy, edges, starts, bboxes, touches):
+        cx, cy = ax + nxt * dx, ay + nxt * dy
+        # the whole segment a-b is blocked (the caller's test): no need to test it again
+        if (cx == bx and cy == by) or any_blocked(ax, ay, cx, cy, edges, starts, bboxes, touches):
             return prev
         prev = nxt
     return -1.0
@@ -999,7 +1001,8 @@ def step_batch(
             goal_index[k] = ig
             t[k] = 0
             detected[k] = False
-            _observe_kernel(out_obs[k], pos[k], gaze[k], goal[k], 0, False, runner_sees)
+            # t[k] / detected[k] (0 / False), not literals: one compiled specialization
+            _observe_kernel(out_obs[k], pos[k], gaze[k], goal[k], t[k], detected[k], runner_sees)
             out_rew[k, 0] = 0.0
             out_rew[k, 1] = 0.0
             out_term[k] = False
@@ -1223,11 +1226,13 @@ def observations(
     The other agent's entries (10-13) are zeros unless it is observed (entry 9 = 1).
     """
     obs = np.empty((2, OBS_DIM), dtype=np.float32)
+    # writable copies of the (read-only) state arrays: the kernel's one specialization, the
+    # one step_batch uses (numba compiles read-only arrays separately)
     _observe_kernel(
         obs,
-        state.positions,
-        state.gaze,
-        state.goal,
+        np.array(state.positions, dtype=np.float64),
+        np.array(state.gaze, dtype=np.float64),
+        np.array(state.goal, dtype=np.float64),
         state.t,
         bool(chaser_sees_runner),
         bool(runner_sees_chaser),

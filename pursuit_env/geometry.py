@@ -40,6 +40,7 @@ __all__ = [
     "visible_kernel",
     "visible_pair",
     "free_fraction_bisect",
+    "sort_prefix",
 ]
 
 EPS = 1e-12  # relative tolerance of the orientation (cross product) tests
@@ -53,6 +54,20 @@ _NEAR = 1e-9  # relative margin of the segment test's edge pre-filter (>> the EP
 @numba.njit(cache=True, inline="always")
 def _cross(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
+@numba.njit(cache=True)
+def sort_prefix(a: np.ndarray, n: int) -> None:
+    """Sort ``a[:n]`` ascending in place (insertion sort: the scratch arrays of the segment
+    tests hold a handful of values; no allocation, and no quicksort to compile).  For values
+    without NaN the result is the one of ``a[:n].sort()``."""
+    for i in range(1, n):
+        v = a[i]
+        j = i - 1
+        while j >= 0 and a[j] > v:
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = v
 
 
 @numba.njit(cache=True)
@@ -103,8 +118,27 @@ def _segment_blocked_by(
     mag = abs(ax) + abs(ay) + abs(bx) + abs(by)
     lox, hix = min(ax, bx), max(ax, bx)
     loy, hiy = min(ay, by), max(ay, by)
+    # The midpoint test that decides when no vertex touches the open segment, fused into this
+    # pass: the same arithmetic as point_strictly_inside(mx, my, edges, e0, e1), hence the
+    # same boolean (m_on: the midpoint is on the boundary; m_in: the ray-casting parity).
+    mx, my = ax + 0.5 * dx, ay + 0.5 * dy
+    m_on = False
+    m_in = False
     for e in range(e0, e1):
         cx, cy, ex, ey = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+        if not m_on:
+            if (
+                min(cx, ex) - EPS <= mx <= max(cx, ex) + EPS
+                and min(cy, ey) - EPS <= my <= max(cy, ey) + EPS
+            ):
+                mcr = _cross(cx, cy, ex, ey, mx, my)
+                mscale = abs(ex - cx) + abs(ey - cy)
+                if abs(mcr) <= EPS * mscale * (mscale + abs(mx - cx) + abs(my - cy)):
+                    m_on = True
+            if (cy > my) != (ey > my):
+                xint = cx + (my - cy) * (ex - cx) / (ey - cy)
+                if mx < xint:
+                    m_in = not m_in
         near = _NEAR * (1.0 + mag + abs(cx) + abs(cy) + abs(ex) + abs(ey))
         if (
             max(cx, ex) < lox - near
@@ -133,12 +167,11 @@ def _segment_blocked_by(
                 touches[n_touch] = t
                 n_touch += 1
     if n_touch == 0:
-        return point_strictly_inside(ax + 0.5 * dx, ay + 0.5 * dy, edges, e0, e1)
-    ts = touches[:n_touch]
-    ts.sort()  # in place: no allocation in the hot loop
+        return m_in and not m_on
+    sort_prefix(touches, n_touch)
     prev = 0.0
     for i in range(n_touch + 1):
-        nxt = ts[i] if i < n_touch else 1.0
+        nxt = touches[i] if i < n_touch else 1.0
         if nxt - prev > 1e-12:
             tm = 0.5 * (prev + nxt)
             if point_strictly_inside(ax + tm * dx, ay + tm * dy, edges, e0, e1):
@@ -413,10 +446,11 @@ def visible(
     g = np.broadcast_to(g, shape).reshape(-1)
     cos_half = -1.0 if fov_deg >= 360.0 else math.cos(math.radians(fov_deg) / 2.0)
     range2 = math.inf if math.isinf(view_range) else view_range * view_range
+    # C-contiguous and writable (copies where needed): one compiled specialization
     out = visible_kernel(
-        np.ascontiguousarray(p),
-        np.ascontiguousarray(g),
-        np.ascontiguousarray(q),
+        np.require(p, requirements=("C", "W")),
+        np.require(g, requirements=("C", "W")),
+        np.require(q, requirements=("C", "W")),
         cos_half,
         range2,
         city.edges,
