@@ -129,7 +129,8 @@ def test_pool_gives_up_on_a_unit_that_always_kills_its_worker() -> None:
 
 
 def test_ctrl_c_leaves_no_orphan_workers(tmp_path: Path) -> None:
-    args = ["-K", "16", "-L", "4", "-T", "28", "--restarts", "8", "--workers", "2"]
+    # far more work than can finish before the interrupt, however fast the planners get
+    args = ["-K", "32", "-L", "8", "-T", "28", "--restarts", "400", "--workers", "2"]
     p = _popen("tournament.py", *args, "--out", tmp_path / "t")
     deadline = time.time() + 120
     workers: list[int] = []
