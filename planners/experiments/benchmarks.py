@@ -400,7 +400,9 @@ def bench_gym_opponents(
         env.reset(seed=seed)
         zero = np.zeros(3, dtype=np.float32)
         for _ in range(3):
-            env.step(zero)
+            _, _, term, trunc, _ = env.step(zero)
+            if term or trunc:
+                env.reset(seed=seed)
         episode = 0
         env.reset(seed=seed + 1)
         t0 = time.perf_counter()
