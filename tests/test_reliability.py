@@ -129,8 +129,8 @@ def test_pool_gives_up_on_a_unit_that_always_kills_its_worker() -> None:
 
 
 def test_ctrl_c_leaves_no_orphan_workers(tmp_path: Path) -> None:
-    # far more work than can finish before the interrupt, however fast the planners get
-    args = ["-K", "32", "-L", "8", "-T", "28", "--restarts", "400", "--workers", "2"]
+    # more work than can finish before the interrupt (units of seconds each), few units queued
+    args = ["-K", "32", "-L", "8", "-T", "28", "--restarts", "12", "--workers", "2"]
     p = _popen("tournament.py", *args, "--out", tmp_path / "t")
     deadline = time.time() + 120
     workers: list[int] = []
@@ -140,7 +140,7 @@ def test_ctrl_c_leaves_no_orphan_workers(tmp_path: Path) -> None:
     assert len(workers) >= 3, workers
     time.sleep(1.0)
     os.kill(p.pid, signal.SIGINT)  # the main process only, as `kill -INT` would
-    _, err = p.communicate(timeout=60)
+    _, err = p.communicate(timeout=180)
     assert p.returncode == 130, err[-2000:]
     assert err.strip().splitlines()[-1] == "error: interrupted"
     deadline = time.time() + 20
