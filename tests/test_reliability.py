@@ -28,6 +28,12 @@ TOURNAMENT = ["-K", "3", "-L", "2", "--runner-candidates", "3", "-T", "4", "--re
 SWEEP = ["--pairs", "4x2", "2x4", "-T", "4", "--restarts", "2", "--seed", "3"]
 
 
+def _default_sigint() -> None:
+    # pytest-xdist's workers ignore SIGINT, and an ignored signal stays ignored in children:
+    # give the script the default handling a terminal would (Python's KeyboardInterrupt)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _popen(script: str, *args: Any) -> subprocess.Popen[str]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.Popen(
@@ -37,6 +43,7 @@ def _popen(script: str, *args: Any) -> subprocess.Popen[str]:
         text=True,
         env=env,
         start_new_session=True,  # its own process group: kill it and its workers together
+        preexec_fn=_default_sigint,
     )
 
 
