@@ -1,19 +1,7 @@
 #!/usr/bin/env python
-"""Explain a tournament's detection rates from its saved rollouts.
-
-For every (chaser rollout, runner path) pairing of a tournament directory this replays the
-two trajectories and counts, per step before the env's detection step (or all T steps when
-undetected):
-
-* ``los``: the runner is in the chaser's line of sight (no building between them, any range,
-  any direction);
-* ``los_out_of_cone``: in line of sight but outside the chaser's view cone (the gaze looked
-  elsewhere) — the misses a better gaze would have turned into detections;
-* ``near``: within 0.4 (the models' range) and in line of sight.
-
-It also reports how far from the city centre (the centroid of the buildings) each kind of
-agent is at each step, on average over its rollouts, and, per fixed runner path (paper protocol), the path's mean distance from the city
-centre (the centroid of the buildings) and the detection rate, with their rank correlation.
+"""Explain a tournament's detection rates from its saved rollouts: line of sight, misses
+outside the view cone and distances from the city centre per step and per runner path (what is
+counted: :mod:`planners.experiments.analysis`).
 
     python scripts/analyze_tournament.py results/tournament-paper
 
