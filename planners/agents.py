@@ -105,6 +105,7 @@ class AgentConfig:
     workers: int = 1
     n_chunks: int = 8  # fixed work split, independent of `workers` (determinism)
     rrt: RRTConfig | None = None
+    rrt_backend: Literal["compiled", "ompl"] = "compiled"  # planners.rrt.PathSampler backend
     runner_path_bank: int | str | None = None  # opt-in: M paths per landmark pair, or an .npz
     bank_seed: int = 0
 
@@ -122,6 +123,8 @@ class AgentConfig:
         ):
             raise ValueError(f"replan_every must be None or an int >= 1, got {self.replan_every!r}")
         self.model_config()  # validates alpha, fov, range, model_gaze
+        if self.rrt_backend not in ("compiled", "ompl"):
+            raise ValueError(f"rrt_backend must be 'compiled' or 'ompl', got {self.rrt_backend!r}")
         bank = self.runner_path_bank
         if (
             bank is not None
@@ -168,6 +171,7 @@ def get_path_bank(city: City, config: AgentConfig, sampler: PathSampler) -> Land
             city.bounds,
             len(city.buildings),
             repr(config.rrt_config()),
+            config.rrt_backend,
             config.max_cycles,
             spec,
             config.bank_seed,
@@ -186,6 +190,7 @@ def ensure_path_bank_file(
     size: int,
     seed: int = 0,
     speed: float = 0.0583,
+    backend: Literal["compiled", "ompl"] = "compiled",
 ) -> str:
     """Build the landmark path bank once and save it (``.npz``) unless the file exists; the
     experiment scripts pass the file to every agent (``runner_path_bank=path``) so that worker
@@ -194,7 +199,7 @@ def ensure_path_bank_file(
     if not os.path.exists(path):
         c = load_city(city)
         bank = LandmarkPathBank.build(
-            c, PathSampler(c, RRTConfig(speed=speed)), horizon, size, seed
+            c, PathSampler(c, RRTConfig(speed=speed), backend), horizon, size, seed
         )
         tmp = path + ".tmp.npz"
         bank.save(tmp)
@@ -207,10 +212,14 @@ _WORKER_MODEL: PlanningModel | None = None
 
 
 def _init_worker(
-    city: City, rrt: RRTConfig, model: ModelConfig, bank: LandmarkPathBank | None
+    city: City,
+    rrt: RRTConfig,
+    model: ModelConfig,
+    bank: LandmarkPathBank | None,
+    backend: Literal["compiled", "ompl"] = "compiled",
 ) -> None:
     global _WORKER_MODEL
-    _WORKER_MODEL = PlanningModel(city, PathSampler(city, rrt), model, bank)
+    _WORKER_MODEL = PlanningModel(city, PathSampler(city, rrt, backend), model, bank)
 
 
 def _chaser_chunk(
@@ -299,7 +308,7 @@ class PlannerAgent:
         self.level = level
         self.city = city
         self.config = config
-        sampler = PathSampler(city, config.rrt_config())
+        sampler = PathSampler(city, config.rrt_config(), config.rrt_backend)
         bank = get_path_bank(city, config, sampler)
         self.model = PlanningModel(city, sampler, config.model_config(), bank)
         self._runner_start = city.landmark(config.runner_start) if config.runner_start else None
@@ -516,6 +525,7 @@ class PlannerAgent:
                     self.config.rrt_config(),
                     self.config.model_config(),
                     self.model.bank,
+                    self.config.rrt_backend,
                 ),
             )
         return self._pool

@@ -1,14 +1,17 @@
 #!/usr/bin/env python
-"""RRT path-sampler benchmark: plans per second on Bremen between random landmark pairs.
+"""RRT path-sampler benchmark: plans per second on Bremen between random landmark pairs, both
+backends side by side in one run.
 
-Every plan is the whole pipeline of :class:`planners.rrt.PathSampler`: OMPL RRT with exact
-motion checks, shortcutting, smoothing and the constant-speed walk.  Reported:
+Every plan is the whole pipeline of :class:`planners.rrt.PathSampler`: RRT with exact motion
+checks, shortcutting, smoothing and the constant-speed walk, for each backend (``compiled`` and
+``ompl``) on the same pairs.  Reported per backend (``backends``) and as the ratio
+``compiled_over_ompl`` of the per-plan rates:
 
 * **per plan**: each pair planned by its own ``sample()`` call, timed one by one (median, p95
   and mean milliseconds; ``plans_per_s`` = 1000 / mean);
 * **batched**: the same pairs in one ``sample_many(..., n_steps=28)`` call, the agents' hot
   path (``batch_plans_per_s``);
-* **breakdown** (``breakdown``): the same pairs planned by OMPL's RRT alone (exact motion
+* **breakdown** (``breakdown``, OMPL backend, with ``--breakdown``): the same pairs planned by OMPL's RRT alone (exact motion
   checks, no shortcutting, smoothing or walk), then once more with the same OMPL seed and a
   motion validator that only replays the answers recorded in the first pass (same tree, same
   iterations, no collision check).  The replay rate is the ceiling any motion check can reach
@@ -22,12 +25,13 @@ motion checks, shortcutting, smoothing and the constant-speed walk.  Reported:
   Bremen's mean iterations per plan x (C++ + callback cost per iteration)) bounds what OMPL's
   RRT with a Python motion check could reach on Bremen;
   ``floor_with_state_reads_plans_per_s`` adds the reads of the two states' coordinates that any
-  such check makes.  (The only place outside ``planners/rrt.py`` that uses OMPL directly: a
-  measurement, not a planner.)
+  such check makes.  (The only place outside ``planners/ompl_backend.py`` that imports OMPL
+  directly: a measurement of OMPL's internals, not a planner; the Bremen breakdown goes
+  through the adapter's ``OmplBackend.context()``.)
 
 The compile / warm-up cost (numba, first OMPL set-up) is paid before timing.  Usage::
 
-    python scripts/bench_rrt.py --plans 3000 --seed 0
+    python scripts/bench_rrt.py --plans 3000 --seed 0 [--breakdown] [--backends compiled ompl]
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planners.rrt import PathSampler  # noqa: E402
+from planners.rrt import BACKENDS, PathSampler  # noqa: E402
 from pursuit_env.city import load_city  # noqa: E402
 
 
@@ -54,51 +58,76 @@ def landmark_pairs(n: int, rng: np.random.Generator, n_landmarks: int) -> np.nda
     return np.column_stack([i, j])
 
 
-def bench_rrt(n_plans: int = 3000, seed: int = 0, city: str = "bremen") -> dict[str, Any]:
-    """Time ``n_plans`` plans between random landmark pairs; returns a JSON-able dict."""
+def bench_rrt(
+    n_plans: int = 3000,
+    seed: int = 0,
+    city: str = "bremen",
+    backends: tuple[str, ...] = BACKENDS,
+    breakdown: bool = False,
+) -> dict[str, Any]:
+    """Time ``n_plans`` plans between random landmark pairs per backend; a JSON-able dict."""
     if n_plans < 1:
         raise ValueError(f"n_plans must be >= 1, got {n_plans}")
     town = load_city(city)
-    sampler = PathSampler(town)
-    rng = np.random.default_rng(seed)
-    pairs = landmark_pairs(n_plans, rng, len(town.landmark_names))
+    pairs = landmark_pairs(n_plans, np.random.default_rng(seed), len(town.landmark_names))
     xy = town.landmark_xy
-    sampler.sample_many(xy[:3], xy[3:6], None, rng)  # warm-up: numba, OMPL set-up
+    out: dict[str, Any] = {"city": town.name, "plans": n_plans, "seed": seed, "backends": {}}
+    for name in backends:
+        sampler = PathSampler(town, backend=name)  # type: ignore[arg-type]
+        out["backends"][name] = bench_backend(sampler, xy[pairs[:, 0]], xy[pairs[:, 1]], seed)
+        print(f"rrt {name}: {out['backends'][name]}", file=sys.stderr, flush=True)
+    if "compiled" in out["backends"] and "ompl" in out["backends"]:
+        rows = out["backends"]
+        out["compiled_over_ompl"] = rows["compiled"]["plans_per_s"] / rows["ompl"]["plans_per_s"]
+        out["compiled_over_ompl_batch"] = (
+            rows["compiled"]["batch_plans_per_s"] / rows["ompl"]["batch_plans_per_s"]
+        )
+    if breakdown:
+        sampler = PathSampler(town, backend="ompl")
+        starts, goals = xy[pairs[:, 0]], xy[pairs[:, 1]]
+        parts = bench_breakdown(sampler, starts, goals, seed + 1)
+        cfg = sampler.config
+        empty = bench_ompl_empty_map(
+            starts, goals, seed + 1, cfg.range, cfg.goal_bias, cfg.goal_tolerance
+        )
+        per_iteration = empty["cpp_only_us_per_iteration"] + empty["python_callback_us"]
+        # an upper bound: trees on Bremen are larger than on the empty map (nearest-neighbour
+        # queries cost more), and the real callback also reads the states and checks the motion
+        fixed, iters = empty["query_fixed_cost_us"], parts["iterations_mean"]
+        empty["floor_plans_per_s"] = 1e6 / (fixed + iters * per_iteration)
+        empty["floor_with_state_reads_plans_per_s"] = 1e6 / (
+            fixed + iters * (per_iteration + empty["state_reads_us"])
+        )
+        parts["ompl_empty_map"] = empty
+        out["breakdown"] = parts
+    return out
 
-    times = np.empty(n_plans)
-    for k, (i, j) in enumerate(pairs):
+
+def bench_backend(
+    sampler: PathSampler, starts: np.ndarray, goals: np.ndarray, seed: int
+) -> dict[str, Any]:
+    """Per-plan ``sample()`` calls timed one by one, then one batched ``sample_many`` call."""
+    rng = np.random.default_rng(seed + 7)
+    n = len(starts)
+    sampler.sample_many(starts[:3], goals[:3], None, rng)  # warm-up: numba, OMPL set-up
+    times = np.empty(n)
+    for k in range(n):
         t0 = time.perf_counter()
-        sampler.sample(xy[i], xy[j], None, rng)
+        sampler.sample(starts[k], goals[k], None, rng)
         times[k] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    sampler.sample_many(xy[pairs[:, 0]], xy[pairs[:, 1]], 28, rng)
+    sampler.sample_many(starts, goals, 28, rng)
     batch_s = time.perf_counter() - t0
-    breakdown = bench_breakdown(sampler, xy[pairs[:, 0]], xy[pairs[:, 1]], seed + 1)
-    cfg = sampler.config
-    empty = bench_ompl_empty_map(
-        xy[pairs[:, 0]], xy[pairs[:, 1]], seed + 1, cfg.range, cfg.goal_bias, cfg.goal_tolerance
-    )
-    per_iteration = empty["cpp_only_us_per_iteration"] + empty["python_callback_us"]
-    # an upper bound: trees on Bremen are larger than on the empty map (nearest-neighbour
-    # queries cost more), and the real callback also reads the states and checks the motion
-    fixed, iters = empty["query_fixed_cost_us"], breakdown["iterations_mean"]
-    empty["floor_plans_per_s"] = 1e6 / (fixed + iters * per_iteration)
-    empty["floor_with_state_reads_plans_per_s"] = 1e6 / (
-        fixed + iters * (per_iteration + empty["state_reads_us"])
-    )
-    breakdown["ompl_empty_map"] = empty
     ms = times * 1e3
     return {
-        "city": town.name,
-        "plans": n_plans,
-        "seed": seed,
-        "plans_per_s": float(n_plans / times.sum()),
+        "backend": sampler.backend,
+        "plans": n,
+        "plans_per_s": float(n / times.sum()),
         "median_ms": float(np.median(ms)),
         "p95_ms": float(np.percentile(ms, 95)),
         "mean_ms": float(ms.mean()),
         "max_ms": float(ms.max()),
-        "batch_plans_per_s": float(n_plans / batch_s),
-        "breakdown": breakdown,
+        "batch_plans_per_s": float(n / batch_s),
         "rejected_paths": sampler.rejected_paths,
         "irregular_steps": sampler.irregular_steps,
         "config": {k: getattr(sampler.config, k) for k in sampler.config.__dataclass_fields__},
@@ -110,10 +139,13 @@ def bench_breakdown(
 ) -> dict[str, Any]:
     """Raw RRT with exact checks vs. a replay of its recorded answers (see the docstring).
 
-    Uses the sampler's OMPL context directly (private API): this is a measurement of the
+    Uses the OMPL backend's objects (``OmplBackend.context()``): this is a measurement of the
     planner's parts, not a way to plan.
     """
-    ctx = sampler._context()
+    from planners.ompl_backend import OmplBackend
+
+    adapter = OmplBackend(sampler.city, sampler.config, lambda a, b: RuntimeError("no path"))
+    ctx = adapter.context()
     exact = ctx.validator.free
     answers: list[bool] = []
 
@@ -251,8 +283,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0, help="seed of the pairs and of the planner")
     p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
     p.add_argument("--out", type=Path, default=None, help="also write the result as JSON here")
+    p.add_argument(
+        "--backends", nargs="+", choices=BACKENDS, default=list(BACKENDS), help="backends to time"
+    )
+    p.add_argument(
+        "--breakdown", action="store_true", help="also OMPL's cost per iteration (slower)"
+    )
     args = p.parse_args(argv)
-    result = bench_rrt(args.plans, args.seed, args.city)
+    result = bench_rrt(args.plans, args.seed, args.city, tuple(args.backends), args.breakdown)
     text = json.dumps(result, indent=2)
     print(text)
     if args.out is not None:

@@ -121,6 +121,10 @@ def main(argv: list[str] | None = None) -> int:
         default=[0],
         help="agents: runner path bank sizes to time (0 = off, every path fresh)",
     )
+    p.add_argument(
+        "--rrt-backend", choices=("compiled", "ompl"), default="compiled",
+        help="RRT path sampler: compiled kernel (default) or OMPL's RRT (the reference)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     todo = args.only or [b for b in BENCHES]
     results: dict[str, Any] = {

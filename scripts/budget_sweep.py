@@ -150,6 +150,7 @@ def sweep_unit(
     out_file: str,
     step_bar: bool = False,
     path_bank: str | None = None,
+    rrt_backend: str = "compiled",
 ) -> dict[str, Any]:
     """Roll one chaser out at (K, L) and save its per-step records to ``out_file`` (npz)."""
     from planners import make_agent
@@ -166,6 +167,7 @@ def sweep_unit(
         alpha=alpha,
         workers=1,
         runner_path_bank=path_bank,
+        rrt_backend=rrt_backend,
     )
     steps: list[dict[str, Any]] = []
     clock = [time.perf_counter()]
@@ -579,6 +581,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "imagined chasers and chaser plans stay fresh (default: off, every path fresh)",
     )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
+    p.add_argument(
+        "--rrt-backend", choices=("compiled", "ompl"), default="compiled",
+        help="RRT path sampler: compiled kernel (default) or OMPL's RRT (the reference)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     if args.restarts < 1 or args.T < 1 or args.budget < 1:
         p.error("--restarts, -T and --budget must be >= 1")
@@ -665,6 +671,7 @@ def main(argv: list[str] | None = None) -> int:
             args.T,
             args.path_bank,
             args.seed,
+            backend=args.rrt_backend,
         )
     rows_file = out / "rows.jsonl"
     _drop_stale_rows(rows_file, units_dir)
@@ -695,6 +702,7 @@ def main(argv: list[str] | None = None) -> int:
                 str(f),
                 step_bar,
                 bank_file,
+                args.rrt_backend,
             )
         )
     # restart-major order: the pairs of a restart finish together (plots are paired early)

@@ -112,8 +112,9 @@ def _model(args: argparse.Namespace) -> Any:
     from planners import make_agent
 
     return make_agent(
-        "chaser", 2, city=args.city, K=args.K, L=args.L, max_cycles=args.T, alpha=args.alpha
-    )
+        "chaser", 2, city=args.city, K=args.K, L=args.L, max_cycles=args.T, alpha=args.alpha,
+        rrt_backend=args.rrt_backend,
+    )  # fmt: skip
 
 
 def panel_a(args: argparse.Namespace, agent: Any, rng: np.random.Generator) -> dict[str, Any]:
@@ -209,6 +210,7 @@ def panels_de(
         max_cycles=args.T,
         alpha=args.alpha,
         runner_start=args.goal,
+        rrt_backend=args.rrt_backend,
     )
     env = _env(args)
     obs, infos = env.reset(
@@ -372,6 +374,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="accepted for a uniform interface; ignored: the model calls run in this process",
     )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
+    p.add_argument(
+        "--rrt-backend", choices=("compiled", "ompl"), default="compiled",
+        help="RRT path sampler: compiled kernel (default) or OMPL's RRT (the reference)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     for name in ("K", "L", "T", "samples", "batches", "grid"):
         if getattr(args, name) < 1:

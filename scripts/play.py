@@ -103,6 +103,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         action="store_true",
         help="also draw a smarter runner's imagined chaser paths",
     )
+    p.add_argument(
+        "--rrt-backend", choices=("compiled", "ompl"), default="compiled",
+        help="RRT path sampler: compiled kernel (default) or OMPL's RRT (the reference)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     if args.known_runner_start and args.runner_start is None:
         p.error("--known-runner-start needs --runner-start")
@@ -139,12 +143,18 @@ def main(argv: list[str] | None = None) -> int:
     )
     t_build = time.perf_counter()
     chaser_opts: dict[str, Any] = {"K": args.K, "L": args.L, "max_cycles": args.T}
+    chaser_opts["rrt_backend"] = args.rrt_backend
     chaser_opts["workers"] = args.workers
     if args.known_runner_start:
         chaser_opts["runner_start"] = args.runner_start
     chaser = make_agent("chaser", c_level, city=args.city, **chaser_opts)
     runner = make_agent(
-        "runner", r_level, city=args.city, max_cycles=args.T, n_candidates=args.runner_candidates
+        "runner",
+        r_level,
+        city=args.city,
+        max_cycles=args.T,
+        n_candidates=args.runner_candidates,
+        rrt_backend=args.rrt_backend,
     )
     t_build = time.perf_counter() - t_build
     options = {

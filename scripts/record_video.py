@@ -108,6 +108,7 @@ def build_agent(role: str, spec: str, args: argparse.Namespace) -> Any:
         n_candidates=args.n_candidates,
         max_cycles=args.T,
         fov_deg=args.fov,
+        rrt_backend=args.rrt_backend,
     )
 
 
@@ -202,6 +203,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--runner-start", default=None, help="landmark the runner starts at")
     p.add_argument("--runner-goal", default=None, help="landmark the runner heads for")
     p.add_argument("--no-overlay", action="store_true", help="do not draw the planners' beliefs")
+    p.add_argument(
+        "--rrt-backend", choices=("compiled", "ompl"), default="compiled",
+        help="RRT path sampler: compiled kernel (default) or OMPL's RRT (the reference)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     if args.fps <= 0:
         p.error("--fps must be > 0")

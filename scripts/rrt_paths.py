@@ -70,6 +70,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--out", type=Path, default=Path("results/rrt_paths.png"), help="PNG file to write"
     )
+    p.add_argument(
+        "--rrt-backend", choices=("compiled", "ompl"), default="compiled",
+        help="RRT path sampler: compiled kernel (default) or OMPL's RRT (the reference)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     if args.n_paths < 1:
         p.error("--n-paths must be >= 1")
@@ -77,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in (args.start, args.goal):
         if name not in city.landmarks:
             p.error(f"unknown landmark {name!r}; known: {', '.join(city.landmark_names)}")
-    sampler = PathSampler(city, RRTConfig(speed=args.speed))
+    sampler = PathSampler(city, RRTConfig(speed=args.speed), args.rrt_backend)
     rng = np.random.default_rng(args.seed)
     paths = sampler.sample_many(args.start, [args.goal] * args.n_paths, None, rng)
     steps = [len(path) - 1 for path in paths]

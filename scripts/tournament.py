@@ -258,6 +258,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="only rewrite summary.md/summary.json from the episodes already in --out",
     )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
+    p.add_argument(
+        "--rrt-backend", choices=("compiled", "ompl"), default="compiled",
+        help="RRT path sampler: compiled kernel (default) or OMPL's RRT (the reference)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     if args.T is None:
         args.T = PAPER["T"] if args.protocol == "paper" else 28
@@ -301,7 +305,7 @@ def main(argv: list[str] | None = None) -> int:
     chasers = [AgentSpec("chaser", s) for s in args.chasers]
     runners = [AgentSpec("runner", s) for s in args.runners]
     env_kwargs = {"city": args.city, "max_cycles": args.T, "fov_deg": args.fov}
-    base_opts = {"max_cycles": args.T}
+    base_opts = {"max_cycles": args.T, "rrt_backend": args.rrt_backend}
     log = JsonlLog(
         out / "episodes.jsonl",
         key=lambda r: (r["scenario"], r["restart"], r.get("runner_path"), r["gaze"]),
@@ -316,6 +320,7 @@ def main(argv: list[str] | None = None) -> int:
             args.T,
             args.path_bank,
             args.seed,
+            backend=args.rrt_backend,
         )
     if args.direct or any(r.reacts for r in runners):
         run_direct(args, chasers, runners, env_kwargs, base_opts, log)

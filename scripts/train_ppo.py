@@ -105,6 +105,7 @@ def build_opponent(role: str, spec: str, args: argparse.Namespace) -> Any:
         n_candidates=args.n_candidates,
         max_cycles=args.T,
         fov_deg=args.fov,
+        rrt_backend=args.rrt_backend,
     )
 
 
@@ -391,6 +392,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     g.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard logs")
     g.add_argument("--verbose", type=int, default=0, choices=[0, 1, 2], help="SB3 verbosity")
+    p.add_argument(
+        "--rrt-backend", choices=("compiled", "ompl"), default="compiled",
+        help="RRT path sampler: compiled kernel (default) or OMPL's RRT (the reference)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     for name in (
         "timesteps",

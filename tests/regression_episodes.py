@@ -1,9 +1,12 @@
 """Recorded episodes that pin the planners' behaviour across refactors (issue 13).
 
-``record()`` plays a few short episodes with fixed seeds, fixed options and the OMPL RRT
-backend, and returns every position, gaze, detection flag and the chaser's log Z per step.
-``python tests/regression_episodes.py`` rewrites ``tests/data/recorded_episodes.json``; only do
-that for an intended change of behaviour, and say so in the commit.
+``record(agent_options)`` plays a few short episodes with fixed seeds and fixed options, and
+returns every position, gaze, detection flag and the chaser's log Z per step.  The recorded data
+were played with the OMPL RRT backend, so the test calls ``record({"rrt_backend": "ompl"})``
+(``record()`` alone uses the agents' default, the compiled backend, whose random numbers
+differ).  ``python tests/regression_episodes.py`` rewrites ``tests/data/recorded_episodes.json``
+with the OMPL backend; only do that for an intended change of behaviour, and say so in the
+commit.
 """
 
 from __future__ import annotations
@@ -63,5 +66,5 @@ def record(agent_options: dict[str, Any] | None = None) -> list[dict[str, Any]]:
 
 if __name__ == "__main__":
     DATA.parent.mkdir(exist_ok=True)
-    DATA.write_text(json.dumps(record(), indent=1) + "\n")
+    DATA.write_text(json.dumps(record({"rrt_backend": "ompl"}), indent=1) + "\n")
     print(f"wrote {DATA}")

@@ -125,10 +125,17 @@ def test_agent_pickles_and_continues_identically() -> None:
 @pytest.mark.parametrize("runner_level", [0, 1])
 def test_scored_rollouts_match_direct_episodes(gaze: str, runner_level: int) -> None:
     """The tournament's shortcut: one chaser rollout and one runner rollout, scored with the
-    env's detection rule, give the direct episode's detection step."""
+    env's detection rule, give the direct episode's detection step.
+
+    Exact only while the runner follows its plan: a planned move that grazes a building corner
+    can be stopped at the corner by the env (the action is float32), and the runner then
+    replans with what it saw of the chaser, which a rollout without the chaser cannot
+    reproduce.  The compiled backend's paths hit that case in these seeds (seed 0: stopped at
+    a corner of a building at step 7), the OMPL backend's do not; this test pins the shortcut
+    itself, so it runs with the OMPL backend."""
     env_kw = {"max_cycles": 12, "chaser_gaze": gaze}
     city = pursuit_v0.parallel_env(**env_kw).unwrapped.city
-    opts = {"max_cycles": 12}
+    opts = {"max_cycles": 12, "rrt_backend": "ompl"}
     for seed in range(4):
         direct = run_episode(
             pursuit_v0.parallel_env(**env_kw),

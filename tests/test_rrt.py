@@ -1,5 +1,7 @@
 """Contract tests of the RRT path sampler (planners.rrt): exact, constant-speed, seeded paths.
 
+Every contract test runs on both backends (``compiled``, the default, and ``ompl``).
+
 Paths are checked independently of the project's compiled kernels, with shapely: a move is
 "inside a building" when its segment intersects the buildings' union shrunk by 1e-9
 (``footprint.buffer(-1e-9)``); running along a wall or grazing a corner is allowed (the
@@ -20,7 +22,7 @@ import pytest
 import shapely
 from shapely.geometry import Point, Polygon
 
-from planners.rrt import PathSampler, PlanningError, RRTConfig
+from planners.rrt import BACKENDS, PathSampler, PlanningError, RRTConfig
 from pursuit_env.city import City, load_city
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
@@ -33,10 +35,15 @@ def bremen() -> City:
     return load_city("bremen")
 
 
+@pytest.fixture(scope="module", params=BACKENDS)
+def backend(request: pytest.FixtureRequest) -> str:
+    return str(request.param)
+
+
 @pytest.fixture(scope="module")
-def sampler(bremen: City) -> PathSampler:
+def sampler(bremen: City, backend: str) -> PathSampler:
     """A Bremen sampler, warmed up: numba compiles (or loads from its cache) here, once."""
-    s = PathSampler(bremen)
+    s = PathSampler(bremen, backend=backend)  # type: ignore[arg-type]
     s.sample("A", "B", rng=0)
     return s
 
@@ -131,7 +138,7 @@ def total_turning(path: np.ndarray) -> float:
 def test_paths_are_smoothed_not_raw_rrt(sampler: PathSampler, bremen: City) -> None:
     """Shortcutting and smoothing remove raw RRT's wiggles (measured A -> I, 200 samples:
     median total turning 5.7 rad against 10.3 rad without them; lengths 1.17 against 1.25)."""
-    raw = PathSampler(bremen, RRTConfig(shortcut=False, smooth_iterations=0))
+    raw = PathSampler(bremen, RRTConfig(shortcut=False, smooth_iterations=0), sampler.backend)
     smooth_paths = sampler.sample_many("A", ["I"] * 100, None, 1)
     raw_paths = raw.sample_many("A", ["I"] * 100, None, 1)
     chord = np.hypot(*(bremen.landmark("I") - bremen.landmark("A")))
@@ -174,11 +181,11 @@ def test_many_random_free_point_pairs(sampler: PathSampler, bremen: City) -> Non
 
 
 # -- a second, hand-made city ----------------------------------------------------------------------
-def test_wall_with_a_gap_forces_the_route_through_the_gap(tmp_path: Path) -> None:
+def test_wall_with_a_gap_forces_the_route_through_the_gap(tmp_path: Path, backend: str) -> None:
     """A wall x in [0.45, 0.55] from y = 0 to 0.8; the only way from W to E is over its top."""
     path = write_city(tmp_path, [box(0.45, 0.0, 0.55, 0.8)], {"W": (0.2, 0.2), "E": (0.8, 0.2)})
     city = load_city(path)
-    sampler = PathSampler(city)
+    sampler = PathSampler(city, backend=backend)  # type: ignore[arg-type]
     paths = sampler.sample_many("W", ["E"] * 40, None, 0)
     inner = interior(city)
     for p in paths:
@@ -192,14 +199,14 @@ def test_wall_with_a_gap_forces_the_route_through_the_gap(tmp_path: Path) -> Non
     assert min(len(p) for p in paths) >= int(1.34 / SPEED)
 
 
-def test_narrow_alley_with_a_sharp_turn_is_walked_exactly(tmp_path: Path) -> None:
+def test_narrow_alley_with_a_sharp_turn_is_walked_exactly(tmp_path: Path, backend: str) -> None:
     """An alley 0.02 wide (about a third of a step) entered at a right angle."""
     buildings = [
         box(0.1, 0.1, 0.49, 0.6),  # left block
         box(0.51, 0.1, 0.9, 0.6),  # right block; the alley is x in [0.49, 0.51]
     ]
     city = load_city(write_city(tmp_path, buildings, {"S": (0.5, 0.05), "N": (0.3, 0.7)}))
-    sampler = PathSampler(city)
+    sampler = PathSampler(city, backend=backend)  # type: ignore[arg-type]
     paths = sampler.sample_many("S", ["N"] * 30, None, 3)
     inner = interior(city)
     for p in paths:
@@ -223,7 +230,7 @@ def test_same_seed_same_paths_and_different_seeds_differ(sampler: PathSampler) -
     np.testing.assert_array_equal(first, sampler.sample("E", "H", rng=np.random.default_rng(5)))
     # another sampler on the same city gives the same paths
     np.testing.assert_array_equal(
-        a, PathSampler("bremen").sample_many("A", ["I", "H", "C"], 30, 11)
+        a, PathSampler("bremen", backend=sampler.backend).sample_many("A", ["I", "H", "C"], 30, 11)
     )
 
 
@@ -240,23 +247,31 @@ def test_same_seed_same_paths_in_a_spawned_process(sampler: PathSampler) -> None
     np.testing.assert_array_equal(here, there)
 
 
-def test_pickle_round_trip_keeps_no_ompl_state(sampler: PathSampler) -> None:
-    before = sampler.sample("B", "J", 25, 4)  # builds the OMPL objects
+def test_pickle_round_trip_keeps_no_backend_state(sampler: PathSampler) -> None:
+    before = sampler.sample("B", "J", 25, 4)  # builds the OMPL objects (OMPL backend)
     blob = pickle.dumps(sampler)
-    assert b"ompl" not in blob
+    assert b"ompl_backend" not in blob and b"Ompl" not in blob and b"numba" not in blob
     clone = pickle.loads(blob)
-    assert clone.config == sampler.config and clone._ompl is None
+    assert clone.config == sampler.config and clone.backend == sampler.backend
+    assert clone._ompl is None
     np.testing.assert_array_equal(clone.sample("B", "J", 25, 4), before)
 
 
-def test_quiet_and_no_leak_report_at_exit(tmp_path: Path) -> None:
-    """OMPL prints nothing (also on re-seeding), nanobind reports no leaks at interpreter exit."""
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_quiet_and_no_leak_report_at_exit(tmp_path: Path, backend: str) -> None:
+    """Nothing printed (OMPL also on re-seeding; no compile notice once numba's cache is
+    warm), nanobind reports no leaks at interpreter exit; the compiled backend never imports
+    OMPL."""
     code = (
+        "import sys\n"
         "from planners.rrt import PathSampler\n"
-        "s = PathSampler('bremen')\n"
+        f"s = PathSampler('bremen', backend={backend!r})\n"
         "s.sample('A', 'B', rng=0)\n"
         "s.sample_many('A', ['C', 'D'], 10, 1)\n"
+        "s.plan_raw('A', ['C', 'D'], 1)\n"
+        f"assert ('ompl' in sys.modules) == ({backend!r} == 'ompl'), 'ompl imported'\n"
     )
+    PathSampler("bremen", backend=backend).sample("A", "B", rng=0)  # type: ignore[arg-type]
     res = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path
     )
@@ -332,7 +347,7 @@ def test_bad_endpoints_are_clear_errors(sampler: PathSampler, bremen: City) -> N
         sampler.sample("A", "B", n_steps=0, rng=0)
 
 
-def test_unreachable_goal_raises_planning_error(tmp_path: Path) -> None:
+def test_unreachable_goal_raises_planning_error(tmp_path: Path, backend: str) -> None:
     """The goal sits in the courtyard of a closed ring-shaped building."""
     outer = box(0.3, 0.3, 0.7, 0.7)
     hole = box(0.4, 0.4, 0.6, 0.6)
@@ -356,9 +371,13 @@ def test_unreachable_goal_raises_planning_error(tmp_path: Path) -> None:
     path = tmp_path / "ring.geojson"
     path.write_text(json.dumps({"type": "FeatureCollection", "features": features}))
     city = load_city(path)
-    sampler = PathSampler(city, RRTConfig(max_iterations=300))
+    sampler = PathSampler(city, RRTConfig(max_iterations=300), backend)  # type: ignore[arg-type]
     with pytest.raises(PlanningError, match=r"\(0\.1, 0\.1\).*\(0\.5, 0\.5\).*max_iterations=300"):
         sampler.sample("out", "court", rng=0)
+    with pytest.raises(PlanningError, match="max_iterations=300"):
+        sampler.sample_many(["court", "out"], ["court", "court"], 5, rng=0)
+    with pytest.raises(PlanningError, match="max_iterations=300"):
+        sampler.plan_raw("out", "court", rng=0)
     # inside the courtyard, paths work
     path_in = sampler.sample("court", (0.45, 0.55), rng=0)
     assert_walkable(city, interior(city), path_in, (0.5, 0.5), (0.45, 0.55))
@@ -392,6 +411,9 @@ def test_config_defaults_are_the_papers() -> None:
     assert cfg.speed == 0.0583
     with pytest.raises(TypeError):
         PathSampler("bremen", config={"range": 0.05})  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="backend"):
+        PathSampler("bremen", backend="fast")  # type: ignore[arg-type]
+    assert PathSampler("bremen").backend == "compiled"
 
 
 # -- scripts ---------------------------------------------------------------------------------------
@@ -414,18 +436,23 @@ def test_rrt_paths_script_help_and_png(tmp_path: Path) -> None:
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_bench_rrt_reports_rates() -> None:
+def test_bench_rrt_reports_its_fields() -> None:
+    """Structure only: the benchmark measures, a test never asserts on a timing."""
     sys.path.insert(0, str(SCRIPTS))
     from bench_rrt import bench_rrt
 
-    result = bench_rrt(n_plans=20, seed=0)
-    for key in ("plans_per_s", "median_ms", "p95_ms", "batch_plans_per_s"):
-        assert result[key] > 0
-    assert result["plans"] == 20 and result["median_ms"] <= result["p95_ms"]
+    result = bench_rrt(n_plans=20, seed=0, breakdown=True)
+    assert set(result["backends"]) == set(BACKENDS)
+    for row in result["backends"].values():
+        for key in ("plans_per_s", "median_ms", "p95_ms", "mean_ms", "batch_plans_per_s"):
+            assert np.isfinite(row[key])
+        assert row["plans"] == 20
+    assert np.isfinite(result["compiled_over_ompl"])
     parts = result["breakdown"]
     # the replay runs the very same trees (bench_breakdown raises if its iterations diverge)
-    assert parts["replay_plans_per_s"] > 0 and parts["raw_rrt_exact_plans_per_s"] > 0
     assert parts["iterations_median"] >= 1 and parts["iterations_p95"] >= parts["iterations_median"]
+    for key in ("replay_plans_per_s", "raw_rrt_exact_plans_per_s"):
+        assert np.isfinite(parts[key])
     empty = parts["ompl_empty_map"]
-    assert empty["cpp_only_us_per_iteration"] > 0 and empty["state_reads_us"] > 0
-    assert 0 < empty["floor_with_state_reads_plans_per_s"] < empty["floor_plans_per_s"]
+    for key in ("cpp_only_us_per_iteration", "state_reads_us", "floor_plans_per_s"):
+        assert np.isfinite(empty[key])

@@ -1,0 +1,1166 @@
+"""Compiled path kernels (numba, ``cache=True``): the RRT of OMPL's ``geometric::RRT``, the
+shortcut / corner-cutting / constant-speed walk shared by both backends of
+:class:`planners.rrt.PathSampler`, and the whole-batch pipeline of the compiled backend.
+
+The steps are described in :mod:`planners.rrt`; this module holds their compiled code.  The
+kernels whose names have no underscore are used by :mod:`planners.rrt` and
+:mod:`planners.ompl_backend`; call them with float64 arrays from the city
+(``edges``, ``building_edge_start``, ``building_bboxes``) and ``bounds = (x0, y0, x1, y1)``.
+
+The compiled RRT (:func:`rrt_query`) follows OMPL's ``geometric::RRT::solve`` (``RRT.cpp``)
+step by step:
+
+* the tree starts with the start state (OMPL: ``pis_.nextStart()``, added to ``nn_``);
+* every iteration draws one uniform ``u`` and samples the goal state itself when
+  ``u < goal_bias`` (OMPL: ``rng_.uniform01() < goalBias_`` then ``GoalState::sampleGoal``, a
+  copy of the goal); otherwise a uniform state in the bounds, x then y, each
+  ``(high - low) * uniform01() + low`` (OMPL: ``RealVectorStateSampler::sampleUniform``);
+* the nearest tree node by Euclidean distance, exactly (OMPL: ``nn_->nearest``, GNAT, exact;
+  we scan all nodes and keep the first of equal distances, a tie OMPL may break otherwise);
+* ``d`` = distance(nearest, sample); when ``d > range`` the new state is
+  ``nearest + (sample - nearest) * (range / d)`` (OMPL: ``interpolate(..., maxDistance_ / d)``),
+  else the sample itself, also when ``d == 0`` (then a duplicate node, as in OMPL);
+* one motion check nearest -> new state (OMPL: ``si_->checkMotion``, our exact segment test,
+  the same one the OMPL backend's motion validator calls); an invalid extension adds nothing
+  and the iteration ends (OMPL the same);
+* a valid one adds the node with the nearest as its parent; the goal is satisfied when its
+  distance to the goal is ``<= goal_tolerance`` (OMPL: ``GoalRegion::isSatisfied``,
+  ``distanceGoal(st) <= threshold_`` with ``GoalState::distanceGoal`` = distance to the goal
+  state); only added nodes are tested, never the start (OMPL the same);
+* the solution is the chain of parents from that node back to the root, reversed (OMPL's
+  ``mpath``); the iteration cap counts motion checks, as the OMPL backend's validator does.
+
+Random numbers: xoshiro256** with its state in a ``uint64[4]`` array, seeded by SplitMix64 from a
+64-bit seed and a stream number (plan k of a batch uses stream k); no global RNG, so the same
+seed gives the same numbers in any process.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any
+
+import numba
+import numpy as np
+from numba.core import event as _numba_event
+
+from pursuit_env.geometry import any_blocked, point_strictly_inside
+
+__all__ = [
+    "MAX_REPLANS",
+    "announce_compile",
+    "attach_goal",
+    "escape_move",
+    "pad_paths",
+    "plan_path",
+    "point_free",
+    "points_status",
+    "raw_batch",
+    "rrt_query",
+    "sample_batch",
+    "seed_stream",
+    "segment_free",
+    "smooth_path",
+    "uniform01",
+    "next_u64",
+    "walk_on_path",
+    "walk_path",
+]
+
+
+# -- first-call compile notice ---------------------------------------------------------------------
+COMPILE_NOTICE = "compiling planner kernels (first run only)…"
+_announced = False
+
+
+class _CompileNotice(_numba_event.Listener):
+    """Prints :data:`COMPILE_NOTICE` to stderr once per process when numba actually compiles
+    (numba fires ``numba:compile`` only after its on-disk cache missed)."""
+
+    def on_start(self, event: Any) -> None:
+        global _announced
+        if not _announced:
+            _announced = True
+            print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+
+    def on_end(self, event: Any) -> None:
+        pass
+
+
+def announce_compile() -> Any:
+    """Context manager: inside it, a numba compile (cache miss) prints one line to stderr."""
+    return _numba_event.install_listener("numba:compile", _CompileNotice())
+
+
+# -- compiled geometry ---------------------------------------------------------------------------
+@numba.njit(cache=True)
+def segment_free(
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> bool:
+    """Exact: the segment a-b has no point strictly inside a building."""
+    return not any_blocked(ax, ay, bx, by, edges, starts, bboxes, touches)
+
+
+@numba.njit(cache=True)
+def _in_box(x: float, y: float, bounds: np.ndarray) -> bool:
+    return bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3]
+
+
+@numba.njit(cache=True)
+def point_free(
+    x: float,
+    y: float,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+) -> bool:
+    """Inside the closed bounds and not strictly inside a building."""
+    if not _in_box(x, y, bounds):
+        return False
+    for k in range(bboxes.shape[0]):
+        inside_box = bboxes[k, 0] < x < bboxes[k, 2] and bboxes[k, 1] < y < bboxes[k, 3]
+        if inside_box and point_strictly_inside(x, y, edges, starts[k], starts[k + 1]):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def points_status(
+    pts: np.ndarray, bounds: np.ndarray, edges: np.ndarray, starts: np.ndarray, bboxes: np.ndarray
+) -> np.ndarray:
+    """Per point: 0 free, 1 outside the bounds, 2 strictly inside a building."""
+    out = np.zeros(pts.shape[0], dtype=np.int8)
+    for i in range(pts.shape[0]):
+        x, y = pts[i, 0], pts[i, 1]
+        if not _in_box(x, y, bounds):
+            out[i] = 1
+        elif not point_free(x, y, bounds, edges, starts, bboxes):
+            out[i] = 2
+    return out
+
+
+@numba.njit(cache=True)
+def attach_goal(
+    raw: np.ndarray,
+    gx: float,
+    gy: float,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> np.ndarray:
+    """End the RRT path exactly at the goal through a free segment.
+
+    RRT stops within the goal tolerance; join the goal to the last vertex that sees it (the last
+    one unless that segment clips a corner).  Returns an empty array when no vertex sees it.
+    """
+    n = raw.shape[0]
+    if raw[n - 1, 0] == gx and raw[n - 1, 1] == gy:
+        return raw.copy()
+    for k in range(n - 1, -1, -1):
+        if segment_free(raw[k, 0], raw[k, 1], gx, gy, edges, starts, bboxes, touches):
+            out = np.empty((k + 2, 2))
+            out[: k + 1] = raw[: k + 1]
+            out[k + 1, 0] = gx
+            out[k + 1, 1] = gy
+            return out
+    return np.empty((0, 2))
+
+
+@numba.njit(cache=True)
+def _uniform_int(u: float, lo: int, hi: int) -> int:
+    """Map a uniform in [0, 1) to an int in [lo, hi]."""
+    k = lo + int(u * (hi - lo + 1))
+    return hi if k > hi else k
+
+
+@numba.njit(cache=True)
+def _reduce_vertices(
+    pts: np.ndarray,
+    m: int,
+    u: np.ndarray,
+    attempts: int,
+    range_ratio: float,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> int:
+    """OMPL's ``reduceVertices`` in place on ``pts[:m]``: try to join random vertex pairs at
+    most ``range_ratio`` of the path apart, dropping the vertices between them.  Uses
+    ``u[:2 * attempts]``; returns the new vertex count."""
+    for a in range(attempts):
+        if m < 3:
+            break
+        max_n = m - 1
+        span = 1 + int(math.floor(0.5 + m * range_ratio))
+        p1 = _uniform_int(u[2 * a], 0, max_n)
+        p2 = _uniform_int(u[2 * a + 1], max(p1 - span, 0), min(max_n, p1 + span))
+        if abs(p1 - p2) < 2:
+            if p1 < max_n - 1:
+                p2 = p1 + 2
+            elif p1 > 1:
+                p2 = p1 - 2
+            else:
+                continue
+        if p1 > p2:
+            p1, p2 = p2, p1
+        if segment_free(
+            pts[p1, 0], pts[p1, 1], pts[p2, 0], pts[p2, 1], edges, starts, bboxes, touches
+        ):
+            shift = p2 - p1 - 1
+            for k in range(p2, m):
+                pts[k - shift] = pts[k]
+            m -= shift
+    return m
+
+
+@numba.njit(cache=True)
+def _locate(cum: np.ndarray, m: int, s: float) -> int:
+    """Index i of the edge pts[i] -> pts[i + 1] holding arc length s (cum = cumulative lengths)."""
+    lo, hi = 0, m - 2
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if cum[mid] <= s:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@numba.njit(cache=True)
+def _partial_shortcut(
+    pts: np.ndarray,
+    m: int,
+    u: np.ndarray,
+    attempts: int,
+    range_ratio: float,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> int:
+    """Like OMPL's ``partialShortcutPath``, in place on ``pts[:m]`` (capacity >= m + attempts):
+    join two random points on different edges, at most ``range_ratio`` of the path's length
+    apart, when the straight segment between them is free.  Uses ``u[:2 * attempts]``."""
+    cum = np.empty(pts.shape[0])
+    tmp = np.empty_like(pts)
+    for a in range(attempts):
+        if m < 3:
+            break
+        cum[0] = 0.0
+        for i in range(m - 1):
+            cum[i + 1] = cum[i] + math.hypot(pts[i + 1, 0] - pts[i, 0], pts[i + 1, 1] - pts[i, 1])
+        total = cum[m - 1]
+        if total <= 0.0:
+            break
+        s1 = u[2 * a] * total
+        s2 = s1 + (2.0 * u[2 * a + 1] - 1.0) * range_ratio * total
+        s2 = min(max(s2, 0.0), total)
+        if s1 > s2:
+            s1, s2 = s2, s1
+        i1 = _locate(cum, m, s1)
+        i2 = _locate(cum, m, s2)
+        if i1 == i2:
+            continue
+        len1 = cum[i1 + 1] - cum[i1]
+        len2 = cum[i2 + 1] - cum[i2]
+        t1 = (s1 - cum[i1]) / len1 if len1 > 0.0 else 0.0
+        t2 = (s2 - cum[i2]) / len2 if len2 > 0.0 else 0.0
+        ax = pts[i1, 0] + t1 * (pts[i1 + 1, 0] - pts[i1, 0])
+        ay = pts[i1, 1] + t1 * (pts[i1 + 1, 1] - pts[i1, 1])
+        bx = pts[i2, 0] + t2 * (pts[i2 + 1, 0] - pts[i2, 0])
+        by = pts[i2, 1] + t2 * (pts[i2 + 1, 1] - pts[i2, 1])
+        if not segment_free(ax, ay, bx, by, edges, starts, bboxes, touches):
+            continue
+        # new path: pts[:i1+1], a, b, pts[i2+1:] (a / b dropped where they coincide with a
+        # vertex): at least one vertex out, at most two in, so m grows by at most 1 per attempt
+        n = 0
+        for k in range(i1 + 1):
+            tmp[n] = pts[k]
+            n += 1
+        if ax != tmp[n - 1, 0] or ay != tmp[n - 1, 1]:
+            tmp[n, 0] = ax
+            tmp[n, 1] = ay
+            n += 1
+        if bx != tmp[n - 1, 0] or by != tmp[n - 1, 1]:
+            tmp[n, 0] = bx
+            tmp[n, 1] = by
+            n += 1
+        for k in range(i2 + 1, m):
+            if pts[k, 0] != tmp[n - 1, 0] or pts[k, 1] != tmp[n - 1, 1]:
+                tmp[n] = pts[k]
+                n += 1
+        for k in range(n):
+            pts[k] = tmp[k]
+        m = n
+    return m
+
+
+@numba.njit(cache=True)
+def _cut_corners(
+    pts: np.ndarray,
+    fraction: float,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> np.ndarray:
+    """One pass of Chaikin-style corner cutting; blocked cuts are halved twice, then skipped."""
+    m = pts.shape[0]
+    if m < 3:
+        return pts.copy()
+    out = np.empty((2 * m, 2))
+    out[0] = pts[0]
+    n = 1
+    for i in range(1, m - 1):
+        vx, vy = pts[i, 0], pts[i, 1]
+        ax, ay = pts[i - 1, 0] - vx, pts[i - 1, 1] - vy
+        bx, by = pts[i + 1, 0] - vx, pts[i + 1, 1] - vy
+        la = math.hypot(ax, ay)
+        lb = math.hypot(bx, by)
+        done = False
+        if la > 0.0 and lb > 0.0:
+            cut = fraction * min(la, lb)
+            for _ in range(3):
+                qx, qy = vx + cut * ax / la, vy + cut * ay / la
+                rx, ry = vx + cut * bx / lb, vy + cut * by / lb
+                if segment_free(qx, qy, rx, ry, edges, starts, bboxes, touches):
+                    out[n, 0], out[n, 1] = qx, qy
+                    out[n + 1, 0], out[n + 1, 1] = rx, ry
+                    n += 2
+                    done = True
+                    break
+                cut *= 0.5
+        if not done:
+            out[n, 0], out[n, 1] = vx, vy
+            n += 1
+    out[n] = pts[m - 1]
+    return out[: n + 1].copy()
+
+
+@numba.njit(cache=True)
+def _cumulative(pts: np.ndarray) -> np.ndarray:
+    """Arc length at each vertex of the polyline."""
+    m = pts.shape[0]
+    cum = np.zeros(m)
+    for i in range(m - 1):
+        cum[i + 1] = cum[i] + math.hypot(pts[i + 1, 0] - pts[i, 0], pts[i + 1, 1] - pts[i, 1])
+    return cum
+
+
+@numba.njit(cache=True)
+def _nearest_in_window(
+    pts: np.ndarray, cum: np.ndarray, s0: float, s1: float, x: float, y: float
+) -> tuple[float, float]:
+    """Arc length of the point of the polyline with arc length in [s0, s1] nearest to (x, y),
+    and its distance."""
+    m = pts.shape[0]
+    best, best_s = math.inf, s0
+    for j in range(_locate(cum, m, s0), _locate(cum, m, s1) + 1):
+        ax, ay = pts[j, 0], pts[j, 1]
+        dx, dy = pts[j + 1, 0] - ax, pts[j + 1, 1] - ay
+        seg = cum[j + 1] - cum[j]
+        lo = max(s0 - cum[j], 0.0)
+        hi = min(s1 - cum[j], seg)
+        a = seg * seg
+        s = lo if a == 0.0 else ((x - ax) * dx + (y - ay) * dy) / seg
+        s = min(max(s, lo), hi)
+        f = s / seg if seg > 0.0 else 0.0
+        d = math.hypot(ax + f * dx - x, ay + f * dy - y)
+        if d < best:
+            best, best_s = d, cum[j] + s
+    return best_s, best
+
+
+@numba.njit(cache=True)
+def _circle_exit(
+    pts: np.ndarray, cum: np.ndarray, s0: float, x: float, y: float, r: float
+) -> float:
+    """Arc length of the first point after arc length s0 where the polyline leaves the circle of
+    radius r around (x, y); -1.0 when it never does (it ends inside the circle)."""
+    m = pts.shape[0]
+    r2 = r * r
+    for j in range(_locate(cum, m, s0), m - 1):
+        seg = cum[j + 1] - cum[j]
+        if seg == 0.0:
+            continue
+        ax, ay = pts[j, 0], pts[j, 1]
+        dx, dy = (pts[j + 1, 0] - ax) / seg, (pts[j + 1, 1] - ay) / seg
+        ex, ey = ax - x, ay - y
+        b = dx * ex + dy * ey
+        c = ex * ex + ey * ey - r2
+        disc = b * b - c
+        if disc < 0.0:
+            continue
+        s = -b + math.sqrt(disc)  # the larger root: leaving the circle
+        if s0 - cum[j] < s <= seg:
+            return cum[j] + s
+    return -1.0
+
+
+@numba.njit(cache=True)
+def _point_at(pts: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
+    m = pts.shape[0]
+    j = _locate(cum, m, s)
+    seg = cum[j + 1] - cum[j]
+    f = min(max((s - cum[j]) / seg, 0.0), 1.0) if seg > 0.0 else 0.0
+    return (
+        pts[j, 0] + f * (pts[j + 1, 0] - pts[j, 0]),
+        pts[j, 1] + f * (pts[j + 1, 1] - pts[j, 1]),
+    )
+
+
+_N_DIRECTIONS = 72  # scan resolution of the corner search (5 degrees)
+_MAX_CANDIDATES = 8  # alternative moves kept per position
+MAX_REPLANS = 10  # RRT paths rejected as not walkable before the fallback walk
+
+
+@numba.njit(cache=True)
+def _chord_ok(
+    x: float,
+    y: float,
+    px: float,
+    py: float,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> bool:
+    return _in_box(px, py, bounds) and segment_free(x, y, px, py, edges, starts, bboxes, touches)
+
+
+@numba.njit(cache=True)
+def _bisect_free(
+    x: float,
+    y: float,
+    blocked: float,
+    free: float,
+    speed: float,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> float:
+    """Direction between ``blocked`` and ``free`` (angles) closest to the blocked one whose
+    chord of length speed is free (20 bisection steps, each checked exactly)."""
+    lo, hi = blocked, free
+    for _ in range(20):
+        mid = 0.5 * (lo + hi)
+        if _chord_ok(
+            x,
+            y,
+            x + speed * math.cos(mid),
+            y + speed * math.sin(mid),
+            bounds,
+            edges,
+            starts,
+            bboxes,
+            touches,
+        ):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+@numba.njit(cache=True)
+def _nearest_free_direction(
+    x: float,
+    y: float,
+    theta0: float,
+    speed: float,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> tuple[bool, float]:
+    """The free chord direction closest to theta0 (blocked), scanning 5-degree steps to either
+    side alternately and refining the first free one by bisection."""
+    step = 2.0 * math.pi / _N_DIRECTIONS
+    for k in range(1, _N_DIRECTIONS // 2 + 1):
+        for sgn in (1.0, -1.0):
+            ang = theta0 + sgn * k * step
+            if _chord_ok(
+                x,
+                y,
+                x + speed * math.cos(ang),
+                y + speed * math.sin(ang),
+                bounds,
+                edges,
+                starts,
+                bboxes,
+                touches,
+            ):
+                return True, _bisect_free(
+                    x, y, ang - sgn * step, ang, speed, bounds, edges, starts, bboxes, touches
+                )
+    return False, theta0
+
+
+@numba.njit(cache=True)
+def _alternatives(
+    x: float,
+    y: float,
+    s_cur: float,
+    s_hi: float,
+    theta0: float,
+    pts: np.ndarray,
+    cum: np.ndarray,
+    speed: float,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+    cand: np.ndarray,
+) -> int:
+    """Free chords of length speed from (x, y) that make progress along the path.
+
+    Scans ``_N_DIRECTIONS`` directions starting at theta0; every maximal run of free directions
+    yields up to three candidates (its two ends, refined by bisection towards the blocked
+    neighbours so that the chord grazes the obstacle, and its middle).  A candidate must lie
+    within 0.9 * speed of the path and advance along it (arc length of its nearest path point,
+    searched in [s_cur, s_hi]) by at least 5% of speed.  Writes rows (progress, x, y) into
+    ``cand`` sorted by progress, best first; returns their number.
+    """
+    nd = _N_DIRECTIONS
+    step = 2.0 * math.pi / nd
+    free = np.empty(nd, dtype=np.bool_)
+    for d in range(nd):
+        ang = theta0 + d * step
+        free[d] = _chord_ok(
+            x,
+            y,
+            x + speed * math.cos(ang),
+            y + speed * math.sin(ang),
+            bounds,
+            edges,
+            starts,
+            bboxes,
+            touches,
+        )
+    n_all = 0
+    tmp = np.empty((3 * nd, 3))
+    if free.all():
+        first = 0
+    else:
+        first = 0
+        while free[first]:
+            first += 1  # start scanning at a blocked direction so runs do not wrap
+    d = 0
+    while d < nd:
+        k = (first + d) % nd
+        if not free[k]:
+            d += 1
+            continue
+        run0 = d
+        while d < nd and free[(first + d) % nd]:
+            d += 1
+        run1 = d - 1
+        angs = np.empty(3)
+        n_ang = 0
+        for end, outward in ((run0, -1), (run1, 1)):
+            a_free = theta0 + ((first + end) % nd) * step
+            if free.all():
+                angs[n_ang] = a_free
+                n_ang += 1
+                continue
+            angs[n_ang] = _bisect_free(
+                x, y, a_free + outward * step, a_free, speed, bounds, edges, starts, bboxes, touches
+            )
+            n_ang += 1
+        if run1 - run0 >= 2:
+            angs[n_ang] = theta0 + ((first + (run0 + run1) // 2) % nd) * step
+            n_ang += 1
+        for q in range(n_ang):
+            px, py = x + speed * math.cos(angs[q]), y + speed * math.sin(angs[q])
+            s, dist = _nearest_in_window(pts, cum, s_cur, s_hi, px, py)
+            if dist <= 0.9 * speed and s >= s_cur + 0.05 * speed:
+                tmp[n_all, 0], tmp[n_all, 1], tmp[n_all, 2] = s, px, py
+                n_all += 1
+    order = np.argsort(-tmp[:n_all, 0])
+    n = min(n_all, cand.shape[0])
+    for q in range(n):
+        cand[q] = tmp[order[q]]
+    return n
+
+
+@numba.njit(cache=True)
+def walk_path(
+    pts: np.ndarray,
+    speed: float,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> np.ndarray:
+    """Positions at constant speed along the free polyline ``pts`` (step 4 of the module
+    docstring); an empty array when the search fails.
+
+    Depth-first search: the first choice at every position is the point where the path leaves
+    the circle of radius speed (the plain resampling); only where that chord is blocked, or leads
+    to a dead end, are the alternatives of :func:`_alternatives` tried, best progress first.
+    """
+    m = pts.shape[0]
+    gx, gy = pts[m - 1, 0], pts[m - 1, 1]
+    if m == 1:
+        return pts[:1].copy()
+    cum = _cumulative(pts)
+    total = cum[m - 1]
+    depth_cap = 4 * int(total / speed) + 64
+    budget = 20 * depth_cap
+    pos = np.empty((depth_cap + 2, 2))
+    arc = np.empty(depth_cap + 2)
+    phase = np.zeros(depth_cap + 2, dtype=np.int64)
+    nxt = np.zeros(depth_cap + 2, dtype=np.int64)
+    ncand = np.zeros(depth_cap + 2, dtype=np.int64)
+    cand = np.empty((depth_cap + 2, _MAX_CANDIDATES, 3))
+    pos[0, 0], pos[0, 1] = pts[0, 0], pts[0, 1]
+    arc[0] = 0.0
+    depth = 0
+    expansions = 0
+    while True:
+        x, y = pos[depth, 0], pos[depth, 1]
+        if x == gx and y == gy:
+            return pos[: depth + 1].copy()
+        if math.hypot(gx - x, gy - y) <= speed and segment_free(
+            x, y, gx, gy, edges, starts, bboxes, touches
+        ):
+            pos[depth + 1, 0], pos[depth + 1, 1] = gx, gy
+            return pos[: depth + 2].copy()
+        expansions += 1
+        if expansions > budget:
+            return np.empty((0, 2))
+        if depth + 1 >= depth_cap:
+            phase[depth] = 3
+            ncand[depth] = 0
+        s_cur = arc[depth]
+        if phase[depth] < 3:
+            s_exit = _circle_exit(pts, cum, s_cur, x, y, speed)
+            if s_exit >= 0.0:
+                qx, qy = _point_at(pts, cum, s_exit)
+            else:
+                qx, qy = gx, gy
+            s_hi = min(max(s_exit, s_cur + 2.0 * speed) if s_exit >= 0.0 else total, total)
+            theta0 = math.atan2(qy - y, qx - x)
+            if phase[depth] == 0:  # the plain resampling: where the path leaves the circle
+                phase[depth] = 1
+                if s_exit >= 0.0 and segment_free(x, y, qx, qy, edges, starts, bboxes, touches):
+                    depth += 1
+                    pos[depth, 0], pos[depth, 1] = qx, qy
+                    arc[depth] = s_exit
+                    phase[depth] = 0
+                    continue
+            if phase[depth] == 1:  # the free chord closest in direction
+                phase[depth] = 2
+                ok, ang = _nearest_free_direction(
+                    x, y, theta0, speed, bounds, edges, starts, bboxes, touches
+                )
+                if ok:
+                    px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
+                    s, dist = _nearest_in_window(pts, cum, s_cur, s_hi, px, py)
+                    if dist <= 0.9 * speed and s >= s_cur + 0.05 * speed:
+                        depth += 1
+                        pos[depth, 0], pos[depth, 1] = px, py
+                        arc[depth] = s
+                        phase[depth] = 0
+                        continue
+            if phase[depth] == 2:  # backtracked here: all alternatives, best progress first
+                phase[depth] = 3
+                ncand[depth] = _alternatives(
+                    x,
+                    y,
+                    s_cur,
+                    s_hi,
+                    theta0,
+                    pts,
+                    cum,
+                    speed,
+                    bounds,
+                    edges,
+                    starts,
+                    bboxes,
+                    touches,
+                    cand[depth],
+                )
+                nxt[depth] = 0
+        if nxt[depth] < ncand[depth]:
+            c = nxt[depth]
+            nxt[depth] += 1
+            depth += 1
+            arc[depth] = cand[depth - 1, c, 0]
+            pos[depth, 0], pos[depth, 1] = cand[depth - 1, c, 1], cand[depth - 1, c, 2]
+            phase[depth] = 0
+            continue
+        if depth == 0:
+            return np.empty((0, 2))
+        depth -= 1
+
+
+@numba.njit(cache=True)
+def escape_move(
+    x: float,
+    y: float,
+    gx: float,
+    gy: float,
+    speed: float,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+) -> tuple[bool, float, float]:
+    """Of the free moves of length speed from (x, y) (72 directions), the one ending nearest
+    to the goal (gx, gy); (False, x, y) when there is none."""
+    best = math.inf
+    bx, by = x, y
+    for d in range(_N_DIRECTIONS):
+        ang = d * 2.0 * math.pi / _N_DIRECTIONS
+        px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
+        if _chord_ok(x, y, px, py, bounds, edges, starts, bboxes, touches):
+            dist = math.hypot(gx - px, gy - py)
+            if dist < best:
+                best, bx, by = dist, px, py
+    return best < math.inf, bx, by
+
+
+@numba.njit(cache=True)
+def walk_on_path(
+    pts: np.ndarray, speed: float, edges, starts, bboxes, touches
+) -> tuple[np.ndarray, int]:
+    """Fallback walk that never leaves the path: chords of length speed where they are free,
+    else a shorter move to the next vertex.  Returns (positions, number of shorter moves)."""
+    m = pts.shape[0]
+    if m == 1:
+        return pts[:1].copy(), 0
+    cum = _cumulative(pts)
+    gx, gy = pts[m - 1, 0], pts[m - 1, 1]
+    out = np.empty((int(cum[m - 1] / speed) + m + 2, 2))
+    out[0] = pts[0]
+    n = 1
+    x, y, s = pts[0, 0], pts[0, 1], 0.0
+    irregular = 0
+    while True:
+        if math.hypot(gx - x, gy - y) <= speed and segment_free(
+            x, y, gx, gy, edges, starts, bboxes, touches
+        ):
+            out[n, 0], out[n, 1] = gx, gy
+            return out[: n + 1].copy(), irregular
+        s_exit = _circle_exit(pts, cum, s, x, y, speed)
+        qx, qy = gx, gy
+        ok = False
+        if s_exit >= 0.0:
+            qx, qy = _point_at(pts, cum, s_exit)
+            ok = segment_free(x, y, qx, qy, edges, starts, bboxes, touches)
+        if ok:
+            x, y, s = qx, qy, s_exit
+        else:
+            k = _locate(cum, m, s) + 1
+            while k < m - 1 and cum[k] <= s:
+                k += 1
+            x, y, s = pts[k, 0], pts[k, 1], cum[k]
+            irregular += 1
+        out[n, 0], out[n, 1] = x, y
+        n += 1
+        if x == gx and y == gy:
+            return out[:n].copy(), irregular
+
+
+@numba.njit(cache=True)
+def smooth_path(
+    raw: np.ndarray,
+    u: np.ndarray,
+    shortcut: bool,
+    range_ratio: float,
+    smooth_iterations: int,
+    smooth_fraction: float,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+) -> np.ndarray:
+    """Steps 2-3 for one path that already ends at the goal; ``u`` holds 4 * len(raw) uniforms."""
+    touches = np.empty(edges.shape[0] + 2)
+    m = raw.shape[0]
+    attempts = m
+    pts = np.empty((m + 2 * attempts + 2, 2))
+    pts[:m] = raw
+    if shortcut:
+        m = _reduce_vertices(
+            pts, m, u[: 2 * attempts], attempts, range_ratio, edges, starts, bboxes, touches
+        )
+        m = _partial_shortcut(
+            pts, m, u[2 * attempts :], attempts, range_ratio, edges, starts, bboxes, touches
+        )
+    path = pts[:m].copy()
+    for _ in range(smooth_iterations):
+        path = _cut_corners(path, smooth_fraction, edges, starts, bboxes, touches)
+    return path
+
+
+# -- random numbers: xoshiro256** (explicit state) -------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _rotl(x: Any, k: int) -> Any:
+    return (x << np.uint64(k)) | (x >> np.uint64(64 - k))
+
+
+@numba.njit(cache=True)
+def _splitmix64(x: Any) -> tuple[Any, Any]:
+    x = x + np.uint64(0x9E3779B97F4A7C15)
+    z = x
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x, z ^ (z >> np.uint64(31))
+
+
+@numba.njit(cache=True)
+def seed_stream(state: np.ndarray, seed: Any, stream: Any) -> None:
+    """Fill the xoshiro256** state ``uint64[4]`` from (seed, stream) with SplitMix64."""
+    _, mixed = _splitmix64(np.uint64(stream))
+    x = np.uint64(seed) ^ mixed
+    for i in range(4):
+        x, z = _splitmix64(x)
+        state[i] = z
+
+
+@numba.njit(cache=True)
+def next_u64(s: np.ndarray) -> Any:
+    """Next output of xoshiro256** (Blackman & Vigna), advancing the state ``s`` in place."""
+    result = _rotl(s[1] * np.uint64(5), 7) * np.uint64(9)
+    t = s[1] << np.uint64(17)
+    s[2] ^= s[0]
+    s[3] ^= s[1]
+    s[1] ^= s[2]
+    s[0] ^= s[3]
+    s[2] ^= t
+    s[3] = _rotl(s[3], 45)
+    return result
+
+
+@numba.njit(cache=True)
+def uniform01(s: np.ndarray) -> float:
+    """A double uniform in [0, 1): the top 53 bits of :func:`next_u64`."""
+    return float(next_u64(s) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+# -- the compiled RRT ------------------------------------------------------------------------------
+@numba.njit(cache=True)
+def rrt_query(
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    budget: int,
+    bounds: np.ndarray,
+    step: float,
+    goal_bias: float,
+    tolerance: float,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+    state: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    """One RRT query as OMPL's ``RRT::solve`` (module docstring), at most ``budget`` motion
+    checks.  Returns (path from the start to the node within ``tolerance`` of the goal, motion
+    checks made); the path is empty when the budget ran out."""
+    cap = 256
+    nodes = np.empty((cap, 2))
+    parent = np.empty(cap, dtype=np.int64)
+    nodes[0, 0], nodes[0, 1] = sx, sy
+    parent[0] = -1
+    n = 1
+    lox, loy, hix, hiy = bounds[0], bounds[1], bounds[2], bounds[3]
+    it = 0
+    while it < budget:
+        if uniform01(state) < goal_bias:
+            rx, ry = gx, gy
+        else:
+            rx = (hix - lox) * uniform01(state) + lox
+            ry = (hiy - loy) * uniform01(state) + loy
+        best = math.inf
+        k = 0
+        for i in range(n):
+            dx = nodes[i, 0] - rx
+            dy = nodes[i, 1] - ry
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best = d2
+                k = i
+        nx, ny = nodes[k, 0], nodes[k, 1]
+        d = math.sqrt((nx - rx) * (nx - rx) + (ny - ry) * (ny - ry))
+        if d > step:
+            t = step / d
+            x = nx + (rx - nx) * t
+            y = ny + (ry - ny) * t
+        else:
+            x, y = rx, ry
+        it += 1
+        if not segment_free(nx, ny, x, y, edges, starts, bboxes, touches):
+            continue
+        if n == cap:
+            cap *= 2
+            grown = np.empty((cap, 2))
+            grown[:n] = nodes[:n]
+            nodes = grown
+            grown_p = np.empty(cap, dtype=np.int64)
+            grown_p[:n] = parent[:n]
+            parent = grown_p
+        nodes[n, 0], nodes[n, 1] = x, y
+        parent[n] = k
+        n += 1
+        if math.sqrt((x - gx) * (x - gx) + (y - gy) * (y - gy)) <= tolerance:
+            length = 0
+            j = n - 1
+            while j >= 0:
+                length += 1
+                j = parent[j]
+            path = np.empty((length, 2))
+            j = n - 1
+            for q in range(length - 1, -1, -1):
+                path[q, 0], path[q, 1] = nodes[j, 0], nodes[j, 1]
+                j = parent[j]
+            return path, it
+    return np.empty((0, 2)), it
+
+
+@numba.njit(cache=True)
+def plan_path(
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    max_iterations: int,
+    bounds: np.ndarray,
+    step: float,
+    goal_bias: float,
+    tolerance: float,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+    state: np.ndarray,
+) -> tuple[np.ndarray, int, bool]:
+    """Raw RRT path from start to exactly the goal (step 1 of :mod:`planners.rrt`, as the OMPL
+    backend's ``_plan``): queries until the goal attaches, within ``max_iterations`` motion
+    checks in all.  Returns (path, motion checks, found)."""
+    if sx == gx and sy == gy:
+        single = np.empty((1, 2))
+        single[0, 0], single[0, 1] = sx, sy
+        return single, 0, True
+    budget = max_iterations
+    used = 0
+    while budget > 0:
+        raw, n_it = rrt_query(
+            sx, sy, gx, gy, budget, bounds, step, goal_bias, tolerance, edges, starts, bboxes,
+            touches, state,
+        )  # fmt: skip
+        budget -= n_it
+        used += n_it
+        if raw.shape[0] == 0:
+            break
+        path = attach_goal(raw, gx, gy, edges, starts, bboxes, touches)
+        if path.shape[0] > 0:
+            return path, used, True
+    return np.empty((0, 2)), used, False
+
+
+@numba.njit(cache=True)
+def _walk_some_plan(
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+    state: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, int, bool]:
+    """Up to ``1 + MAX_REPLANS`` plans until one can be walked (the OMPL backend's
+    ``_walk_some_plan``): (walk or empty, last smoothed polyline, rejected plans, found)."""
+    step, goal_bias, tolerance, speed, ratio, fraction = (
+        params[0], params[1], params[2], params[3], params[4], params[5],
+    )  # fmt: skip
+    max_iterations, shortcut, smooth_iterations = iparams[0], iparams[1] != 0, iparams[2]
+    rejected = 0
+    poly = np.empty((0, 2))
+    for _ in range(MAX_REPLANS + 1):
+        raw, _, found = plan_path(
+            sx, sy, gx, gy, max_iterations, bounds, step, goal_bias, tolerance, edges, starts,
+            bboxes, touches, state,
+        )  # fmt: skip
+        if not found:
+            return np.empty((0, 2)), poly, rejected, False
+        u = np.empty(4 * raw.shape[0])
+        for i in range(u.shape[0]):
+            u[i] = uniform01(state)
+        poly = smooth_path(
+            raw, u, shortcut, ratio, smooth_iterations, fraction, edges, starts, bboxes
+        )
+        w = walk_path(poly, speed, bounds, edges, starts, bboxes, touches)
+        if w.shape[0] > 0:
+            return w, poly, rejected, True
+        rejected += 1
+    return np.empty((0, 2)), poly, rejected, True
+
+
+@numba.njit(cache=True)
+def _one_path(
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+    touches: np.ndarray,
+    state: np.ndarray,
+) -> tuple[np.ndarray, int, int, bool]:
+    """Plan, shortcut, smooth and walk one path (the OMPL backend's ``_one_path``):
+    (walk, rejected plans, irregular steps, found)."""
+    w, poly, rejected, found = _walk_some_plan(
+        sx, sy, gx, gy, params, iparams, bounds, edges, starts, bboxes, touches, state
+    )
+    if not found or w.shape[0] > 0:
+        return w, rejected, 0, found
+    ok, x, y = escape_move(sx, sy, gx, gy, params[3], bounds, edges, starts, bboxes, touches)
+    if ok:
+        rest, _, rej2, found = _walk_some_plan(
+            x, y, gx, gy, params, iparams, bounds, edges, starts, bboxes, touches, state
+        )
+        rejected += rej2
+        if not found:
+            return rest, rejected, 0, False
+        if rest.shape[0] > 0:
+            out = np.empty((rest.shape[0] + 1, 2))
+            out[0, 0], out[0, 1] = sx, sy
+            out[1:] = rest
+            return out, rejected, 0, True
+    w, irregular = walk_on_path(poly, params[3], edges, starts, bboxes, touches)
+    return w, rejected, irregular, True
+
+
+@numba.njit(cache=True)
+def _append(flat: np.ndarray, used: int, path: np.ndarray) -> np.ndarray:
+    """``flat`` with ``path`` written at row ``used`` (grown by doubling when full)."""
+    need = used + path.shape[0]
+    if need > flat.shape[0]:
+        grown = np.empty((max(2 * flat.shape[0], need), 2))
+        grown[:used] = flat[:used]
+        flat = grown
+    flat[used:need] = path
+    return flat
+
+
+@numba.njit(cache=True)
+def sample_batch(
+    a: np.ndarray,
+    b: np.ndarray,
+    seed: Any,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, int, int, int]:
+    """The compiled backend's whole pipeline for N start/goal pairs in one call.
+
+    ``params`` = (range, goal_bias, goal_tolerance, speed, shortcut_range_ratio,
+    smooth_fraction), ``iparams`` = (max_iterations, shortcut, smooth_iterations).  Plan k draws
+    its random numbers from stream k of ``seed``.  Returns (positions of all walks stacked,
+    offsets (N + 1), rejected plans, irregular steps, index of the first pair without a path
+    or -1); the walks stop at that pair.
+    """
+    n = a.shape[0]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    flat = np.empty((max(32 * n, 32), 2))
+    state = np.empty(4, dtype=np.uint64)
+    touches = np.empty(edges.shape[0] + 2)
+    rejected = 0
+    irregular = 0
+    for k in range(n):
+        seed_stream(state, seed, k)
+        w, rej, irr, found = _one_path(
+            a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, edges, starts, bboxes,
+            touches, state,
+        )  # fmt: skip
+        rejected += rej
+        irregular += irr
+        if not found:
+            return flat[: offsets[k]], offsets[: k + 1], rejected, irregular, k
+        flat = _append(flat, offsets[k], w)
+        offsets[k + 1] = offsets[k] + w.shape[0]
+    return flat[: offsets[n]], offsets, rejected, irregular, -1
+
+
+@numba.njit(cache=True)
+def raw_batch(
+    a: np.ndarray,
+    b: np.ndarray,
+    seed: Any,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Step 1 only (raw RRT paths ending exactly at the goal) for N pairs, with the same
+    seeding as :func:`sample_batch` (so plan k's path is the first RRT path behind
+    ``sample_batch``'s walk k).  Returns (paths stacked, offsets, motion checks per plan, index
+    of the first pair without a path or -1)."""
+    n = a.shape[0]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    iterations = np.zeros(n, dtype=np.int64)
+    flat = np.empty((max(32 * n, 32), 2))
+    state = np.empty(4, dtype=np.uint64)
+    touches = np.empty(edges.shape[0] + 2)
+    for k in range(n):
+        seed_stream(state, seed, k)
+        raw, used, found = plan_path(
+            a[k, 0], a[k, 1], b[k, 0], b[k, 1], iparams[0], bounds, params[0], params[1],
+            params[2], edges, starts, bboxes, touches, state,
+        )  # fmt: skip
+        iterations[k] = used
+        if not found:
+            return flat[: offsets[k]], offsets[: k + 1], iterations[:k], k
+        flat = _append(flat, offsets[k], raw)
+        offsets[k + 1] = offsets[k] + raw.shape[0]
+    return flat[: offsets[n]], offsets, iterations, -1
+
+
+@numba.njit(cache=True)
+def pad_paths(flat: np.ndarray, offsets: np.ndarray, n_steps: int) -> np.ndarray:
+    """(N, n_steps, 2): path k = ``flat[offsets[k]:offsets[k + 1]]`` cut to n_steps rows or
+    held at its last row."""
+    n = offsets.shape[0] - 1
+    out = np.empty((n, n_steps, 2))
+    for k in range(n):
+        lo, hi = offsets[k], offsets[k + 1]
+        m = min(hi - lo, n_steps)
+        for t in range(m):
+            out[k, t, 0], out[k, t, 1] = flat[lo + t, 0], flat[lo + t, 1]
+        for t in range(m, n_steps):
+            out[k, t, 0], out[k, t, 1] = flat[hi - 1, 0], flat[hi - 1, 1]
+    return out
