@@ -7,10 +7,10 @@ For each start/goal pair, N plans per backend (:class:`planners.rrt.PathSampler`
 * KS on the raw RRT path length (:meth:`PathSampler.plan_raw`, goal attached, no shortcut);
 * KS on the RRT iterations to solve (motion checks, :meth:`PathSampler.plan_raw`);
 * KS on the walked path's length (the full pipeline, :meth:`PathSampler.sample_many`);
-* chi-square on the walked path's **route signature**: for every building, whether the closed
-  loop "path, then the straight line back to its start" winds around the building's
-  representative point an odd number of times (even-odd rule), i.e. on which side of each
-  building the route passed relative to the straight line; the signatures are the categories
+* chi-square on the walked path's **route signature**: for every building, the parity of the
+  path's crossings with a ray from the building's representative point in a fixed generic
+  direction, i.e. on which side of each building the route passed; the signatures are the
+  categories
   of a 2 x k contingency table, categories with fewer than 10 paths in both samples together
   pooled into one.
 
@@ -42,6 +42,7 @@ BREMEN_PAIRS = (("A", "I"), ("E", "I"), ("J", "B"), ("C", "G"), ("H", "D"), ("F"
 TWO_CITY_PAIRS = (("W", "E"), ("S", "N"))
 N_TESTS_PER_PAIR = 4
 MIN_CATEGORY = 10  # route signatures seen fewer times (both samples) are pooled
+RAY_ANGLE = 1.0  # direction of the rays of the route signature (radians)
 
 
 def two_city() -> City:
@@ -53,20 +54,23 @@ def two_city() -> City:
 
 
 def route_signatures(city: City, paths: list[np.ndarray]) -> list[str]:
-    """Per path: one bit per building, 1 when the loop (path + line back to its start) holds
-    the building's representative point an odd number of times (even-odd rule)."""
-    pts = np.array([b.representative_point().coords[0] for b in city.buildings])
+    """Per path: one bit per building, the parity of the path's crossings with a ray from the
+    building's representative point in the fixed direction ``RAY_ANGLE`` (1 rad, generic: no
+    map feature is aligned with it).  Paths passing a building on different sides differ in
+    that building's bit."""
+    c = np.array([b.representative_point().coords[0] for b in city.buildings])[:, None, :]
+    d = np.array([np.cos(RAY_ANGLE), np.sin(RAY_ANGLE)])
     out = []
     for path in paths:
-        loop = np.vstack([path, path[:1]])
-        x0, y0 = loop[:-1, 0], loop[:-1, 1]
-        x1, y1 = loop[1:, 0], loop[1:, 1]
-        px, py = pts[:, 0:1], pts[:, 1:2]
-        straddle = (y0 > py) != (y1 > py)
+        p0, e = path[None, :-1], np.diff(path, axis=0)[None]
+        # c + t d = p0 + s e  ->  solve for (t, s) per building and segment (Cramer's rule)
+        den = e[..., 0] * d[1] - e[..., 1] * d[0]
+        q = p0 - c
         with np.errstate(divide="ignore", invalid="ignore"):
-            xint = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
-        crossings = (straddle & (px < xint)).sum(axis=1)
-        out.append("".join("1" if c % 2 else "0" for c in crossings))
+            t = (e[..., 0] * q[..., 1] - e[..., 1] * q[..., 0]) / den
+            s = (d[0] * q[..., 1] - d[1] * q[..., 0]) / den
+        hits = (den != 0) & (t > 0) & (s >= 0) & (s < 1)
+        out.append("".join("1" if h % 2 else "0" for h in hits.sum(axis=1)))
     return out
 
 
