@@ -857,6 +857,80 @@ def uniform01(s: np.ndarray) -> float:
 
 
 # -- the compiled RRT ------------------------------------------------------------------------------
+_GRID_FROM = 128  # tree size from which the nearest-node search uses the grid (below: a scan)
+
+
+@numba.njit(cache=True)
+def _cell(x: float, lo: float, size: float, n: int) -> int:
+    c = int((x - lo) / size)
+    return 0 if c < 0 else (n - 1 if c >= n else c)
+
+
+@numba.njit(cache=True)
+def _grid_nearest(
+    rx: float,
+    ry: float,
+    nodes: np.ndarray,
+    head: np.ndarray,
+    nxt: np.ndarray,
+    lox: float,
+    loy: float,
+    size: float,
+    gw: int,
+    gh: int,
+) -> int:
+    """Exact nearest node to (rx, ry) (smallest index among equal distances, as the scan):
+    rings of grid cells around the query's cell until no unvisited cell can hold a nearer
+    node (the distance to the visited block's border, less 1e-12, exceeds the best)."""
+    cx = _cell(rx, lox, size, gw)
+    cy = _cell(ry, loy, size, gh)
+    best = math.inf
+    k = -1
+    ring = 0
+    while True:
+        for q in range(8 * ring if ring > 0 else 1):
+            # the 8 * ring cells at Chebyshev distance `ring`: four sides of 2 * ring cells
+            if ring == 0:
+                x, y = cx, cy
+            else:
+                side = q // (2 * ring)
+                off = q % (2 * ring)
+                if side == 0:
+                    x, y = cx - ring + off, cy - ring
+                elif side == 1:
+                    x, y = cx + ring, cy - ring + off
+                elif side == 2:
+                    x, y = cx + ring - off, cy + ring
+                else:
+                    x, y = cx - ring, cy + ring - off
+            if x < 0 or x >= gw or y < 0 or y >= gh:
+                continue
+            i = head[y * gw + x]
+            while i >= 0:
+                dx = nodes[i, 0] - rx
+                dy = nodes[i, 1] - ry
+                d2 = dx * dx + dy * dy
+                if d2 < best or (d2 == best and i < k):
+                    best = d2
+                    k = i
+                i = nxt[i]
+        bound = math.inf
+        if cx - ring > 0:
+            bound = min(bound, rx - (lox + (cx - ring) * size))
+        if cx + ring < gw - 1:
+            bound = min(bound, lox + (cx + ring + 1) * size - rx)
+        if cy - ring > 0:
+            bound = min(bound, ry - (loy + (cy - ring) * size))
+        if cy + ring < gh - 1:
+            bound = min(bound, loy + (cy + ring + 1) * size - ry)
+        if bound == math.inf:
+            return k
+        bound -= 1e-12
+        if k >= 0 and bound > 0.0 and best < bound * bound:
+            return k
+        ring += 1
+
+
 @numba.njit(cache=True)
 def rrt_query(
     sx: float,
@@ -876,14 +950,23 @@ def rrt_query(
 ) -> tuple[np.ndarray, int]:
     """One RRT query as OMPL's ``RRT::solve`` (module docstring), at most ``budget`` motion
     checks.  Returns (path from the start to the node within ``tolerance`` of the goal, motion
-    checks made); the path is empty when the budget ran out."""
+    checks made); the path is empty when the budget ran out.
+
+    The nearest node is found by a scan of all nodes while the tree is small, then by a
+    uniform grid of cells of side ``range`` (the same node: exact, same tie rule)."""
     cap = 256
     nodes = np.empty((cap, 2))
     parent = np.empty(cap, dtype=np.int64)
+    nxt = np.empty(cap, dtype=np.int64)
     nodes[0, 0], nodes[0, 1] = sx, sy
     parent[0] = -1
     n = 1
     lox, loy, hix, hiy = bounds[0], bounds[1], bounds[2], bounds[3]
+    size = step
+    gw = max(1, min(1024, int(math.ceil((hix - lox) / size))))
+    gh = max(1, min(1024, int(math.ceil((hiy - loy) / size))))
+    size = max((hix - lox) / gw, (hiy - loy) / gh)
+    head = np.empty(0, dtype=np.int64)
     it = 0
     while it < budget:
         if uniform01(state) < goal_bias:
@@ -891,15 +974,24 @@ def rrt_query(
         else:
             rx = (hix - lox) * uniform01(state) + lox
             ry = (hiy - loy) * uniform01(state) + loy
-        best = math.inf
-        k = 0
-        for i in range(n):
-            dx = nodes[i, 0] - rx
-            dy = nodes[i, 1] - ry
-            d2 = dx * dx + dy * dy
-            if d2 < best:
-                best = d2
-                k = i
+        if n < _GRID_FROM:
+            best = math.inf
+            k = 0
+            for i in range(n):
+                dx = nodes[i, 0] - rx
+                dy = nodes[i, 1] - ry
+                d2 = dx * dx + dy * dy
+                if d2 < best:
+                    best = d2
+                    k = i
+        else:
+            if head.shape[0] == 0:  # the tree got big: index it
+                head = np.full(gw * gh, -1, dtype=np.int64)
+                for i in range(n):
+                    c = _cell(nodes[i, 1], loy, size, gh) * gw + _cell(nodes[i, 0], lox, size, gw)
+                    nxt[i] = head[c]
+                    head[c] = i
+            k = _grid_nearest(rx, ry, nodes, head, nxt, lox, loy, size, gw, gh)
         nx, ny = nodes[k, 0], nodes[k, 1]
         d = math.sqrt((nx - rx) * (nx - rx) + (ny - ry) * (ny - ry))
         if d > step:
@@ -919,8 +1011,15 @@ def rrt_query(
             grown_p = np.empty(cap, dtype=np.int64)
             grown_p[:n] = parent[:n]
             parent = grown_p
+            grown_n = np.empty(cap, dtype=np.int64)
+            grown_n[:n] = nxt[:n]
+            nxt = grown_n
         nodes[n, 0], nodes[n, 1] = x, y
         parent[n] = k
+        if head.shape[0] > 0:
+            c = _cell(y, loy, size, gh) * gw + _cell(x, lox, size, gw)
+            nxt[n] = head[c]
+            head[c] = n
         n += 1
         if math.sqrt((x - gx) * (x - gx) + (y - gy) * (y - gy)) <= tolerance:
             length = 0

@@ -41,6 +41,7 @@ __all__ = [
 ]
 
 EPS = 1e-12  # relative tolerance of the orientation (cross product) tests
+_NEAR = 1e-9  # relative margin of the segment test's edge pre-filter (>> the EPS tolerances)
 
 
 # -- compiled kernels ------------------------------------------------------------------------
@@ -57,15 +58,15 @@ def point_strictly_inside(px: float, py: float, edges: np.ndarray, e0: int, e1: 
     inside = False
     for e in range(e0, e1):
         x0, y0, x1, y1 = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
-        # on the boundary?
-        cr = _cross(x0, y0, x1, y1, px, py)
-        scale = abs(x1 - x0) + abs(y1 - y0)
+        # on the boundary?  (the cheap range tests first; the same boolean)
         if (
-            abs(cr) <= EPS * scale * (scale + abs(px - x0) + abs(py - y0))
-            and min(x0, x1) - EPS <= px <= max(x0, x1) + EPS
+            min(x0, x1) - EPS <= px <= max(x0, x1) + EPS
             and min(y0, y1) - EPS <= py <= max(y0, y1) + EPS
         ):
-            return False
+            cr = _cross(x0, y0, x1, y1, px, py)
+            scale = abs(x1 - x0) + abs(y1 - y0)
+            if abs(cr) <= EPS * scale * (scale + abs(px - x0) + abs(py - y0)):
+                return False
         if (y0 > py) != (y1 > py):
             xint = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
             if px < xint:
@@ -93,8 +94,22 @@ def _segment_blocked_by(
     dx, dy = bx - ax, by - ay
     seg_len = abs(dx) + abs(dy)
     n_touch = 0
+    # Pre-filter: an edge whose bounding box is farther than `near` from the segment's can
+    # neither cross it nor have a vertex within the tolerances below of it (they are below
+    # 1e-11 x the sum of the coordinates' magnitudes; `near` is 1e-9 x that sum): skip it.
+    mag = abs(ax) + abs(ay) + abs(bx) + abs(by)
+    lox, hix = min(ax, bx), max(ax, bx)
+    loy, hiy = min(ay, by), max(ay, by)
     for e in range(e0, e1):
         cx, cy, ex, ey = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+        near = _NEAR * (1.0 + mag + abs(cx) + abs(cy) + abs(ex) + abs(ey))
+        if (
+            max(cx, ex) < lox - near
+            or min(cx, ex) > hix + near
+            or max(cy, ey) < loy - near
+            or min(cy, ey) > hiy + near
+        ):
+            continue
         edge_len = abs(ex - cx) + abs(ey - cy)
         tol_ab = EPS * seg_len * (seg_len + edge_len + abs(cx - ax) + abs(cy - ay))
         tol_ce = EPS * edge_len * (seg_len + edge_len + abs(cx - ax) + abs(cy - ay))

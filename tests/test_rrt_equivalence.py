@@ -152,3 +152,73 @@ def test_compile_notice_once_on_a_cold_cache_and_never_when_warm(tmp_path: Path)
         assert res.returncode == 0, res.stderr
         assert res.stderr.count(path_kernels.COMPILE_NOTICE) == expect, res.stderr
         assert res.stdout == ""
+
+
+# -- the compiled RRT against a line-by-line Python transcription of OMPL's RRT::solve ----------
+def _reference_rrt(city: City, start, goal, budget: int, cfg: RRTConfig, state: np.ndarray):
+    """OMPL's loop in plain Python: brute-force nearest node, same random numbers."""
+    lox, loy, hix, hiy = city.bounds
+    edges, starts, bboxes = city.edges, city.building_edge_start, city.building_bboxes
+    touches = np.empty(edges.shape[0] + 2)
+    nodes, parent = [tuple(start)], [-1]
+    for it in range(1, budget + 1):
+        if path_kernels.uniform01(state) < cfg.goal_bias:
+            r = (goal[0], goal[1])
+        else:
+            r = ((hix - lox) * path_kernels.uniform01(state) + lox, 0.0)
+            r = (r[0], (hiy - loy) * path_kernels.uniform01(state) + loy)
+        d2 = [(x - r[0]) ** 2 + (y - r[1]) ** 2 for x, y in nodes]
+        k = int(np.argmin(d2))  # first of equal distances
+        nx, ny = nodes[k]
+        d = np.sqrt((nx - r[0]) * (nx - r[0]) + (ny - r[1]) * (ny - r[1]))
+        if d > cfg.range:
+            t = cfg.range / d
+            new = (nx + (r[0] - nx) * t, ny + (r[1] - ny) * t)
+        else:
+            new = r
+        if not path_kernels.segment_free(nx, ny, new[0], new[1], edges, starts, bboxes, touches):
+            continue
+        nodes.append(new)
+        parent.append(k)
+        gx, gy = goal
+        if (
+            np.sqrt((new[0] - gx) * (new[0] - gx) + (new[1] - gy) * (new[1] - gy))
+            <= cfg.goal_tolerance
+        ):
+            chain, j = [], len(nodes) - 1
+            while j >= 0:
+                chain.append(nodes[j])
+                j = parent[j]
+            return np.array(chain[::-1]), it
+    return np.empty((0, 2)), budget
+
+
+def test_compiled_rrt_is_the_ompl_loop_step_by_step() -> None:
+    """Bit for bit against the Python transcription, on queries large enough for the grid
+    nearest-node search (trees of hundreds of nodes) and on one that runs out of budget."""
+    city = load_city("bremen")
+    cfg = RRTConfig()
+    bounds = np.array(city.bounds, dtype=np.float64)
+    touches = np.empty(city.edges.shape[0] + 2)
+    big = 0
+    queries = [("A", "I", 40)] + [
+        (("F", "A", "E", "J")[k % 4], ("A", "I", "I", "B")[k % 4], 5000) for k in range(60)
+    ]
+    for k, (s, g, budget) in enumerate(queries):
+        if big >= 3:
+            break
+        start, goal = city.landmark(s), city.landmark(g)
+        st1 = np.empty(4, dtype=np.uint64)
+        path_kernels.seed_stream(st1, np.uint64(77), k)
+        st2 = st1.copy()
+        got, it = path_kernels.rrt_query(
+            start[0], start[1], goal[0], goal[1], budget, bounds, cfg.range, cfg.goal_bias,
+            cfg.goal_tolerance, city.edges, city.building_edge_start, city.building_bboxes,
+            touches, st1,
+        )  # fmt: skip
+        ref, ref_it = _reference_rrt(city, start, goal, budget, cfg, st2)
+        assert it == ref_it
+        np.testing.assert_array_equal(got, ref)
+        np.testing.assert_array_equal(st1, st2)  # the same random numbers were drawn
+        big += it > 1000
+    assert big >= 3  # the grid search was exercised (trees of well over 64 nodes)
