@@ -37,6 +37,7 @@ seed gives the same numbers in any process.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 from typing import Any
@@ -89,8 +90,17 @@ class _CompileNotice(_numba_event.Listener):
 
 
 def announce_compile() -> Any:
-    """Context manager: inside it, a numba compile (cache miss) prints one line to stderr."""
-    return _numba_event.install_listener("numba:compile", _CompileNotice())
+    """Context manager: inside it, a numba compile (a cache miss) prints :data:`COMPILE_NOTICE`
+    to stderr, once per process.  After the first use it is a no-op (later compiles are rare
+    and brief), so the hot path pays nothing for it."""
+    global _listening
+    if _listening:
+        _listening = False
+        return _numba_event.install_listener("numba:compile", _CompileNotice())
+    return contextlib.nullcontext()
+
+
+_listening = True
 
 
 # -- compiled geometry ---------------------------------------------------------------------------

@@ -71,6 +71,7 @@ rebuilds its backend lazily.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -286,6 +287,12 @@ class PathSampler:
             f"PathSampler(city={self.city.name!r}, config={self.config}, backend={self.backend!r})"
         )
 
+    def _compile_notice(self) -> Any:
+        """The compiled backend announces its first compile (OMPL's closure always compiles)."""
+        if self.backend == "compiled":
+            return kernels.announce_compile()
+        return contextlib.nullcontext()
+
     def _ompl_backend(self) -> OmplBackend:
         if self._ompl is None:
             from planners.ompl_backend import OmplBackend
@@ -411,14 +418,14 @@ class PathSampler:
             if n_steps < 1:
                 raise ValueError(f"n_steps must be >= 1, got {n_steps}")
             n_steps = int(n_steps)
-        a, b, gen = self._pairs(starts, goals, rng)
-        n = len(a)
-        if n == 0:
-            return [] if n_steps is None else np.empty((0, n_steps, 2))
-        if self.backend == "ompl":
-            return self._sample_ompl(a, b, n_steps, gen)
-        seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
-        with kernels.announce_compile():
+        with self._compile_notice():
+            a, b, gen = self._pairs(starts, goals, rng)
+            n = len(a)
+            if n == 0:
+                return [] if n_steps is None else np.empty((0, n_steps, 2))
+            if self.backend == "ompl":
+                return self._sample_ompl(a, b, n_steps, gen)
+            seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
             flat, offsets, rejected, irregular, failed = kernels.sample_batch(
                 a, b, seed, self._params, self._iparams, *self._arrays
             )
@@ -449,14 +456,14 @@ class PathSampler:
         ``sample_many(starts, goals, rng=...)`` with the same Generator state, so
         ``plan_raw(...).paths[k]`` is the first raw RRT path behind that walk.
         """
-        a, b, gen = self._pairs(starts, goals, rng)
-        if len(a) == 0:
-            return RawPlans([], np.zeros(0, dtype=np.int64))
-        if self.backend == "ompl":
-            paths, iterations = self._ompl_backend().plan_raw(a, b, gen)
-            return RawPlans(paths, iterations)
-        seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
-        with kernels.announce_compile():
+        with self._compile_notice():
+            a, b, gen = self._pairs(starts, goals, rng)
+            if len(a) == 0:
+                return RawPlans([], np.zeros(0, dtype=np.int64))
+            if self.backend == "ompl":
+                paths, iterations = self._ompl_backend().plan_raw(a, b, gen)
+                return RawPlans(paths, iterations)
+            seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
             flat, offsets, iterations, failed = kernels.raw_batch(
                 a, b, seed, self._params, self._iparams, *self._arrays
             )
