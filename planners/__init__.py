@@ -1,4 +1,4 @@
-"""Planners for the pursuit env: OMPL RRT path sampling (:mod:`planners.rrt`), a log-space
+"""Planners for the pursuit env: RRT path sampling (:mod:`planners.rrt`), a log-space
 importance sampling / SMC core (:mod:`planners.inference`), the nested chaser-runner models
 (:mod:`planners.models`) and the agents that play the env (:mod:`planners.agents`).
 

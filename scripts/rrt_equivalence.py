@@ -172,9 +172,9 @@ def markdown(result: dict[str, Any]) -> str:
         for key, fmt in (("raw_length", ".3f"), ("iterations", ".0f"), ("walk_length", ".3f")):
             cells.append(
                 f"{r[f'{key}_mean_compiled']:{fmt}} / {r[f'{key}_mean_ompl']:{fmt}}, "
-                f"p = {r[f'{key}_p']:.2f}"
+                f"p = {r[f'{key}_p']:.2g}"
             )
-        cells.append(f"{r['route_categories']}, p = {r['routes_p']:.2f}")
+        cells.append(f"{r['route_categories']}, p = {r['routes_p']:.2g}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

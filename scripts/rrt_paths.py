@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Fig. 1b of the paper: N sampled RRT paths between two landmarks, drawn over the map.
 
-Each path is one sample of :class:`planners.rrt.PathSampler` (OMPL RRT, exact motion checks,
+Each path is one sample of :class:`planners.rrt.PathSampler` (RRT, exact motion checks,
 shortcutting, smoothing, constant-speed walk), drawn as a thin line with a dot per time step.
 Usage::
 
