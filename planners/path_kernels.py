@@ -868,6 +868,7 @@ def uniform01(s: np.ndarray) -> float:
 
 # -- the compiled RRT ------------------------------------------------------------------------------
 _GRID_FROM = 128  # tree size from which the nearest-node search uses the grid (below: a scan)
+_CELL = 1.0  # grid cell side, in units of the RRT range
 
 
 @numba.njit(cache=True)
@@ -972,7 +973,7 @@ def rrt_query(
     parent[0] = -1
     n = 1
     lox, loy, hix, hiy = bounds[0], bounds[1], bounds[2], bounds[3]
-    size = step
+    size = step * _CELL
     gw = max(1, min(1024, int(math.ceil((hix - lox) / size))))
     gh = max(1, min(1024, int(math.ceil((hiy - loy) / size))))
     size = max((hix - lox) / gw, (hiy - loy) / gh)
