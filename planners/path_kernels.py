@@ -16,7 +16,9 @@ step by step:
   copy of the goal); otherwise a uniform state in the bounds, x then y, each
   ``(high - low) * uniform01() + low`` (OMPL: ``RealVectorStateSampler::sampleUniform``);
 * the nearest tree node by Euclidean distance, exactly (OMPL: ``nn_->nearest``, GNAT, exact;
-  we scan all nodes and keep the first of equal distances, a tie OMPL may break otherwise);
+  we scan all nodes, through a uniform grid of cells of side ``range`` once the tree has
+  ``_GRID_FROM`` nodes, and keep the first of equal distances, a tie OMPL may break
+  otherwise);
 * ``d`` = distance(nearest, sample); when ``d > range`` the new state is
   ``nearest + (sample - nearest) * (range / d)`` (OMPL: ``interpolate(..., maxDistance_ / d)``),
   else the sample itself, also when ``d == 0`` (then a duplicate node, as in OMPL);
