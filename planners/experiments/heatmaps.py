@@ -107,7 +107,9 @@ def density(
 
 
 # -- the panels --------------------------------------------------------------------------------
-def _model(args: HeatmapConfig) -> Any:
+def _model(args: HeatmapConfig, **options: Any) -> Any:
+    """The level-2 chaser of the panels (its models draw every sample); ``options`` are added
+    agent options."""
     from planners import make_agent
 
     return make_agent(
@@ -119,6 +121,7 @@ def _model(args: HeatmapConfig) -> Any:
         max_cycles=args.T,
         alpha=args.alpha,
         rrt_backend=args.rrt_backend,
+        **options,
     )
 
 
@@ -200,21 +203,10 @@ def panels_de(
     args: HeatmapConfig, rng: np.random.Generator, seed: int, bar: Any
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Play ``t`` steps of a smartest chaser, then draw one particle at step ``t``."""
-    from planners import make_agent
     from planners.inference import multinomial_resample
     from pursuit_env.evaluation import CHASER, StandStill, run_episode
 
-    agent = make_agent(
-        "chaser",
-        2,
-        city=args.city,
-        K=args.K,
-        L=args.L,
-        max_cycles=args.T,
-        alpha=args.alpha,
-        runner_start=args.goal,
-        rrt_backend=args.rrt_backend,
-    )
+    agent = _model(args, runner_start=args.goal)
     env = _env(args)
     options = {"chaser_start": args.start, "runner_start": args.goal, "runner_goal": args.start}
 
