@@ -149,7 +149,10 @@ def test_ctrl_c_leaves_no_orphan_workers(tmp_path: Path) -> None:
     os.kill(p.pid, signal.SIGINT)  # the main process only, as `kill -INT` would
     _, err = p.communicate(timeout=180)
     assert p.returncode == 130, err[-2000:]
-    assert err.strip().splitlines()[-1] == "error: interrupted"
+    # the message is the last line apart from progress-bar refreshes (tqdm may flush one as its
+    # bar is closed during the unwinding, after the message)
+    lines = [ln for ln in err.replace("\r", "\n").splitlines() if ln.strip() and "|" not in ln]
+    assert lines and lines[-1] == "error: interrupted", repr(err[-2000:])
     deadline = time.time() + 20
     while time.time() < deadline and any(_alive(w) for w in workers):
         time.sleep(0.2)

@@ -58,6 +58,16 @@ def _message(exc: BaseException) -> str:
     return " ".join(text.split())  # one line
 
 
+def _say(text: str) -> None:
+    """Print ``text`` on stderr on a line of its own, also while a progress bar is drawn."""
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is in the plot/dev extras
+        print(text, file=sys.stderr)
+        return
+    tqdm.write(text, file=sys.stderr)
+
+
 def run_cli(
     main: Callable[[list[str] | None], int | None], argv: Sequence[str] | None = None
 ) -> int:
@@ -69,15 +79,15 @@ def run_cli(
     except KeyboardInterrupt:
         if debug:
             raise
-        print("error: interrupted", file=sys.stderr)
+        _say("error: interrupted")
         return 130
     except SystemExit as exc:  # argparse (status 2) and explicit exits pass through
         if isinstance(exc.code, str):
-            print(f"error: {_message(exc)}", file=sys.stderr)
+            _say(f"error: {_message(exc)}")
             return 2
         return int(exc.code or 0)
     except EXPECTED_ERRORS as exc:
         if debug:
             raise
-        print(f"error: {_message(exc)}", file=sys.stderr)
+        _say(f"error: {_message(exc)}")
         return 2
