@@ -75,7 +75,7 @@ from planners.models import (
     RunnerSamples,
     Situation,
 )
-from planners.rrt import PathSampler, RRTConfig
+from planners.rrt import PathSampler, RRTConfig, share_threads
 from pursuit_env import core
 from pursuit_env.city import City, load_city
 from pursuit_env.core import EnvConfig
@@ -270,6 +270,7 @@ def _build_model(city: City, config: AgentConfig, bank: LandmarkPathBank | None)
 
 def _init_worker(city: City, config: AgentConfig, bank: LandmarkPathBank | None) -> None:
     global _WORKER_MODEL
+    share_threads(config.workers)
     _WORKER_MODEL = _build_model(city, config, bank)
 
 

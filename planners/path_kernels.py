@@ -62,6 +62,7 @@ __all__ = [
     "raw_batch",
     "rrt_query",
     "sample_batch",
+    "sample_padded",
     "seed_stream",
     "segment_free",
     "smooth_path",
@@ -1224,6 +1225,59 @@ def sample_batch(
         flat = _append(flat, offsets[k], w)
         offsets[k + 1] = offsets[k] + w.shape[0]
     return flat[: offsets[n]], offsets, rejected, irregular, -1
+
+
+@numba.njit(cache=True, parallel=True)
+def sample_padded(
+    a: np.ndarray,
+    b: np.ndarray,
+    seed: Any,
+    n_steps: int,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+) -> tuple[np.ndarray, int, int, int]:
+    """:func:`sample_batch` followed by :func:`pad_paths` to ``n_steps`` rows, with the plans
+    spread over numba's threads (``prange``).
+
+    Plan k draws from stream k of ``seed`` and writes only row k, so the result is the same,
+    bit for bit, for any number of threads, and equal to
+    ``pad_paths(*sample_batch(...)[:2], n_steps)``.  Returns (paths ``(N, n_steps, 2)``,
+    rejected plans, irregular steps, index of the first pair without a path or -1); the
+    counts cover the pairs up to and including that one, as :func:`sample_batch`'s.
+    """
+    n = a.shape[0]
+    out = np.empty((n, n_steps, 2))
+    rej = np.zeros(n, dtype=np.int64)
+    irr = np.zeros(n, dtype=np.int64)
+    found = np.zeros(n, dtype=np.bool_)
+    for k in numba.prange(n):
+        state = np.empty(4, dtype=np.uint64)
+        touches = np.empty(edges.shape[0] + 2)
+        seed_stream(state, seed, k)
+        w, r, i, ok = _one_path(
+            a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, edges, starts, bboxes,
+            touches, state,
+        )  # fmt: skip
+        rej[k] = r
+        irr[k] = i
+        found[k] = ok
+        if ok:
+            m = min(w.shape[0], n_steps)
+            for t in range(m):
+                out[k, t, 0], out[k, t, 1] = w[t, 0], w[t, 1]
+            for t in range(m, n_steps):
+                out[k, t, 0], out[k, t, 1] = w[w.shape[0] - 1, 0], w[w.shape[0] - 1, 1]
+    failed = -1
+    for k in range(n):
+        if not found[k]:
+            failed = k
+            break
+    last = n if failed < 0 else failed + 1
+    return out, int(rej[:last].sum()), int(irr[:last].sum()), failed
 
 
 @numba.njit(cache=True)

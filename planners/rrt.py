@@ -48,7 +48,10 @@ Pipeline of one sample
 Backends
 --------
 ``PathSampler(city, config, backend="compiled")`` (the default) runs steps 1-4 for a whole batch
-in one compiled call (:mod:`planners.path_kernels`): its RRT is a numba implementation of OMPL's
+in one compiled call (:mod:`planners.path_kernels`), its plans spread over numba's threads
+(``prange``; as many as ``numba.get_num_threads()``, set by ``NUMBA_NUM_THREADS`` or
+:func:`share_threads`) whenever ``n_steps`` is given; the paths do not depend on the thread
+count, since plan k draws only from its own random stream.  Its RRT is a numba implementation of OMPL's
 ``geometric::RRT::solve`` that follows it step by step (goal bias, uniform samples, exact
 nearest node, extension by at most ``range``, one motion check per iteration, goal test on added
 nodes, parent chain as the solution; see :mod:`planners.path_kernels`).  ``backend="ompl"``
@@ -73,6 +76,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
@@ -86,7 +90,14 @@ from pursuit_env.core import DEFAULT_SPEED
 if TYPE_CHECKING:
     from planners.ompl_backend import OmplBackend
 
-__all__ = ["RRTConfig", "PathSampler", "PlanningError", "RawPlans", "set_ompl_log_level"]
+__all__ = [
+    "RRTConfig",
+    "PathSampler",
+    "PlanningError",
+    "RawPlans",
+    "set_ompl_log_level",
+    "share_threads",
+]
 
 Backend = Literal["compiled", "ompl"]
 BACKENDS: tuple[str, ...] = ("compiled", "ompl")
@@ -175,6 +186,18 @@ class RRTConfig:
         integer("smooth_iterations", 0)
         if not isinstance(self.shortcut, bool):
             raise ValueError(f"RRTConfig.shortcut must be a bool, got {self.shortcut!r}")
+
+
+def share_threads(processes: int) -> int:
+    """Give the compiled sampler's thread pool (numba's ``prange`` over the plans of a batch)
+    this process's share of the cores, ``cpu_count // processes`` (at least 1), so that
+    ``processes`` worker processes do not oversubscribe them.  Results do not depend on it.
+    Returns the thread count set."""
+    import numba
+
+    n = max(1, min(numba.config.NUMBA_NUM_THREADS, (os.cpu_count() or 1) // max(1, processes)))
+    numba.set_num_threads(n)
+    return n
 
 
 def set_ompl_log_level(level: str = "none") -> None:
@@ -426,6 +449,15 @@ class PathSampler:
             if self.backend == "ompl":
                 return self._sample_ompl(a, b, n_steps, gen)
             seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
+            if n_steps is not None:
+                padded, rejected, irregular, failed = kernels.sample_padded(
+                    a, b, seed, n_steps, self._params, self._iparams, *self._arrays
+                )
+                self.rejected_paths += rejected
+                self.irregular_steps += irregular
+                if failed >= 0:
+                    raise self._planning_error(a[failed], b[failed])
+                return padded
             flat, offsets, rejected, irregular, failed = kernels.sample_batch(
                 a, b, seed, self._params, self._iparams, *self._arrays
             )

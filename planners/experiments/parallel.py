@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from planners.rrt import share_threads
+
 __all__ = ["unit_seed", "run_units", "progress"]
 
 
@@ -97,7 +99,13 @@ def _run_pool(
     bar = progress(range(len(units)), total=len(units), desc=desc)
     ctx = mp.get_context("spawn")
     while todo:
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx)
+        n_proc = min(workers, len(todo))
+        pool = ProcessPoolExecutor(
+            max_workers=n_proc,
+            mp_context=ctx,
+            initializer=share_threads,
+            initargs=(n_proc,),
+        )
         clean = False
         try:
             pending: dict[Future[Any], int] = {pool.submit(fn, *units[i]): i for i in todo}
