@@ -195,7 +195,8 @@ def share_threads(processes: int) -> int:
     Returns the thread count set."""
     import numba
 
-    n = max(1, min(numba.config.NUMBA_NUM_THREADS, (os.cpu_count() or 1) // max(1, processes)))
+    most = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    n = max(1, min(most, (os.cpu_count() or 1) // max(1, processes)))
     numba.set_num_threads(n)
     return n
 

@@ -43,6 +43,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 
 from planners.experiments.cli import add_debug_flag, run_cli
@@ -109,14 +110,24 @@ def bench_backend(
     rng = np.random.default_rng(seed + 7)
     n = len(starts)
     sampler.sample_many(starts[:3], goals[:3], None, rng)  # warm-up: numba, OMPL set-up
+    sampler.sample_many(starts[:3], goals[:3], 28, rng)  # and the threaded batch kernel
     times = np.empty(n)
     for k in range(n):
         t0 = time.perf_counter()
         sampler.sample(starts[k], goals[k], None, rng)
         times[k] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    sampler.sample_many(starts, goals, 28, rng)
-    batch_s = time.perf_counter() - t0
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        t0 = time.perf_counter()
+        sampler.sample_many(starts, goals, 28, rng)
+        batch_s = time.perf_counter() - t0
+        numba.set_num_threads(threads)
+        t0 = time.perf_counter()
+        sampler.sample_many(starts, goals, 28, rng)
+        batch_threads_s = time.perf_counter() - t0
+    finally:
+        numba.set_num_threads(threads)
     ms = times * 1e3
     return {
         "backend": sampler.backend,
@@ -127,6 +138,8 @@ def bench_backend(
         "mean_ms": float(ms.mean()),
         "max_ms": float(ms.max()),
         "batch_plans_per_s": float(n / batch_s),
+        "threads": threads,
+        "batch_plans_per_s_all_threads": float(n / batch_threads_s),
         "rejected_paths": sampler.rejected_paths,
         "irregular_steps": sampler.irregular_steps,
         "config": {k: getattr(sampler.config, k) for k in sampler.config.__dataclass_fields__},

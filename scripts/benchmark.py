@@ -9,15 +9,16 @@ Speed targets are checked here, never by timed unit tests (a 2-core machine):
 what         measured                                                     target
 ===========  ===========================================================  ======================
 env          parallel env steps/s, random actions, no render              >= 10,000 /s
-rrt          plans/s on one core, Bremen, random landmark pairs, incl.    >= 12,000 /s and
-             shortcut, smoothing and walk: compiled and OMPL backends in  >= 8x OMPL
-             the same run (one batched ``sample_many`` call; per-call
-             ``sample()`` median / p95 ms beside it)
-agents       smartest-chaser decision at (K, L) = (128, 16), fresh paths  <= 0.30 s (1 worker),
-             (no path bank); a whole 28-step episode                      <= 0.16 s (2 workers),
-                                                                          episode <= 5 s (2 w.)
-smart        smart-chaser decision at (16, 4), one worker                 <= 3 ms
-cold_start   the README's first command (``scripts/play.py ...``) with    <= 40 s
+rrt          plans/s on one core (one numba thread), Bremen, random       >= 20,000 /s and
+             landmark pairs, incl. shortcut, smoothing and walk: compiled >= 8x OMPL
+             and OMPL backends in the same run (one batched
+             ``sample_many`` call; per-call ``sample()`` median / p95 ms
+             beside it; the batch on all threads too)
+agents       smartest-chaser decision at (K, L) = (128, 16), fresh paths  <= 0.16 s (1 core),
+             (no path bank), one process with 1 and 2 numba threads and   <= 0.09 s (2 cores),
+             two worker processes; a whole 28-step episode                episode <= 3 s (2 c.)
+smart        smart-chaser decision at (16, 4), one core                   <= 2 ms
+cold_start   the README's first command (``scripts/play.py ...``) with    <= 12 s
              an empty numba cache (``NUMBA_CACHE_DIR`` -> a fresh folder)
 gym          ms per step of the Gym ids with each named opponent at its   (reported)
              default (RL) budget
@@ -62,6 +63,17 @@ from planners.experiments.cli import add_debug_flag, run_cli
 BENCHES = ("env", "rrt", "agents", "smart", "cold_start", "mpe", "gym", "vector")
 
 
+def _workers_threads(text: str) -> tuple[int, int]:
+    w, _, t = text.partition("x")
+    try:
+        out = (int(w), int(t or 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected W or WxT (ints), got {text!r}") from None
+    if min(out) < 1:
+        raise argparse.ArgumentTypeError(f"W and T must be >= 1, got {text!r}")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -77,10 +89,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument(
         "--workers",
-        type=int,
+        type=_workers_threads,
         nargs="+",
-        default=[1, 2],
-        help="worker counts for the agent benchmark",
+        default=[(1, 1), (1, 2), (2, 1)],
+        metavar="W[xT]",
+        help="agents: worker processes, each with T numba threads (default: 1x1 1x2 2x1)",
     )
     p.add_argument("--no-episode", action="store_true", help="agents: time one decision only")
     p.add_argument(

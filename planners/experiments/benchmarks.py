@@ -187,19 +187,21 @@ README_FIRST_COMMAND = [
 ]  # fmt: skip
 TARGETS: dict[str, tuple[str, float]] = {
     # name: (comparison, value); the measured value comes from the benchmark's JSON
-    "rrt_compiled_plans_per_s": (">=", 12_000.0),
+    # the targets of the planning-speed issue: "one core" = one process, one numba thread;
+    # "two cores" = one process, two numba threads (the plans of a batch in prange)
+    "rrt_compiled_plans_per_s": (">=", 20_000.0),
     "rrt_compiled_over_ompl": (">=", 8.0),
-    "smartest_decision_1_worker_s": ("<=", 0.30),
-    "smartest_decision_2_workers_s": ("<=", 0.16),
-    "smartest_episode_2_workers_s": ("<=", 5.0),
-    "smart_decision_ms": ("<=", 3.0),
-    "cold_start_s": ("<=", 40.0),
+    "smartest_decision_1_core_s": ("<=", 0.16),
+    "smartest_decision_2_cores_s": ("<=", 0.09),
+    "smartest_episode_2_cores_s": ("<=", 3.0),
+    "smart_decision_ms": ("<=", 2.0),
+    "cold_start_s": ("<=", 12.0),
 }
 
 
 def bench_agents(
     seed: int,
-    workers: tuple[int, ...] = (1, 2),
+    workers: tuple[tuple[int, int], ...] = ((1, 1), (1, 2), (2, 1)),
     K: int = 128,
     L: int = 16,
     T: int = DEFAULT_MAX_CYCLES,
@@ -208,7 +210,9 @@ def bench_agents(
     rrt_backend: str = "compiled",
 ) -> dict[str, Any]:
     """Time one smartest-chaser decision at t = 0 and one whole T-step chaser episode (a rollout
-    with detection off, so that every episode has T decisions) at (K, L)."""
+    with detection off, so that every episode has T decisions) at (K, L), for each
+    ``(worker processes, numba threads per process)`` in ``workers``."""
+    import numba
     import numpy as np
 
     from planners import make_agent
@@ -224,7 +228,10 @@ def bench_agents(
         "rrt_backend": rrt_backend,
         "runs": [],
     }
-    for w in workers:
+    threads_before = numba.get_num_threads()
+    most = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    for w, threads in workers:
+        numba.set_num_threads(min(threads, most))
         t0 = time.perf_counter()
         agent = make_agent(
             "chaser",
@@ -249,6 +256,7 @@ def bench_agents(
             times.append(time.perf_counter() - t0)
         row: dict[str, Any] = {
             "workers": w,
+            "threads": numba.get_num_threads(),
             "decision_s": float(np.median(times)),
             "decision_runs_s": times,
             "agent_build_s": build_s,
@@ -266,18 +274,23 @@ def bench_agents(
         agent.close()
         out["runs"].append(row)
         print(f"agents ({rrt_backend}, bank={path_bank}): workers={w}: {row}", flush=True)
+    numba.set_num_threads(threads_before)
     return out
 
 
 def bench_smart(seed: int, K: int = 16, L: int = 4, decisions: int = 50) -> dict[str, Any]:
-    """Smart-chaser decisions at (K, L), one worker: ``decisions`` first decisions (t = 0) of
-    fresh episodes, after a warm-up; median and p95 milliseconds."""
+    """Smart-chaser decisions at (K, L) on one core (one worker, one numba thread):
+    ``decisions`` first decisions (t = 0) of fresh episodes, after a warm-up; median and p95
+    milliseconds."""
+    import numba
     import numpy as np
 
     from planners import make_agent
     from pursuit_env import pursuit_v0
 
     opts = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
+    threads_before = numba.get_num_threads()
+    numba.set_num_threads(1)
     agent = make_agent("chaser", "smart", K=K, L=L, max_cycles=DEFAULT_MAX_CYCLES, workers=1)
     env = pursuit_v0.parallel_env(max_cycles=DEFAULT_MAX_CYCLES)
     obs, infos = env.reset(seed=seed, options=opts)
@@ -290,6 +303,7 @@ def bench_smart(seed: int, K: int = 16, L: int = 4, decisions: int = 50) -> dict
         agent.act(obs["chaser_0"], infos["chaser_0"])
         times.append(time.perf_counter() - t0)
     agent.close()
+    numba.set_num_threads(threads_before)
     ms = np.array(times) * 1e3
     return {
         "K": K,
@@ -358,11 +372,13 @@ def check_targets(results: dict[str, Any]) -> dict[str, Any]:
         if block["rrt_backend"] != "compiled" or block["path_bank"] is not None:
             continue
         for run in block["runs"]:
-            if run["workers"] == 1:
-                measured["smartest_decision_1_worker_s"] = run["decision_s"]
-            if run["workers"] == 2:
-                measured["smartest_decision_2_workers_s"] = run["decision_s"]
-                measured["smartest_episode_2_workers_s"] = run.get("episode_s")
+            if run["workers"] != 1:
+                continue
+            if run["threads"] == 1:
+                measured["smartest_decision_1_core_s"] = run["decision_s"]
+            if run["threads"] == 2:
+                measured["smartest_decision_2_cores_s"] = run["decision_s"]
+                measured["smartest_episode_2_cores_s"] = run.get("episode_s")
     if "smart" in results:
         measured["smart_decision_ms"] = results["smart"]["decision_ms"]
     if "cold_start" in results:
