@@ -8,9 +8,11 @@ reading and its unit redone.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
+import subprocess
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -28,7 +30,30 @@ __all__ = [
     "check_run_config",
     "write_run_config",
     "jsonable",
+    "project_commit",
 ]
+
+
+@functools.lru_cache(maxsize=1)
+def project_commit() -> str | None:
+    """The git commit of the checkout the library runs from (``+dirty`` when its packages have
+    uncommitted changes), recorded in every experiment row; None outside a git checkout."""
+    root = Path(__file__).resolve().parents[2]
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(
+                ["git", "-C", str(root), *args], capture_output=True, text=True, timeout=30
+            )
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return done.stdout.strip() if done.returncode == 0 else None
+
+    head = git("rev-parse", "HEAD")
+    if not head:
+        return None
+    dirty = git("status", "--porcelain", "--untracked-files=no", "--", "planners", "pursuit_env")
+    return head + ("+dirty" if dirty else "")
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:

@@ -50,6 +50,7 @@ from planners.experiments.storage import (
     atomic_write_text,
     check_run_config,
     npz_complete,
+    project_commit,
     save_npz_atomic,
     write_run_config,
 )
@@ -463,6 +464,7 @@ def episode_row(
         "rrt_backend": args.rrt_backend,
         "runtime_s": runtime_s,
         "mode": mode,
+        "commit": project_commit(),
     }
 
 
