@@ -344,6 +344,7 @@ def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[s
     """
     out = args.out
     log_file = out / "episodes.jsonl"
+    project_commit()  # the commit at the start of the run is the one every row records
     if summary_only:
         if not log_file.exists():
             raise FileNotFoundError(f"no episodes to summarise in {out}")
