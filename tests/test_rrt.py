@@ -11,6 +11,7 @@ planner's exact rule), and 1e-9 leaves room for floating-point rounding of such 
 from __future__ import annotations
 
 import json
+import math
 import multiprocessing as mp
 import pickle
 import subprocess
@@ -23,6 +24,7 @@ import shapely
 from conftest import run_script
 from shapely.geometry import Point, Polygon
 
+from planners import path_kernels
 from planners.rrt import BACKENDS, PathSampler, PlanningError, RRTConfig
 from pursuit_env.city import City, load_city
 
@@ -451,3 +453,97 @@ def test_bench_rrt_reports_its_fields(tmp_path: Path) -> None:
     empty = parts["ompl_empty_map"]
     for key in ("cpp_only_us_per_iteration", "state_reads_us", "floor_plans_per_s"):
         assert np.isfinite(empty[key])
+
+
+# -- the compiled RRT kernel itself (planners.path_kernels.rrt_query) ------------------------------
+# An empty map: the only building (a City needs one) is a small box in the far corner, away
+# from every query below.
+CORNER_BOX = Polygon(box(0.97, 0.97, 0.99, 0.99))
+
+
+@pytest.fixture(scope="module")
+def open_city() -> City:
+    return City(name="open", buildings=(CORNER_BOX,), landmarks={"a": (0.1, 0.1), "b": (0.9, 0.6)})
+
+
+def rrt_kernel(city: City, start, goal, budget: int, step: float, bias: float, tol: float, seed):
+    """One direct ``rrt_query`` on ``city`` from a fresh xoshiro stream ``(seed, 0)``."""
+    state = np.empty(4, dtype=np.uint64)
+    path_kernels.seed_stream(state, np.uint64(seed), 0)
+    return path_kernels.rrt_query(
+        float(start[0]), float(start[1]), float(goal[0]), float(goal[1]), budget,
+        np.array(city.bounds, dtype=np.float64), step, bias, tol, city.edges,
+        city.building_edge_start, city.building_bboxes, np.empty(city.edges.shape[0] + 2), state,
+    )  # fmt: skip
+
+
+def off_line(path: np.ndarray, a, b) -> np.ndarray:
+    """Distance of each vertex of ``path`` from the line through ``a`` and ``b``."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    u = (b - a) / np.hypot(*(b - a))
+    rel = path - a
+    return np.abs(rel[:, 0] * u[1] - rel[:, 1] * u[0])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_rrt_kernel_caps_every_extension_at_the_step(open_city: City, seed: int) -> None:
+    """Rule (OMPL's RRT range): a new node is at most ``step`` from its parent; a sample
+    farther away is cut to exactly ``step`` toward it.  On an (almost) empty map toward a far
+    goal almost every sample is farther than ``step`` from the tree, so most edges of the path
+    are exactly ``step`` long (to 1e-12 relative), none longer."""
+    start, goal, step, tol = (0.05, 0.05), (0.95, 0.9), 0.05, 0.01
+    path, it = rrt_kernel(open_city, start, goal, 100_000, step, 0.05, tol, seed)
+    assert 0 < it < 100_000 and len(path) >= 2
+    np.testing.assert_array_equal(path[0], start)
+    assert math.dist(path[-1], goal) <= tol
+    edges = np.hypot(*np.diff(path, axis=0).T)
+    assert edges.max() <= step * (1 + 1e-12)
+    assert np.mean(np.abs(edges - step) <= 1e-12 * step) >= 0.75
+
+
+@pytest.mark.parametrize(
+    ("goal", "tol"),
+    [
+        ((0.9, 0.6), 0.01),  # d = 0.9434: 19 iterations, the last one lands on the goal
+        ((0.1 + 0.97 * 0.8, 0.1 + 0.97 * 0.6), 0.03),  # d = 0.97: 19, ends 0.02 short
+    ],
+)
+def test_rrt_kernel_with_full_goal_bias_walks_the_straight_line(
+    open_city: City, goal, tol: float
+) -> None:
+    """Rule: with probability ``goal_bias`` the RRT samples the goal itself.  With
+    goal_bias = 1 on an empty map every sample is the goal and its nearest node is the last
+    one added, so the tree is the straight segment to the goal in steps of exactly ``step``:
+    iteration k leaves d - k * step to go (or reaches the goal once that is <= step), and it
+    stops when within ``tol``; so after exactly k = ceil((d - tol) / step) iterations, at
+    max(0, d - k * step) from the goal, with k + 1 vertices."""
+    start, step = (0.1, 0.1), 0.05
+    d = math.dist(start, goal)
+    k = math.ceil((d - tol) / step)
+    assert abs((d - tol) / step - round((d - tol) / step)) > 0.1  # k is not on a rounding edge
+    path, it = rrt_kernel(open_city, start, goal, 1000, step, 1.0, tol, seed=0)
+    assert it == k and len(path) == k + 1
+    np.testing.assert_array_equal(path[0], start)
+    assert off_line(path, start, goal).max() <= 1e-12
+    edges = np.hypot(*np.diff(path, axis=0).T)
+    np.testing.assert_allclose(edges[:-1], step, rtol=1e-12)
+    assert math.dist(path[-1], goal) == pytest.approx(max(0.0, d - k * step), abs=1e-12)
+    if d - k * step <= 0.0:
+        assert tuple(path[-1]) == goal  # the last sample, the goal itself, was within step
+
+
+def test_rrt_kernel_without_goal_bias_still_reaches_the_goal_but_not_straight(
+    open_city: City,
+) -> None:
+    """With goal_bias = 0 the samples are uniform over the bounds only: the RRT still gets
+    within ``tol`` of the goal, but not along the straight segment (vertices wander off it)
+    and in more iterations than the straight walk's ceil((d - tol) / step)."""
+    start, goal, step, tol = (0.1, 0.1), (0.9, 0.6), 0.05, 0.03
+    k = math.ceil((math.dist(start, goal) - tol) / step)
+    for seed in range(3):
+        path, it = rrt_kernel(open_city, start, goal, 100_000, step, 0.0, tol, seed)
+        assert len(path) >= 2 and math.dist(path[-1], goal) <= tol
+        np.testing.assert_array_equal(path[0], start)
+        assert np.hypot(*np.diff(path, axis=0).T).max() <= step * (1 + 1e-12)
+        assert off_line(path, start, goal).max() > step
+        assert it > k
