@@ -65,10 +65,12 @@ __all__ = [
     "sample_padded",
     "seed_stream",
     "segment_free",
+    "smooth_batch",
     "smooth_path",
     "uniform01",
     "next_u64",
     "walk_on_path",
+    "walk_batch",
     "walk_path",
 ]
 
@@ -1314,6 +1316,60 @@ def raw_batch(
         flat = _append(flat, offsets[k], raw)
         offsets[k + 1] = offsets[k] + raw.shape[0]
     return flat[: offsets[n]], offsets, iterations, -1
+
+
+@numba.njit(cache=True)
+def smooth_batch(
+    flat: np.ndarray,
+    offsets: np.ndarray,
+    seed: Any,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Step 2-3 alone (shortcut and smoothing) for the raw paths ``flat[offsets[k]:offsets[k +
+    1]]`` (as :func:`raw_batch` returns them), uniforms from stream k of ``seed``: the smoothed
+    polylines stacked, and their offsets.  For the benchmark's stage breakdown."""
+    n = offsets.shape[0] - 1
+    out_off = np.zeros(n + 1, dtype=np.int64)
+    out = np.empty((max(flat.shape[0], 32), 2))
+    state = np.empty(4, dtype=np.uint64)
+    for k in range(n):
+        seed_stream(state, seed, k)
+        raw = flat[offsets[k] : offsets[k + 1]]
+        u = np.empty(4 * raw.shape[0])
+        for i in range(u.shape[0]):
+            u[i] = uniform01(state)
+        poly = smooth_path(
+            raw, u, iparams[1] != 0, params[4], iparams[2], params[5], edges, starts, bboxes
+        )
+        out = _append(out, out_off[k], poly)
+        out_off[k + 1] = out_off[k] + poly.shape[0]
+    return out[: out_off[n]], out_off
+
+
+@numba.njit(cache=True)
+def walk_batch(
+    flat: np.ndarray,
+    offsets: np.ndarray,
+    speed: float,
+    bounds: np.ndarray,
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bboxes: np.ndarray,
+) -> int:
+    """Step 4 alone (the constant-speed walk) of the polylines ``flat[offsets[k]:offsets[k +
+    1]]``; returns how many could be walked.  For the benchmark's stage breakdown."""
+    touches = np.empty(edges.shape[0] + 2)
+    walked = 0
+    for k in range(offsets.shape[0] - 1):
+        w = walk_path(
+            flat[offsets[k] : offsets[k + 1]], speed, bounds, edges, starts, bboxes, touches
+        )
+        walked += w.shape[0] > 0
+    return walked
 
 
 @numba.njit(cache=True)

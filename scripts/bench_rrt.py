@@ -76,6 +76,10 @@ def bench_rrt(
         sampler = PathSampler(town, backend=name)  # type: ignore[arg-type]
         out["backends"][name] = bench_backend(sampler, xy[pairs[:, 0]], xy[pairs[:, 1]], seed)
         print(f"rrt {name}: {out['backends'][name]}", file=sys.stderr, flush=True)
+    if "compiled" in out["backends"]:
+        sampler = PathSampler(town, backend="compiled")
+        out["stages"] = bench_stages(sampler, xy[pairs[:, 0]], xy[pairs[:, 1]], seed)
+        print(f"rrt stages: {out['stages']}", file=sys.stderr, flush=True)
     if "compiled" in out["backends"] and "ompl" in out["backends"]:
         rows = out["backends"]
         out["compiled_over_ompl"] = rows["compiled"]["plans_per_s"] / rows["ompl"]["plans_per_s"]
@@ -143,6 +147,85 @@ def bench_backend(
         "rejected_paths": sampler.rejected_paths,
         "irregular_steps": sampler.irregular_steps,
         "config": {k: getattr(sampler.config, k) for k in sampler.config.__dataclass_fields__},
+    }
+
+
+def _segment_ns(city: Any, length: float, n: int, seed: int) -> float:
+    """ns per exact segment test (``geometry.segments_blocked``'s kernel) on ``n`` segments of
+    ``length`` from uniform free points in random directions (one thread)."""
+    from planners.path_kernels import points_status
+    from pursuit_env.geometry import _blocked_kernel
+
+    rng = np.random.default_rng(seed)
+    x0, y0, x1, y1 = city.bounds
+    pts = np.column_stack([rng.uniform(x0, x1, 3 * n), rng.uniform(y0, y1, 3 * n)])
+    arrays = (city.edges, city.building_edge_start, city.building_bboxes)
+    free = points_status(pts, np.array(city.bounds, dtype=np.float64), *arrays) == 0
+    a = np.ascontiguousarray(pts[free][:n])
+    ang = rng.uniform(0.0, 2.0 * np.pi, len(a))
+    b = np.ascontiguousarray(a + length * np.column_stack([np.cos(ang), np.sin(ang)]))
+    _blocked_kernel(a[:4], b[:4], *arrays)
+    t0 = time.process_time()
+    _blocked_kernel(a, b, *arrays)
+    return (time.process_time() - t0) / len(a) * 1e9
+
+
+def bench_stages(
+    sampler: PathSampler, starts: np.ndarray, goals: np.ndarray, seed: int
+) -> dict[str, Any]:
+    """The compiled backend's plan split into its stages, one thread, CPU time: the RRT
+    (:func:`~planners.path_kernels.raw_batch`), shortcut + smoothing
+    (:func:`~planners.path_kernels.smooth_batch`) and the walk
+    (:func:`~planners.path_kernels.walk_batch`), each over the same pairs, beside the whole
+    pipeline (:func:`~planners.path_kernels.sample_padded`, which also re-plans the rare
+    unwalkable paths); the RRT's motion checks per plan and how much of them the slowest 5% of
+    plans make; ns per exact segment test for RRT-sized (0.05) and long (0.3) segments."""
+    from planners import path_kernels as k
+
+    p, ip, arrays = sampler._params, sampler._iparams, sampler._arrays
+    seed64 = np.uint64(seed + 11)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        k.raw_batch(starts[:3], goals[:3], seed64, p, ip, *arrays)  # warm-ups (compile)
+        k.sample_padded(starts[:3], goals[:3], seed64, 28, p, ip, *arrays)
+        fl, off, _, _ = k.raw_batch(starts[:3], goals[:3], seed64, p, ip, *arrays)
+        sm, soff = k.smooth_batch(fl, off, seed64, p, ip, *arrays[1:])
+        k.walk_batch(sm, soff, float(p[3]), *arrays)
+        n = len(starts)
+        t0 = time.process_time()
+        flat, offsets, iterations, _ = k.raw_batch(starts, goals, seed64, p, ip, *arrays)
+        t1 = time.process_time()
+        smooth, smooth_off = k.smooth_batch(flat, offsets, seed64, p, ip, *arrays[1:])
+        t2 = time.process_time()
+        walked = k.walk_batch(smooth, smooth_off, float(p[3]), *arrays)
+        t3 = time.process_time()
+        k.sample_padded(starts, goals, seed64, 28, p, ip, *arrays)
+        t4 = time.process_time()
+    finally:
+        numba.set_num_threads(threads)
+    it = np.sort(iterations)
+    tail = it[int(0.95 * n) :].sum() / it.sum()
+    return {
+        "plans": n,
+        "rrt_us": (t1 - t0) / n * 1e6,
+        "simplify_us": (t2 - t1) / n * 1e6,
+        "walk_us": (t3 - t2) / n * 1e6,
+        "pipeline_us": (t4 - t3) / n * 1e6,
+        "walkable": int(walked),
+        "rrt_motion_checks_per_plan": {
+            "mean": float(it.mean()),
+            "median": float(np.median(it)),
+            "p95": float(np.percentile(it, 95)),
+            "max": int(it.max()),
+            "share_in_slowest_5pct": float(tail),
+        },
+        "raw_vertices_per_plan": float(np.diff(offsets).mean()),
+        "smoothed_vertices_per_plan": float(np.diff(smooth_off).mean()),
+        "segment_test_ns": {
+            "length_0.05": _segment_ns(sampler.city, 0.05, 200_000, seed),
+            "length_0.3": _segment_ns(sampler.city, 0.3, 200_000, seed),
+        },
     }
 
 
