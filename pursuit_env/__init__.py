@@ -29,7 +29,7 @@ from pursuit_env.core import (
     WorldState,
 )
 from pursuit_env.pursuit_v0 import PursuitParallelEnv
-from pursuit_env.render import Overlay, RenderError, draw_frame
+from pursuit_env.render import HeadlessRenderWarning, Overlay, RenderError, draw_frame
 from pursuit_env.scripted import GreedyAgent, RandomAgent
 from pursuit_env.wrappers import ENV_IDS, SingleAgentEnv, register_envs
 
@@ -55,6 +55,7 @@ __all__ = [
     "StepOrderError",
     "Overlay",
     "RenderError",
+    "HeadlessRenderWarning",
     "draw_frame",
     "GreedyAgent",
     "RandomAgent",

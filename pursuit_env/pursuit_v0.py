@@ -200,8 +200,11 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
 
     ``"rgb_array"``: ``render()`` returns an ``H x W x 3`` uint8 frame (buildings, labelled
     landmarks, both agents with trails, the chaser's isovist, the runner's goal, overlays).
-    ``"human"``: frames are shown in a matplotlib window at every reset/step and ``render()``
-    (raises :class:`~pursuit_env.render.RenderError` at construction if there is no display).
+    ``"human"``: frames are shown in a matplotlib window at every reset/step and ``render()``,
+    which returns None.  Without a display (headless: no ``DISPLAY``, a non-interactive
+    matplotlib backend, or no matplotlib) they are drawn off-screen instead (into
+    :class:`~pursuit_env.render.OffscreenWindow`, not shown), ``render()`` still returns None,
+    and a :class:`~pursuit_env.render.HeadlessRenderWarning` says so once per process.
     Agents draw their beliefs with ``env.unwrapped.set_overlay(key, Overlay(...))``.
     """
 
@@ -242,8 +245,8 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         )
         self.render_mode = render_mode
         self.render_size = int(render_size)
-        if render_mode == "human":
-            render.require_display()
+        # headless "human" mode draws off-screen (and warns once per process)
+        self._offscreen = render_mode == "human" and not render.check_human_display()
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self.agent_name_mapping = {a: i for i, a in enumerate(AGENTS)}
@@ -255,7 +258,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         self._world: WorldState | None = None
         self._trails: tuple[list[tuple[float, float]], list[tuple[float, float]]] = ([], [])
         self._overlays: dict[str, Overlay] = {}
-        self._window: render.HumanWindow | None = None
+        self._window: render.HumanWindow | render.OffscreenWindow | None = None
 
     # -- spaces and attributes ---------------------------------------------------------------
     def _build_spaces(self) -> None:
@@ -437,7 +440,8 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
 
     def _show(self) -> None:
         if self._window is None:
-            self._window = render.HumanWindow(fps=self.metadata["render_fps"])
+            window = render.OffscreenWindow if self._offscreen else render.HumanWindow
+            self._window = window(fps=self.metadata["render_fps"])
         self._window.show(self._frame())
 
     def render(self, mode: str | None = None) -> np.ndarray | None:

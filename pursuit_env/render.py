@@ -7,11 +7,18 @@ overlays set through ``env.unwrapped.set_overlay(key, overlay)``.
 
 Pillow (and matplotlib for ``render_mode="human"``) are optional dependencies (the ``plot``
 extra); they are imported only when something is drawn.
+
+``render_mode="human"`` shows frames in a matplotlib window (:class:`HumanWindow`) where
+:func:`require_display` passes.  Without a display (no ``DISPLAY``, a non-interactive
+matplotlib backend, or no matplotlib) the env draws every frame off-screen into an
+:class:`OffscreenWindow` instead, and :func:`check_human_display` says so once per process
+with a :class:`HeadlessRenderWarning`; ``render()`` returns None either way.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -22,7 +29,16 @@ from pursuit_env.city import City
 from pursuit_env.core import WorldState
 from pursuit_env.geometry import isovist
 
-__all__ = ["Overlay", "RenderError", "draw_frame", "require_display", "HumanWindow"]
+__all__ = [
+    "Overlay",
+    "RenderError",
+    "HeadlessRenderWarning",
+    "draw_frame",
+    "require_display",
+    "check_human_display",
+    "HumanWindow",
+    "OffscreenWindow",
+]
 
 BACKGROUND = (246, 244, 238)
 BOUNDS_COLOR = (160, 160, 160)
@@ -36,7 +52,15 @@ _PAD = 0.03  # fraction of the map's extent drawn around the bounds
 
 
 class RenderError(RuntimeError):
-    """Rendering is impossible here (no pillow, no display for ``"human"``...)."""
+    """Rendering is impossible here (no pillow; :func:`require_display`: no display)."""
+
+
+class HeadlessRenderWarning(UserWarning):
+    """``render_mode="human"`` found no display: frames are drawn off-screen, not shown.
+
+    Issued once per process (by :func:`check_human_display`); silence it with
+    ``warnings.simplefilter("ignore", HeadlessRenderWarning)``.
+    """
 
 
 def _as_xy(value: Any, what: str) -> np.ndarray:
@@ -337,22 +361,86 @@ def _draw_legend(img: Any, entries: list[tuple[str, Any]], font: Any, size: int)
 _NON_INTERACTIVE = {"agg", "pdf", "ps", "svg", "pgf", "cairo", "template"}
 
 
-def require_display() -> None:
-    """Raise :class:`RenderError` unless matplotlib can open a window here."""
+def _display_problem() -> tuple[str, str] | None:
+    """None where matplotlib can open a window here, else ``(reason, error message)``."""
     try:
         import matplotlib
-    except ImportError as exc:
-        raise RenderError(
+    except ImportError:
+        return (
+            "matplotlib is not installed",
             "render_mode='human' needs matplotlib (pip install matplotlib); "
-            "use render_mode='rgb_array' to get frames as arrays"
-        ) from exc
+            "use render_mode='rgb_array' to get frames as arrays",
+        )
     backend = str(matplotlib.get_backend()).lower()
     if backend in _NON_INTERACTIVE:
-        raise RenderError(
+        return (
+            f"matplotlib's backend is {backend!r}",
             f"render_mode='human' needs a display, but matplotlib's backend is {backend!r} "
             "(no display found; set MPLBACKEND or DISPLAY); use render_mode='rgb_array' to get "
-            "frames as arrays"
+            "frames as arrays",
         )
+    return None
+
+
+def require_display() -> None:
+    """Raise :class:`RenderError` unless matplotlib can open a window here."""
+    problem = _display_problem()
+    if problem is not None:
+        raise RenderError(problem[1])
+
+
+_headless_warned = False  # HeadlessRenderWarning is issued once per process
+
+
+def check_human_display() -> bool:
+    """True where :func:`require_display` passes (frames go to a :class:`HumanWindow`).
+
+    Otherwise False (frames go to an :class:`OffscreenWindow`), with a
+    :class:`HeadlessRenderWarning` the first time in the process.
+    """
+    global _headless_warned
+    try:
+        require_display()
+    except RenderError as exc:
+        if not _headless_warned:
+            _headless_warned = True
+            problem = _display_problem()
+            reason = problem[0] if problem is not None else str(exc)
+            warnings.warn(
+                f"render_mode='human' without a display ({reason}): frames are drawn "
+                "off-screen and not shown; set DISPLAY (or MPLBACKEND to an interactive "
+                "backend) to see them, or use render_mode='rgb_array' to get them as arrays "
+                "(this warning is shown once per process)",
+                HeadlessRenderWarning,
+                stacklevel=2,
+            )
+        return False
+    return True
+
+
+class OffscreenWindow:
+    """Stands in for :class:`HumanWindow` without a display: keeps the last frame drawn.
+
+    Attributes
+    ----------
+    last_frame:
+        The frame of the last :meth:`show` (``H x W x 3`` uint8), or None.
+    frames_shown:
+        How many frames :meth:`show` received.
+    """
+
+    def __init__(self, title: str = "pursuit_v0", fps: float = 4.0) -> None:
+        self.title = title
+        self.fps = fps
+        self.last_frame: np.ndarray | None = None
+        self.frames_shown = 0
+
+    def show(self, frame: np.ndarray) -> None:
+        self.last_frame = frame
+        self.frames_shown += 1
+
+    def close(self) -> None:
+        self.last_frame = None
 
 
 class HumanWindow:

@@ -8,7 +8,9 @@
 * ``role="chaser"`` / ``"runner"``: :class:`PursuitRoleVectorEnv`, a Gymnasium 1.x
   :class:`gymnasium.vector.VectorEnv` for that role against a built-in opponent (``"scripted"``
   and ``"random"`` batched; a planner level or agent objects: one agent per world, called in
-  Python).
+  Python).  ``gymnasium.make_vec("pursuit_env/Chaser-v0", num_envs=N, **kwargs)`` (or
+  ``Runner-v0``) builds it too, through the ids' vector entry point
+  :func:`gym_vector_entry_point` (default opponent ``"naive"``, as ``gymnasium.make``).
 
 Both are bit-identical to ``N`` independent envs (the worlds run the very kernel the single
 env runs with one world):
@@ -66,7 +68,13 @@ from pursuit_env.core import (
 )
 from pursuit_env.scripted import greedy_batch, normalize_role
 
-__all__ = ["PursuitVectorEnv", "PursuitRoleVectorEnv", "make_sb3_vec_env", "vector_env"]
+__all__ = [
+    "PursuitVectorEnv",
+    "PursuitRoleVectorEnv",
+    "make_sb3_vec_env",
+    "vector_env",
+    "gym_vector_entry_point",
+]
 
 _UNIFORM_BLOCK = 16  # resets' uniforms drawn per Generator call (the same stream as one by one)
 
@@ -623,3 +631,40 @@ def vector_env(
     if role is None:
         return PursuitVectorEnv(num_envs, **kwargs)
     return PursuitRoleVectorEnv(num_envs, role, **kwargs)
+
+
+def gym_vector_entry_point(
+    num_envs: int = 1,
+    role: str = "chaser",
+    opponent: Any = None,
+    max_episode_steps: int | None = None,
+    render_mode: str | None = None,
+    **kwargs: Any,
+) -> PursuitRoleVectorEnv:
+    """The ``vector_entry_point`` of the Gym ids ``pursuit_env/Chaser-v0`` and ``Runner-v0``.
+
+    ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", **kwargs)``
+    (also its default mode for these ids) calls it with ``role`` from the id's spec and the
+    keywords; it returns a :class:`PursuitRoleVectorEnv` of ``N`` worlds, equal to
+    ``make_vec(..., vectorization_mode="sync")`` with the same keywords and seeds.  As in
+    ``gymnasium.make(id)``, ``opponent=None`` is the default opponent (``"naive"``; the
+    batched class's own default is ``"scripted"``).  The autoreset mode is a keyword here
+    (``autoreset_mode="SameStep"``), where sync/async take it in ``vector_kwargs``.  The
+    batched env does not render and has no ``max_episode_steps`` (the env's ``max_cycles``
+    ends episodes): both raise :class:`~pursuit_env.core.ConfigError`.
+    """
+    if render_mode is not None:
+        raise ConfigError(
+            f"the batched vector env does not render (render_mode={render_mode!r}); use "
+            "gymnasium.make_vec(..., vectorization_mode='sync') for rendering sub-envs"
+        )
+    if max_episode_steps is not None:
+        raise ConfigError(
+            "the batched vector env has no max_episode_steps; pass max_cycles= (the env's "
+            "episode length) instead"
+        )
+    if opponent is None:
+        from pursuit_env.wrappers import DEFAULT_OPPONENT
+
+        opponent = DEFAULT_OPPONENT
+    return PursuitRoleVectorEnv(num_envs, role, opponent=opponent, **kwargs)

@@ -10,7 +10,11 @@ Registered ids (on ``import pursuit_env``)::
     gymnasium.make("pursuit_env/Runner-v0", opponent="scripted") # a straight-line chaser
 
 Any keyword of :class:`~pursuit_env.pursuit_v0.PursuitParallelEnv` can be passed through
-``gymnasium.make(id, **kwargs)``.
+``gymnasium.make(id, **kwargs)``.  ``gymnasium.make_vec(id, num_envs=N, **kwargs)`` builds the
+batched :class:`~pursuit_env.vector.PursuitRoleVectorEnv` (the ids' ``vector_entry_point``,
+:func:`~pursuit_env.vector.gym_vector_entry_point`; same defaults as ``gymnasium.make``);
+``vectorization_mode="sync"`` or ``"async"`` gives Gymnasium's vector envs over
+:class:`SingleAgentEnv`.
 """
 
 from __future__ import annotations
@@ -170,5 +174,7 @@ def register_envs() -> None:
             gym.register(
                 id=env_id,
                 entry_point="pursuit_env.wrappers:SingleAgentEnv",
+                # gymnasium.make_vec(env_id, num_envs=N): the batched PursuitRoleVectorEnv
+                vector_entry_point="pursuit_env.vector:gym_vector_entry_point",
                 kwargs={"role": role},
             )

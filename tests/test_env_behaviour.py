@@ -490,14 +490,23 @@ def test_render_needs_a_mode_and_a_reset():
         assert env.render() is None
 
 
-def test_human_mode_without_a_display_is_a_clear_error(monkeypatch):
+def test_human_mode_without_a_display_draws_offscreen(monkeypatch):
+    # require_display is still a clear error; the env falls back to off-screen drawing
+    # (more in tests/test_headless.py)
     import matplotlib
 
-    from pursuit_env.render import RenderError
+    from pursuit_env import render
+    from pursuit_env.render import HeadlessRenderWarning, RenderError
 
     monkeypatch.setattr(matplotlib, "get_backend", lambda: "agg")
+    monkeypatch.setattr(render, "_headless_warned", False)
     with pytest.raises(RenderError, match="display"):
-        pursuit_v0.parallel_env(render_mode="human")
+        render.require_display()
+    with pytest.warns(HeadlessRenderWarning, match="without a display"):
+        env = pursuit_v0.parallel_env(render_mode="human")
+    env.reset(seed=0)
+    assert env.render() is None
+    assert isinstance(env._window, render.OffscreenWindow)
 
 
 # -- scripted agents and scripts -------------------------------------------------------------
