@@ -35,6 +35,7 @@ from planners.path_kernels import (
     walk_path,
 )
 from pursuit_env.city import City
+from pursuit_env.city_arrays import city_arrays
 from pursuit_env.geometry import any_blocked
 
 __all__ = ["OmplBackend", "set_ompl_log_level"]
@@ -134,10 +135,8 @@ class _OmplContext:
         self.space.setBounds(bounds)
         self.si = ob.SpaceInformation(self.space)
         box = np.array(city.bounds, dtype=np.float64)
-        edges, starts, bboxes = city.edges, city.building_edge_start, city.building_bboxes
-        self.si.setStateValidityChecker(
-            lambda s: point_free(s[0], s[1], box, edges, starts, bboxes)
-        )
+        index = city_arrays(city)
+        self.si.setStateValidityChecker(lambda s: point_free(s[0], s[1], box, index))
         self.validator = _ExactMotionValidator(self.si, city)
         self.si.setMotionValidator(self.validator)
         self.si.setup()
@@ -206,7 +205,7 @@ class OmplBackend:
         self.config = config
         self.bad_plan = bad_plan
         self.bounds = np.array(city.bounds, dtype=np.float64)
-        self.touches = np.empty(city.edges.shape[0] + 2)
+        self.index = city_arrays(city)
         self.rejected_paths = 0
         self.irregular_steps = 0
         self._ctx: _OmplContext | None = None
@@ -269,7 +268,6 @@ class OmplBackend:
             return walk
         # every plan left the start where no move of length speed follows it (a narrow slot):
         # step out of the slot first, then plan from there
-        city = self.city
         ok, x, y = escape_move(
             start[0],
             start[1],
@@ -277,24 +275,14 @@ class OmplBackend:
             goal[1],
             self.config.speed,
             self.bounds,
-            city.edges,
-            city.building_edge_start,
-            city.building_bboxes,
-            self.touches,
+            self.index,
         )
         if ok:
             first = np.array([x, y])
             rest, _ = self._walk_some_plan(ctx, rrt, first, goal, gen)
             if len(rest) > 0:
                 return np.vstack([start[None, :], rest])
-        walk, irregular = walk_on_path(
-            poly,
-            self.config.speed,
-            city.edges,
-            city.building_edge_start,
-            city.building_bboxes,
-            self.touches,
-        )
+        walk, irregular = walk_on_path(poly, self.config.speed, self.index)
         self.irregular_steps += irregular
         return walk
 
@@ -303,8 +291,6 @@ class OmplBackend:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Up to ``1 + MAX_REPLANS`` plans until one can be walked: (walk or empty, polyline)."""
         cfg = self.config
-        city = self.city
-        edges, starts, bboxes = city.edges, city.building_edge_start, city.building_bboxes
         for _ in range(MAX_REPLANS + 1):
             raw, _ = self._plan(ctx, rrt, start, goal)
             u = gen.random(4 * len(raw))
@@ -315,11 +301,9 @@ class OmplBackend:
                 cfg.shortcut_range_ratio,
                 cfg.smooth_iterations,
                 cfg.smooth_fraction,
-                edges,
-                starts,
-                bboxes,
+                self.index,
             )
-            walk = walk_path(poly, cfg.speed, self.bounds, edges, starts, bboxes, self.touches)
+            walk = walk_path(poly, cfg.speed, self.bounds, self.index)
             if len(walk) > 0:
                 return walk, poly
             self.rejected_paths += 1
@@ -330,9 +314,6 @@ class OmplBackend:
     ) -> tuple[np.ndarray, int]:
         """Raw RRT path from start to exactly goal within the iteration budget, and the
         iterations it took."""
-        city = self.city
-        edges, starts, bboxes = city.edges, city.building_edge_start, city.building_bboxes
-        touches = self.touches
         if start[0] == goal[0] and start[1] == goal[1]:
             return np.array([start], dtype=np.float64), 0
         budget = self.config.max_iterations
@@ -342,7 +323,7 @@ class OmplBackend:
             if len(raw) == 0:
                 break
             raw[0] = start  # OMPL copies the start state; make it bit-exact
-            path = attach_goal(raw, goal[0], goal[1], edges, starts, bboxes, touches)
+            path = attach_goal(raw, goal[0], goal[1], self.index)
             if len(path) > 0:
                 return path, self.config.max_iterations - budget
         raise self.bad_plan(start, goal)

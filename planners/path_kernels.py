@@ -4,8 +4,9 @@ shortcut / corner-cutting / constant-speed walk shared by both backends of
 
 The steps are described in :mod:`planners.rrt`; this module holds their compiled code.  The
 kernels whose names have no underscore are used by :mod:`planners.rrt` and
-:mod:`planners.ompl_backend`; call them with float64 arrays from the city
-(``edges``, ``building_edge_start``, ``building_bboxes``) and ``bounds = (x0, y0, x1, y1)``.
+:mod:`planners.ompl_backend`; call them with the city's
+:class:`~pursuit_env.city_arrays.CityArrays` (``city_arrays(city)``: its kernel arrays and the
+segment test's scratch) and ``bounds = (x0, y0, x1, y1)``.
 
 The compiled RRT (:func:`rrt_query`) follows OMPL's ``geometric::RRT::solve`` (``RRT.cpp``)
 step by step:
@@ -48,7 +49,8 @@ import numba
 import numpy as np
 from numba.core import event as _numba_event
 
-from pursuit_env.geometry import any_blocked, point_strictly_inside
+from pursuit_env.city_arrays import CityArrays, segment_blocked, with_scratch
+from pursuit_env.geometry import point_strictly_inside
 
 __all__ = [
     "MAX_REPLANS",
@@ -115,13 +117,10 @@ def segment_free(
     ay: float,
     bx: float,
     by: float,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> bool:
     """Exact: the segment a-b has no point strictly inside a building."""
-    return not any_blocked(ax, ay, bx, by, edges, starts, bboxes, touches)
+    return not segment_blocked(ax, ay, bx, by, ca)
 
 
 @numba.njit(cache=True)
@@ -134,31 +133,28 @@ def point_free(
     x: float,
     y: float,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
+    ca: CityArrays,
 ) -> bool:
     """Inside the closed bounds and not strictly inside a building."""
     if not _in_box(x, y, bounds):
         return False
+    bboxes, starts = ca.bboxes, ca.starts
     for k in range(bboxes.shape[0]):
         inside_box = bboxes[k, 0] < x < bboxes[k, 2] and bboxes[k, 1] < y < bboxes[k, 3]
-        if inside_box and point_strictly_inside(x, y, edges, starts[k], starts[k + 1]):
+        if inside_box and point_strictly_inside(x, y, ca.edges, starts[k], starts[k + 1]):
             return False
     return True
 
 
 @numba.njit(cache=True)
-def points_status(
-    pts: np.ndarray, bounds: np.ndarray, edges: np.ndarray, starts: np.ndarray, bboxes: np.ndarray
-) -> np.ndarray:
+def points_status(pts: np.ndarray, bounds: np.ndarray, ca: CityArrays) -> np.ndarray:
     """Per point: 0 free, 1 outside the bounds, 2 strictly inside a building."""
     out = np.zeros(pts.shape[0], dtype=np.int8)
     for i in range(pts.shape[0]):
         x, y = pts[i, 0], pts[i, 1]
         if not _in_box(x, y, bounds):
             out[i] = 1
-        elif not point_free(x, y, bounds, edges, starts, bboxes):
+        elif not point_free(x, y, bounds, ca):
             out[i] = 2
     return out
 
@@ -168,10 +164,7 @@ def attach_goal(
     raw: np.ndarray,
     gx: float,
     gy: float,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> np.ndarray:
     """End the RRT path exactly at the goal through a free segment.
 
@@ -182,7 +175,7 @@ def attach_goal(
     if raw[n - 1, 0] == gx and raw[n - 1, 1] == gy:
         return raw.copy()
     for k in range(n - 1, -1, -1):
-        if segment_free(raw[k, 0], raw[k, 1], gx, gy, edges, starts, bboxes, touches):
+        if segment_free(raw[k, 0], raw[k, 1], gx, gy, ca):
             out = np.empty((k + 2, 2))
             out[: k + 1] = raw[: k + 1]
             out[k + 1, 0] = gx
@@ -205,10 +198,7 @@ def _reduce_vertices(
     u: np.ndarray,
     attempts: int,
     range_ratio: float,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> int:
     """OMPL's ``reduceVertices`` in place on ``pts[:m]``: try to join random vertex pairs at
     most ``range_ratio`` of the path apart, dropping the vertices between them.  Uses
@@ -229,9 +219,7 @@ def _reduce_vertices(
                 continue
         if p1 > p2:
             p1, p2 = p2, p1
-        if segment_free(
-            pts[p1, 0], pts[p1, 1], pts[p2, 0], pts[p2, 1], edges, starts, bboxes, touches
-        ):
+        if segment_free(pts[p1, 0], pts[p1, 1], pts[p2, 0], pts[p2, 1], ca):
             shift = p2 - p1 - 1
             for k in range(p2, m):
                 pts[k - shift] = pts[k]
@@ -259,10 +247,7 @@ def _partial_shortcut(
     u: np.ndarray,
     attempts: int,
     range_ratio: float,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> int:
     """Like OMPL's ``partialShortcutPath``, in place on ``pts[:m]`` (capacity >= m + attempts):
     join two random points on different edges, at most ``range_ratio`` of the path's length
@@ -295,7 +280,7 @@ def _partial_shortcut(
         ay = pts[i1, 1] + t1 * (pts[i1 + 1, 1] - pts[i1, 1])
         bx = pts[i2, 0] + t2 * (pts[i2 + 1, 0] - pts[i2, 0])
         by = pts[i2, 1] + t2 * (pts[i2 + 1, 1] - pts[i2, 1])
-        if not segment_free(ax, ay, bx, by, edges, starts, bboxes, touches):
+        if not segment_free(ax, ay, bx, by, ca):
             continue
         # new path: pts[:i1+1], a, b, pts[i2+1:] (a / b dropped where they coincide with a
         # vertex): at least one vertex out, at most two in, so m grows by at most 1 per attempt
@@ -325,10 +310,7 @@ def _partial_shortcut(
 def _cut_corners(
     pts: np.ndarray,
     fraction: float,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> np.ndarray:
     """One pass of Chaikin-style corner cutting; blocked cuts are halved twice, then skipped."""
     m = pts.shape[0]
@@ -349,7 +331,7 @@ def _cut_corners(
             for _ in range(3):
                 qx, qy = vx + cut * ax / la, vy + cut * ay / la
                 rx, ry = vx + cut * bx / lb, vy + cut * by / lb
-                if segment_free(qx, qy, rx, ry, edges, starts, bboxes, touches):
+                if segment_free(qx, qy, rx, ry, ca):
                     out[n, 0], out[n, 1] = qx, qy
                     out[n + 1, 0], out[n + 1, 1] = rx, ry
                     n += 2
@@ -447,12 +429,9 @@ def _chord_ok(
     px: float,
     py: float,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> bool:
-    return _in_box(px, py, bounds) and segment_free(x, y, px, py, edges, starts, bboxes, touches)
+    return _in_box(px, py, bounds) and segment_free(x, y, px, py, ca)
 
 
 @numba.njit(cache=True)
@@ -463,10 +442,7 @@ def _bisect_free(
     free: float,
     speed: float,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> float:
     """Direction between ``blocked`` and ``free`` (angles) closest to the blocked one whose
     chord of length speed is free (20 bisection steps, each checked exactly)."""
@@ -479,10 +455,7 @@ def _bisect_free(
             x + speed * math.cos(mid),
             y + speed * math.sin(mid),
             bounds,
-            edges,
-            starts,
-            bboxes,
-            touches,
+            ca,
         ):
             hi = mid
         else:
@@ -497,10 +470,7 @@ def _nearest_free_direction(
     theta0: float,
     speed: float,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> tuple[bool, float]:
     """The free chord direction closest to theta0 (blocked), scanning 5-degree steps to either
     side alternately and refining the first free one by bisection."""
@@ -514,14 +484,9 @@ def _nearest_free_direction(
                 x + speed * math.cos(ang),
                 y + speed * math.sin(ang),
                 bounds,
-                edges,
-                starts,
-                bboxes,
-                touches,
+                ca,
             ):
-                return True, _bisect_free(
-                    x, y, ang - sgn * step, ang, speed, bounds, edges, starts, bboxes, touches
-                )
+                return True, _bisect_free(x, y, ang - sgn * step, ang, speed, bounds, ca)
     return False, theta0
 
 
@@ -536,10 +501,7 @@ def _alternatives(
     cum: np.ndarray,
     speed: float,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
     cand: np.ndarray,
 ) -> int:
     """Free chords of length speed from (x, y) that make progress along the path.
@@ -562,10 +524,7 @@ def _alternatives(
             x + speed * math.cos(ang),
             y + speed * math.sin(ang),
             bounds,
-            edges,
-            starts,
-            bboxes,
-            touches,
+            ca,
         )
     n_all = 0
     tmp = np.empty((3 * nd, 3))
@@ -593,9 +552,7 @@ def _alternatives(
                 angs[n_ang] = a_free
                 n_ang += 1
                 continue
-            angs[n_ang] = _bisect_free(
-                x, y, a_free + outward * step, a_free, speed, bounds, edges, starts, bboxes, touches
-            )
+            angs[n_ang] = _bisect_free(x, y, a_free + outward * step, a_free, speed, bounds, ca)
             n_ang += 1
         if run1 - run0 >= 2:
             angs[n_ang] = theta0 + ((first + (run0 + run1) // 2) % nd) * step
@@ -618,10 +575,7 @@ def walk_path(
     pts: np.ndarray,
     speed: float,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> np.ndarray:
     """Positions at constant speed along the free polyline ``pts`` (step 4 of the module
     docstring); an empty array when the search fails.
@@ -652,9 +606,7 @@ def walk_path(
         x, y = pos[depth, 0], pos[depth, 1]
         if x == gx and y == gy:
             return pos[: depth + 1].copy()
-        if math.hypot(gx - x, gy - y) <= speed and segment_free(
-            x, y, gx, gy, edges, starts, bboxes, touches
-        ):
+        if math.hypot(gx - x, gy - y) <= speed and segment_free(x, y, gx, gy, ca):
             pos[depth + 1, 0], pos[depth + 1, 1] = gx, gy
             return pos[: depth + 2].copy()
         expansions += 1
@@ -674,7 +626,7 @@ def walk_path(
             theta0 = math.atan2(qy - y, qx - x)
             if phase[depth] == 0:  # the plain resampling: where the path leaves the circle
                 phase[depth] = 1
-                if s_exit >= 0.0 and segment_free(x, y, qx, qy, edges, starts, bboxes, touches):
+                if s_exit >= 0.0 and segment_free(x, y, qx, qy, ca):
                     depth += 1
                     pos[depth, 0], pos[depth, 1] = qx, qy
                     arc[depth] = s_exit
@@ -682,9 +634,7 @@ def walk_path(
                     continue
             if phase[depth] == 1:  # the free chord closest in direction
                 phase[depth] = 2
-                ok, ang = _nearest_free_direction(
-                    x, y, theta0, speed, bounds, edges, starts, bboxes, touches
-                )
+                ok, ang = _nearest_free_direction(x, y, theta0, speed, bounds, ca)
                 if ok:
                     px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
                     s, dist = _nearest_in_window(pts, cum, s_cur, s_hi, px, py)
@@ -706,10 +656,7 @@ def walk_path(
                     cum,
                     speed,
                     bounds,
-                    edges,
-                    starts,
-                    bboxes,
-                    touches,
+                    ca,
                     cand[depth],
                 )
                 nxt[depth] = 0
@@ -734,10 +681,7 @@ def escape_move(
     gy: float,
     speed: float,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> tuple[bool, float, float]:
     """Of the free moves of length speed from (x, y) (72 directions), the one ending nearest
     to the goal (gx, gy); (False, x, y) when there is none."""
@@ -746,7 +690,7 @@ def escape_move(
     for d in range(_N_DIRECTIONS):
         ang = d * 2.0 * math.pi / _N_DIRECTIONS
         px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
-        if _chord_ok(x, y, px, py, bounds, edges, starts, bboxes, touches):
+        if _chord_ok(x, y, px, py, bounds, ca):
             dist = math.hypot(gx - px, gy - py)
             if dist < best:
                 best, bx, by = dist, px, py
@@ -754,9 +698,7 @@ def escape_move(
 
 
 @numba.njit(cache=True)
-def walk_on_path(
-    pts: np.ndarray, speed: float, edges, starts, bboxes, touches
-) -> tuple[np.ndarray, int]:
+def walk_on_path(pts: np.ndarray, speed: float, ca: CityArrays) -> tuple[np.ndarray, int]:
     """Fallback walk that never leaves the path: chords of length speed where they are free,
     else a shorter move to the next vertex.  Returns (positions, number of shorter moves)."""
     m = pts.shape[0]
@@ -770,9 +712,7 @@ def walk_on_path(
     x, y, s = pts[0, 0], pts[0, 1], 0.0
     irregular = 0
     while True:
-        if math.hypot(gx - x, gy - y) <= speed and segment_free(
-            x, y, gx, gy, edges, starts, bboxes, touches
-        ):
+        if math.hypot(gx - x, gy - y) <= speed and segment_free(x, y, gx, gy, ca):
             out[n, 0], out[n, 1] = gx, gy
             return out[: n + 1].copy(), irregular
         s_exit = _circle_exit(pts, cum, s, x, y, speed)
@@ -780,7 +720,7 @@ def walk_on_path(
         ok = False
         if s_exit >= 0.0:
             qx, qy = _point_at(pts, cum, s_exit)
-            ok = segment_free(x, y, qx, qy, edges, starts, bboxes, touches)
+            ok = segment_free(x, y, qx, qy, ca)
         if ok:
             x, y, s = qx, qy, s_exit
         else:
@@ -803,26 +743,19 @@ def smooth_path(
     range_ratio: float,
     smooth_iterations: int,
     smooth_fraction: float,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
+    ca: CityArrays,
 ) -> np.ndarray:
     """Steps 2-3 for one path that already ends at the goal; ``u`` holds 4 * len(raw) uniforms."""
-    touches = np.empty(edges.shape[0] + 2)
     m = raw.shape[0]
     attempts = m
     pts = np.empty((m + 2 * attempts + 2, 2))
     pts[:m] = raw
     if shortcut:
-        m = _reduce_vertices(
-            pts, m, u[: 2 * attempts], attempts, range_ratio, edges, starts, bboxes, touches
-        )
-        m = _partial_shortcut(
-            pts, m, u[2 * attempts :], attempts, range_ratio, edges, starts, bboxes, touches
-        )
+        m = _reduce_vertices(pts, m, u[: 2 * attempts], attempts, range_ratio, ca)
+        m = _partial_shortcut(pts, m, u[2 * attempts :], attempts, range_ratio, ca)
     path = pts[:m].copy()
     for _ in range(smooth_iterations):
-        path = _cut_corners(path, smooth_fraction, edges, starts, bboxes, touches)
+        path = _cut_corners(path, smooth_fraction, ca)
     return path
 
 
@@ -958,10 +891,7 @@ def rrt_query(
     step: float,
     goal_bias: float,
     tolerance: float,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
     state: np.ndarray,
 ) -> tuple[np.ndarray, int]:
     """One RRT query as OMPL's ``RRT::solve`` (module docstring), at most ``budget`` motion
@@ -1017,7 +947,7 @@ def rrt_query(
         else:
             x, y = rx, ry
         it += 1
-        if not segment_free(nx, ny, x, y, edges, starts, bboxes, touches):
+        if not segment_free(nx, ny, x, y, ca):
             continue
         if n == cap:
             cap *= 2
@@ -1063,10 +993,7 @@ def plan_path(
     step: float,
     goal_bias: float,
     tolerance: float,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
     state: np.ndarray,
 ) -> tuple[np.ndarray, int, bool]:
     """Raw RRT path from start to exactly the goal (step 1 of :mod:`planners.rrt`, as the OMPL
@@ -1080,14 +1007,13 @@ def plan_path(
     used = 0
     while budget > 0:
         raw, n_it = rrt_query(
-            sx, sy, gx, gy, budget, bounds, step, goal_bias, tolerance, edges, starts, bboxes,
-            touches, state,
+            sx, sy, gx, gy, budget, bounds, step, goal_bias, tolerance, ca, state,
         )  # fmt: skip
         budget -= n_it
         used += n_it
         if raw.shape[0] == 0:
             break
-        path = attach_goal(raw, gx, gy, edges, starts, bboxes, touches)
+        path = attach_goal(raw, gx, gy, ca)
         if path.shape[0] > 0:
             return path, used, True
     return np.empty((0, 2)), used, False
@@ -1102,10 +1028,7 @@ def _walk_some_plan(
     params: np.ndarray,
     iparams: np.ndarray,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
     state: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, int, bool]:
     """Up to ``1 + MAX_REPLANS`` plans until one can be walked (the OMPL backend's
@@ -1118,18 +1041,15 @@ def _walk_some_plan(
     poly = np.empty((0, 2))
     for _ in range(MAX_REPLANS + 1):
         raw, _, found = plan_path(
-            sx, sy, gx, gy, max_iterations, bounds, step, goal_bias, tolerance, edges, starts,
-            bboxes, touches, state,
+            sx, sy, gx, gy, max_iterations, bounds, step, goal_bias, tolerance, ca, state,
         )  # fmt: skip
         if not found:
             return np.empty((0, 2)), poly, rejected, False
         u = np.empty(4 * raw.shape[0])
         for i in range(u.shape[0]):
             u[i] = uniform01(state)
-        poly = smooth_path(
-            raw, u, shortcut, ratio, smooth_iterations, fraction, edges, starts, bboxes
-        )
-        w = walk_path(poly, speed, bounds, edges, starts, bboxes, touches)
+        poly = smooth_path(raw, u, shortcut, ratio, smooth_iterations, fraction, ca)
+        w = walk_path(poly, speed, bounds, ca)
         if w.shape[0] > 0:
             return w, poly, rejected, True
         rejected += 1
@@ -1145,24 +1065,17 @@ def _one_path(
     params: np.ndarray,
     iparams: np.ndarray,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
     state: np.ndarray,
 ) -> tuple[np.ndarray, int, int, bool]:
     """Plan, shortcut, smooth and walk one path (the OMPL backend's ``_one_path``):
     (walk, rejected plans, irregular steps, found)."""
-    w, poly, rejected, found = _walk_some_plan(
-        sx, sy, gx, gy, params, iparams, bounds, edges, starts, bboxes, touches, state
-    )
+    w, poly, rejected, found = _walk_some_plan(sx, sy, gx, gy, params, iparams, bounds, ca, state)
     if not found or w.shape[0] > 0:
         return w, rejected, 0, found
-    ok, x, y = escape_move(sx, sy, gx, gy, params[3], bounds, edges, starts, bboxes, touches)
+    ok, x, y = escape_move(sx, sy, gx, gy, params[3], bounds, ca)
     if ok:
-        rest, _, rej2, found = _walk_some_plan(
-            x, y, gx, gy, params, iparams, bounds, edges, starts, bboxes, touches, state
-        )
+        rest, _, rej2, found = _walk_some_plan(x, y, gx, gy, params, iparams, bounds, ca, state)
         rejected += rej2
         if not found:
             return rest, rejected, 0, False
@@ -1171,7 +1084,7 @@ def _one_path(
             out[0, 0], out[0, 1] = sx, sy
             out[1:] = rest
             return out, rejected, 0, True
-    w, irregular = walk_on_path(poly, params[3], edges, starts, bboxes, touches)
+    w, irregular = walk_on_path(poly, params[3], ca)
     return w, rejected, irregular, True
 
 
@@ -1195,9 +1108,7 @@ def sample_batch(
     params: np.ndarray,
     iparams: np.ndarray,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
+    ca: CityArrays,
 ) -> tuple[np.ndarray, np.ndarray, int, int, int]:
     """The compiled backend's whole pipeline for N start/goal pairs in one call.
 
@@ -1211,14 +1122,12 @@ def sample_batch(
     offsets = np.zeros(n + 1, dtype=np.int64)
     flat = np.empty((max(32 * n, 32), 2))
     state = np.empty(4, dtype=np.uint64)
-    touches = np.empty(edges.shape[0] + 2)
     rejected = 0
     irregular = 0
     for k in range(n):
         seed_stream(state, seed, k)
         w, rej, irr, found = _one_path(
-            a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, edges, starts, bboxes,
-            touches, state,
+            a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, ca, state,
         )  # fmt: skip
         rejected += rej
         irregular += irr
@@ -1238,9 +1147,7 @@ def sample_padded(
     params: np.ndarray,
     iparams: np.ndarray,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
+    ca: CityArrays,
 ) -> tuple[np.ndarray, int, int, int]:
     """:func:`sample_batch` followed by :func:`pad_paths` to ``n_steps`` rows, with the plans
     spread over numba's threads (``prange``).
@@ -1258,11 +1165,10 @@ def sample_padded(
     found = np.zeros(n, dtype=np.bool_)
     for k in numba.prange(n):
         state = np.empty(4, dtype=np.uint64)
-        touches = np.empty(edges.shape[0] + 2)
+        own = with_scratch(ca)  # the segment test's scratch, one per plan (thread-safe)
         seed_stream(state, seed, k)
         w, r, i, ok = _one_path(
-            a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, edges, starts, bboxes,
-            touches, state,
+            a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, own, state,
         )  # fmt: skip
         rej[k] = r
         irr[k] = i
@@ -1290,9 +1196,7 @@ def raw_batch(
     params: np.ndarray,
     iparams: np.ndarray,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
+    ca: CityArrays,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Step 1 only (raw RRT paths ending exactly at the goal) for N pairs, with the same
     seeding as :func:`sample_batch` (so plan k's path is the first RRT path behind
@@ -1303,12 +1207,11 @@ def raw_batch(
     iterations = np.zeros(n, dtype=np.int64)
     flat = np.empty((max(32 * n, 32), 2))
     state = np.empty(4, dtype=np.uint64)
-    touches = np.empty(edges.shape[0] + 2)
     for k in range(n):
         seed_stream(state, seed, k)
         raw, used, found = plan_path(
             a[k, 0], a[k, 1], b[k, 0], b[k, 1], iparams[0], bounds, params[0], params[1],
-            params[2], edges, starts, bboxes, touches, state,
+            params[2], ca, state,
         )  # fmt: skip
         iterations[k] = used
         if not found:
@@ -1325,9 +1228,7 @@ def smooth_batch(
     seed: Any,
     params: np.ndarray,
     iparams: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
+    ca: CityArrays,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Step 2-3 alone (shortcut and smoothing) for the raw paths ``flat[offsets[k]:offsets[k +
     1]]`` (as :func:`raw_batch` returns them), uniforms from stream k of ``seed``: the smoothed
@@ -1342,9 +1243,7 @@ def smooth_batch(
         u = np.empty(4 * raw.shape[0])
         for i in range(u.shape[0]):
             u[i] = uniform01(state)
-        poly = smooth_path(
-            raw, u, iparams[1] != 0, params[4], iparams[2], params[5], edges, starts, bboxes
-        )
+        poly = smooth_path(raw, u, iparams[1] != 0, params[4], iparams[2], params[5], ca)
         out = _append(out, out_off[k], poly)
         out_off[k + 1] = out_off[k] + poly.shape[0]
     return out[: out_off[n]], out_off
@@ -1356,18 +1255,13 @@ def walk_batch(
     offsets: np.ndarray,
     speed: float,
     bounds: np.ndarray,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
+    ca: CityArrays,
 ) -> int:
     """Step 4 alone (the constant-speed walk) of the polylines ``flat[offsets[k]:offsets[k +
     1]]``; returns how many could be walked.  For the benchmark's stage breakdown."""
-    touches = np.empty(edges.shape[0] + 2)
     walked = 0
     for k in range(offsets.shape[0] - 1):
-        w = walk_path(
-            flat[offsets[k] : offsets[k + 1]], speed, bounds, edges, starts, bboxes, touches
-        )
+        w = walk_path(flat[offsets[k] : offsets[k + 1]], speed, bounds, ca)
         walked += w.shape[0] > 0
     return walked
 

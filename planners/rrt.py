@@ -85,6 +85,7 @@ import numpy as np
 
 from planners import path_kernels as kernels
 from pursuit_env.city import City, load_city
+from pursuit_env.city_arrays import city_arrays
 from pursuit_env.core import DEFAULT_SPEED
 
 if TYPE_CHECKING:
@@ -281,7 +282,8 @@ class PathSampler:
         self._iparams = np.array(
             [cfg.max_iterations, int(cfg.shortcut), cfg.smooth_iterations], dtype=np.int64
         )
-        self._arrays = (self._bounds, city.edges, city.building_edge_start, city.building_bboxes)
+        self._index = city_arrays(city)
+        self._arrays = (self._bounds, self._index)
 
     # -- pickling: no backend objects ---------------------------------------------------------
     def __getstate__(self) -> dict[str, Any]:
@@ -361,13 +363,7 @@ class PathSampler:
 
     def _check_free(self, pts: np.ndarray, name: str) -> None:
         city = self.city
-        status = kernels.points_status(
-            np.ascontiguousarray(pts),
-            self._bounds,
-            city.edges,
-            city.building_edge_start,
-            city.building_bboxes,
-        )
+        status = kernels.points_status(np.ascontiguousarray(pts), self._bounds, self._index)
         if status.any():
             k = int(np.flatnonzero(status)[0])
             where = f"outside the bounds {city.bounds}" if status[k] == 1 else "inside a building"

@@ -154,13 +154,14 @@ def _segment_ns(city: Any, length: float, n: int, seed: int) -> float:
     """ns per exact segment test (``geometry.segments_blocked``'s kernel) on ``n`` segments of
     ``length`` from uniform free points in random directions (one thread)."""
     from planners.path_kernels import points_status
+    from pursuit_env.city_arrays import city_arrays
     from pursuit_env.geometry import _blocked_kernel
 
     rng = np.random.default_rng(seed)
     x0, y0, x1, y1 = city.bounds
     pts = np.column_stack([rng.uniform(x0, x1, 3 * n), rng.uniform(y0, y1, 3 * n)])
     arrays = (city.edges, city.building_edge_start, city.building_bboxes)
-    free = points_status(pts, np.array(city.bounds, dtype=np.float64), *arrays) == 0
+    free = points_status(pts, np.array(city.bounds, dtype=np.float64), city_arrays(city)) == 0
     a = np.ascontiguousarray(pts[free][:n])
     ang = rng.uniform(0.0, 2.0 * np.pi, len(a))
     b = np.ascontiguousarray(a + length * np.column_stack([np.cos(ang), np.sin(ang)]))
@@ -190,13 +191,13 @@ def bench_stages(
         k.raw_batch(starts[:3], goals[:3], seed64, p, ip, *arrays)  # warm-ups (compile)
         k.sample_padded(starts[:3], goals[:3], seed64, 28, p, ip, *arrays)
         fl, off, _, _ = k.raw_batch(starts[:3], goals[:3], seed64, p, ip, *arrays)
-        sm, soff = k.smooth_batch(fl, off, seed64, p, ip, *arrays[1:])
+        sm, soff = k.smooth_batch(fl, off, seed64, p, ip, arrays[1])
         k.walk_batch(sm, soff, float(p[3]), *arrays)
         n = len(starts)
         t0 = time.process_time()
         flat, offsets, iterations, _ = k.raw_batch(starts, goals, seed64, p, ip, *arrays)
         t1 = time.process_time()
-        smooth, smooth_off = k.smooth_batch(flat, offsets, seed64, p, ip, *arrays[1:])
+        smooth, smooth_off = k.smooth_batch(flat, offsets, seed64, p, ip, arrays[1])
         t2 = time.process_time()
         walked = k.walk_batch(smooth, smooth_off, float(p[3]), *arrays)
         t3 = time.process_time()

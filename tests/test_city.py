@@ -269,3 +269,35 @@ def test_city_constructor_validates():
         City(name="x", buildings=(), landmarks={"a": (0.1, 0.1), "b": (0.2, 0.2)})
     with pytest.raises(CityError, match="non-finite"):
         City(name="x", buildings=(sq,), landmarks={"a": (float("nan"), 0.1), "b": (0.2, 0.2)})
+
+
+# -- the kernels' bundle of arrays (pursuit_env.city_arrays) -------------------------------------
+def test_city_arrays_bundle_the_kernel_arrays_with_their_own_scratch(square_city):
+    from pursuit_env.city_arrays import city_arrays, segment_blocked, with_scratch
+
+    ca = city_arrays(square_city)
+    assert ca.edges is square_city.edges and ca.starts is square_city.building_edge_start
+    assert ca.bboxes is square_city.building_bboxes and ca.touches.shape == (len(ca.edges) + 2,)
+    other = with_scratch(ca)
+    assert other.touches is not ca.touches and other.edges is ca.edges
+    # through the centre of the building / along its wall / clear of it
+    assert segment_blocked(0.3, 0.5, 0.7, 0.5, ca)
+    assert not segment_blocked(0.3, 0.4, 0.7, 0.4, ca)
+    assert not segment_blocked(0.1, 0.1, 0.3, 0.9, ca)
+
+
+def test_city_arrays_name_the_city_whose_arrays_no_kernel_can_use(square_city):
+    import dataclasses
+
+    from pursuit_env.city_arrays import city_arrays
+
+    flat = dataclasses.replace(square_city)  # a copy, then bounds of zero area behind its back
+    object.__setattr__(flat, "bounds", (0.0, 0.0, 1.0, 0.0))
+    with pytest.raises(CityError, match="city 'square'.*zero or non-finite area"):
+        city_arrays(flat)
+    bad = dataclasses.replace(square_city)
+    edges = bad.edges.copy()
+    edges[0, 0] = np.nan
+    object.__setattr__(bad, "edges", edges)
+    with pytest.raises(CityError, match="city 'square'.*non-finite"):
+        city_arrays(bad)

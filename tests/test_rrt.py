@@ -27,6 +27,7 @@ from shapely.geometry import Point, Polygon
 from planners import path_kernels
 from planners.rrt import BACKENDS, PathSampler, PlanningError, RRTConfig
 from pursuit_env.city import City, load_city
+from pursuit_env.city_arrays import city_arrays
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 SPEED = RRTConfig().speed
@@ -472,8 +473,7 @@ def rrt_kernel(city: City, start, goal, budget: int, step: float, bias: float, t
     path_kernels.seed_stream(state, np.uint64(seed), 0)
     return path_kernels.rrt_query(
         float(start[0]), float(start[1]), float(goal[0]), float(goal[1]), budget,
-        np.array(city.bounds, dtype=np.float64), step, bias, tol, city.edges,
-        city.building_edge_start, city.building_bboxes, np.empty(city.edges.shape[0] + 2), state,
+        np.array(city.bounds, dtype=np.float64), step, bias, tol, city_arrays(city), state,
     )  # fmt: skip
 
 

@@ -26,6 +26,8 @@ from planners.experiments.equivalence import (
 )
 from planners.rrt import PathSampler, RRTConfig
 from pursuit_env.city import City, load_city
+from pursuit_env.city_arrays import city_arrays
+from pursuit_env.geometry import any_blocked
 
 
 def _pairs(two_city: City) -> dict:
@@ -174,7 +176,7 @@ def _reference_rrt(city: City, start, goal, budget: int, cfg: RRTConfig, state: 
             new = (nx + (r[0] - nx) * t, ny + (r[1] - ny) * t)
         else:
             new = r
-        if not path_kernels.segment_free(nx, ny, new[0], new[1], edges, starts, bboxes, touches):
+        if any_blocked(nx, ny, new[0], new[1], edges, starts, bboxes, touches):  # brute force
             continue
         nodes.append(new)
         parent.append(k)
@@ -197,7 +199,7 @@ def test_compiled_rrt_is_the_ompl_loop_step_by_step() -> None:
     city = load_city("bremen")
     cfg = RRTConfig()
     bounds = np.array(city.bounds, dtype=np.float64)
-    touches = np.empty(city.edges.shape[0] + 2)
+    index = city_arrays(city)
     big = 0
     queries = [("A", "I", 40)] + [
         (("F", "A", "E", "J")[k % 4], ("A", "I", "I", "B")[k % 4], 5000) for k in range(60)
@@ -211,8 +213,7 @@ def test_compiled_rrt_is_the_ompl_loop_step_by_step() -> None:
         st2 = st1.copy()
         got, it = path_kernels.rrt_query(
             start[0], start[1], goal[0], goal[1], budget, bounds, cfg.range, cfg.goal_bias,
-            cfg.goal_tolerance, city.edges, city.building_edge_start, city.building_bboxes,
-            touches, st1,
+            cfg.goal_tolerance, index, st1,
         )  # fmt: skip
         ref, ref_it = _reference_rrt(city, start, goal, budget, cfg, st2)
         assert it == ref_it

@@ -1,0 +1,66 @@
+"""One city's arrays for compiled code, bundled: :class:`CityArrays`.
+
+Kernels take one :class:`CityArrays` instead of the loose ``edges, starts, bboxes, touches``
+(the city's edge list, the first edge of each building, the buildings' bounding boxes and the
+segment test's scratch).  It is a ``NamedTuple``, so numba passes it as one value and reads its
+fields at no cost.  Its scratch is per thread: :func:`with_scratch` gives a copy with scratch of
+its own (the city's read-only arrays shared).
+
+The exact segment test on it is :func:`segment_blocked`, the boolean of
+:func:`pursuit_env.geometry.any_blocked` (it is that function).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from pursuit_env.city import City, CityError
+from pursuit_env.geometry import any_blocked
+
+__all__ = ["CityArrays", "city_arrays", "segment_blocked", "with_scratch"]
+
+
+class CityArrays(NamedTuple):
+    """``edges`` (E, 4), ``starts`` (n_buildings + 1,), ``bboxes`` (n_buildings, 4): the city's
+    ``edges``, ``building_edge_start`` and ``building_bboxes`` (read-only, float64 / int64);
+    ``touches`` (E + 2,): the segment test's scratch (writable, one per thread)."""
+
+    edges: np.ndarray
+    starts: np.ndarray
+    bboxes: np.ndarray
+    touches: np.ndarray
+
+
+def city_arrays(city: City) -> CityArrays:
+    """The :class:`CityArrays` of ``city``, with fresh scratch.
+
+    Raises :class:`~pursuit_env.city.CityError`, naming the city, for arrays no kernel can use:
+    bounds of zero or non-finite area, non-finite building edges.  (A zero-length edge, from a
+    repeated vertex, is harmless: the exact tests ignore it.)
+    """
+    x0, y0, x1, y1 = (float(v) for v in city.bounds)
+    if not all(math.isfinite(v) for v in (x0, y0, x1, y1)) or not (x1 > x0 and y1 > y0):
+        raise CityError(f"city {city.name!r}: bounds {city.bounds} have zero or non-finite area")
+    edges = city.edges
+    if not np.isfinite(edges).all():
+        raise CityError(f"city {city.name!r}: non-finite building edges")
+    return CityArrays(
+        edges, city.building_edge_start, city.building_bboxes, np.empty(edges.shape[0] + 2)
+    )
+
+
+@numba.njit(cache=True)
+def with_scratch(ca: CityArrays) -> CityArrays:
+    """``ca`` with scratch of its own (for one thread); the city's arrays are shared."""
+    return CityArrays(ca.edges, ca.starts, ca.bboxes, np.empty(ca.touches.shape[0]))
+
+
+@numba.njit(cache=True, inline="always")
+def segment_blocked(ax: float, ay: float, bx: float, by: float, ca: CityArrays) -> bool:
+    """:func:`pursuit_env.geometry.any_blocked` on ``ca``: does the segment a-b have a point
+    strictly inside a building?"""
+    return any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)
