@@ -254,9 +254,19 @@ def bench_agents(
             t0 = time.perf_counter()
             agent.act(obs["chaser_0"], infos["chaser_0"])
             times.append(time.perf_counter() - t0)
+        if w == 1:
+            clock = _StageClock(agent)
+            t0 = time.perf_counter()
+            for rep in range(3):
+                agent.reset(seed=seed + 1 + rep)
+                agent.act(obs["chaser_0"], infos["chaser_0"])
+            split: dict[str, float] | None = clock.split(time.perf_counter() - t0, 3)
+        else:
+            split = None  # the pool's workers plan: not timed here
         row: dict[str, Any] = {
             "workers": w,
             "threads": numba.get_num_threads(),
+            "split_per_decision": split,
             "decision_s": float(np.median(times)),
             "decision_runs_s": times,
             "agent_build_s": build_s,
@@ -276,6 +286,50 @@ def bench_agents(
         print(f"agents ({rrt_backend}, bank={path_bank}): workers={w}: {row}", flush=True)
     numba.set_num_threads(threads_before)
     return out
+
+
+class _StageClock:
+    """Times where a planner agent's decisions go (one worker): path sampling
+    (``model.sampler.sample_many``), scoring (``model.visible_counts``), and the rest
+    (inference, Python) as the difference to the decision's wall time."""
+
+    def __init__(self, agent: Any) -> None:
+        self.plans_s = 0.0
+        self.scoring_s = 0.0
+        self.plans = 0
+        model = agent.model
+        sampler, score = model.sampler, model.visible_counts
+
+        clock = self
+
+        class _TimedSampler:
+            def __getattr__(self, name: str) -> Any:
+                return getattr(sampler, name)
+
+            def sample_many(self, starts: Any, goals: Any, n_steps: Any, rng: Any) -> Any:
+                t0 = time.perf_counter()
+                out = sampler.sample_many(starts, goals, n_steps, rng)
+                clock.plans_s += time.perf_counter() - t0
+                clock.plans += len(out)
+                return out
+
+        def timed_score(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            out = score(*args, **kwargs)
+            clock.scoring_s += time.perf_counter() - t0
+            return out
+
+        model.sampler = _TimedSampler()
+        model.visible_counts = timed_score
+
+    def split(self, total_s: float, decisions: int) -> dict[str, float]:
+        """Per decision: plans, scoring and overhead (seconds) and plans made."""
+        return {
+            "plans_s": self.plans_s / decisions,
+            "scoring_s": self.scoring_s / decisions,
+            "overhead_s": (total_s - self.plans_s - self.scoring_s) / decisions,
+            "plans_per_decision": self.plans / decisions,
+        }
 
 
 def bench_smart(seed: int, K: int = 16, L: int = 4, decisions: int = 50) -> dict[str, Any]:
@@ -302,6 +356,13 @@ def bench_smart(seed: int, K: int = 16, L: int = 4, decisions: int = 50) -> dict
         t0 = time.perf_counter()
         agent.act(obs["chaser_0"], infos["chaser_0"])
         times.append(time.perf_counter() - t0)
+    clock = _StageClock(agent)  # then the same decisions again, split into their stages
+    t_all = 0.0
+    for rep in range(decisions):
+        agent.reset(seed=seed + 1 + rep)
+        t0 = time.perf_counter()
+        agent.act(obs["chaser_0"], infos["chaser_0"])
+        t_all += time.perf_counter() - t0
     agent.close()
     numba.set_num_threads(threads_before)
     ms = np.array(times) * 1e3
@@ -309,6 +370,7 @@ def bench_smart(seed: int, K: int = 16, L: int = 4, decisions: int = 50) -> dict
         "K": K,
         "L": L,
         "decisions": decisions,
+        "split_per_decision": clock.split(t_all, decisions),
         "decision_ms": float(np.median(ms)),
         "p95_ms": float(np.percentile(ms, 95)),
         "mean_ms": float(ms.mean()),
