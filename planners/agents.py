@@ -49,6 +49,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import difflib
+import hashlib
 import math
 import multiprocessing as mp
 import os
@@ -205,8 +206,24 @@ def make_path_sampler(city: City, config: AgentConfig) -> PathSampler:
 _BANKS: dict[tuple[Any, ...], LandmarkPathBank] = {}
 
 
+def _geometry_key(city: City) -> str:
+    """A digest of what a landmark path bank depends on in ``city``: its bounds, building edges
+    (and where each building's edges start) and landmark positions, not its name."""
+    h = hashlib.sha256(repr(tuple(float(b) for b in city.bounds)).encode())
+    for arr in (city.edges, city.building_edge_start, city.landmark_xy):
+        a = np.ascontiguousarray(arr)
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 def get_path_bank(city: City, config: AgentConfig, sampler: PathSampler) -> LandmarkPathBank | None:
-    """The runner path bank the config asks for (cached per process), or ``None``."""
+    """The runner path bank the config asks for (cached per process), or ``None``.
+
+    A built bank is cached under the city's geometry (:func:`_geometry_key`), the sampler's
+    config and backend, ``T``, the bank's size and seed, so cities that share a name but not
+    their buildings or landmarks get banks of their own; a bank file is cached under its path.
+    """
     spec = config.runner_path_bank
     if spec is None:
         return None
@@ -217,9 +234,7 @@ def get_path_bank(city: City, config: AgentConfig, sampler: PathSampler) -> Land
             _BANKS[key] = LandmarkPathBank.load(spec)
     else:
         key = (
-            city.name,
-            city.bounds,
-            len(city.buildings),
+            _geometry_key(city),
             repr(config.rrt_config()),
             config.rrt_backend,
             config.max_cycles,

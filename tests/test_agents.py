@@ -411,6 +411,32 @@ def test_runner_path_bank_option() -> None:
         make_agent("chaser", 1, runner_path_bank=0)
 
 
+def test_path_bank_cache_is_keyed_on_the_geometry() -> None:
+    """Two cities with one name and one building count but different buildings (or
+    landmarks) get different banks; the same geometry under another name shares one."""
+    from shapely.geometry import Polygon
+
+    from planners.agents import agent_config, get_path_bank, make_path_sampler
+    from pursuit_env import City
+
+    marks = {"W": (0.1, 0.5), "E": (0.9, 0.5), "S": (0.5, 0.1), "N": (0.5, 0.9)}
+    low = Polygon([(0.4, 0.3), (0.6, 0.3), (0.6, 0.45), (0.4, 0.45)])
+    high = Polygon([(0.4, 0.55), (0.6, 0.55), (0.6, 0.7), (0.4, 0.7)])
+    a = City(name="twin", buildings=(low,), landmarks=dict(marks))
+    b = City(name="twin", buildings=(high,), landmarks=dict(marks))
+    moved = City(name="twin", buildings=(low,), landmarks={**marks, "N": (0.5, 0.95)})
+    same_as_a = City(name="other name", buildings=(low,), landmarks=dict(marks))
+
+    def bank(city: City):  # noqa: ANN202
+        cfg = agent_config(city, max_cycles=T, runner_path_bank=2)
+        return get_path_bank(city, cfg, make_path_sampler(city, cfg))
+
+    ba, bb, bm = bank(a), bank(b), bank(moved)
+    assert ba is not bb and ba is not bm and bb is not bm
+    assert not np.array_equal(ba.paths, bb.paths)
+    assert bank(a) is ba and bank(same_as_a) is ba
+
+
 @pytest.mark.parametrize(("level", "M"), [(1, 4), (2, 2)])
 def test_runner_with_many_imagined_chasers_plays_deterministically(level: int, M: int) -> None:
     env_kw = {"max_cycles": T}
