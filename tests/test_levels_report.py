@@ -1,0 +1,130 @@
+"""The levels experiment's report (planners.experiments.levels, scripts/levels_report.py):
+matrix, neighbour McNemar tests and the claims' verdicts on hand-made paired rows."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from planners.experiments.levels import (
+    claims,
+    levels_matrix,
+    matrix_markdown,
+    neighbour_tests,
+    plot_matrix,
+    read_rows,
+)
+from planners.experiments.stats import wilson_interval
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def rows_of(outcomes: dict[tuple[str, str], list[bool]], gaze: str = "belief") -> list[dict]:
+    return [
+        {"chaser": c, "runner": r, "restart": i, "gaze": gaze, "detected": d}
+        for (c, r), ds in outcomes.items()
+        for i, d in enumerate(ds)
+    ]
+
+
+CHASERS, RUNNERS = ("naive", "smart", "smartest"), ("naive", "smarter")
+
+
+def test_matrix_counts_rates_and_wilson_intervals() -> None:
+    rows = rows_of({("smart", "naive"): [True] * 7 + [False] * 3, ("naive", "naive"): [False] * 4})
+    rows += rows_of({("smart", "naive"): [True] * 99}, gaze="oracle")  # another rule: ignored
+    m = levels_matrix(rows, CHASERS, RUNNERS)
+    assert set(m) == {("smart", "naive"), ("naive", "naive")}
+    cell = m[("smart", "naive")]
+    assert (cell["detected"], cell["n"], cell["rate"]) == (7, 10, 0.7)
+    assert cell["wilson"] == wilson_interval(7, 10)
+    assert m[("naive", "naive")]["rate"] == 0.0
+
+
+def test_neighbour_tests_pair_consecutive_levels_on_common_restarts() -> None:
+    rows = rows_of(
+        {
+            ("naive", "naive"): [False] * 10,
+            ("smart", "naive"): [True] * 10,
+            ("smartest", "naive"): [True] * 8,  # restarts 0..7 only
+            ("smart", "smarter"): [True] * 10,
+        }
+    )
+    m = levels_matrix(rows, CHASERS, RUNNERS)
+    tests = {(t["a"], t["b"]): t for t in neighbour_tests(m, CHASERS, RUNNERS)}
+    assert set(tests) == {
+        (("naive", "naive"), ("smart", "naive")),
+        (("smart", "naive"), ("smartest", "naive")),
+        (("smart", "naive"), ("smart", "smarter")),
+    }
+    t = tests[(("naive", "naive"), ("smart", "naive"))]
+    assert (t["pairs"], t["a_only"], t["b_only"]) == (10, 0, 10)
+    assert t["p_value"] == pytest.approx(2 * 0.5**10)
+    assert tests[(("smart", "naive"), ("smartest", "naive"))]["pairs"] == 8
+
+
+@pytest.mark.parametrize(
+    ("smart_vs_smarter", "verdict"),
+    [([False] * 20, "holds"), ([True] * 20, "not resolved")],
+)
+def test_claim_i_verdicts(smart_vs_smarter: list[bool], verdict: str) -> None:
+    rows = rows_of({("smart", "naive"): [True] * 20, ("smart", "smarter"): smart_vs_smarter})
+    got = {c["claim"][:4]: c for c in claims(levels_matrix(rows, CHASERS, RUNNERS))}
+    assert got["(i) "]["verdict"] == verdict
+    assert got["(ii)"]["verdict"] == "not run"  # no smartest chaser rows
+
+
+def test_claim_ii_opposite_and_claim_iii_for_deeper_levels() -> None:
+    rows = rows_of(
+        {
+            ("smart", "smarter"): [True] * 20,
+            ("smartest", "smarter"): [False] * 20,  # the smartest chaser does worse: opposite
+            ("smartest", "naive"): [False] * 20,
+            ("3", "naive"): [True] * 20,  # level 3 beats the smartest against the naive runner
+            ("3", "smarter"): [False] * 20,
+        }
+    )
+    cl = claims(levels_matrix(rows, (*CHASERS, "3"), RUNNERS))
+    by = {c["claim"]: c["verdict"] for c in cl}
+    assert (
+        by["(ii) the smartest chaser detects the smarter runner more often than the smart one"]
+        == "opposite"
+    )
+    assert (
+        by["(iii) a level-3 chaser detects the naive runner more often than the smartest"]
+        == "holds"
+    )
+    assert (
+        by["(iii) a level-3 chaser detects the smarter runner more often than the smartest"]
+        == "not resolved"
+    )
+
+
+def test_markdown_plot_and_script_end_to_end(tmp_path: Path, monkeypatch) -> None:
+    rows = rows_of(
+        {
+            (c, r): [i % (k + 2) == 0 for i in range(12)]
+            for k, c in enumerate(CHASERS)
+            for r in RUNNERS
+        }
+    )
+    log = tmp_path / "episodes.jsonl"
+    log.write_text("".join(json.dumps(r) + "\n" for r in rows) + '{"torn": ', encoding="utf-8")
+    assert read_rows(log) == rows  # the torn last line is skipped
+    m = levels_matrix(rows, CHASERS, RUNNERS)
+    md = matrix_markdown(m, CHASERS, RUNNERS)
+    assert "| smartest |" in md and "(i) the smart chaser" in md
+    png = plot_matrix(m, CHASERS, RUNNERS, tmp_path / "m.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import levels_report
+    finally:
+        sys.path.remove(str(ROOT / "scripts"))
+    assert levels_report.main([str(tmp_path)]) == 0
+    out = json.loads((tmp_path / "matrix.json").read_text())
+    assert len(out["cells"]) == 6 and (tmp_path / "matrix.png").exists()
+    assert (tmp_path / "matrix.md").read_text(encoding="utf-8") == md
