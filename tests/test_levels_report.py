@@ -4,6 +4,8 @@ matrix, neighbour McNemar tests and the claims' verdicts on hand-made paired row
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -103,7 +105,7 @@ def test_claim_ii_opposite_and_claim_iii_for_deeper_levels() -> None:
     )
 
 
-def test_markdown_plot_and_script_end_to_end(tmp_path: Path, monkeypatch) -> None:
+def test_markdown_plot_and_script_end_to_end(tmp_path: Path) -> None:
     rows = rows_of(
         {
             (c, r): [i % (k + 2) == 0 for i in range(12)]
@@ -119,12 +121,25 @@ def test_markdown_plot_and_script_end_to_end(tmp_path: Path, monkeypatch) -> Non
     assert "| smartest |" in md and "(i) the smart chaser" in md
     png = plot_matrix(m, CHASERS, RUNNERS, tmp_path / "m.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import levels_report
-    finally:
-        sys.path.remove(str(ROOT / "scripts"))
-    assert levels_report.main([str(tmp_path)]) == 0
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "levels_report.py"), str(tmp_path)],
+        env={**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "episodes.jsonl").write_text("", encoding="utf-8")
+    bad = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "levels_report.py"), str(empty)],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert bad.returncode == 2 and bad.stderr.strip().startswith("error: no episodes")
     out = json.loads((tmp_path / "matrix.json").read_text())
     assert len(out["cells"]) == 6 and (tmp_path / "matrix.png").exists()
     assert (tmp_path / "matrix.md").read_text(encoding="utf-8") == md
