@@ -8,9 +8,11 @@ name in :mod:`pursuit_env.opponents` (filled by installed packages through entry
 
 from pathlib import Path as _Path
 
-from pursuit_env.kernel_cache import use_kernel_cache as _use_kernel_cache
+from pursuit_env import kernel_cache as _kernel_cache
 
-_use_kernel_cache(_Path(__file__).parent)  # before any kernel is decorated
+_kernel_cache.use_kernel_cache(_Path(__file__).parent)  # before any kernel is decorated
+if _kernel_cache.os.environ.get(_kernel_cache.COMPILE_LOG_ENV):
+    _kernel_cache.record_compile_times(_kernel_cache.os.environ[_kernel_cache.COMPILE_LOG_ENV])
 
 from pursuit_env import opponents, pursuit_v0
 from pursuit_env.city import City, CityError, bundled_cities, load_city

@@ -13,13 +13,20 @@ at any time; they are only caches.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
+import json
 import os
+import time
 from pathlib import Path
+from typing import Any
 
 import numba
+import numba.core.event
 
-__all__ = ["kernel_cache_dir", "use_kernel_cache"]
+__all__ = ["COMPILE_LOG_ENV", "kernel_cache_dir", "record_compile_times", "use_kernel_cache"]
+
+COMPILE_LOG_ENV = "PURSUIT_COMPILE_LOG"  # a JSON path: record every kernel's compile time there
 
 
 def kernel_cache_dir(*package_dirs: str | os.PathLike[str]) -> Path:
@@ -41,3 +48,38 @@ def use_kernel_cache(*package_dirs: str | os.PathLike[str]) -> Path:
     path = kernel_cache_dir(*package_dirs)
     numba.config.CACHE_DIR = str(path)  # type: ignore[attr-defined]
     return path
+
+
+class _CompileTimes(numba.core.event.Listener):
+    """Wall time of each numba compile (a cache miss), inclusive and exclusive of the compiles
+    it triggers (a kernel compiles the kernels it calls first)."""
+
+    def __init__(self) -> None:
+        self.stack: list[list[Any]] = []
+        self.rows: list[dict[str, Any]] = []
+
+    def on_start(self, event: Any) -> None:
+        disp = (event.data or {}).get("dispatcher")
+        name = getattr(getattr(disp, "py_func", None), "__qualname__", str(disp))
+        module = getattr(getattr(disp, "py_func", None), "__module__", "")
+        self.stack.append([f"{module}.{name}", time.perf_counter(), 0.0])
+
+    def on_end(self, event: Any) -> None:
+        name, t0, children = self.stack.pop()
+        took = time.perf_counter() - t0
+        if self.stack:
+            self.stack[-1][2] += took
+        self.rows.append({"kernel": name, "inclusive_s": took, "exclusive_s": took - children})
+
+
+def record_compile_times(path: str | os.PathLike[str]) -> None:
+    """From now on, record each numba compile of this process (kernel, inclusive and exclusive
+    seconds) and write them to ``path`` as JSON at exit.  ``pursuit_env`` calls it on import
+    when ``$PURSUIT_COMPILE_LOG`` names a file (the cold-start benchmark does)."""
+    listener = _CompileTimes()
+    numba.core.event.register("numba:compile", listener)
+
+    def write() -> None:
+        Path(path).write_text(json.dumps(listener.rows), encoding="utf-8")
+
+    atexit.register(write)

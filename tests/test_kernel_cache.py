@@ -39,3 +39,39 @@ def test_the_packages_kernels_use_a_source_keyed_folder() -> None:
     assert folder == kernel_cache_dir(
         Path(pursuit_env.__file__).parent, Path(planners.__file__).parent
     )
+
+
+def test_compile_times_are_recorded_per_kernel(tmp_path):
+    """$PURSUIT_COMPILE_LOG: every compile of the process (a cache miss) is written at exit,
+    with inclusive and exclusive seconds (the callee's compile counted in the caller's
+    inclusive time only)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from pursuit_env.kernel_cache import COMPILE_LOG_ENV
+
+    child = (
+        "import pursuit_env, numba\n"
+        "@numba.njit\n"
+        "def inner(x):\n    return x + 1\n"
+        "@numba.njit\n"
+        "def outer(x):\n    return inner(x) * 2\n"
+        "assert outer(1) == 4\n"
+    )
+    log = tmp_path / "compile.json"
+    env = {
+        **os.environ,
+        COMPILE_LOG_ENV: str(log),
+        "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+        "PYTHONPATH": str(Path(__file__).resolve().parents[1]),
+    }
+    done = subprocess.run([sys.executable, "-c", child], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    rows = {r["kernel"]: r for r in json.loads(log.read_text())}
+    assert {"__main__.inner", "__main__.outer"} <= set(rows)
+    inner, outer = rows["__main__.inner"], rows["__main__.outer"]
+    assert 0 < inner["exclusive_s"] <= inner["inclusive_s"]
+    assert outer["inclusive_s"] >= outer["exclusive_s"] + inner["inclusive_s"] - 1e-9

@@ -10,6 +10,7 @@ moves all agents (simple_tag: 3 adversaries and 1 good agent; pursuit_v0: 2 agen
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import sys
@@ -19,7 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from planners.errors import ExperimentConfigError
 from pursuit_env.core import DEFAULT_MAX_CYCLES
+from pursuit_env.kernel_cache import COMPILE_LOG_ENV
 
 __all__ = [
     "TARGETS",
@@ -47,7 +50,7 @@ def bench_env(seconds: float, seed: int, **env_kwargs: Any) -> dict[str, Any]:
     from pursuit_env.core import AGENTS
 
     if not seconds > 0:
-        raise ValueError(f"seconds must be > 0, got {seconds}")
+        raise ExperimentConfigError(f"seconds must be > 0, got {seconds}")
     env = pursuit_v0.parallel_env(**env_kwargs)
     rng = np.random.default_rng(seed)
     pool = rng.uniform(-1.0, 1.0, size=(4096, len(AGENTS), 3)).astype(np.float32)
@@ -115,7 +118,7 @@ def bench_mpe(seconds: float, seed: int, **env_kwargs: Any) -> dict[str, Any]:
     rate (same keys as ``bench_env``), or ``{"skipped": reason}`` when mpe2 is not
     installed."""
     if not seconds > 0:
-        raise ValueError(f"seconds must be > 0, got {seconds}")
+        raise ExperimentConfigError(f"seconds must be > 0, got {seconds}")
     import importlib
 
     try:
@@ -389,11 +392,27 @@ def bench_cold_start() -> dict[str, Any]:
         env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba")}
         cmd = [sys.executable, *README_FIRST_COMMAND, "--gif", str(Path(tmp) / "demo.gif")]
         for label in ("cold", "warm"):
+            log = Path(tmp) / f"compile-{label}.json"
             t0 = time.perf_counter()
-            res = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True)
+            res = subprocess.run(
+                cmd,
+                cwd=root,
+                env={**env, COMPILE_LOG_ENV: str(log)},
+                capture_output=True,
+                text=True,
+            )
             out[f"{label}_s"] = time.perf_counter() - t0
             out[f"{label}_returncode"] = res.returncode
             out[f"{label}_compile_notice"] = "compiling planner kernels" in res.stderr
+            rows = json.loads(log.read_text()) if log.exists() else []
+            out[f"{label}_compile_s"] = sum(r["exclusive_s"] for r in rows)
+            if label == "cold":
+                total = out["cold_s"]
+                out["cold_kernels_compiled"] = len(rows)
+                out["cold_compile_share_by_kernel"] = [
+                    {**r, "share_of_cold_start": r["exclusive_s"] / total}
+                    for r in sorted(rows, key=lambda r: -r["exclusive_s"])[:20]
+                ]
     out["cold_start_s"] = out["cold_s"]
     print("cold_start:", out, flush=True)
     return out
@@ -542,7 +561,7 @@ def bench_vector(
     from pursuit_env.core import AGENTS
 
     if not seconds > 0:
-        raise ValueError(f"seconds must be > 0, got {seconds}")
+        raise ExperimentConfigError(f"seconds must be > 0, got {seconds}")
     rng = np.random.default_rng(seed)
     # the single env through the same harness (PettingZoo dict API, reset on episode end)
     env = pursuit_v0.parallel_env(**env_kwargs)
