@@ -423,20 +423,31 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         """A copy of the current overlays by key."""
         return dict(self._overlays)
 
-    def _frame(self) -> np.ndarray:
+    def _frame_args(self) -> dict[str, Any]:
+        """The arguments of :func:`render.draw_frame` for the current frame."""
         world = self.world
         cfg = self.config
         status = "\nDETECTED" if world.detected else ("\nrunner at goal" if world.at_goal else "")
-        return render.draw_frame(
-            self.city,
-            world,
-            fov_deg=cfg.fov_deg,
-            view_range=cfg.view_range,
-            trails=(np.array(self._trails[0]), np.array(self._trails[1])),
-            overlays=self._overlays,
-            size=self.render_size,
-            caption=f"t = {world.t}/{cfg.max_cycles}{status}",
-        )
+        return {
+            "city": self.city,
+            "state": world,
+            "fov_deg": cfg.fov_deg,
+            "view_range": cfg.view_range,
+            "trails": (np.array(self._trails[0]), np.array(self._trails[1])),
+            "overlays": self._overlays,
+            "size": self.render_size,
+            "caption": f"t = {world.t}/{cfg.max_cycles}{status}",
+        }
+
+    def _frame(self) -> np.ndarray:
+        return render.draw_frame(**self._frame_args())
+
+    def frame_layout(self) -> render.FrameLayout:
+        """Where the current frame (the one ``render()`` draws now) puts the landmarks, their
+        letters, the caption and the legend (:func:`pursuit_env.render.frame_layout`)."""
+        if self._world is None:
+            raise StepOrderError("frame_layout() called before reset(); call reset() first")
+        return render.frame_layout(**self._frame_args())
 
     def _show(self) -> None:
         if self._window is None:

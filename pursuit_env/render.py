@@ -2,8 +2,10 @@
 
 :func:`draw_frame` draws a city, a :class:`~pursuit_env.core.WorldState` and any number of
 :class:`Overlay` objects (imagined paths, particle positions) onto an ``H x W x 3`` ``uint8``
-array; it needs no env.  The env's ``render()`` calls it with the episode's trails and the
-overlays set through ``env.unwrapped.set_overlay(key, overlay)``.
+array; it needs no env.  :func:`frame_layout` says where it put the landmarks, their letters,
+the caption and the legend (which never covers a landmark, a letter or the caption).  The
+env's ``render()`` calls it with the episode's trails and the overlays set through
+``env.unwrapped.set_overlay(key, overlay)``.
 
 Pillow (and matplotlib for ``render_mode="human"``) are optional dependencies (the ``plot``
 extra); they are imported only when something is drawn.
@@ -34,6 +36,11 @@ __all__ = [
     "RenderError",
     "HeadlessRenderWarning",
     "draw_frame",
+    "frame_layout",
+    "FrameLayout",
+    "LegendEntry",
+    "drawn_color",
+    "boxes_overlap",
     "require_display",
     "check_human_display",
     "HumanWindow",
@@ -87,7 +94,7 @@ class Overlay:
     color:
         RGB, each 0-255.
     label:
-        Shown in the legend (top right) when non-empty.
+        Shown in the legend when non-empty (and the overlay has something to draw).
     alpha:
         Opacity in ``[0, 1]``; many translucent paths make a heat map.
     line_width, point_radius:
@@ -165,6 +172,98 @@ def _font(image_font: Any, size: int) -> Any:
         return image_font.load_default()
 
 
+Box = tuple[float, float, float, float]
+"""A pixel rectangle ``(x0, y0, x1, y1)``: left, top, right, bottom (y grows downward)."""
+
+_MIN_CONE_PIXELS = (
+    16  # a cone with fewer visible pixels (hidden by walls, the marker) is not listed
+)
+_LEGEND_MARGIN = 2.0  # pixels kept clear between the legend and a landmark or the caption
+_LEGEND_EDGE = 4  # pixels between the legend and the frame's edge
+_TWO_COLUMN_PENALTY = 40.0  # pixels nearer a corner that a two-column legend must be to win
+
+
+@dataclass(frozen=True)
+class LegendEntry:
+    """One row of the legend.
+
+    Attributes
+    ----------
+    label:
+        The text.
+    kind:
+        The swatch: ``"chaser"``, ``"runner"``, ``"cone"``, ``"goal"``, ``"landmark"``,
+        ``"line"`` or ``"dot"``.
+    color:
+        The RGB the swatch shows: the colour as the frame draws it on the map's background
+        (translucent overlays and the cone blended with their alpha), so the swatch and the
+        thing it names look the same.
+    swatch:
+        The swatch's box in pixels (set once the legend is placed).
+    """
+
+    label: str
+    kind: str
+    color: tuple[int, int, int]
+    swatch: Box = (0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class FrameLayout:
+    """Where :func:`draw_frame` put things in a frame (pixels, y down); see :func:`frame_layout`.
+
+    Attributes
+    ----------
+    width, height:
+        The frame's size.
+    landmarks:
+        ``{name: box}`` of each landmark's marker (its dot).
+    landmark_labels:
+        ``{name: box}`` of each landmark's letter.
+    goal:
+        The runner's goal ring's box, or None (no state drawn).
+    caption:
+        The caption's box (top left), or None.
+    legend:
+        The legend's box, or None (no legend: switched off, nothing to list, or no place
+        in the frame that keeps clear of every landmark, letter, the goal ring and the
+        caption).
+    legend_entries:
+        The legend's rows, top to bottom (column by column when it has two).
+    """
+
+    width: int
+    height: int
+    landmarks: dict[str, Box]
+    landmark_labels: dict[str, Box]
+    goal: Box | None
+    caption: Box | None
+    legend: Box | None
+    legend_entries: tuple[LegendEntry, ...]
+
+
+def boxes_overlap(a: Box, b: Box, margin: float = 0.0) -> bool:
+    """Do the pixel boxes ``a`` and ``b`` (edges included) come closer than ``margin``?"""
+    return (
+        a[0] <= b[2] + margin
+        and b[0] <= a[2] + margin
+        and a[1] <= b[3] + margin
+        and b[1] <= a[3] + margin
+    )
+
+
+def drawn_color(
+    color: tuple[int, int, int], alpha: float, under: tuple[int, int, int] = BACKGROUND
+) -> tuple[int, int, int]:
+    """The RGB a frame shows where ``color`` is drawn with opacity ``alpha`` over ``under``
+    (the same compositing, and so the same rounding, as the frame's translucent layers)."""
+    Image, _, _ = _pil()
+    base = Image.new("RGBA", (1, 1), (*under, 255))
+    top = Image.new("RGBA", (1, 1), (*color, int(round(255 * alpha))))
+    r, g, b, _ = Image.alpha_composite(base, top).getpixel((0, 0))
+    return (int(r), int(g), int(b))
+
+
 def draw_frame(
     city: City,
     state: WorldState | None = None,
@@ -182,11 +281,57 @@ def draw_frame(
     Layers from bottom to top: bounds, the chaser's isovist (translucent yellow), buildings,
     landmarks with labels, the runner's goal (red ring), the trails ``(chaser (n, 2), runner
     (m, 2))``, both agents (chaser: blue triangle pointing along its gaze; runner: red disc with
-    a heading tick), the overlays in order, ``caption`` (top left; one line per ``\\n``) and a
-    legend (top right) naming what is drawn: the agents, the cone, the goal, the trails and
-    every overlay with a ``label``.  ``legend=None`` draws it on frames of at least 256 pixels.
-    ``size`` is the longer side in pixels.
+    a tick along its heading), the overlays in order, a legend and ``caption`` (top left; one
+    line per ``\\n``).  The legend names what the frame draws, and only that: the agents, the
+    cone (when any of it shows), the goal, the landmarks, the trails (once they have a length)
+    and every overlay with a ``label`` that has something to draw; each swatch shows its
+    colour as drawn on the map's background.  It goes in the free place nearest a corner (top
+    right first) that keeps clear of every landmark, letter, the goal ring and the caption (with
+    room for one more caption line, so that a status line does not move it), in one column or
+    two (whichever is nearer a corner); where none is free it is left out.  ``legend=None`` draws it on frames of at
+    least 256 pixels.  ``size`` is the longer side in pixels.  :func:`frame_layout` returns
+    where each of these went.
     """
+    frame = _render(
+        city, state, fov_deg, view_range, trails, overlays, size, caption, legend, image=True
+    )[0]
+    assert frame is not None
+    return frame
+
+
+def frame_layout(
+    city: City,
+    state: WorldState | None = None,
+    *,
+    fov_deg: float = 45.0,
+    view_range: float = math.inf,
+    trails: tuple[np.ndarray, np.ndarray] | None = None,
+    overlays: Iterable[Overlay] | Mapping[str, Overlay] = (),
+    size: int = 512,
+    caption: str | None = None,
+    legend: bool | None = None,
+) -> FrameLayout:
+    """The :class:`FrameLayout` of the frame :func:`draw_frame` draws from the same arguments:
+    the boxes of the landmarks, their letters, the caption and the legend, and the legend's
+    entries (for tests, and for anyone placing their own annotations)."""
+    return _render(
+        city, state, fov_deg, view_range, trails, overlays, size, caption, legend, image=False
+    )[1]
+
+
+def _render(
+    city: City,
+    state: WorldState | None,
+    fov_deg: float,
+    view_range: float,
+    trails: tuple[np.ndarray, np.ndarray] | None,
+    overlays: Iterable[Overlay] | Mapping[str, Overlay],
+    size: int,
+    caption: str | None,
+    legend: bool | None,
+    *,
+    image: bool,
+) -> tuple[np.ndarray | None, FrameLayout]:
     if int(size) < 16:
         raise ValueError(f"size must be >= 16 pixels, got {size}")
     Image, ImageDraw, ImageFont = _pil()
@@ -198,6 +343,7 @@ def draw_frame(
     )
     draw.rectangle([bx0, by1, bx1, by0], outline=BOUNDS_COLOR, width=1)
     small = _font(ImageFont, max(9, int(size) // 45))
+    entries: list[LegendEntry] = []  # what this frame draws, in the legend's order
 
     def translucent(paint: Any, alpha: float) -> None:
         nonlocal img, draw
@@ -206,39 +352,60 @@ def draw_frame(
         img = Image.alpha_composite(img, layer)
         draw = ImageDraw.Draw(img)
 
+    cone_mask: Any = None  # the cone's pixels that stay visible (walls and markers cut out)
+    mask_draw: Any = None
     if state is not None:
         cpos = state.positions[0]
         poly = isovist(city, cpos, float(state.gaze[0]), fov_deg, view_range)
+        cone_mask = Image.new("L", img.size, 0)
+        mask_draw = ImageDraw.Draw(cone_mask)
 
         def paint_isovist(d: Any, a: int) -> None:
             for part in _polygon_parts(poly):
-                d.polygon(tf(np.asarray(part.exterior.coords)), fill=(*ISOVIST_COLOR, a))
+                xy = tf(np.asarray(part.exterior.coords))
+                d.polygon(xy, fill=(*ISOVIST_COLOR, a))
+                mask_draw.polygon(xy, fill=255)
 
         translucent(paint_isovist, ISOVIST_ALPHA)
 
     for b in city.buildings:
-        draw.polygon(tf(np.asarray(b.exterior.coords)), fill=BUILDING_COLOR)
+        outer = tf(np.asarray(b.exterior.coords))
+        draw.polygon(outer, fill=BUILDING_COLOR)
+        if cone_mask is not None:
+            mask_draw.polygon(outer, fill=0)
         for ring in b.interiors:
-            draw.polygon(tf(np.asarray(ring.coords)), fill=BACKGROUND)
+            draw.polygon(tf(np.asarray(ring.coords)), fill=BACKGROUND)  # also paints over the cone
 
     r_lm = max(2.0, size / 200)
+    rg = max(4.0, size / 70)  # the goal ring's radius
+    marker_boxes: dict[str, Box] = {}
+    label_boxes: dict[str, Box] = {}
     for name, (x, y) in city.landmarks.items():
         ((px, py),) = tf(np.array([[x, y]]))
         draw.ellipse([px - r_lm, py - r_lm, px + r_lm, py + r_lm], fill=LANDMARK_COLOR)
-        draw.text(
-            (px + r_lm + 1, py - r_lm - 1), name, fill=LANDMARK_COLOR, font=small, anchor="lb"
-        )
+        xy = (px + r_lm + 1, py - r_lm - 1)
+        draw.text(xy, name, fill=LANDMARK_COLOR, font=small, anchor="lb")
+        marker_boxes[name] = (px - r_lm, py - r_lm, px + r_lm, py + r_lm)
+        label_boxes[name] = tuple(
+            float(v) for v in draw.textbbox(xy, name, font=small, anchor="lb")
+        )  # type: ignore[assignment]
+        if cone_mask is not None:
+            mask_draw.ellipse([px - r_lm, py - r_lm, px + r_lm, py + r_lm], fill=0)
 
+    goal_box: Box | None = None
     if state is not None:
         ((gx, gy),) = tf(state.goal)
-        rg = max(4.0, size / 70)
         draw.ellipse([gx - rg, gy - rg, gx + rg, gy + rg], outline=RUNNER_COLOR, width=2)
+        goal_box = (gx - rg, gy - rg, gx + rg, gy + rg)
 
+    trail_drawn = [False, False]
     if trails is not None:
-        for trail, color in zip(trails, (CHASER_COLOR, RUNNER_COLOR), strict=True):
+        for i, (trail, color) in enumerate(zip(trails, (CHASER_COLOR, RUNNER_COLOR), strict=True)):
             pts = tf(trail)
             if len(pts) >= 2:
                 draw.line(pts, fill=color, width=max(1, int(size) // 200))
+                p = np.asarray(pts)
+                trail_drawn[i] = float(np.abs(np.diff(p, axis=0)).max()) >= 1.0
 
     if state is not None:
         r_ag = max(4.0, size / 70)
@@ -250,16 +417,31 @@ def draw_frame(
         draw.polygon([tip, left, right], fill=CHASER_COLOR, outline=(0, 0, 0))
         ((rx, ry),) = tf(state.positions[1])
         h = float(state.gaze[1])
-        draw.ellipse(
-            [rx - r_ag * 0.8, ry - r_ag * 0.8, rx + r_ag * 0.8, ry + r_ag * 0.8],
-            fill=RUNNER_COLOR,
-            outline=(0, 0, 0),
-        )
+        disc = [rx - r_ag * 0.8, ry - r_ag * 0.8, rx + r_ag * 0.8, ry + r_ag * 0.8]
+        draw.ellipse(disc, fill=RUNNER_COLOR, outline=(0, 0, 0))
         draw.line(
             [(rx, ry), (rx + 1.4 * r_ag * math.cos(h), ry - 1.4 * r_ag * math.sin(h))],
             fill=(0, 0, 0),
             width=1,
         )
+        mask_draw.polygon([tip, left, right], fill=0)
+        mask_draw.ellipse(disc, fill=0)
+        cone_pixels = int(np.count_nonzero(np.asarray(cone_mask)))
+        entries += [
+            LegendEntry("chaser (tip: its gaze)", "chaser", CHASER_COLOR),
+            LegendEntry("runner (tick: its heading)", "runner", RUNNER_COLOR),
+        ]
+        if cone_pixels >= _MIN_CONE_PIXELS:
+            entries.append(
+                LegendEntry("chaser's view cone", "cone", drawn_color(ISOVIST_COLOR, ISOVIST_ALPHA))
+            )
+        entries.append(LegendEntry("runner's goal", "goal", RUNNER_COLOR))
+    if city.landmarks:
+        entries.append(LegendEntry("landmark (letter: its name)", "landmark", LANDMARK_COLOR))
+    if trail_drawn[0]:
+        entries.append(LegendEntry("chaser trail", "line", CHASER_COLOR))
+    if trail_drawn[1]:
+        entries.append(LegendEntry("runner trail", "line", RUNNER_COLOR))
 
     items = list(overlays.values()) if isinstance(overlays, Mapping) else list(overlays)
     for ov in items:
@@ -278,28 +460,30 @@ def draw_frame(
                     d.ellipse([px - rp, py - rp, px + rp, py + rp], fill=(*ov.color, a))
 
         translucent(paint_overlay, float(ov.alpha))
+        shown = any(len(p) for p in ov.paths) or (ov.points is not None and len(ov.points) > 0)
+        if ov.label and shown:
+            kind = "dot" if ov.points is not None and len(ov.points) and not ov.paths else "line"
+            entries.append(LegendEntry(ov.label, kind, drawn_color(ov.color, float(ov.alpha))))
+
+    caption_box: Box | None = None
+    if caption:
+        bbox = draw.multiline_textbbox((5, 4), caption, font=small, spacing=3, stroke_width=2)
+        caption_box = tuple(float(v) for v in bbox)  # type: ignore[assignment]
 
     if legend is None:
         legend = int(size) >= 256
-    if legend:
-        entries: list[tuple[str, Any]] = []
-        if state is not None:
-            entries += [
-                ("chaser (tip: its gaze)", "chaser"),
-                ("runner", "runner"),
-                ("chaser's view cone", "cone"),
-                ("runner's goal", "goal"),
-            ]
-        if trails is not None:
-            entries += [("chaser trail", ("line", CHASER_COLOR, 1.0))]
-            entries += [("runner trail", ("line", RUNNER_COLOR, 1.0))]
-        for ov in items:
-            if ov.label:
-                kind = "dot" if ov.points is not None and not ov.paths else "line"
-                entries.append((ov.label, (kind, ov.color, max(float(ov.alpha), 0.6))))
-        if entries:
-            img = _draw_legend(img, entries, small, int(size))
-            draw = ImageDraw.Draw(img)
+    legend_box: Box | None = None
+    placed: tuple[LegendEntry, ...] = ()
+    if legend and entries:
+        obstacles = [*marker_boxes.values(), *label_boxes.values()]
+        if goal_box is not None:
+            obstacles.append(goal_box)
+        if caption_box is not None:  # and room for one more caption line (a status line)
+            line = float(getattr(small, "size", 11)) + 3
+            x0, y0, x1, y1 = caption_box
+            obstacles.append((x0, y0, max(x1, x0 + 8 * line), y1 + line))
+        img, legend_box, placed = _draw_legend(img, entries, small, int(size), obstacles)
+        draw = ImageDraw.Draw(img)
     if caption:
         draw.multiline_text(
             (5, 4),
@@ -310,51 +494,126 @@ def draw_frame(
             stroke_width=2,
             stroke_fill=BACKGROUND,
         )
-    return np.asarray(img.convert("RGB"), dtype=np.uint8).copy()
+    layout = FrameLayout(
+        width=tf.width,
+        height=tf.height,
+        landmarks=marker_boxes,
+        landmark_labels=label_boxes,
+        goal=goal_box,
+        caption=caption_box,
+        legend=legend_box,
+        legend_entries=placed,
+    )
+    frame = np.asarray(img.convert("RGB"), dtype=np.uint8).copy() if image else None
+    return frame, layout
 
 
-def _draw_legend(img: Any, entries: list[tuple[str, Any]], font: Any, size: int) -> Any:
-    """A translucent box in the top right corner: one swatch and label per entry."""
+def _legend_place(
+    w: float, h: float, width: int, height: int, obstacles: list[Box]
+) -> tuple[float, float, float] | None:
+    """``(x0, y0, distance)``: the top-left corner of a ``w x h`` legend at the free place
+    (clear of ``obstacles`` by :data:`_LEGEND_MARGIN`) nearest a corner of the frame (top right
+    first), and its distance in pixels from that corner; None where no place is free."""
+    e = _LEGEND_EDGE
+    hi_x, hi_y = width - 1 - e - w, height - 1 - e - h
+    if hi_x < e or hi_y < e:
+        return None
+    xs = np.unique(np.append(np.arange(e, hi_x, 2.0), hi_x))
+    ys = np.unique(np.append(np.arange(e, hi_y, 2.0), hi_y))
+    px, py = np.meshgrid(xs, ys)
+    free = np.ones(px.shape, dtype=bool)
+    m = _LEGEND_MARGIN
+    for a0, b0, a1, b1 in obstacles:
+        free &= ~((px <= a1 + m) & (px + w >= a0 - m) & (py <= b1 + m) & (py + h >= b0 - m))
+    if not free.any():
+        return None
+    to_right, to_bottom = hi_x - px, hi_y - py
+    to_left, to_top = px - e, py - e
+    # nearest corner wins; the small offsets only break ties (top right, bottom right, ...)
+    score = np.minimum.reduce(
+        [
+            np.hypot(to_right, to_top),
+            np.hypot(to_right, to_bottom) + 0.25,
+            np.hypot(to_left, to_bottom) + 0.5,
+            np.hypot(to_left, to_top) + 0.75,
+        ]
+    )
+    score[~free] = np.inf
+    i = np.unravel_index(int(np.argmin(score)), score.shape)
+    return float(px[i]), float(py[i]), float(score[i])
+
+
+def _draw_legend(
+    img: Any, entries: list[LegendEntry], font: Any, size: int, obstacles: list[Box]
+) -> tuple[Any, Box | None, tuple[LegendEntry, ...]]:
+    """A translucent box with one swatch and label per entry, placed by :func:`_legend_place`
+    in one column, or in two where that puts it nearer a corner (by more than
+    :data:`_TWO_COLUMN_PENALTY` pixels).  Returns the image, the box and the placed entries
+    (none where no place is free)."""
     Image, ImageDraw, _ = _pil()
     probe = ImageDraw.Draw(img)
     line_h = int(getattr(font, "size", 11)) + 4
     sw = max(14, line_h)  # swatch width
-    text_w = max(int(probe.textlength(label, font=font)) for label, _ in entries)
-    w, h = sw + 8 + text_w + 8, len(entries) * line_h + 6
-    x0, y0 = img.size[0] - w - 4, 4
+    text_w = [int(probe.textlength(e.label, font=font)) for e in entries]
+    best: tuple[float, float, float, list[list[int]], list[int], float, float] | None = None
+    for n_cols in (1, 2) if len(entries) > 1 else (1,):
+        rows = -(-len(entries) // n_cols)
+        cols = [list(range(c * rows, min((c + 1) * rows, len(entries)))) for c in range(n_cols)]
+        cols = [col for col in cols if col]
+        col_w = [sw + 8 + max(text_w[i] for i in col) + 8 for col in cols]
+        w, h = float(sum(col_w)), float(rows * line_h + 6)
+        spot = _legend_place(w, h, img.size[0], img.size[1], obstacles)
+        if spot is not None:
+            score = spot[2] + _TWO_COLUMN_PENALTY * (n_cols - 1)
+            if best is None or score < best[0]:
+                best = (score, spot[0], spot[1], cols, col_w, w, h)
+    if best is None:
+        return img, None, ()
+    _, x0, y0, cols, col_w, w, h = best
     layer = Image.new("RGBA", img.size, (0, 0, 0, 0))
     d = ImageDraw.Draw(layer)
     d.rectangle([x0, y0, x0 + w, y0 + h], fill=(255, 255, 255, 215), outline=(150, 150, 150, 255))
     r = max(3.0, size / 110)
-    for i, (label, kind) in enumerate(entries):
-        cx, cy = x0 + 4 + sw / 2, y0 + 3 + i * line_h + line_h / 2
-        if kind == "chaser":
-            d.polygon(
-                [(cx + 1.6 * r, cy), (cx - r, cy - r), (cx - r, cy + r)],
-                fill=(*CHASER_COLOR, 255),
-                outline=(0, 0, 0, 255),
-            )
-        elif kind == "runner":
-            d.ellipse(
-                [cx - r, cy - r, cx + r, cy + r], fill=(*RUNNER_COLOR, 255), outline=(0, 0, 0, 255)
-            )
-        elif kind == "cone":
-            d.polygon(
-                [(cx - sw / 2, cy), (cx + sw / 2, cy - r * 1.2), (cx + sw / 2, cy + r * 1.2)],
-                fill=(*ISOVIST_COLOR, int(255 * 0.6)),
-            )
-        elif kind == "goal":
-            d.ellipse([cx - r, cy - r, cx + r, cy + r], outline=(*RUNNER_COLOR, 255), width=2)
-        else:
-            style, color, alpha = kind
-            a = int(round(255 * alpha))
-            if style == "dot":
-                for dx in (-sw / 3, 0.0, sw / 3):
-                    d.ellipse([cx + dx - 2, cy - 2, cx + dx + 2, cy + 2], fill=(*color, a))
-            else:
-                d.line([(cx - sw / 2, cy), (cx + sw / 2, cy)], fill=(*color, a), width=3)
-        d.text((x0 + sw + 12, cy), label, fill=(0, 0, 0, 255), font=font, anchor="lm")
-    return Image.alpha_composite(img, layer)
+    placed: list[LegendEntry] = []
+    col_x = x0
+    for col, cw in zip(cols, col_w, strict=False):
+        for row, i in enumerate(col):
+            e = entries[i]
+            cx, cy = col_x + 4 + sw / 2, y0 + 3 + row * line_h + line_h / 2
+            _draw_swatch(d, e, cx, cy, sw, r, font)
+            d.text((col_x + sw + 12, cy), e.label, fill=(0, 0, 0, 255), font=font, anchor="lm")
+            box = (cx - sw / 2, cy - line_h / 2 + 1, cx + sw / 2, cy + line_h / 2 - 1)
+            placed.append(LegendEntry(e.label, e.kind, e.color, box))
+        col_x += cw
+    return Image.alpha_composite(img, layer), (x0, y0, x0 + w, y0 + h), tuple(placed)
+
+
+def _draw_swatch(
+    d: Any, e: LegendEntry, cx: float, cy: float, sw: float, r: float, font: Any
+) -> None:
+    """One legend swatch centred at ``(cx, cy)``, opaque, in the entry's colour as drawn."""
+    c = (*e.color, 255)
+    black = (0, 0, 0, 255)
+    if e.kind == "chaser":
+        d.polygon([(cx + 1.6 * r, cy), (cx - r, cy - r), (cx - r, cy + r)], fill=c, outline=black)
+    elif e.kind == "runner":
+        d.ellipse([cx - r, cy - r, cx + r, cy + r], fill=c, outline=black)
+        d.line([(cx, cy), (cx + 1.75 * r, cy)], fill=black, width=1)
+    elif e.kind == "cone":
+        d.polygon(
+            [(cx - sw / 2, cy), (cx + sw / 2, cy - r * 1.2), (cx + sw / 2, cy + r * 1.2)], fill=c
+        )
+    elif e.kind == "goal":
+        d.ellipse([cx - r, cy - r, cx + r, cy + r], outline=c, width=2)
+    elif e.kind == "landmark":
+        rl = max(2.0, r * 0.7)
+        d.ellipse([cx - sw / 2 + 1, cy - rl, cx - sw / 2 + 1 + 2 * rl, cy + rl], fill=c)
+        d.text((cx - sw / 2 + 3 + 2 * rl, cy), "A", fill=c, font=font, anchor="lm")
+    elif e.kind == "dot":
+        for dx in (-sw / 3, 0.0, sw / 3):
+            d.ellipse([cx + dx - 2, cy - 2, cx + dx + 2, cy + 2], fill=c)
+    else:
+        d.line([(cx - sw / 2, cy), (cx + sw / 2, cy)], fill=c, width=3)
 
 
 # -- human mode ------------------------------------------------------------------------------

@@ -255,19 +255,24 @@ def test_frames_have_a_legend_and_separate_status_line() -> None:
     colors = {k: ov.color for k, ov in chaser.overlays().items()}
     assert colors["plans"] != CHASER_COLOR  # plans and the chaser's trail differ in colour
     assert len(set(colors.values())) == len(colors)
-    # the legend (top right) grows by one row per labelled overlay
-    from pursuit_env.render import draw_frame
+    # the legend (in its box, which keeps clear of the landmarks) has one row per labelled
+    # overlay more (tests/test_render_legend.py tests the legend itself)
+    from pursuit_env.render import draw_frame, frame_layout
 
     world, ovs = env.unwrapped.world, chaser.overlays()
     plain = draw_frame(env.city, world, size=400, legend=False)
     base = draw_frame(env.city, world, size=400, legend=True)
     full = draw_frame(env.city, world, size=400, overlays=ovs, legend=True)
     nolegend = draw_frame(env.city, world, size=400, overlays=ovs, legend=False)
-    changed = np.any(base != plain, axis=2)
-    rows, cols = np.nonzero(changed)
-    assert rows.max() < 200 and cols.min() > 150  # a box in the top right corner
-    grown = np.any(full != nolegend, axis=2)
-    assert np.nonzero(grown)[0].max() > rows.max() + 2 * len(ovs)
+    box = frame_layout(env.city, world, size=400, legend=True).legend
+    assert box is not None
+    rows, cols = np.nonzero(np.any(base != plain, axis=2))
+    assert rows.min() >= box[1] and rows.max() <= box[3]
+    assert cols.min() >= box[0] and cols.max() <= box[2]
+    full_layout = frame_layout(env.city, world, size=400, overlays=ovs, legend=True)
+    base_layout = frame_layout(env.city, world, size=400, legend=True)
+    assert len(full_layout.legend_entries) == len(base_layout.legend_entries) + len(ovs)
+    assert np.any(full != nolegend, axis=2).sum() > rows.size
     # status text goes on its own line: the caption is drawn from "t = n/T\nstatus"
     src = (ROOT / "pursuit_env" / "pursuit_v0.py").read_text()
     assert re.search(r'"\\n(DETECTED|runner at goal)"', src)
