@@ -84,16 +84,73 @@ _announced = False
 
 class _CompileNotice(_numba_event.Listener):
     """Prints :data:`COMPILE_NOTICE` to stderr once per process when numba actually compiles
-    (numba fires ``numba:compile`` only after its on-disk cache missed)."""
+    (numba fires ``numba:compile`` only after its on-disk cache missed), on a line of its own
+    while tqdm progress bars are drawn, and tells those bars: while numba compiles, their
+    postfix says so, and a bar that has not moved yet starts its clock when compiling ends.
+
+    The line: through ``tqdm.write`` where this process draws bars (it clears them and draws
+    them again below the line); else, on a terminal, after a carriage return and an erase to
+    the end of the line (a bar that another process, the pool's parent, has drawn on the
+    current line is overwritten, not glued to); else, in a worker process, after a newline.
+    """
+
+    POSTFIX = "compiling kernels…"
+
+    def __init__(self) -> None:
+        self._depth = 0  # compiles nest (a kernel compiles the kernels it calls)
+        self._bars: list[tuple[Any, Any]] = []  # (bar, its postfix before) while compiling
+
+    @staticmethod
+    def _live_bars() -> list[Any]:
+        tqdm_module = sys.modules.get("tqdm")  # bars exist only where tqdm was imported
+        if tqdm_module is None:
+            return []
+        instances = getattr(getattr(tqdm_module, "tqdm", None), "_instances", ())
+        return [bar for bar in list(instances) if not getattr(bar, "disable", True)]
+
+    @staticmethod
+    def _say(bars: list[Any]) -> None:
+        if bars:
+            sys.modules["tqdm"].tqdm.write(COMPILE_NOTICE, file=sys.stderr)
+            sys.stderr.flush()
+            return
+        import multiprocessing
+
+        stream = sys.stderr
+        isatty = getattr(stream, "isatty", None)
+        if callable(isatty) and isatty():
+            lead = "\r\x1b[K"
+        elif multiprocessing.parent_process() is not None:
+            lead = "\n"
+        else:
+            lead = ""
+        print(lead + COMPILE_NOTICE, file=stream, flush=True)
 
     def on_start(self, event: Any) -> None:
         global _announced
+        self._depth += 1
+        if self._depth > 1:
+            return
+        bars = self._live_bars()
         if not _announced:
             _announced = True
-            print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+            self._say(bars)
+        self._bars = [(bar, getattr(bar, "postfix", None)) for bar in bars]
+        for bar, _ in self._bars:
+            bar.set_postfix_str(self.POSTFIX, refresh=True)
 
     def on_end(self, event: Any) -> None:
-        pass
+        self._depth = max(self._depth - 1, 0)
+        if self._depth:
+            return
+        bars, self._bars = self._bars, []
+        for bar, postfix in bars:
+            if getattr(bar, "disable", True):  # closed meanwhile
+                continue
+            bar.postfix = postfix
+            if bar.n == 0:  # its clock starts now: the compile is not the first item's time
+                bar.start_t = bar.last_print_t = bar._time()
+            bar.refresh()
 
 
 def announce_compile() -> Any:
