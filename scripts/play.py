@@ -5,16 +5,21 @@ recorded as an animated GIF with the chaser's isovist and beliefs.
 Levels are ints or names: chaser ``naive`` (0), ``smart`` (1), ``smartest`` (2); runner
 ``naive`` (0), ``smarter`` (1).  The episode ends at the first detection or after T steps.
 
-GIF (``--gif PATH``): one frame per step from the env's ``rgb_array`` renderer (a legend in
-the top right names everything drawn): buildings, landmarks, both agents with their trails,
-the chaser's view cone (yellow), the runner's goal (red ring) and, after each decision, the
-chaser's beliefs from ``agent.overlays()``: believed runner positions (magenta dots), imagined
-runner paths (pink) and its resampled plans (green).  ``--show-runner`` adds a smarter
+GIF (``--gif PATH``): one frame per step from the env's ``rgb_array`` renderer (a legend,
+placed clear of the landmarks, names what each frame draws): buildings, landmarks, both agents
+(the chaser's tip points along its gaze, the runner's tick along its heading) with their
+trails, the chaser's view cone (yellow), the runner's goal (red ring) and, after each decision,
+the chaser's beliefs from ``agent.overlays()``: believed runner positions (magenta dots),
+imagined runner paths (pink) and its resampled plans (green).  ``--show-runner`` adds a smarter
 runner's imagined chasers.  The overlays in a frame at step t+1 are those of the decision
 taken at step t (:mod:`planners.experiments.episodes`).
 
-Output: the outcome (detected or not, at which step, run times) on stderr-friendly lines and a
-one-line JSON summary as the last line of stdout.
+Output: the outcome (detected or not, at which step), the timing line and a one-line JSON
+summary as the last line of stdout.  The timing line splits the episode's time into parts
+that add up to it (:class:`planners.experiments.episodes.EpisodeTiming`): the chaser's and
+the runner's decisions (with ``--workers`` > 1 the pool's time, its compiling included), the
+rendering, numba compiling kernels in this process (first runs only) and the rest (the env's
+reset and steps); the GIF's writing and building the agents come after it.
 
 Example (the README's first command; well under a minute on 2 cores)::
 
@@ -34,8 +39,10 @@ import numpy as np
 
 from planners.experiments.cli import ScriptError, add_debug_flag, add_rrt_backend_flag, run_cli
 from planners.experiments.episodes import (
+    CompileClock,
     TimedAgent,
     check_video_path,
+    episode_timing,
     outcome_text,
     record_episode,
     write_video,
@@ -106,8 +113,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = p.parse_args(argv)
     if args.known_runner_start and args.runner_start is None:
         p.error("--known-runner-start needs --runner-start")
-    if min(args.K, args.L, args.T, args.runner_candidates, args.workers) < 1:
-        p.error("-K, -L, -T, --runner-candidates and --workers must be >= 1")
+    for flag in ("-K", "-L", "-T", "--runner-candidates", "--workers"):
+        value = getattr(args, flag.lstrip("-").replace("-", "_"))
+        if value < 1:
+            p.error(f"{flag} must be an integer >= 1, got {value}")
     if args.fps <= 0:
         p.error("--fps must be > 0")
     if args.gif is not None:
@@ -175,22 +184,26 @@ def main(argv: list[str] | None = None) -> int:
                 f"--{key.replace('_', '-')} {name!r} is not a landmark of {env.city.name}; "
                 f"landmarks: {', '.join(env.city.landmark_names)}"
             )
-    timed_c, timed_r = TimedAgent(chaser), TimedAgent(runner)
+    clock = CompileClock()
+    timed_c, timed_r = TimedAgent(chaser, clock), TimedAgent(runner, clock)
     from tqdm import tqdm
 
     bar = tqdm(total=args.T, desc=f"{c_name} chaser vs {r_name} runner", dynamic_ncols=True)
     drawn = {"chaser": chaser, **({"runner": runner} if args.show_runner else {})}
-    res, rec = record_episode(
-        env,
-        timed_c,
-        timed_r,
-        args.seed,
-        options or None,
-        overlays=drawn,
-        render=args.gif is not None,
-        on_frame=lambda i: bar.update(1) if i > 0 else None,
-    )
+    with clock:
+        res, rec = record_episode(
+            env,
+            timed_c,
+            timed_r,
+            args.seed,
+            options or None,
+            overlays=drawn,
+            render=args.gif is not None,
+            on_frame=lambda i: bar.update(1) if i > 0 else None,
+            clock=clock,
+        )
     bar.close()
+    timing = episode_timing(res, timed_c, timed_r, rec, clock)
     chaser.close()
     runner.close()
     env.close()
@@ -208,10 +221,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{c_name} chaser vs {r_name} runner (K={args.K}, L={args.L}, gaze={args.gaze}): {outcome}"
     )
     print(
-        f"episode {res.runtime_s:.1f} s: chaser {timed_c.seconds:.1f} s "
-        f"({timed_c.seconds / max(timed_c.calls, 1):.2f} s/step), runner {timed_r.seconds:.1f} s, "
-        f"render {rec.render_s:.1f} s"
-        + (f", GIF {gif_s:.1f} s -> {args.gif}" if args.gif else "")
+        timing.line()
+        + (f"; GIF {gif_s:.1f} s -> {args.gif}" if args.gif else "")
         + f"; agents built in {t_build:.1f} s"
     )
     summary = {
@@ -228,10 +239,8 @@ def main(argv: list[str] | None = None) -> int:
         "detected": res.detected,
         "detection_step": res.detection_step,
         "steps": res.steps,
-        "runtime_s": round(res.runtime_s, 3),
-        "chaser_s": round(timed_c.seconds, 3),
-        "runner_s": round(timed_r.seconds, 3),
-        "render_s": round(rec.render_s, 3),
+        "runtime_s": round(timing.total_s, 3),
+        **{f"{k}_s": round(v, 3) for k, v in timing.parts().items()},
         "gif": str(args.gif) if args.gif else None,
         "frames": len(frames),
     }
