@@ -1,9 +1,11 @@
-"""The planners' typed errors (modelled on :class:`pursuit_env.core.PursuitEnvError`).
+"""The planners' typed errors (modelled on :class:`pursuit_env.errors.PursuitEnvError`).
 
-Every error the agents raise on bad input or misuse is a :class:`PlannerError`; each also
-derives from the built-in exception a caller would expect (``ValueError``, ``TypeError``), so
-``except ValueError`` keeps working.  The ``check_*`` helpers are the one place where the
-planners' configs validate their fields.
+Every error the planners and experiments raise on bad input or misuse is a
+:class:`PlannerError`; each also derives from the built-in exception a caller would expect
+(``ValueError``, ``TypeError``, ``RuntimeError``, ``ImportError``), so ``except ValueError``
+keeps working.  The scripts print these (and the env's errors) as one line ``error: ...``; any
+other exception is a bug and keeps its traceback.  The ``check_*`` helpers are the one place
+where the planners' configs validate their fields.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ __all__ = [
     "UnknownOptionError",
     "ObservationError",
     "EnvMismatchError",
+    "ExperimentConfigError",
+    "MissingExtraError",
     "check_int",
     "check_real",
     "check_choice",
@@ -26,7 +30,8 @@ class PlannerError(Exception):
 
 
 class AgentConfigError(PlannerError, ValueError):
-    """An invalid agent option value, role or level (see :class:`planners.agents.AgentConfig`)."""
+    """An invalid agent option value, role or level (see :class:`planners.agents.AgentConfig`),
+    path sampler setting (:class:`planners.rrt.RRTConfig`) or path bank."""
 
 
 class UnknownOptionError(AgentConfigError, TypeError):
@@ -41,6 +46,15 @@ class ObservationError(PlannerError, ValueError):
 class EnvMismatchError(PlannerError, ValueError):
     """The agent's horizon or speed disagrees with the env it plays in (build the agent with
     ``make_agent(..., env=env)`` to take both from the env)."""
+
+
+class ExperimentConfigError(PlannerError, ValueError):
+    """An experiment's argument that cannot run (a tournament's or benchmark's config value out
+    of range, landmarks its protocol needs that the city lacks)."""
+
+
+class MissingExtraError(PlannerError, ImportError):
+    """An optional extra that a feature needs is not installed (the message names it)."""
 
 
 def check_int(owner: str, name: str, value: object, low: int = 1) -> int:

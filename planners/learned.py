@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.errors import AgentConfigError, MissingExtraError
 from pursuit_env import core
 
 __all__ = ["SB3Policy", "load_sb3_model", "box_scaler_class", "RL_EXTRA_HINT"]
@@ -40,13 +41,15 @@ RL_EXTRA_HINT = (
 def load_sb3_model(path: str | os.PathLike[str], algo: str = "PPO", device: str = "cpu") -> Any:
     """Load an SB3 model of class ``stable_baselines3.<algo>`` from ``path`` (a ``.zip``).
 
-    Raises ImportError naming the ``rl`` extra when Stable-Baselines3 is missing and
+    Raises :class:`~planners.errors.MissingExtraError` (an ``ImportError``) naming the ``rl`` extra when Stable-Baselines3 is missing and
     FileNotFoundError when the file does not exist.
     """
     try:
         import stable_baselines3
     except ImportError as exc:
-        raise ImportError(f"loading an SB3 model needs stable-baselines3: {RL_EXTRA_HINT}") from exc
+        raise MissingExtraError(
+            f"loading an SB3 model needs stable-baselines3: {RL_EXTRA_HINT}"
+        ) from exc
     p = Path(path)
     if not p.exists() and p.suffix != ".zip" and p.with_suffix(".zip").exists():
         p = p.with_suffix(".zip")
@@ -54,7 +57,7 @@ def load_sb3_model(path: str | os.PathLike[str], algo: str = "PPO", device: str 
         raise FileNotFoundError(f"no SB3 model at {str(path)!r}")
     cls = getattr(stable_baselines3, algo, None)
     if cls is None:
-        raise ValueError(f"stable_baselines3 has no algorithm {algo!r}")
+        raise AgentConfigError(f"stable_baselines3 has no algorithm {algo!r}")
     return cls.load(str(p), device=device)
 
 
@@ -68,7 +71,9 @@ def box_scaler_class() -> Any:
         import torch
         from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
     except ImportError as exc:
-        raise ImportError(f"BoxScaler needs stable-baselines3 and torch: {RL_EXTRA_HINT}") from exc
+        raise MissingExtraError(
+            f"BoxScaler needs stable-baselines3 and torch: {RL_EXTRA_HINT}"
+        ) from exc
 
     class _BoxScaler(BaseFeaturesExtractor):  # type: ignore[misc]
         """Features extractor mapping a bounded Box observation affinely onto ``[-1, 1]``.
@@ -158,12 +163,14 @@ class SB3Policy:
         return self._model
 
     def load(self) -> SB3Policy:
-        """Load the model now (raises ImportError / FileNotFoundError / ValueError)."""
+        """Load the model now (raises :class:`~planners.errors.MissingExtraError`, an
+        ``ImportError``; ``FileNotFoundError``; :class:`~planners.errors.AgentConfigError`, a
+        ``ValueError``, for an unknown algorithm or a model of other spaces)."""
         model = load_sb3_model(self.path, self.algo, self.device)
         obs_shape = tuple(getattr(model.observation_space, "shape", ()) or ())
         act_shape = tuple(getattr(model.action_space, "shape", ()) or ())
         if obs_shape != (core.OBS_DIM,) or act_shape != self._action_space.shape:
-            raise ValueError(
+            raise AgentConfigError(
                 f"{self.path} was trained on observations {obs_shape} and actions {act_shape}; "
                 f"pursuit_v0 has observations ({core.OBS_DIM},) and actions "
                 f"{self._action_space.shape}"

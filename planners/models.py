@@ -43,7 +43,7 @@ from typing import Literal, NamedTuple, Protocol
 
 import numpy as np
 
-from planners.errors import check_bool, check_choice, check_int, check_real
+from planners.errors import AgentConfigError, check_bool, check_choice, check_int, check_real
 from planners.inference import Sampler, importance_sample, log_mean_exp
 from pursuit_env.city import City
 from pursuit_env.core import DEFAULT_FOV_DEG
@@ -259,7 +259,7 @@ class PlanningModel:
         self.config = config
         self.horizon = check_int("PlanningModel", "horizon", horizon)
         if bank is not None and bank.paths.shape[-2] != horizon + 1:
-            raise ValueError(
+            raise AgentConfigError(
                 f"path bank holds paths of {bank.paths.shape[-2]} positions, "
                 f"the horizon needs {horizon + 1}"
             )

@@ -84,6 +84,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from planners import path_kernels as kernels
+from planners.errors import AgentConfigError, PlannerError
 from pursuit_env.city import City, load_city
 from pursuit_env.city_arrays import city_arrays
 from pursuit_env.core import DEFAULT_SPEED
@@ -108,7 +109,7 @@ PointsLike = str | Sequence[Any] | np.ndarray
 RngLike = np.random.Generator | int | None
 
 
-class PlanningError(RuntimeError):
+class PlanningError(PlannerError, RuntimeError):
     """RRT found no path within ``RRTConfig.max_iterations`` iterations."""
 
 
@@ -157,36 +158,36 @@ class RRTConfig:
         def number(name: str) -> float:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise ValueError(f"RRTConfig.{name} must be a number, got {value!r}")
+                raise AgentConfigError(f"RRTConfig.{name} must be a number, got {value!r}")
             if not math.isfinite(value):
-                raise ValueError(f"RRTConfig.{name} must be finite, got {value!r}")
+                raise AgentConfigError(f"RRTConfig.{name} must be finite, got {value!r}")
             return float(value)
 
         def integer(name: str, low: int) -> None:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                raise ValueError(f"RRTConfig.{name} must be an int, got {value!r}")
+                raise AgentConfigError(f"RRTConfig.{name} must be an int, got {value!r}")
             if value < low:
-                raise ValueError(f"RRTConfig.{name} must be >= {low}, got {value}")
+                raise AgentConfigError(f"RRTConfig.{name} must be >= {low}, got {value}")
 
         for name in ("range", "speed", "goal_tolerance"):
             if not number(name) > 0:
-                raise ValueError(f"RRTConfig.{name} must be > 0, got {getattr(self, name)!r}")
+                raise AgentConfigError(f"RRTConfig.{name} must be > 0, got {getattr(self, name)!r}")
         if not 0.0 <= number("goal_bias") <= 1.0:
-            raise ValueError(f"RRTConfig.goal_bias must be in [0, 1], got {self.goal_bias!r}")
+            raise AgentConfigError(f"RRTConfig.goal_bias must be in [0, 1], got {self.goal_bias!r}")
         if not 0.0 < number("shortcut_range_ratio") <= 1.0:
-            raise ValueError(
+            raise AgentConfigError(
                 "RRTConfig.shortcut_range_ratio must be in (0, 1], "
                 f"got {self.shortcut_range_ratio!r}"
             )
         if not 0.0 < number("smooth_fraction") <= 0.5:
-            raise ValueError(
+            raise AgentConfigError(
                 f"RRTConfig.smooth_fraction must be in (0, 0.5], got {self.smooth_fraction!r}"
             )
         integer("max_iterations", 1)
         integer("smooth_iterations", 0)
         if not isinstance(self.shortcut, bool):
-            raise ValueError(f"RRTConfig.shortcut must be a bool, got {self.shortcut!r}")
+            raise AgentConfigError(f"RRTConfig.shortcut must be a bool, got {self.shortcut!r}")
 
 
 def share_threads(processes: int) -> int:

@@ -26,13 +26,19 @@ import shapely
 from shapely.geometry import MultiPolygon, Point, Polygon, shape
 from shapely.validation import explain_validity
 
-__all__ = ["City", "CityError", "load_city", "bundled_cities"]
+from pursuit_env.errors import PursuitEnvError
+
+__all__ = ["City", "CityError", "UnknownLandmarkError", "load_city", "bundled_cities"]
 
 _BUNDLED_SUFFIX = ".geojson"
 
 
-class CityError(ValueError):
+class CityError(PursuitEnvError, ValueError):
     """A city map that cannot be loaded or is not a valid map."""
+
+
+class UnknownLandmarkError(PursuitEnvError, KeyError):
+    """A landmark name the city does not have (the message lists the city's landmarks)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,11 +103,12 @@ class City:
 
     # -- queries ------------------------------------------------------------------------------
     def landmark(self, name: str) -> np.ndarray:
-        """Position of landmark ``name`` as a float64 array ``(2,)``; ``KeyError`` names valid ones."""
+        """Position of landmark ``name`` as a float64 array ``(2,)``; an unknown name raises
+        :class:`UnknownLandmarkError` (a ``KeyError``) naming the valid ones."""
         try:
             return np.array(self.landmarks[name], dtype=np.float64)
         except KeyError:
-            raise KeyError(
+            raise UnknownLandmarkError(
                 f"unknown landmark {name!r} in city {self.name!r}; "
                 f"known landmarks: {', '.join(self.landmark_names)}"
             ) from None

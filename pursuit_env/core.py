@@ -33,6 +33,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pursuit_env.city import City, load_city
+from pursuit_env.errors import PursuitEnvError
 from pursuit_env.geometry import any_blocked, free_fraction_bisect, sort_prefix, visible_pair
 
 __all__ = [
@@ -163,11 +164,7 @@ _CHASER_GAZE_MODES = ("action", "oracle")
 _RENDER_MODES = (None, "rgb_array", "human")
 
 
-# -- errors ----------------------------------------------------------------------------------
-class PursuitEnvError(Exception):
-    """Base class of every error the pursuit env raises on bad input or misuse."""
-
-
+# -- errors (the base, PursuitEnvError, lives in pursuit_env.errors) ---------------------------
 class ConfigError(PursuitEnvError, ValueError):
     """An invalid constructor option (see :class:`EnvConfig`)."""
 

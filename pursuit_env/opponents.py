@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from pursuit_env.city import City
+from pursuit_env.errors import PursuitEnvError
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -38,7 +39,7 @@ ENTRY_POINT_GROUP = "pursuit_env.opponents"
 OpponentFactory = Callable[..., Any]
 
 
-class UnknownOpponentError(ValueError):
+class UnknownOpponentError(PursuitEnvError, ValueError):
     """No opponent of that name is registered (the message lists the registered names)."""
 
 

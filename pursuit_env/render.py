@@ -29,6 +29,7 @@ import numpy as np
 
 from pursuit_env.city import City
 from pursuit_env.core import WorldState
+from pursuit_env.errors import PursuitEnvError
 from pursuit_env.geometry import isovist
 
 __all__ = [
@@ -58,7 +59,7 @@ ISOVIST_ALPHA = 0.35
 _PAD = 0.03  # fraction of the map's extent drawn around the bounds
 
 
-class RenderError(RuntimeError):
+class RenderError(PursuitEnvError, RuntimeError):
     """Rendering is impossible here (no pillow; :func:`require_display`: no display)."""
 
 

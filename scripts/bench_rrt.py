@@ -46,6 +46,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from planners.errors import ExperimentConfigError
 from planners.experiments.cli import add_debug_flag, run_cli
 from planners.rrt import BACKENDS, PathSampler
 from pursuit_env.city import load_city
@@ -67,7 +68,7 @@ def bench_rrt(
 ) -> dict[str, Any]:
     """Time ``n_plans`` plans between random landmark pairs per backend; a JSON-able dict."""
     if n_plans < 1:
-        raise ValueError(f"n_plans must be >= 1, got {n_plans}")
+        raise ExperimentConfigError(f"n_plans must be >= 1, got {n_plans}")
     town = load_city(city)
     pairs = landmark_pairs(n_plans, np.random.default_rng(seed), len(town.landmark_names))
     xy = town.landmark_xy

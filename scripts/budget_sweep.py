@@ -16,7 +16,14 @@ import time
 from pathlib import Path
 
 from planners.experiments.budget_sweep import SweepConfig, print_trends, replot, run_budget_sweep
-from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
+from planners.experiments.cli import (
+    ScriptError,
+    add_debug_flag,
+    add_rrt_backend_flag,
+    config_from_args,
+    run_cli,
+)
+from pursuit_env.city import load_city
 from pursuit_env.core import DEFAULT_MAX_CYCLES
 
 
@@ -128,8 +135,14 @@ def main(argv: list[str] | None = None) -> int:
         print_trends(replot(args.out, args.logz_c, args.box_of))
         return 0
     options = {k: v for k, v in vars(args).items() if k not in ("plot_only", "debug")}
+    config = config_from_args(SweepConfig, **options)
+    city = load_city(args.city)  # CityError
+    if args.chaser_start is not None and args.chaser_start not in city.landmark_names:
+        raise ScriptError(
+            f"unknown chaser start {args.chaser_start!r}; landmarks: {', '.join(city.landmark_names)}"
+        )
     t0 = time.time()
-    summary = run_budget_sweep(SweepConfig(**options), sys.argv[1:] if argv is None else argv)
+    summary = run_budget_sweep(config, sys.argv[1:] if argv is None else argv)
     print_trends(summary)
     print(f"done in {time.time() - t0:.0f} s; figures and summary.json in {args.out}")
     return 0

@@ -13,8 +13,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
+from planners.experiments.cli import (
+    add_debug_flag,
+    add_rrt_backend_flag,
+    config_from_args,
+    run_cli,
+)
 from planners.experiments.heatmaps import PANELS, HeatmapConfig, run_heatmaps
+from pursuit_env.city import load_city
 from pursuit_env.core import DEFAULT_MAX_CYCLES
 
 
@@ -80,7 +86,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     options = {k: v for k, v in vars(args).items() if k not in ("workers", "debug")}
-    run_heatmaps(HeatmapConfig(**options))
+    config = config_from_args(HeatmapConfig, **options)
+    city = load_city(args.city)  # CityError; an unknown landmark: UnknownLandmarkError
+    for name in (args.start, args.goal):
+        city.landmark(name)
+    run_heatmaps(config)
     return 0
 
 

@@ -293,6 +293,12 @@ def test_frames_have_a_legend_and_separate_status_line() -> None:
         ("record_video.py", ["--chaser", "genius", "--out", "OUT/v.gif"], "genius"),
         ("record_video.py", ["--out", "OUT/v.avi"], "must end in .gif or .mp4"),
         ("demo_scripted.py", ["--max-cycles", "0"], "max_cycles must be an integer >= 1"),
+        # checks of the experiments' config dataclasses and of their landmarks
+        ("heatmaps.py", ["--smooth", "-1", "--out", "OUT"], "smooth must be >= 0"),
+        ("budget_sweep.py", ["--chaser-start", "Q", "--out", "OUT"], "unknown chaser start 'Q'"),
+        ("budget_sweep.py", ["--workers", "0", "--out", "OUT"], "workers must be an integer"),
+        ("rrt_paths.py", ["--speed", "-1", "--out", "OUT/p.png"], "RRTConfig.speed must be > 0"),
+        ("bench_env.py", ["--seconds", "0"], "seconds must be > 0"),
     ],
 )
 def test_nonsense_arguments_give_one_clean_line(

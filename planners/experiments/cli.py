@@ -2,9 +2,16 @@
 
 A script builds its ``argparse`` parser, calls :func:`add_debug_flag` on it, and ends with
 ``raise SystemExit(run_cli(main))``.  The project's own errors (a bad city, option, landmark or
-argument, a planning failure, a locked output folder, a missing optional extra) are printed as
-one line ``error: ...`` on stderr with exit status 2, as argparse does for bad arguments;
-``--debug`` shows the traceback instead.  Ctrl-C exits with status 130.
+argument, a planning failure, a locked output folder, a missing optional extra: every
+:class:`~pursuit_env.errors.PursuitEnvError`, :class:`~planners.errors.PlannerError` and
+:class:`ScriptError`) and ``OSError`` (a missing or unwritable file) are printed as one line
+``error: ...`` on stderr with exit status 2, as argparse does for bad arguments; ``--debug``
+shows the traceback instead.  Any other exception (a bare ``ValueError``, ``IndexError``, ...
+from inside the library) is a bug: it keeps its traceback (exit status 1).  Ctrl-C exits with
+status 130.
+
+A script that builds one of the experiments' config dataclasses from its arguments does so
+through :func:`config_from_args`, whose ``ValueError`` is the user's (see there).
 """
 
 from __future__ import annotations
@@ -12,25 +19,37 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
-__all__ = ["ScriptError", "EXPECTED_ERRORS", "add_debug_flag", "add_rrt_backend_flag", "run_cli"]
+from planners.errors import PlannerError
+from pursuit_env.errors import PursuitEnvError
+
+__all__ = [
+    "ScriptError",
+    "EXPECTED_ERRORS",
+    "add_debug_flag",
+    "add_rrt_backend_flag",
+    "config_from_args",
+    "run_cli",
+]
+
+_C = TypeVar("_C")
 
 
 class ScriptError(Exception):
     """A user-facing error of a script (bad combination of arguments, nothing to do, ...)."""
 
 
-# every error class of the project derives from one of these (PursuitEnvError and its
-# subclasses, CityError, UnknownOpponentError, PlanningError, RunConfigError, RenderError)
+# the user's mistakes: every error class of the project derives from one of the first three
+# (the env's: ConfigError, CityError, UnknownLandmarkError, UnknownOpponentError, RenderError,
+# ...; the planners' and experiments': AgentConfigError, PlanningError, RunConfigError,
+# VideoFormatError, ExperimentConfigError, MissingExtraError, ...), and OSError is a missing or
+# unwritable file.  Nothing else is caught: a built-in error from the library is a bug.
 EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
     ScriptError,
-    ValueError,
-    TypeError,
-    RuntimeError,
+    PursuitEnvError,
+    PlannerError,
     OSError,
-    ImportError,
-    KeyError,
 )
 
 
@@ -51,10 +70,26 @@ def add_rrt_backend_flag(parser: Any) -> Any:
     return parser
 
 
+def config_from_args(cls: Callable[..., _C], **options: Any) -> _C:
+    """``cls(**options)``: an experiment's config dataclass built from a script's arguments.
+
+    The dataclass checks its fields with ``ValueError``; here those values are the user's
+    arguments, so such an error is re-raised as :class:`ScriptError` (one line, exit status 2;
+    ``--debug`` shows the original).  Only the construction is covered: a ``ValueError`` of
+    the run itself is a bug and keeps its traceback.
+    """
+    try:
+        return cls(**options)
+    except (PursuitEnvError, PlannerError):
+        raise
+    except ValueError as exc:
+        raise ScriptError(str(exc)) from exc
+
+
 def _message(exc: BaseException) -> str:
     text = str(exc).strip() or type(exc).__name__
-    if isinstance(exc, KeyError) and exc.args:
-        text = f"{type(exc).__name__}: {exc.args[0]}"
+    if isinstance(exc, KeyError) and exc.args:  # KeyError's str() is the repr of its message
+        text = str(exc.args[0])
     return " ".join(text.split())  # one line
 
 

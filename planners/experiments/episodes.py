@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from planners.errors import PlannerError
+
 __all__ = [
     "CompileClock",
     "TimedAgent",
@@ -38,7 +40,7 @@ __all__ = [
 VIDEO_FORMATS = (".gif", ".mp4")
 
 
-class VideoFormatError(ValueError):
+class VideoFormatError(PlannerError, ValueError):
     """The requested video format cannot be written here."""
 
 

@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from planners.errors import PlannerError
+
 __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
@@ -188,7 +190,7 @@ class JsonlLog:
         return dropped
 
 
-class RunConfigError(ValueError):
+class RunConfigError(PlannerError, ValueError):
     """An output folder holds a run with other arguments."""
 
 

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from planners.errors import ExperimentConfigError
 from planners.experiments.parallel import run_units, unit_seed
 from planners.experiments.stats import mcnemar_exact, wilson_interval
 from planners.experiments.storage import (
@@ -209,7 +210,8 @@ class TournamentConfig:
     """Arguments of a tournament (the options of ``scripts/tournament.py``).
 
     ``T``, ``fov`` and ``gaze`` left unset (or None) default by protocol (general: 28, 45,
-    belief; paper: 15, 40, both rules).  Invalid values raise ``ValueError`` naming the field.
+    belief; paper: 15, 40, both rules).  Invalid values raise
+    :class:`~planners.errors.ExperimentConfigError` (a ``ValueError``) naming the field.
     """
 
     out: Path
@@ -239,7 +241,9 @@ class TournamentConfig:
         set_ = object.__setattr__
         set_(self, "out", Path(self.out))
         if self.protocol not in ("general", "paper"):
-            raise ValueError(f"protocol must be 'general' or 'paper', got {self.protocol!r}")
+            raise ExperimentConfigError(
+                f"protocol must be 'general' or 'paper', got {self.protocol!r}"
+            )
         paper = self.protocol == "paper"
         if not self.T:
             set_(self, "T", PAPER["T"] if paper else core.DEFAULT_MAX_CYCLES)
@@ -250,10 +254,12 @@ class TournamentConfig:
         for name in ("chasers", "runners", "gaze"):
             set_(self, name, tuple(getattr(self, name)))
         if not self.chasers or not self.runners:
-            raise ValueError("give at least one chaser and one runner")
+            raise ExperimentConfigError("give at least one chaser and one runner")
         bad_gaze = sorted(set(self.gaze) - {"belief", "oracle"})
         if bad_gaze:
-            raise ValueError(f"gaze must be 'belief' and/or 'oracle', got {list(self.gaze)}")
+            raise ExperimentConfigError(
+                f"gaze must be 'belief' and/or 'oracle', got {list(self.gaze)}"
+            )
         for name in (
             "restarts",
             "K",
@@ -266,21 +272,23 @@ class TournamentConfig:
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+                raise ExperimentConfigError(f"{name} must be an integer >= 1, got {v!r}")
         if self.workers < 1:
-            raise ValueError(f"workers must be >= 1, got {self.workers}")
+            raise ExperimentConfigError(f"workers must be >= 1, got {self.workers}")
         if self.backend not in ("local", "ray"):
-            raise ValueError(f"backend must be 'local' or 'ray', got {self.backend!r}")
+            raise ExperimentConfigError(f"backend must be 'local' or 'ray', got {self.backend!r}")
         if self.path_bank is not None and self.path_bank < 1:
-            raise ValueError(f"path_bank must be >= 1, got {self.path_bank}")
+            raise ExperimentConfigError(f"path_bank must be >= 1, got {self.path_bank}")
         if self.rrt_backend not in ("compiled", "ompl"):
-            raise ValueError(f"rrt_backend must be 'compiled' or 'ompl', got {self.rrt_backend!r}")
+            raise ExperimentConfigError(
+                f"rrt_backend must be 'compiled' or 'ompl', got {self.rrt_backend!r}"
+            )
         if isinstance(self.alpha, bool) or not (
             isinstance(self.alpha, (int, float)) and math.isfinite(self.alpha) and self.alpha >= 0
         ):
-            raise ValueError(f"alpha must be a finite number >= 0, got {self.alpha!r}")
+            raise ExperimentConfigError(f"alpha must be a finite number >= 0, got {self.alpha!r}")
         if not 0.0 < self.fov <= 360.0:
-            raise ValueError(f"fov must be in (0, 360] degrees, got {self.fov!r}")
+            raise ExperimentConfigError(f"fov must be in (0, 360] degrees, got {self.fov!r}")
 
     def as_dict(self) -> dict[str, Any]:
         """The arguments with their types (the run's ``config.json`` and summary ``args``)."""
@@ -302,7 +310,7 @@ def validate(args: TournamentConfig) -> None:
             if PAPER[k] not in city.landmark_names
         ]
         if missing:
-            raise ValueError(
+            raise ExperimentConfigError(
                 f"the paper protocol needs landmarks {sorted(set(missing))} that city "
                 f"{city.name!r} lacks (it has {', '.join(city.landmark_names)})"
             )
