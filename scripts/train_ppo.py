@@ -31,14 +31,21 @@ Parameter sharing (``--parameter-sharing``)
     as the chaser against ``--opponent``.
 
 Evaluation and logs (all in ``--out``)
-    ``model.zip`` (the final model), ``best_model.zip`` (best evaluation), ``progress.csv``
-    and TensorBoard event files (SB3's logger), ``monitor/`` (per-episode CSVs of the training
-    envs), ``evaluations.npz`` (SB3's ``EvalCallback``), ``config.json`` and ``summary.json``
-    (final evaluation).  Every ``--eval-freq`` timesteps the policy plays
-    ``--eval-episodes`` episodes on held-out seeds: the same episodes at every evaluation, drawn
-    from a seed that no training env uses.  ``--eval-policy sample`` (default) plays sampled
+    ``model.zip`` (the final model), ``best_model.zip`` (the model at its best evaluation),
+    ``progress.csv`` and TensorBoard event files (SB3's logger), ``monitor/`` (per-episode CSVs
+    of the training envs), ``evaluations.npz`` (SB3's ``EvalCallback``: every evaluation's
+    rewards, lengths and successes), ``config.json`` and ``summary.json`` (final evaluation).
+    Every ``--eval-freq`` timesteps the policy plays ``--eval-episodes`` episodes on held-out
+    seeds: the same episodes at every evaluation, drawn from a seed that no training env uses.
+    A run shorter than ``--eval-freq`` is evaluated once, at its end, so ``best_model.zip`` and
+    ``evaluations.npz`` are always written, except with ``--eval-freq 0`` (no evaluations).  ``--eval-policy sample`` (default) plays sampled
     actions, ``mean`` the policy's mean action.  ``success_rate`` is the detection
     rate for a chaser, the escape rate for a runner.
+
+Progress (stderr)
+    A bar of the timesteps (``--no-progress``: none), one line per evaluation (its mean
+    reward and success rate, and whether it is the best so far) and a line when the final
+    evaluation starts; the JSON summary is printed on stdout at the end.
 
 Examples::
 
@@ -215,6 +222,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "(default: --eval-episodes; 0: none)",
     )
     g.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard logs")
+    g.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar on stderr (the line per evaluation stays)",
+    )
     g.add_argument("--verbose", type=int, default=0, choices=[0, 1, 2], help="SB3 verbosity")
     add_rrt_backend_flag(p)
     add_debug_flag(p)
@@ -231,10 +243,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "T",
         "torch_threads",
     ):
-        if getattr(args, name) < 1:
-            p.error(f"--{name.replace('_', '-')} must be >= 1")
-    if args.eval_freq < 0 or args.eval_episodes < 1:
-        p.error("--eval-freq must be >= 0 and --eval-episodes >= 1")
+        value = getattr(args, name)
+        if value < 1:
+            flag = f"-{name}" if len(name) == 1 else f"--{name.replace('_', '-')}"
+            p.error(f"{flag} must be an integer >= 1, got {value}")
+    if args.eval_freq < 0:
+        p.error(f"--eval-freq must be an integer >= 0, got {args.eval_freq}")
+    if args.eval_episodes < 1:
+        p.error(f"--eval-episodes must be an integer >= 1, got {args.eval_episodes}")
     if args.parameter_sharing and args.vec == "batched":
         p.error("--vec batched trains one role; it does not combine with --parameter-sharing")
     if args.final_eval_episodes is None:

@@ -7,8 +7,10 @@ sharing): the training code behind ``scripts/train_ppo.py``, whose module docstr
 from __future__ import annotations
 
 import importlib.util
+import math
 import pickle
 import platform
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -164,11 +166,16 @@ def _eval_callback_class() -> Any:
 
     class HeldOutEvalCallback(EvalCallback):  # type: ignore[misc]
         """``EvalCallback`` that re-seeds the eval env before every evaluation, so each one
-        plays the same held-out episodes."""
+        plays the same held-out episodes; tells ``report`` (a :func:`_progress_callback_class`
+        callback) when it evaluates; and evaluates once at the end of a run that ended before
+        its first evaluation was due (so a short run too writes ``best_model.zip`` and
+        ``evaluations.npz``)."""
 
-        def __init__(self, *a: Any, eval_seed: int, **kw: Any) -> None:
+        def __init__(self, *a: Any, eval_seed: int, report: Any = None, **kw: Any) -> None:
             super().__init__(*a, **kw)
             self.eval_seed = eval_seed
+            self.report = report
+            self.evaluations_done = 0
 
         def _init_callback(self) -> None:
             with warnings.catch_warnings():  # the SuperSuit training env is another VecEnv type
@@ -176,11 +183,104 @@ def _eval_callback_class() -> Any:
                 super()._init_callback()
 
         def _on_step(self) -> bool:
-            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            due = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+            best = self.best_mean_reward
+            if due:
                 self.eval_env.seed(self.eval_seed)
-            return bool(super()._on_step())
+                if self.report is not None:
+                    self.report.evaluating()
+            keep_going = bool(super()._on_step())
+            if due:
+                self.evaluations_done += 1
+                if self.report is not None:
+                    self.report.evaluated(self, new_best=self.best_mean_reward > best)
+            return keep_going
+
+        def _on_training_end(self) -> None:
+            if self.eval_freq > 0 and self.evaluations_done == 0:
+                every = self.eval_freq
+                self.eval_freq = max(self.n_calls, 1)  # due now
+                try:
+                    self._on_step()
+                finally:
+                    self.eval_freq = every
+            super()._on_training_end()
 
     return HeldOutEvalCallback
+
+
+def _progress_callback_class() -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class TrainingProgress(BaseCallback):  # type: ignore[misc]
+        """Progress on stderr: a tqdm bar of the timesteps (``bar=False`` or no tqdm: none)
+        and one line per evaluation (from :func:`_eval_callback_class`'s callback)."""
+
+        def __init__(self, bar: bool = True) -> None:
+            super().__init__(verbose=0)
+            self.want_bar = bar
+            self.bar: Any = None
+
+        def _on_training_start(self) -> None:
+            if not self.want_bar:
+                return
+            try:
+                from tqdm import tqdm
+            except ImportError:  # pragma: no cover - tqdm is in the plot/dev extras
+                return
+            start = int(self.model.num_timesteps)
+            total = int(self.locals.get("total_timesteps", start))
+            per = int(getattr(self.model, "n_steps", 1)) * int(self.training_env.num_envs)
+            total = start + math.ceil(max(total - start, 0) / per) * per  # whole rollouts
+            self.bar = tqdm(
+                total=total,
+                initial=start,
+                desc="training",
+                unit="step",
+                file=sys.stderr,
+                mininterval=1.0,
+                dynamic_ncols=True,
+            )
+
+        def _on_step(self) -> bool:
+            if self.bar is not None:
+                self.bar.update(int(self.num_timesteps) - self.bar.n)
+            return True
+
+        def say(self, text: str) -> None:
+            if self.bar is not None:
+                self.bar.write(text, file=sys.stderr)
+            else:
+                print(text, file=sys.stderr, flush=True)
+
+        def evaluating(self) -> None:
+            if self.bar is not None:
+                self.bar.update(int(self.model.num_timesteps) - self.bar.n)
+                self.bar.set_postfix_str("evaluating…", refresh=True)
+
+        def evaluated(self, cb: Any, new_best: bool) -> None:
+            successes = list(cb._is_success_buffer)
+            rate = (
+                f", success {sum(successes)}/{len(successes)} "
+                f"({sum(successes) / len(successes):.0%})"
+                if successes
+                else ""
+            )
+            self.say(
+                f"evaluation {cb.evaluations_done} at {cb.num_timesteps} timesteps: "
+                f"mean reward {cb.last_mean_reward:+.3f} over {cb.n_eval_episodes} held-out "
+                f"episodes{rate}" + (" (best so far: best_model.zip)" if new_best else "")
+            )
+            if self.bar is not None:
+                self.bar.set_postfix_str(f"last eval {cb.last_mean_reward:+.3f}", refresh=True)
+
+        def _on_training_end(self) -> None:
+            if self.bar is not None:
+                self.bar.update(int(self.num_timesteps) - self.bar.n)
+                self.bar.close()
+                self.bar = None
+
+    return TrainingProgress
 
 
 def evaluate(
@@ -313,11 +413,13 @@ def train(args: Any) -> dict[str, Any]:
     if not args.no_tensorboard and importlib.util.find_spec("tensorboard") is not None:
         formats.append("tensorboard")
     model.set_logger(configure(str(out), formats))
+    progress = _progress_callback_class()(bar=not getattr(args, "no_progress", False))
     callbacks = []
     if args.eval_freq > 0:
         cb = _eval_callback_class()(
             eval_env,
             eval_seed=eval_seed(args.seed),
+            report=progress,
             n_eval_episodes=args.eval_episodes,
             eval_freq=max(args.eval_freq // train_env.num_envs, 1),
             log_path=str(out),
@@ -326,8 +428,9 @@ def train(args: Any) -> dict[str, Any]:
             verbose=args.verbose,
         )
         callbacks.append(cb)
+    callbacks.append(progress)  # after the evaluation: its bar closes after the last one
     t0 = time.perf_counter()
-    model.learn(total_timesteps=args.timesteps, callback=callbacks or None)
+    model.learn(total_timesteps=args.timesteps, callback=callbacks)
     train_s = time.perf_counter() - t0
     model.save(out / "model.zip")
     summary: dict[str, Any] = {
@@ -342,6 +445,11 @@ def train(args: Any) -> dict[str, Any]:
         "n_envs": args.n_envs,
     }
     if args.final_eval_episodes > 0:
+        print(
+            f"final evaluation: {args.final_eval_episodes} held-out episodes…",
+            file=sys.stderr,
+            flush=True,
+        )
         summary["final_eval"] = evaluate(
             model,
             eval_env,
