@@ -11,7 +11,9 @@ Example (the paper's setting)::
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+from typing import Any
 
 from planners.experiments.cli import (
     add_debug_flag,
@@ -22,6 +24,14 @@ from planners.experiments.cli import (
 from planners.experiments.heatmaps import PANELS, HeatmapConfig, run_heatmaps
 from pursuit_env.city import load_city
 from pursuit_env.core import DEFAULT_MAX_CYCLES
+
+
+class _DeprecatedT(argparse._StoreAction):
+    """``--t``: the old name of ``--decision-step`` (works, says so on stderr)."""
+
+    def __call__(self, parser: Any, namespace: Any, values: Any, option_string: Any = None) -> None:
+        print(f"{parser.prog}: --t is deprecated; use --decision-step", file=sys.stderr)
+        super().__call__(parser, namespace, values, option_string)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -47,7 +57,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--batches", type=int, default=4, help="independent K-particle batches for panel (c)"
     )
     p.add_argument(
-        "--t", type=int, default=3, help="decision step of panels (d)-(e) (paper: t >= 3)"
+        "--decision-step",
+        dest="t",
+        type=int,
+        default=3,
+        metavar="t",
+        help="the smartest chaser's decision step t of panels (d)-(e) (default 3; paper: t >= 3)",
+    )
+    p.add_argument(  # the old name, kept working: hidden from --help, warns
+        "--t",
+        dest="t",
+        type=int,
+        default=argparse.SUPPRESS,
+        action=_DeprecatedT,
+        help=argparse.SUPPRESS,
     )
     p.add_argument(
         "--panels",
@@ -74,10 +97,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     add_debug_flag(p)
     args = p.parse_args(argv)
     for name in ("K", "L", "T", "samples", "batches", "grid"):
-        if getattr(args, name) < 1:
-            p.error(f"{name} must be >= 1")
+        value = getattr(args, name)
+        if value < 1:
+            flag = f"-{name}" if len(name) == 1 else f"--{name}"
+            p.error(f"{flag} must be an integer >= 1, got {value}")
     if not 0 <= args.t < args.T:
-        p.error("--t must be in [0, T)")
+        p.error(f"--decision-step must be in [0, T) = [0, {args.T}), got {args.t}")
     if args.start == args.goal:
         p.error("--start and --goal must differ")
     return args

@@ -12,12 +12,12 @@ both agents, as in the paper's Fig. 2 a-c):
 (c) **chaser** (outermost model, level 2) at ``(K, L)``: K chaser plans start -> goal, each
     weighted by L level-1 runner samples going goal -> start; ``--batches`` independent
     batches, each resampled K times by the particle weights.
-(d), (e) a **smartest chaser after t >= 3 steps** (``--t``), only the starts conditioned (the
-    chaser starts at the start, its model knows the runner starts at the goal; goals are
-    Uniform(landmarks)): the agent plays ``t`` steps (detection off, runner standing still),
-    then at step ``t`` ONE particle k is drawn in proportion to its weight; (d) shows the
-    density of its L imagined naive-chaser futures (weight 1 each), (e) of its L runner paths
-    weighted by their runner weights ``w^R``.
+(d), (e) a **smartest chaser after t >= 3 steps** (``t``; the script's ``--decision-step``),
+    only the starts conditioned (the chaser starts at the start, its model knows the runner
+    starts at the goal; goals are Uniform(landmarks)): the agent plays ``t`` steps (detection
+    off, runner standing still), then at step ``t`` ONE particle k is drawn in proportion to
+    its weight; (d) shows the density of its L imagined naive-chaser futures (weight 1 each),
+    (e) of its L runner paths weighted by their runner weights ``w^R``.
 
 Density: every path is cut into points half a grid cell apart, each carrying the path's weight
 times the length it stands for, accumulated on a ``--grid`` x ``--grid`` histogram over the
