@@ -29,7 +29,9 @@ weights; one line per (K, L)), ``fig5_boxplots.png`` (box plots per time step of
 (left) and chaser particle (right) log weights, one row per (K, L)) and ``summary.json``
 (per-step means and trend statistics: least-squares slopes over t with 95% intervals from the
 spread of per-restart slopes, to compare with the paper's trends: log Z^C falls over time,
-log Z^R is flat, the chaser's ESS rises).
+log Z^R is flat, the chaser's ESS rises).  A trend is "flat" where its interval holds 0 or
+where the slope and both bounds lie within floating-point noise of 0 (1e-9 of the data's
+largest magnitude over the run: :func:`planners.experiments.stats.trend`).
 
 Resume.  Re-running with the same ``out`` skips every unit whose file exists; a unit whose
 file is missing is (re)computed.  ``restarts`` and ``pairs`` may grow between runs; the

@@ -95,26 +95,57 @@ def nanmean(a: np.ndarray, axis: int) -> np.ndarray:
     return np.where(cnt > 0, s / np.maximum(cnt, 1), np.nan)
 
 
+FLOAT_NOISE = 1e-9  # relative size of a change that is floating-point noise, not a trend
+
+
 def trend(t: np.ndarray, per_restart: np.ndarray) -> dict[str, Any]:
     """Least-squares slope over t of the restart mean, with a 95% t-interval from the spread of
-    the per-restart slopes, and a verdict: falls / rises / flat (the interval holds 0)."""
+    the per-restart slopes, and a verdict: falls / rises / flat (the interval holds 0, or the
+    slope and both bounds lie within floating-point noise of 0).
+
+    Noise: ``noise_slope = FLOAT_NOISE * scale / span``, where ``scale`` is the largest
+    ``|value|`` in the data and ``span`` the range of ``t`` (at least 1): a slope that small
+    changes the values by less than ``1e-9`` of their size over the whole run (a quantity
+    constant up to rounding gets slopes like ``+8e-18`` with an interval just as narrow).
+    """
     mean = nanmean(per_restart, axis=0)
     s = slope(t, mean)
     slopes = np.array([slope(t, y) for y in per_restart])
     slopes = slopes[np.isfinite(slopes)]
+    data = np.asarray(per_restart, dtype=np.float64)
+    finite = data[np.isfinite(data)]
+    scale = float(np.max(np.abs(finite))) if finite.size else 0.0
+    tt = np.asarray(t, dtype=np.float64)
+    span = max(float(tt.max() - tt.min()), 1.0) if tt.size else 1.0
+    noise = FLOAT_NOISE * scale / span
+
+    def within_noise(*values: float) -> bool:
+        return all(math.isfinite(v) and abs(v) <= noise for v in values)
+
     if slopes.size >= 2:
         half = t_quantile_975(slopes.size - 1) * float(np.std(slopes, ddof=1))
         half /= math.sqrt(slopes.size)
         ci = [s - half, s + half]
-        verdict = "falls" if ci[1] < 0 else ("rises" if ci[0] > 0 else "flat (95% CI holds 0)")
+        if within_noise(s, *ci):
+            verdict = "flat (within floating-point noise of 0)"
+        elif ci[1] < 0:
+            verdict = "falls"
+        elif ci[0] > 0:
+            verdict = "rises"
+        else:
+            verdict = "flat (95% CI holds 0)"
     else:
         ci = [math.nan, math.nan]
-        verdict = "undecided (one restart: no interval)"
+        if within_noise(s):
+            verdict = "flat (within floating-point noise of 0)"
+        else:
+            verdict = "undecided (one restart: no interval)"
     n3 = max(1, len(t) // 3)
     return {
         "slope_per_step": s,
         "slope_ci95": ci,
         "verdict": verdict,
+        "noise_slope": noise,
         "first_third_mean": float(np.nanmean(mean[:n3])),
         "last_third_mean": float(np.nanmean(mean[-n3:])),
     }
