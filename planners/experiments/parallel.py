@@ -152,7 +152,11 @@ def _run_ray(
         ray.init(
             address=os.environ.get("RAY_ADDRESS"), include_dashboard=False, log_to_driver=False
         )
-    # the scripts are not an installed package: ship their code to the workers by value
+    # fn's module and this one (library modules, e.g. planners.experiments.tournament) travel
+    # with the tasks by value, so the workers run the driver's code of them even where their
+    # installed copy differs; what those modules import (planners, pursuit_env, numpy) must be
+    # installed on the workers (a local Ray instance shares this environment).  A function
+    # defined in a script (module "__main__") is pickled by value by cloudpickle anyway.
     from ray import cloudpickle
 
     for name in {fn.__module__, __name__}:
