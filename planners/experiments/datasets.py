@@ -206,7 +206,7 @@ def build_policy(role: str, spec: str, env: Any, options: dict[str, Any]) -> Any
     a named opponent of the env, or ``bc:PATH``."""
     cfg = env.unwrapped.parallel_env.config
     if spec.startswith("bc:"):
-        from planners.experiments.bc import BCPolicy
+        from planners.experiments.bc_policy import BCPolicy
 
         return BCPolicy.load(spec.split(":", 1)[1])
     if _is_planner_level(role, spec):
