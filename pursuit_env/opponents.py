@@ -17,11 +17,13 @@ lookup of a name that is not registered yet, so importing the env loads no other
 from __future__ import annotations
 
 import importlib.metadata
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
+from pursuit_env import core
 from pursuit_env.city import City
 from pursuit_env.errors import PursuitEnvError
+from pursuit_env.scripted import normalize_role
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -32,6 +34,8 @@ __all__ = [
     "register_opponent",
     "make_opponent",
     "available_opponents",
+    "DEFAULT_OPPONENT",
+    "resolve_opponent",
 ]
 
 ENTRY_POINT_GROUP = "pursuit_env.opponents"
@@ -131,6 +135,43 @@ def available_opponents() -> tuple[str, ...]:
     return REGISTRY.names()
 
 
+DEFAULT_OPPONENT = "naive"
+
+
+def resolve_opponent(
+    opponent: Any,
+    role: str,
+    city: City,
+    speed: float = core.DEFAULT_SPEED,
+    max_cycles: int = core.DEFAULT_MAX_CYCLES,
+    options: Mapping[str, Any] | None = None,
+) -> Any:
+    """Turn ``opponent`` into an agent object playing ``role``.
+
+    A string is a name of this module's registry (:func:`available_opponents`), built as
+    ``make_opponent(name, role, city=city, speed=speed, max_cycles=max_cycles, **options)``;
+    ``None`` means :data:`DEFAULT_OPPONENT` (``"naive"``, the level-0 planning agent, present
+    when a package registers it); any other object must have callable ``reset`` and ``act``
+    and is used as is.  An unknown name raises :class:`UnknownOpponentError` listing the
+    registered ones.  (Also importable from :mod:`pursuit_env.wrappers`, its former home.)
+    """
+    role = normalize_role(role)
+    if opponent is None:
+        opponent = DEFAULT_OPPONENT
+    if isinstance(opponent, str):
+        return make_opponent(
+            opponent, role, city=city, speed=speed, max_cycles=max_cycles, **dict(options or {})
+        )
+    if not (
+        callable(getattr(opponent, "reset", None)) and callable(getattr(opponent, "act", None))
+    ):
+        raise TypeError(
+            "opponent must be None, a registered opponent name or an "
+            f"object with reset(seed) and act(observation, info); got {opponent!r}"
+        )
+    return opponent
+
+
 def _scripted(role: str, *, city: City, speed: float, max_cycles: int) -> Any:
     from pursuit_env.scripted import GreedyAgent
 
@@ -139,7 +180,6 @@ def _scripted(role: str, *, city: City, speed: float, max_cycles: int) -> Any:
 
 
 def _random(role: str, *, city: City, speed: float, max_cycles: int) -> Any:
-    from pursuit_env import core
     from pursuit_env.scripted import RandomAgent
 
     return RandomAgent(core.action_space())

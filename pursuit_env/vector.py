@@ -66,6 +66,7 @@ from pursuit_env.core import (
     EnvConfig,
     StepOrderError,
 )
+from pursuit_env.opponents import DEFAULT_OPPONENT, resolve_opponent
 from pursuit_env.scripted import greedy_batch, normalize_role
 
 __all__ = [
@@ -318,7 +319,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
     :class:`~pursuit_env.scripted.GreedyAgent` rule, batched), ``"random"`` (uniform actions
     from a Generator seeded per episode, as :class:`~pursuit_env.scripted.RandomAgent`), a
     planner level name (one planner per world, resolved as by
-    :func:`~pursuit_env.wrappers.resolve_opponent`), or a callable ``factory(i)`` returning
+    :func:`~pursuit_env.opponents.resolve_opponent`), or a callable ``factory(i)`` returning
     world ``i``'s agent; planner opponents and agent objects act in Python, one call per world.
     """
 
@@ -357,8 +358,6 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         self.opponent_name = opponent if isinstance(opponent, str) else None
         self._agents: list[Any] = []
         if self._kind == "agents":
-            from pursuit_env.wrappers import resolve_opponent
-
             if isinstance(opponent, str) or opponent is None:
                 self._agents = [
                     resolve_opponent(
@@ -664,7 +663,5 @@ def gym_vector_entry_point(
             "episode length) instead"
         )
     if opponent is None:
-        from pursuit_env.wrappers import DEFAULT_OPPONENT
-
         opponent = DEFAULT_OPPONENT
     return PursuitRoleVectorEnv(num_envs, role, opponent=opponent, **kwargs)

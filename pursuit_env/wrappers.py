@@ -26,51 +26,15 @@ import gymnasium as gym
 import numpy as np
 
 from pursuit_env import core
-from pursuit_env.city import City
-from pursuit_env.opponents import make_opponent
+from pursuit_env.opponents import DEFAULT_OPPONENT, resolve_opponent
 from pursuit_env.pursuit_v0 import PursuitParallelEnv
 from pursuit_env.scripted import normalize_role
 
+# resolve_opponent and DEFAULT_OPPONENT live in pursuit_env.opponents (so that the vector env
+# can use them without importing this module); imported here under their old home's names
 __all__ = ["SingleAgentEnv", "resolve_opponent", "register_envs", "ENV_IDS", "DEFAULT_OPPONENT"]
 
 ENV_IDS = {"chaser": "pursuit_env/Chaser-v0", "runner": "pursuit_env/Runner-v0"}
-
-
-DEFAULT_OPPONENT = "naive"
-
-
-def resolve_opponent(
-    opponent: Any,
-    role: str,
-    city: City,
-    speed: float = core.DEFAULT_SPEED,
-    max_cycles: int = core.DEFAULT_MAX_CYCLES,
-    options: Mapping[str, Any] | None = None,
-) -> Any:
-    """Turn ``opponent`` into an agent object playing ``role``.
-
-    A string is an opponent name of :mod:`pursuit_env.opponents`, built as
-    ``make_opponent(name, role, city=city, speed=speed, max_cycles=max_cycles, **options)``;
-    ``None`` means :data:`DEFAULT_OPPONENT` (``"naive"``, the level-0 planning agent, present
-    when a package registers it); any other object must have callable ``reset`` and ``act``
-    and is used as is.  An unknown name raises
-    :class:`~pursuit_env.opponents.UnknownOpponentError` listing the registered ones.
-    """
-    role = normalize_role(role)
-    if opponent is None:
-        opponent = DEFAULT_OPPONENT
-    if isinstance(opponent, str):
-        return make_opponent(
-            opponent, role, city=city, speed=speed, max_cycles=max_cycles, **dict(options or {})
-        )
-    if not (
-        callable(getattr(opponent, "reset", None)) and callable(getattr(opponent, "act", None))
-    ):
-        raise TypeError(
-            "opponent must be None, a registered opponent name or an "
-            f"object with reset(seed) and act(observation, info); got {opponent!r}"
-        )
-    return opponent
 
 
 class SingleAgentEnv(gym.Env):  # type: ignore[misc]

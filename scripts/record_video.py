@@ -44,7 +44,7 @@ def build_agent(role: str, spec: str, args: argparse.Namespace) -> Any:
         return SB3Policy(spec[4:])
     if spec in ("scripted", "random"):
         from pursuit_env import load_city
-        from pursuit_env.wrappers import resolve_opponent
+        from pursuit_env.opponents import resolve_opponent
 
         return resolve_opponent(spec, role, load_city(args.city), max_cycles=args.T)
     from planners import make_agent

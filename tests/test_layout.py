@@ -1,5 +1,6 @@
 """Project-wide rules checked on the source: scripts and tests import the installed package,
-never a path hack; every script ends in the shared one-line error handler."""
+never a path hack; every script ends in the shared one-line error handler; no module of
+pursuit_env or planners imports one that imports it back (imports inside functions included)."""
 
 from __future__ import annotations
 
@@ -27,3 +28,89 @@ def test_no_sys_path_hacks_anywhere():
 def test_every_script_reports_errors_in_one_line(script: Path):
     src = script.read_text()
     assert "run_cli(main)" in src and "add_debug_flag(" in src
+
+
+# -- no import cycles between the project's modules ---------------------------------------------
+PACKAGES = ("pursuit_env", "planners")
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _import_graph() -> dict[str, set[str]]:
+    """Module -> the project's modules it imports, from every ``import`` statement anywhere in
+    its source (top level, inside functions and classes, under ``if TYPE_CHECKING``).
+
+    ``from P import X`` is an import of the module ``P.X`` where that is a module, else of
+    ``P`` (the names of a package come from its ``__init__``); a package's ``__init__`` is not
+    counted as imported by its submodules (Python runs it first, but it cannot import them back
+    half-done through that).
+    """
+    import ast
+
+    files = {_module_name(p): p for pkg in PACKAGES for p in sorted((ROOT / pkg).rglob("*.py"))}
+    graph: dict[str, set[str]] = {}
+    for name, path in files.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        deps: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    base = ".".join([*anchor, base] if base else anchor)
+                targets = [
+                    f"{base}.{a.name}" if f"{base}.{a.name}" in files else base for a in node.names
+                ]
+            else:
+                continue
+            for target in targets:
+                while target and target not in files:  # import a.b.c -> the module a.b.c
+                    target = target.rpartition(".")[0]
+                if target and target != name:
+                    deps.add(target)
+        graph[name] = deps
+    return graph
+
+
+def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        stack.append(node)
+        for dep in sorted(graph.get(node, ())):
+            if state.get(dep) == 1:
+                return [*stack[stack.index(dep) :], dep]
+            if dep not in state and (cycle := visit(dep)):
+                return cycle
+        stack.pop()
+        state[node] = 2
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (cycle := visit(node)):
+            return cycle
+    return None
+
+
+def test_the_import_graph_sees_imports_inside_functions() -> None:
+    graph = _import_graph()
+    assert "pursuit_env.core" in graph["pursuit_env.opponents"]  # imported inside a function
+    assert "planners.ompl_backend" in graph["planners.rrt"]  # under TYPE_CHECKING / in methods
+    assert _find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_no_module_imports_one_that_imports_it_back() -> None:
+    """No cycle in the import graph of pursuit_env and planners, counting the imports inside
+    functions (a lazy import hides a cycle from the interpreter, not from the design)."""
+    cycle = _find_cycle(_import_graph())
+    assert cycle is None, " -> ".join(cycle or [])
