@@ -2,12 +2,16 @@
 functions over small immutable values.  The PettingZoo class in :mod:`pursuit_env.pursuit_v0`
 only translates dicts, spaces and rendering; a planner can use this module without the env.
 
-One step (:func:`transition`) is the fixed template
+One step is :func:`validate_actions` followed by :func:`transition_with_observations` (what
+the env's ``step`` calls), which runs the compiled batch step :func:`step_batch` for one world;
+the vector env calls :func:`step_batch` for ``N`` worlds at once.  Each world's step is the
+fixed template
 
-    validate actions -> move agents -> gaze -> observe -> detect -> reward
-    -> terminate/truncate  (-> infos, built by the adapter)
+    move agents -> gaze -> observe -> detect -> reward -> terminate/truncate
+    (-> infos, built by the adapter)
 
-with one named function per stage.  Nothing here draws random numbers except
+with one compiled kernel per stage; :func:`move_agents`, :func:`observe` and
+:func:`episode_done` call single stages on their own.  Nothing here draws random numbers except
 :func:`sample_initial_state`, which takes a :class:`numpy.random.Generator`.
 
 Layouts (index constants are exported so that nobody hard-codes a number):
@@ -91,16 +95,11 @@ __all__ = [
     "observation_space",
     "state_space",
     "sample_initial_state",
-    "initial_state",
     "validate_actions",
     "validate_action",
     "move_agents",
-    "update_gaze",
     "observe",
-    "detect",
-    "compute_rewards",
     "episode_done",
-    "transition",
     "transition_with_observations",
     "step_batch",
     "BATCH_STEP",
@@ -334,7 +333,8 @@ class WorldState(NamedTuple):
 
 
 class StepOutcome(NamedTuple):
-    """What :func:`transition` returns: the next state and everything the adapter reports."""
+    """What :func:`transition_with_observations` returns (with the two observations): the next
+    state and everything the adapter reports."""
 
     state: WorldState
     chaser_sees_runner: bool
@@ -402,20 +402,6 @@ def landmark_options(city: City, options: Mapping[str, Any] | None) -> np.ndarra
         raise InvalidOptionError(f"reset options must be a dict or None, got {options!r}")
     idx = [_landmark_option(city, opts, k) for k in ("chaser_start", "runner_start", "runner_goal")]
     return np.array([-1 if i is None else i for i in idx], dtype=np.int64)
-
-
-def initial_state(
-    config: EnvConfig, chaser_start: str, runner_start: str, runner_goal: str
-) -> WorldState:
-    """The state at ``t = 0`` for the given landmark names (no randomness).
-
-    The chaser gazes toward the centre of the map's bounds, the runner faces its goal (0 when
-    a point coincides with its target).  Unknown names raise :class:`InvalidOptionError`.
-    """
-    city = config.resolved_city
-    opts = {"chaser_start": chaser_start, "runner_start": runner_start, "runner_goal": runner_goal}
-    ic, ir, ig = landmark_options(city, opts).tolist()
-    return _initial_state(config, ic, ir, ig)
 
 
 def _initial_state(config: EnvConfig, ic: int, ir: int, ig: int) -> WorldState:
@@ -592,10 +578,10 @@ def _raise_bad_keys(actions: Mapping[Any, Any], agents: tuple[str, ...] | list[s
 
 # -- step: compiled stages -------------------------------------------------------------------
 # Each rule is one compiled function over one world (views of the batch arrays).  The Python
-# stage functions below (move_agents, update_gaze, observe, detect, compute_rewards,
-# episode_done, observations) call them one at a time; step_world runs them in the step
-# template's order, and the batch kernel step_batch (the env's step with N = 1, and the vector
-# env's step) runs step_world for every world in one compiled call.
+# functions below (move_agents, observe, episode_done, observations) call single stages;
+# _step_world runs them in the step template's order, and the batch kernel step_batch (the
+# env's step with N = 1, and the vector env's step) runs _step_world for every world in one
+# compiled call.
 @numba.njit(cache=True)
 def _entry_fraction(
     ax: float,
@@ -767,8 +753,16 @@ def _gaze_kernel(
     act: np.ndarray,
     p: np.ndarray,
 ) -> None:
-    """Write into ``out`` (2,) the new gaze angles (chaser gaze, runner heading); see
-    :func:`update_gaze`."""
+    """Write into ``out`` (2,) the new gaze angles: the chaser's gaze and the runner's heading.
+
+    * chaser, ``chaser_gaze="action"``: ``pi * act[0, 2]``;
+    * chaser, ``"oracle"`` (the paper's ground-truth rule, :func:`oracle_gaze_step`): toward
+      the runner's true new position when it is within ``oracle_range`` (and not at the same
+      point), else along the chaser's own motion this step, else (it did not move) the previous
+      gaze;
+    * runner: its heading, the direction of its motion this step, or the previous one if it did
+      not move.  (The runner's gaze action entry is ignored.)
+    """
     cx0, cy0, cx1, cy1 = old_pos[0, 0], old_pos[0, 1], new_pos[0, 0], new_pos[0, 1]
     if p[_P_ORACLE] == 0.0:
         out[0] = math.pi * act[0, 2]
@@ -843,11 +837,16 @@ def _observe_kernel(
 
 @numba.njit(cache=True)
 def _detect_kernel(chaser_sees: bool, detection: bool) -> bool:
+    """Detection is the chaser seeing the runner at the end of a step (never, with
+    ``detection=False``: then sightings neither end the episode nor reach the chaser's
+    observation, for counterfactual rollouts that must run T steps)."""
     return chaser_sees and detection
 
 
 @numba.njit(cache=True)
 def _rewards_kernel(detected: bool, reached_goal: bool, goal_reward: float) -> tuple[float, float]:
+    """``(chaser, runner)``: ``(+1, -1)`` on detection, else ``(0, 0)``; the runner gets
+    ``goal_reward`` extra on the step it first reaches its goal."""
     rc, rr = (1.0, -1.0) if detected else (0.0, 0.0)
     if reached_goal:
         rr += goal_reward
@@ -901,7 +900,9 @@ def _initial_state_kernel(
     xy: np.ndarray,
     p: np.ndarray,
 ) -> bool:
-    """Write the t = 0 positions, gaze and goal for landmarks (ic, ir, ig); returns at_goal."""
+    """Write the t = 0 positions, gaze and goal for landmarks (ic, ir, ig); returns at_goal.
+    The chaser gazes toward the centre of the map's bounds, the runner faces its goal (0 when
+    a point coincides with its target)."""
     pos[0, 0], pos[0, 1] = xy[ic, 0], xy[ic, 1]
     pos[1, 0], pos[1, 1] = xy[ir, 0], xy[ir, 1]
     goal[0], goal[1] = xy[ig, 0], xy[ig, 1]
@@ -976,12 +977,13 @@ def step_batch(
 
     State: ``pos (N, 2, 2)``, ``gaze (N, 2)``, ``goal (N, 2)``, ``goal_index (N,)``, ``t (N,)``,
     ``detected (N,)``, ``at_goal (N,)``.  ``mode[k]`` (int8) says what world ``k`` does:
-    :data:`BATCH_STEP` takes one :func:`transition` with the validated float64 actions
-    ``act[k] (2, 3)``; :data:`BATCH_RESET` resets it from the three uniforms ``u[k]`` and the
-    fixed landmark indices ``fixed[k]`` (-1: drawn; see :func:`sample_initial_state`); any other
-    value leaves it and its outputs untouched.  Outputs: observations ``(N, 2, 14)`` float32,
-    rewards ``(N, 2)``, terminated, truncated and chaser-sees-runner ``(N,)`` (zero for a reset
-    world).  The single env's step is this kernel with ``N = 1``.
+    :data:`BATCH_STEP` takes one step (the template of the module docstring) with the
+    validated float64 actions ``act[k] (2, 3)``; :data:`BATCH_RESET` resets it from the three
+    uniforms ``u[k]`` and the fixed landmark indices ``fixed[k]`` (-1: drawn; see
+    :func:`sample_initial_state`); any other value leaves it and its outputs untouched.
+    Outputs: observations ``(N, 2, 14)`` float32, rewards ``(N, 2)``, terminated, truncated and
+    chaser-sees-runner ``(N,)`` (zero for a reset world).  The single env's step is this kernel
+    with ``N = 1``.
     """
     n = pos.shape[0]
     m = edges.shape[0] + 2
@@ -1103,31 +1105,6 @@ def move_agents(config: EnvConfig, state: WorldState, actions: np.ndarray) -> np
     return out
 
 
-def update_gaze(
-    config: EnvConfig, state: WorldState, new_positions: np.ndarray, actions: np.ndarray
-) -> np.ndarray:
-    """New ``(2,)`` gaze angles: the chaser's gaze and the runner's heading.
-
-    * chaser, ``chaser_gaze="action"``: ``pi * actions[0, 2]``;
-    * chaser, ``"oracle"`` (the paper's ground-truth rule, :func:`oracle_gaze_step`): toward
-      the runner's true new position when it is within ``oracle_range`` (and not at the same
-      point), else along the chaser's own motion this step, else (it did not move) the previous
-      gaze;
-    * runner: its heading, the direction of its motion this step, or the previous one if it did
-      not move.  (The runner's gaze action entry is ignored.)
-    """
-    out = np.empty(2)
-    _gaze_kernel(
-        out,
-        np.asarray(state.positions, dtype=np.float64),
-        np.asarray(new_positions, dtype=np.float64),
-        np.asarray(state.gaze, dtype=np.float64),
-        np.ascontiguousarray(actions, dtype=np.float64),
-        config.kernel_params,
-    )
-    return out
-
-
 def observe(config: EnvConfig, positions: np.ndarray, gaze: np.ndarray) -> tuple[bool, bool]:
     """``(chaser_sees_runner, runner_sees_chaser)`` at the given positions and gazes.
 
@@ -1148,20 +1125,6 @@ def observe(config: EnvConfig, positions: np.ndarray, gaze: np.ndarray) -> tuple
     return bool(seen), config.runner_observes_chaser
 
 
-def detect(config: EnvConfig, chaser_sees_runner: bool) -> bool:
-    """Detection is the chaser seeing the runner at the end of a step (never, with
-    ``detection=False``: then sightings neither end the episode nor reach the chaser's
-    observation, for counterfactual rollouts that must run T steps)."""
-    return bool(_detect_kernel(bool(chaser_sees_runner), config.detection))
-
-
-def compute_rewards(config: EnvConfig, detected: bool, reached_goal: bool) -> tuple[float, float]:
-    """``(chaser, runner)``: ``(+1, -1)`` on detection, else ``(0, 0)``; the runner gets
-    ``goal_reward`` extra on the step it first reaches its goal."""
-    rc, rr = _rewards_kernel(bool(detected), bool(reached_goal), config.goal_reward)
-    return float(rc), float(rr)
-
-
 def episode_done(config: EnvConfig, t: int, detected: bool) -> tuple[bool, bool]:
     """``(terminated, truncated)``: terminated on detection; otherwise truncated at
     ``t == max_cycles`` (never both)."""
@@ -1169,22 +1132,14 @@ def episode_done(config: EnvConfig, t: int, detected: bool) -> tuple[bool, bool]
     return bool(term), bool(trunc)
 
 
-def transition(config: EnvConfig, state: WorldState, actions: np.ndarray) -> StepOutcome:
-    """One step of the world from validated ``(2, 3)`` float64 actions (see
-    :func:`validate_actions`): move -> gaze -> observe -> detect -> reward -> terminate/truncate,
-    in one compiled call running the same compiled stages as :func:`move_agents`,
-    :func:`update_gaze`, :func:`observe`, :func:`detect`, :func:`compute_rewards` and
-    :func:`episode_done` (the batch kernel :func:`step_batch` with one world, which the vector
-    env runs with N).  Pure: ``state`` is not modified.
-    """
-    return transition_with_observations(config, state, actions)[0]
-
-
 def transition_with_observations(
     config: EnvConfig, state: WorldState, actions: np.ndarray
 ) -> tuple[StepOutcome, np.ndarray, np.ndarray]:
-    """:func:`transition` plus the two new observations (chaser, runner), computed in the
-    same compiled call (this is what the env's step uses)."""
+    """One step of the world from validated ``(2, 3)`` float64 actions (see
+    :func:`validate_actions`): move -> gaze -> observe -> detect -> reward -> terminate/truncate,
+    and the two new observations (chaser, runner), in one compiled call (the batch kernel
+    :func:`step_batch` with one world, which the vector env runs with N).  This is the env's
+    step.  Pure: ``state`` is not modified."""
     city = config.resolved_city
     positions, gaze, obs, sees, detected, rc, rr, term, trunc, at_goal = _transition_kernel(
         state.positions,

@@ -80,6 +80,17 @@ def test_module_convention():
     assert pursuit_v0.parallel_env().metadata["name"] == "pursuit_v0"
 
 
+def test_core_exports_only_what_is_used() -> None:
+    """The stage wrappers nothing called are gone (the step is transition_with_observations,
+    the batch kernel step_batch with one world); every name of __all__ exists."""
+    for name in ("initial_state", "update_gaze", "detect", "compute_rewards", "transition"):
+        assert not hasattr(core, name), name
+        assert name not in core.__all__
+    assert all(hasattr(core, name) for name in core.__all__)
+    doc = core.__doc__ or ""
+    assert ":func:`transition`" not in doc and ":func:`transition_with_observations`" in doc
+
+
 def test_agents_and_spaces():
     env = pursuit_v0.parallel_env()
     assert env.possible_agents == ["chaser_0", "runner_0"]
