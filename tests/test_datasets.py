@@ -172,7 +172,11 @@ def test_behaviour_cloning_fits_and_plays_through_the_gym_id(recorded, dataset, 
     assert [len(o) for o in obs] == [len(a) for a in act] == [len(ep.rewards) for ep in dataset]
     space = dataset.observation_space
     cfg = BCTrainConfig(hidden=(8,), epochs=5, holdout=0.34, seed=3)
+    import torch
+
+    threads = torch.get_num_threads()
     policy, report = train_bc(obs, act, space.low, space.high, cfg)
+    assert torch.get_num_threads() == threads  # restored after training on one thread
     again, _ = train_bc(obs, act, space.low, space.high, cfg)
     assert all(np.array_equal(a, b) for a, b in zip(policy.weights, again.weights, strict=True))
     assert report["holdout_episodes"] == 1 and report["train_episodes"] == 2
@@ -180,6 +184,7 @@ def test_behaviour_cloning_fits_and_plays_through_the_gym_id(recorded, dataset, 
     f = tmp_path / "bc.npz"
     policy.save(f)
     loaded = BCPolicy.load(f)
+    assert loaded.digest() == policy.digest() == again.digest()
     a = loaded.act(obs[0][0], None)
     assert a.dtype == np.float32 and a.shape == (3,) and np.array_equal(a, policy.act(obs[0][0]))
     summary = record_dataset(
@@ -199,3 +204,24 @@ def test_bc_example_reports_a_bad_option_in_one_line(tmp_path: Path) -> None:
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: eval_seed must differ"), lines
     assert not (tmp_path / "x").exists()
+
+
+def test_bc_example_end_to_end(tmp_path: Path) -> None:
+    """The whole example at a toy size: record, train, evaluate three policies on paired seeds."""
+    pytest.importorskip("torch")
+    import json
+
+    out = tmp_path / "bc"
+    res = run_script(
+        "bc_example.py", "--episodes", "2", "--eval-episodes", "2", "-K", "2", "-L", "2",
+        "-T", "3", "--epochs", "2", "--out", out,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    result = json.loads((out / "result.json").read_text())
+    rates = result["evaluation"]["rates"]
+    assert list(rates) == ["bc", "random", "smart"] and all(r["n"] == 2 for r in rates.values())
+    assert {(t["a"], t["b"]) for t in result["evaluation"]["mcnemar"]} == {
+        ("bc", "random"), ("bc", "smart"), ("random", "smart"),
+    }  # fmt: skip
+    assert result["dataset"]["episodes"] == 2 and (out / "bc_policy.npz").exists()
+    assert "| smart |" in (out / "result.md").read_text()

@@ -64,10 +64,11 @@ class BCTrainConfig:
     lr: float = 1e-3
     holdout: float = 0.1  # share of the episodes kept out of training (validation loss)
     seed: int = 0
+    threads: int = 1  # torch's intra-op threads while training (restored after)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden", tuple(self.hidden))
-        for name in ("epochs", "batch_size"):
+        for name in ("epochs", "batch_size", "threads"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
@@ -121,6 +122,24 @@ def train_bc(
         y = np.concatenate([actions[i] for i in idx]).astype(np.float32)
         return torch.from_numpy(x), torch.from_numpy(y)
 
+    threads = torch.get_num_threads()
+    torch.set_num_threads(cfg.threads)  # a tiny MLP: more threads only contend on a busy machine
+    try:
+        return _fit(torch, cfg, rng, stack, train, hold, low, high)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _fit(
+    torch: Any,
+    cfg: BCTrainConfig,
+    rng: np.random.Generator,
+    stack: Any,
+    train: list[int],
+    hold: list[int],
+    low: np.ndarray,
+    high: np.ndarray,
+) -> tuple[BCPolicy, dict[str, Any]]:
     x_train, y_train = stack(train)
     x_hold, y_hold = stack(hold)
     sizes = [x_train.shape[1], *cfg.hidden, y_train.shape[1]]
@@ -185,8 +204,9 @@ def evaluate_policies(
 ) -> dict[str, Any]:
     """Play every policy of ``{name: spec}`` (a planner level, ``random``, ``bc:PATH``) for
     ``base.episodes`` episodes on the seeds of ``base.seed`` (paired across policies; resumable
-    episode folders ``out/<name>``, no dataset); returns rates with Wilson intervals and McNemar
-    tests of every pair."""
+    episode folders ``out/<name>``, no dataset); returns rates with Wilson intervals, the mean
+    length of the actions' velocity part (``mean_move``, 1 = full speed) and McNemar tests of
+    every pair."""
     results: dict[str, Any] = {}
     outcomes: dict[str, list[bool]] = {}
     for name, spec in policies.items():
@@ -198,6 +218,7 @@ def evaluate_policies(
         files = sorted((out / name / "episodes").glob("episode-*.npz"))[: base.episodes]
         eps = [load_episode(f) for f in files]
         outcomes[name] = [bool(ep["terminations"][-1]) for ep in eps]
+        moves = np.concatenate([ep["actions"][:, :2] for ep in eps])
         x, n = sum(outcomes[name]), len(eps)
         results[name] = {
             "spec": spec,
@@ -206,7 +227,9 @@ def evaluate_policies(
             "rate": x / n,
             "wilson95": list(wilson_interval(x, n)),
             "mean_steps": summary["mean_steps"],
+            "mean_move": float(np.hypot(moves[:, 0], moves[:, 1]).mean()),
             "runtime_s_per_episode": summary["runtime_s_per_episode"],
+            "runtime_s_median": summary["runtime_s_median"],
             "wall_s_this_run": time.perf_counter() - t0,
             "episodes_run_now": summary["ran"],
         }
@@ -289,12 +312,20 @@ def run_bc_example(cfg: BCExampleConfig) -> dict[str, Any]:
     policy, report = train_bc(obs, act, space.low, space.high, cfg.train)
     policy_file = cfg.out / "bc_policy.npz"
     policy.save(policy_file)
+    # the clone's evaluation folder is named by its weights: a retrained clone is evaluated
+    # afresh, the same one (same data, options and seed) resumes
+    bc_name = f"bc-{policy.digest()[:12]}"
     t1 = time.perf_counter()
     evaluation = evaluate_policies(
-        {"bc": f"bc:{policy_file}", "random": "random", "smart": "smart"},
+        {bc_name: f"bc:{policy_file}", "random": "random", "smart": "smart"},
         cfg.out / "eval",
         eval_args,
     )
+    rates = evaluation["rates"]
+    evaluation["rates"] = {"bc": rates[bc_name], "random": rates["random"], "smart": rates["smart"]}
+    for t in evaluation["mcnemar"]:
+        t["a"], t["b"] = ("bc" if x == bc_name else x for x in (t["a"], t["b"]))
+    evaluation["bc_digest"] = policy.digest()
     eval_wall = time.perf_counter() - t1
     result = {
         "what": (
@@ -314,6 +345,7 @@ def run_bc_example(cfg: BCExampleConfig) -> dict[str, Any]:
             "smart_detection_rate_train_seeds": rec["detection_rate"],
             "wilson95": rec["wilson95"],
             "runtime_s_per_episode": rec["runtime_s_per_episode"],
+            "runtime_s_median": rec["runtime_s_median"],
             "runtime_s_total": rec["runtime_s_total"],
             "wall_s_this_run": record_wall,
             "episodes_run_now": rec["ran"],
@@ -335,14 +367,14 @@ def result_markdown(result: dict[str, Any]) -> str:
     n = next(iter(ev["rates"].values()))["n"]
     lines = [
         f"Chaser vs the naive runner, {n} fresh paired seeds (T={result['config']['T']}):\n",
-        "| chaser | detected | rate | 95% Wilson | mean steps | s / episode |",
-        "|---|---|---|---|---|---|",
+        "| chaser | detected | rate | 95% Wilson | mean steps | mean move | s / episode (median) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, r in ev["rates"].items():
         lo, hi = r["wilson95"]
         lines.append(
             f"| {name} | {r['detected']}/{r['n']} | {r['rate']:.2f} | [{lo:.2f}, {hi:.2f}] | "
-            f"{r['mean_steps']:.1f} | {r['runtime_s_per_episode']:.2f} |"
+            f"{r['mean_steps']:.1f} | {r['mean_move']:.2f} | {r['runtime_s_median']:.2f} |"
         )
     lines += ["", "| McNemar: A | B | pairs | only A | only B | p |", "|---|---|---|---|---|---|"]
     for t in ev["mcnemar"]:
@@ -355,8 +387,9 @@ def result_markdown(result: dict[str, Any]) -> str:
     lines += [
         "",
         f"Training data: {d['episodes']} episodes, {d['transitions']} transitions "
-        f"({d['runtime_s_per_episode']:.1f} s per episode); BC MSE train "
+        f"(median {d['runtime_s_median']:.1f} s per episode); BC MSE train "
         f"{tr['train_loss']:.4f}, held-out {hold} (predicting the mean action: "
-        f"{tr['train_mean_action_mse']:.4f}).",
+        f"{tr['train_mean_action_mse']:.4f}).  Mean move: the mean length of the action's "
+        "velocity part (1 = full speed).",
     ]
     return "\n".join(lines) + "\n"

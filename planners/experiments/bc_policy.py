@@ -67,6 +67,16 @@ class BCPolicy:
             arrays[f"w{i}"], arrays[f"b{i}"] = w, b
         save_npz_atomic(path, **arrays)
 
+    def digest(self) -> str:
+        """SHA-256 of the weights and the observation box (names one trained policy)."""
+        import hashlib
+
+        h = hashlib.sha256()
+        for a in (self.low, self.high, *self.weights, *self.biases):
+            h.update(f"{a.dtype.str}{a.shape}".encode())
+            h.update(np.ascontiguousarray(a).tobytes())
+        return h.hexdigest()
+
     @classmethod
     def load(cls, path: str | Path) -> BCPolicy:
         with np.load(path, allow_pickle=False) as z:

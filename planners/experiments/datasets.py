@@ -510,6 +510,8 @@ def summarize_episodes(
         "mean_return": float(np.mean([ep["rewards"].sum() for ep in episodes])) if n else None,
         "mean_steps": float(np.mean(steps)) if n else None,
         "runtime_s_per_episode": float(np.mean(runtimes)) if n else None,
+        # the median leaves out a worker's first episode, which may include compiling kernels
+        "runtime_s_median": float(np.median(runtimes)) if n else None,
         "runtime_s_total": float(np.sum(runtimes)),
         "commit": project_commit(),
     }
