@@ -37,13 +37,14 @@ Pipeline of one sample
    search over all free chords (72 directions; both ends and the middle of every free
    interval), best progress first.  The goal is entered by the last move (at most ``speed``)
    once it is within ``speed`` and visible.  An RRT path that cannot be walked this way is
-   rejected and RRT plans again (:attr:`PathSampler.rejected_paths`; none in 1,000 landmark
-   pairs on Bremen, about 1% of pairs of random free points): an agent moving in fixed steps
-   cannot take it.  When 11 plans in a row fail, the start lies in a slot that no move of
-   length ``speed`` leads along; the walk then first steps out of it (the free move of length
-   ``speed`` that ends nearest to the goal) and plans from there.  Only if that fails too does
-   the walk follow the path and its vertices exactly, making some moves shorter
-   (:attr:`PathSampler.irregular_steps`; none in 13,000 random pairs on Bremen).
+   rejected and RRT plans again (counted in :attr:`PathSampler.rejected_paths`): an agent
+   moving in fixed steps cannot take it.  When 11 plans in a row fail, the start lies in a slot
+   that no move of length ``speed`` leads along; the walk then first steps out of it (the free
+   move of length ``speed`` that ends nearest to the goal) and plans from there.  Only if that
+   fails too does the walk follow the path and its vertices exactly, making some moves shorter
+   (counted in :attr:`PathSampler.irregular_steps`).  Every move of a returned path is
+   collision-free either way; ``tests/test_rrt.py`` requires no irregular step between
+   landmarks and between random free points of Bremen.
 
 Backends
 --------
@@ -248,7 +249,7 @@ class PathSampler:
         (module docstring, step 4).
     irregular_steps:
         Moves so far that are shorter than ``speed`` other than the last one into the goal
-        (module docstring, step 4); 0 on Bremen.
+        (module docstring, step 4).
     """
 
     def __init__(

@@ -114,3 +114,35 @@ def test_no_module_imports_one_that_imports_it_back() -> None:
     functions (a lazy import hides a cycle from the interpreter, not from the design)."""
     cycle = _find_cycle(_import_graph())
     assert cycle is None, " -> ".join(cycle or [])
+
+
+# -- docstrings state contracts; measured figures belong in results/ ----------------------------
+MEASURED = re.compile(
+    r"\d[\d,.]*\s?(µs|us|ms|ns)\b"  # a timing
+    r"|\d[\d,.]*\s?(plans|steps|decisions|episodes|calls)/s\b"  # a rate
+    r"|\d[\d.]*\s?[x×]\s(faster|slower|quicker)"  # a speed-up
+    r"|\b(none|no \w+) in [\d,]{3,}"  # a count over a run ("none in 1,000 pairs")
+    r"|\babout \d[\d.]*\s?%",  # a measured share
+    re.IGNORECASE,
+)
+
+
+def test_docstrings_state_contracts_not_measurements() -> None:
+    """A docstring of pursuit_env or planners says what the code guarantees, not what one run
+    measured (timings, rates, speed-ups, counts over a run: those go to results/, checked or
+    not by a test)."""
+    import ast
+
+    hits = []
+    for pkg in PACKAGES:
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(), str(path))):
+                if isinstance(
+                    node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)
+                ):
+                    doc = ast.get_docstring(node, clean=False) or ""
+                    hits += [
+                        f"{path.relative_to(ROOT)}: {getattr(node, 'name', '<module>')}: {m[0]!r}"
+                        for m in MEASURED.finditer(doc)
+                    ]
+    assert hits == []

@@ -140,8 +140,8 @@ def total_turning(path: np.ndarray) -> float:
 
 
 def test_paths_are_smoothed_not_raw_rrt(sampler: PathSampler, bremen: City) -> None:
-    """Shortcutting and smoothing remove raw RRT's wiggles (measured A -> I, 200 samples:
-    median total turning 5.7 rad against 10.3 rad without them; lengths 1.17 against 1.25)."""
+    """Shortcutting and smoothing remove raw RRT's wiggles: over 100 samples A -> I, the median
+    path is longer than the chord but shorter than raw RRT's, and turns less than 3/4 as much."""
     raw = PathSampler(bremen, RRTConfig(shortcut=False, smooth_iterations=0), sampler.backend)
     smooth_paths = sampler.sample_many("A", ["I"] * 100, None, 1)
     raw_paths = raw.sample_many("A", ["I"] * 100, None, 1)
@@ -295,8 +295,8 @@ def test_samples_take_more_than_one_route_around_a_building(
     """
     block = bremen.buildings[0].representative_point()
     paths = sampler.sample_many("A", ["I"] * 200, None, 5)
-    left = sum(encloses(p, block) for p in paths)
-    assert 20 <= left <= 180, left
+    right_of_block = sum(encloses(p, block) for p in paths)
+    assert 20 <= right_of_block <= 180, right_of_block
 
 
 # -- n_steps ----------------------------------------------------------------------------------------
