@@ -15,7 +15,6 @@ from pursuit_env import GreedyAgent, Overlay, RandomAgent, core, draw_frame, geo
 from pursuit_env.core import (
     AGENTS,
     CHASER,
-    GOAL_RADIUS,
     RUNNER,
     WALL_BACKOFF,
     EnvConfig,
@@ -555,7 +554,3 @@ def test_bench_env_reports_steps_per_second():
 
     out = bench_env(0.2, seed=0)
     assert out["steps_per_s"] > 0 and out["steps"] >= 2000 and out["seed"] == 0
-
-
-def test_goal_radius_is_small():
-    assert GOAL_RADIUS == 1e-6

@@ -12,6 +12,7 @@ at every step, since wrappers build their specs from the first reset).
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import warnings
 from pathlib import Path
@@ -441,10 +442,36 @@ def test_skrl_pettingzoo_wrapper_and_mappo(torch: Any, tmp_path: Path) -> None:
 
 
 # -- AgileRL ----------------------------------------------------------------------------------
+AGILERL_SKIP_REASON = (
+    "AgileRL is not installed; CI does not run this test: .ci/run installs the extras dev, ray, "
+    "rl and marl, and AgileRL is in none of them, since agilerl 2.58 pins tensordict==0.13.0 "
+    "(the marl extra's TorchRL 0.11 needs tensordict 0.11) and pettingzoo<1.27, and imports "
+    "peft without declaring it; run it in a venv of its own (see the README)"
+)
 
 
+def test_agilerl_is_in_no_extra_that_ci_installs() -> None:
+    """What the skip reason says is true: no optional extra names AgileRL, and .ci/run installs
+    extras only (so CI never has it)."""
+    import re
+
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+
+    root = Path(__file__).resolve().parents[1]
+    extras = tomllib.loads((root / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"
+    ]
+    assert not [r for reqs in extras.values() for r in reqs if "agilerl" in r.lower()]
+    ci = (root / ".ci" / "run").read_text()
+    assert "agilerl" not in ci.lower()
+    installed = re.findall(r'-e "\.\[([a-z,]+)\]"', ci)
+    assert installed == ["dev,ray,rl,marl"]
+    assert "CI does not run this test" in AGILERL_SKIP_REASON
+    assert all(f" {x}" in AGILERL_SKIP_REASON for x in installed[0].split(","))
+
+
+@pytest.mark.skipif(importlib.util.find_spec("agilerl") is None, reason=AGILERL_SKIP_REASON)
 def test_agilerl_vector_env_rollout_and_ippo_training(torch: Any) -> None:
-    pytest.importorskip("agilerl")
     from agilerl.algorithms import IPPO
     from agilerl.training.train_multi_agent_on_policy import train_multi_agent_on_policy
     from agilerl.vector.pz_async_vec_env import AsyncPettingZooVecEnv
