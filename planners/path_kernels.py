@@ -154,17 +154,23 @@ class _CompileNotice(_numba_event.Listener):
 
 
 def announce_compile() -> Any:
-    """Context manager: inside it, a numba compile (a cache miss) prints :data:`COMPILE_NOTICE`
-    to stderr, once per process.  After the first use it is a no-op (later compiles are rare
-    and brief), so the hot path pays nothing for it."""
-    global _listening
+    """Context manager (a no-op one): its first use registers :class:`_CompileNotice` for the
+    rest of the process, so that from then on a numba compile (a cache miss) prints
+    :data:`COMPILE_NOTICE` to stderr, once per process, and shows on the progress bars while
+    it lasts; the compiles of the first call and of the kernels later calls meet first (a
+    level-1 chaser's first decisions compile for tens of seconds after its first path sample)
+    are all seen.  numba calls the listener only when it compiles, so the hot path pays
+    nothing for it."""
+    global _listening, _notice
     if _listening:
         _listening = False
-        return _numba_event.install_listener("numba:compile", _CompileNotice())
+        _notice = _CompileNotice()
+        _numba_event.register("numba:compile", _notice)
     return contextlib.nullcontext()
 
 
 _listening = True
+_notice: _CompileNotice | None = None  # the registered listener (tests unregister it)
 
 
 # -- compiled geometry ---------------------------------------------------------------------------

@@ -142,12 +142,14 @@ def test_notice_alone_is_one_plain_line(fresh: None, monkeypatch: pytest.MonkeyP
     assert err.getvalue() == COMPILE_NOTICE + "\n"
 
 
-def test_a_real_numba_compile_inside_announce_compile(
+def test_real_numba_compiles_after_the_first_announce_compile(
     fresh: None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import numba
+    from numba.core import event
 
     monkeypatch.setattr(path_kernels, "_listening", True)  # as before the first sample call
+    monkeypatch.setattr(path_kernels, "_notice", None)
     err = io.StringIO()
     monkeypatch.setattr(sys, "stderr", err)
     bar = tqdm(total=5, file=sys.stderr, mininterval=0)
@@ -155,7 +157,15 @@ def test_a_real_numba_compile_inside_announce_compile(
         with path_kernels.announce_compile():
             assert numba.njit(lambda x: x + 1)(1) == 2  # not cached: numba compiles it now
         assert not bar.postfix
+        assert COMPILE_NOTICE in screen(err.getvalue())
+        assert not path_kernels._listening  # later calls do nothing
+        # a kernel first compiled after the first call still shows on the bar
+        shown: list[str] = []
+        bar.set_postfix_str = lambda text, refresh=True: shown.append(text)  # type: ignore[method-assign]
+        assert numba.njit(lambda x: x + 2)(1) == 3
+        assert shown == [path_kernels._CompileNotice.POSTFIX]
+        assert err.getvalue().count(COMPILE_NOTICE) == 1  # the line once per process
     finally:
         bar.close()
-    assert COMPILE_NOTICE in screen(err.getvalue())
-    assert not path_kernels._listening  # later calls pay nothing
+        if path_kernels._notice is not None:
+            event.unregister("numba:compile", path_kernels._notice)
