@@ -1,15 +1,13 @@
-"""Shared fixtures: tiny hand-made cities whose geometry can be checked by hand."""
+"""Shared fixtures: tiny hand-made cities whose geometry can be checked by hand (their
+polygons and landmarks are in ``helpers.py``), a headless human display, and the planner
+opponents' registration.  Tests import plain helpers from ``helpers.py``, never from here."""
 
 from __future__ import annotations
 
 import pytest
-from shapely.geometry import Polygon
+from helpers import SMALL, SQUARE, TINY_LANDMARKS, FakeWindow
 
 from pursuit_env import City
-
-SQUARE = Polygon([(0.4, 0.4), (0.6, 0.4), (0.6, 0.6), (0.4, 0.6)])  # the central building
-SMALL = Polygon([(0.1, 0.7), (0.2, 0.7), (0.2, 0.8), (0.1, 0.8)])  # a second, small one
-TINY_LANDMARKS = {"W": (0.1, 0.5), "E": (0.9, 0.5), "S": (0.5, 0.1), "N": (0.5, 0.9)}
 
 
 @pytest.fixture(scope="session")
@@ -22,21 +20,6 @@ def square_city() -> City:
 def two_city() -> City:
     """Like ``square_city`` plus a small building [0.1, 0.2] x [0.7, 0.8]."""
     return City(name="two", buildings=(SQUARE, SMALL), landmarks=dict(TINY_LANDMARKS))
-
-
-class FakeWindow:
-    """Stands in for render.HumanWindow where there is no display: records the frames."""
-
-    frames: list = []
-
-    def __init__(self, *args, **kwargs) -> None:
-        pass
-
-    def show(self, frame) -> None:
-        FakeWindow.frames.append(frame)
-
-    def close(self) -> None:
-        pass
 
 
 @pytest.fixture
@@ -67,25 +50,3 @@ def _register_planner_opponents() -> None:
 
 
 _register_planner_opponents()
-
-
-ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
-SCRIPTS = ROOT / "scripts"
-
-
-def run_script(name: str, *args: str, timeout: float = 600, cwd: str | None = None):
-    """Run ``scripts/<name>`` as a subprocess of this interpreter, importing this checkout
-    (PYTHONPATH = the repository root); returns the ``CompletedProcess`` (text output)."""
-    import os
-    import subprocess
-    import sys
-
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, str(SCRIPTS / name), *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-        cwd=cwd,
-    )

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import SCRIPTS
+from helpers import SCRIPTS
 
 from planners.experiments.stats import trend
 

@@ -5,10 +5,10 @@ keeps its traceback."""
 from __future__ import annotations
 
 import importlib.util
-from pathlib import Path
 from types import ModuleType
 
 import pytest
+from helpers import SCRIPTS
 
 from planners.errors import (
     AgentConfigError,
@@ -25,8 +25,6 @@ from pursuit_env.core import ConfigError, PursuitEnvError
 from pursuit_env.errors import PursuitEnvError as BaseFromErrors
 from pursuit_env.opponents import UnknownOpponentError
 from pursuit_env.render import RenderError
-
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 
 def _script(name: str) -> ModuleType:

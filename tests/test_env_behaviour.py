@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from conftest import run_script
+from helpers import run_script
 
 from pursuit_env import GreedyAgent, Overlay, RandomAgent, core, draw_frame, geometry, pursuit_v0
 from pursuit_env.core import (

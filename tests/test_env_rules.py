@@ -1,7 +1,7 @@
 """Exact rules of the env that a small change to the library would otherwise alter silently.
 
 Each test pins one rule with expectations derived by hand from the geometry of the square city
-(the unit square with one building [0.4, 0.6]^2, see ``conftest.py``), through the compiled
+(the unit square with one building [0.4, 0.6]^2, see ``helpers.SQUARE``), through the compiled
 kernel (:func:`pursuit_env.core.move_agents`) and through the public env's ``step``:
 
 * a blocked move stops :data:`~pursuit_env.core.WALL_BACKOFF` *in distance* short of the wall;
@@ -20,7 +20,7 @@ import math
 import gymnasium
 import numpy as np
 import pytest
-from conftest import SQUARE, TINY_LANDMARKS
+from helpers import SQUARE, TINY_LANDMARKS
 
 from pursuit_env import City, core, pursuit_v0
 from pursuit_env.core import CHASER, GOAL_RADIUS, RUNNER, WALL_BACKOFF, EnvConfig, WorldState

@@ -1,7 +1,7 @@
 """Hand-computable geometry on tiny cities: occlusion, the view cone, range, corners, edges,
 the isovist polygon and free fractions of moves.
 
-The central building of ``square_city`` is the square [0.4, 0.6]^2 (see conftest.py).
+The central building of ``square_city`` is the square [0.4, 0.6]^2 (``helpers.SQUARE``; the fixture is in conftest.py).
 """
 
 from __future__ import annotations

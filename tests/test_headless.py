@@ -14,8 +14,8 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import ROOT
 from gymnasium.utils.env_checker import check_env
+from helpers import ROOT
 from pettingzoo.test import render_test
 from pettingzoo.utils.conversions import parallel_to_aec
 

@@ -146,3 +146,23 @@ def test_docstrings_state_contracts_not_measurements() -> None:
                         for m in MEASURED.finditer(doc)
                     ]
     assert hits == []
+
+
+def test_no_test_imports_conftest() -> None:
+    """Plain helpers live in tests/helpers.py (``from helpers import ...``); conftest.py holds
+    the fixtures and hooks, a plugin that pytest loads itself and that tests do not import."""
+    import ast
+
+    hits = []
+    for path in sorted((ROOT / "tests").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            names = (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else [node.module or ""]
+                if isinstance(node, ast.ImportFrom)
+                else []
+            )
+            if "conftest" in names:
+                hits.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert hits == []

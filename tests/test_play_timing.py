@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import SCRIPTS
+from helpers import SCRIPTS
 
 from planners.experiments.episodes import (
     CompileClock,

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import ROOT, SCRIPTS
+from helpers import ROOT, SCRIPTS
 
 from planners.experiments import budget_sweep
 from planners.experiments.parallel import run_units

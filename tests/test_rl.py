@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import run_script
+from helpers import run_script
 
 # tiny PPO settings shared by the smoke tests: one update of 2 envs x 64 steps
 TINY = "--n-steps 64 --batch-size 64 --n-epochs 1 --net-arch 16"

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from conftest import run_script
+from helpers import run_script
 from shapely.geometry import Point, Polygon
 
 from planners import path_kernels

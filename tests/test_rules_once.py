@@ -20,7 +20,7 @@ def test_oracle_gaze_when_the_agents_coincide_follows_the_chasers_motion() -> No
     """The edge where the two copies used to disagree: the chaser steps exactly onto the
     runner's point.  The env (and so evaluation.oracle_gaze) gazes along the chaser's motion,
     not at atan2(0, 0) = 0."""
-    from conftest import SQUARE
+    from helpers import SQUARE
 
     city = City(
         name="coincide",

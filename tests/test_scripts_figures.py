@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import ROOT, run_script
+from helpers import ROOT, run_script
 
 from planners.experiments import budget_sweep, heatmaps
 from planners.experiments.storage import RunConfigError

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import run_script
+from helpers import run_script
 
 from planners.experiments import JsonlLog, mcnemar_exact, unit_seed, wilson_interval
 from planners.experiments.storage import RunConfigError

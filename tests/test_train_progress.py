@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import SCRIPTS
+from helpers import SCRIPTS
 
 TINY = ["--n-steps", "64", "--batch-size", "64", "--n-epochs", "1", "--net-arch", "16"]
 BASE = ["--role", "chaser", "--opponent", "scripted", "--timesteps", "128", "--n-envs", "2"]

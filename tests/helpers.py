@@ -1,0 +1,51 @@
+"""Plain helpers the tests import (``from helpers import ...``; pytest puts ``tests/`` on
+``sys.path``, as this folder has no ``__init__.py``): the tiny hand-made cities' geometry, a
+stand-in window for human rendering, the repository's paths and a script runner.  Fixtures
+stay in ``conftest.py``, which pytest loads itself and no test imports."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from shapely.geometry import Polygon
+
+__all__ = ["ROOT", "SCRIPTS", "SQUARE", "SMALL", "TINY_LANDMARKS", "FakeWindow", "run_script"]
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPTS = ROOT / "scripts"
+
+SQUARE = Polygon([(0.4, 0.4), (0.6, 0.4), (0.6, 0.6), (0.4, 0.6)])  # the central building
+SMALL = Polygon([(0.1, 0.7), (0.2, 0.7), (0.2, 0.8), (0.1, 0.8)])  # a second, small one
+TINY_LANDMARKS = {"W": (0.1, 0.5), "E": (0.9, 0.5), "S": (0.5, 0.1), "N": (0.5, 0.9)}
+
+
+class FakeWindow:
+    """Stands in for render.HumanWindow where there is no display: records the frames."""
+
+    frames: list = []
+
+    def __init__(self, *args, **kwargs) -> None:
+        pass
+
+    def show(self, frame) -> None:
+        FakeWindow.frames.append(frame)
+
+    def close(self) -> None:
+        pass
+
+
+def run_script(name: str, *args: str, timeout: float = 600, cwd: str | None = None):
+    """Run ``scripts/<name>`` as a subprocess of this interpreter, importing this checkout
+    (PYTHONPATH = the repository root); returns the ``CompletedProcess`` (text output)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, str(SCRIPTS / name), *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        cwd=cwd,
+    )
