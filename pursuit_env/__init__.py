@@ -26,8 +26,11 @@ from pursuit_env.core import (
     EnvConfig,
     InvalidActionError,
     InvalidOptionError,
+    InvalidSeedError,
     PursuitEnvError,
+    SeedTypeError,
     StepOrderError,
+    UnknownAgentError,
     WorldState,
 )
 from pursuit_env.pursuit_v0 import PursuitParallelEnv
@@ -54,6 +57,9 @@ __all__ = [
     "InvalidActionError",
     "ActionTypeError",
     "InvalidOptionError",
+    "InvalidSeedError",
+    "SeedTypeError",
+    "UnknownAgentError",
     "StepOrderError",
     "Overlay",
     "RenderError",

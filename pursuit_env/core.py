@@ -32,6 +32,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, NamedTuple, Protocol, runtime_checkable
 
+import gymnasium
 import numba
 import numpy as np
 from gymnasium import spaces
@@ -86,7 +87,11 @@ __all__ = [
     "InvalidActionError",
     "ActionTypeError",
     "InvalidOptionError",
+    "InvalidSeedError",
+    "SeedTypeError",
+    "UnknownAgentError",
     "StepOrderError",
+    "check_seed",
     "Agent",
     "EnvConfig",
     "WorldState",
@@ -182,6 +187,35 @@ class InvalidOptionError(PursuitEnvError, ValueError):
 
 class StepOrderError(PursuitEnvError, RuntimeError):
     """``step`` before ``reset`` or after the episode ended (and similar call-order misuse)."""
+
+
+class InvalidSeedError(InvalidOptionError, gymnasium.error.Error):
+    """A bad ``reset(seed=...)``: a negative integer, or (vector envs) a seed list of the wrong
+    length.  Also a ``gymnasium.error.Error``, what Gymnasium's seeding raised before."""
+
+
+class SeedTypeError(InvalidSeedError, TypeError):
+    """A ``reset`` seed of the wrong type (a float, a string, ...; a bool in a vector env)."""
+
+
+class UnknownAgentError(PursuitEnvError, KeyError, ValueError):
+    """An agent name that is not one of the env's agents (``observation_space("x")``)."""
+
+    def __str__(self) -> str:  # the message, not KeyError's repr of it
+        return str(self.args[0]) if self.args else ""
+
+
+def check_seed(seed: Any, what: str = "seed") -> int | None:
+    """``seed`` as a Python int (``None`` stays ``None``): a non-negative integer, numpy integers
+    included; else :class:`InvalidSeedError` (negative) or :class:`SeedTypeError` (not an
+    integer).  Bools are accepted as the ints they are (as Gymnasium's seeding does)."""
+    if seed is None:
+        return None
+    if not isinstance(seed, (int, np.integer)):
+        raise SeedTypeError(f"{what} must be None or an integer >= 0, got {seed!r}")
+    if seed < 0:
+        raise InvalidSeedError(f"{what} must be None or an integer >= 0, got {seed!r}")
+    return int(seed)
 
 
 # -- the agent interface ---------------------------------------------------------------------

@@ -33,8 +33,10 @@ from pursuit_env.core import (
     CHASER,
     NO_GOAL,
     RUNNER,
+    ConfigError,
     EnvConfig,
     StepOrderError,
+    UnknownAgentError,
     WorldState,
 )
 from pursuit_env.render import Overlay
@@ -48,6 +50,21 @@ __all__ = [
     "env",
     "vector_env",
 ]
+
+MIN_RENDER_SIZE = 16  # the smallest frame render.draw_frame draws, pixels
+
+
+def _check_render_size(render_size: Any) -> int:
+    """``int(render_size)`` if that is at least :data:`MIN_RENDER_SIZE`, else ConfigError."""
+    try:
+        size = int(render_size)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(
+            f"render_size must be an integer >= {MIN_RENDER_SIZE}, got {render_size!r}"
+        ) from None
+    if size < MIN_RENDER_SIZE:
+        raise ConfigError(f"render_size must be >= {MIN_RENDER_SIZE} pixels, got {render_size!r}")
+    return size
 
 
 class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
@@ -244,7 +261,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
             render_mode=render_mode,
         )
         self.render_mode = render_mode
-        self.render_size = int(render_size)
+        self.render_size = _check_render_size(render_size)
         # headless "human" mode draws off-screen (and warns once per process)
         self._offscreen = render_mode == "human" and not render.check_human_display()
         self.possible_agents = list(AGENTS)
@@ -306,20 +323,25 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     def observation_space(self, agent: str) -> spaces.Box:
         try:
             return self.observation_spaces[agent]
-        except KeyError:
-            raise ValueError(f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}") from None
+        except (KeyError, TypeError):  # TypeError: an unhashable name
+            raise UnknownAgentError(
+                f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}"
+            ) from None
 
     def action_space(self, agent: str) -> spaces.Box:
         try:
             return self.action_spaces[agent]
-        except KeyError:
-            raise ValueError(f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}") from None
+        except (KeyError, TypeError):  # TypeError: an unhashable name
+            raise UnknownAgentError(
+                f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}"
+            ) from None
 
     # -- reset / step ------------------------------------------------------------------------
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
         rng_seed: int | None
+        seed = core.check_seed(seed)  # typed errors; numpy integers accepted
         if seed is not None:
             rng, rng_seed = seeding.np_random(seed)
         else:
@@ -461,7 +483,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         other than the env's ``render_mode`` is an error, since the mode is fixed at
         construction (Gymnasium's rule)."""
         if mode is not None and mode != self.render_mode:
-            raise ValueError(
+            raise ConfigError(
                 f"render({mode!r}) on an env built with render_mode={self.render_mode!r}; "
                 "the render mode is fixed at construction"
             )

@@ -26,10 +26,10 @@ __all__ = ["GreedyAgent", "RandomAgent", "normalize_role", "greedy_action", "gre
 
 
 def normalize_role(role: str) -> str:
-    """``"chaser"``/``"chaser_0"`` -> ``"chaser"``, same for the runner; else ``ValueError``."""
+    """``"chaser"``/``"chaser_0"`` -> ``"chaser"``, same for the runner; else ``ConfigError``."""
     names = {"chaser": "chaser", core.CHASER: "chaser", "runner": "runner", core.RUNNER: "runner"}
     if role not in names:
-        raise ValueError(f"role must be 'chaser' or 'runner', got {role!r}")
+        raise core.ConfigError(f"role must be 'chaser' or 'runner', got {role!r}")
     return names[role]
 
 

@@ -81,21 +81,47 @@ _UNIFORM_BLOCK = 16  # resets' uniforms drawn per Generator call (the same strea
 
 
 def _parse_mode(mode: str | AutoresetMode) -> AutoresetMode:
-    m = mode if isinstance(mode, AutoresetMode) else AutoresetMode(mode)
+    try:
+        m = mode if isinstance(mode, AutoresetMode) else AutoresetMode(mode)
+    except ValueError:
+        raise ConfigError(
+            f"autoreset_mode must be NEXT_STEP or SAME_STEP ('NextStep' or 'SameStep'), "
+            f"got {mode!r}"
+        ) from None
     if m not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
         raise ConfigError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {m}")
     return m
 
 
 def _seed_list(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
+    """One seed per world, every entry checked before any world is seeded (so a rejected seed
+    changes nothing): :class:`~pursuit_env.core.SeedTypeError` or
+    :class:`~pursuit_env.core.InvalidSeedError`."""
     if seed is None:
         return [None] * n
     if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-        return [int(seed) + i for i in range(n)]
-    seeds = list(seed)  # type: ignore[arg-type]
+        return [core.check_seed(seed) + i for i in range(n)]  # type: ignore[operator]
+    problem = core.SeedTypeError(
+        f"reset(seed=...) must be None, an integer >= 0 or a list of {n} of them "
+        f"(None or integers >= 0), got {seed!r}"
+    )
+    if isinstance(seed, (str, bytes, Mapping)):
+        raise problem
+    try:
+        seeds = list(seed)  # type: ignore[arg-type]
+    except TypeError:
+        raise problem from None
     if len(seeds) != n:
-        raise ValueError(f"reset(seed=[...]) needs one seed per env ({n}), got {len(seeds)}")
-    return seeds
+        raise core.InvalidSeedError(
+            f"reset(seed=[...]) needs one seed per env ({n}), got {len(seeds)}"
+        )
+    return [core.check_seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
+
+
+def _known_agent(agent: str) -> str:
+    if agent not in AGENTS:
+        raise core.UnknownAgentError(f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}")
+    return agent
 
 
 class _Worlds:
@@ -224,10 +250,10 @@ class PursuitVectorEnv:
         return self.config.resolved_city
 
     def observation_space(self, agent: str) -> gym.Space[Any]:
-        return self.observation_spaces[agent]
+        return self.observation_spaces[_known_agent(agent)]
 
     def action_space(self, agent: str) -> gym.Space[Any]:
-        return self.action_spaces[agent]
+        return self.action_spaces[_known_agent(agent)]
 
     def _obs(self) -> dict[str, np.ndarray]:
         return {CHASER: self._w.obs[:, 0].copy(), RUNNER: self._w.obs[:, 1].copy()}

@@ -92,7 +92,7 @@ class SingleAgentEnv(gym.Env):  # type: ignore[misc]
     def reset(
         self, *, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=seed)
+        super().reset(seed=core.check_seed(seed))  # typed errors; numpy integers accepted
         env_seed, opponent_seed = (int(s) for s in self.np_random.integers(0, 2**63 - 1, size=2))
         obs, infos = self.parallel_env.reset(seed=env_seed, options=options)
         self.opponent.reset(opponent_seed)

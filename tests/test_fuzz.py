@@ -74,10 +74,6 @@ TYPED = (PursuitEnvError, RenderError, CityError, UnknownOpponentError)
 
 KNOWN_BUGS = frozenset(
     {
-        # reset(seed=...) with a negative/float/str/numpy seed raises gymnasium.error.Error (or a
-        # bare ValueError/TypeError in the vector envs), and a rejected seed list of a vector
-        # env has already reseeded the worlds before the bad entry
-        "seed",
         # AEC: step/render/state/observe before reset raise PettingZoo's AssertionError
         "aec_order",
         # AEC: a reset rejected before the first reset leaves the env half-reset (AttributeError)
@@ -86,14 +82,6 @@ KNOWN_BUGS = frozenset(
         "aec_dead_step",
         # AEC: `aec.max_cycles = v` sets an attribute of the outer wrapper only (ignored)
         "aec_max_cycles",
-        # render(mode) with a mode other than the env's raises a bare ValueError
-        "render_arg",
-        # render_size < 16 is accepted by the constructor; render() raises a bare ValueError
-        "render_size",
-        # constructors: role=, autoreset_mode= and render_size= raise bare ValueError
-        "ctor",
-        # observation_space/action_space of an unknown agent raise a bare ValueError
-        "spaces",
     }
 )
 
@@ -416,11 +404,11 @@ def reset_call(rng: np.random.Generator, n: int | None) -> tuple[dict[str, Any],
     (None), and whether the options are valid."""
     seed_ok: bool | None = True
     seed = valid_seed(rng, n)
-    if "seed" not in KNOWN_BUGS and rng.random() < 0.15:
-        seed_ok = None if rng.random() < 0.5 else False
-        seed = invalid_seed(rng, n) if seed_ok is False else pick(rng, EITHER_SEEDS)
     options, options_ok = reset_options(rng)
     how = pick(rng, ["none", "seed", "both", "both"])
+    if rng.random() < 0.15:  # drawn last: the draws above do not depend on it
+        seed_ok = None if rng.random() < 0.5 else False
+        seed = invalid_seed(rng, n) if seed_ok is False else pick(rng, EITHER_SEEDS)
     if how == "none":
         return {}, True, True
     if how == "seed":
@@ -491,10 +479,10 @@ BAD_CONSTRUCTIONS: list[tuple[str, dict[str, Any], str | None]] = [
     ("vector", {"num_envs": 2, "autoreset_mode": "Disabled"}, None),
     ("role", {"num_envs": 2, "role": "chaser", "opponent": "nobody"}, None),
     ("role", {"num_envs": 2, "role": "runner", "render_mode": "rgb_array"}, None),
-    ("vector", {"num_envs": 2, "autoreset_mode": "sometimes"}, "ctor"),
-    ("role", {"num_envs": 2, "role": "referee"}, "ctor"),
-    ("parallel", {"render_size": "big"}, "ctor"),
-    ("parallel", {"render_mode": "rgb_array", "render_size": 8}, "render_size"),
+    ("vector", {"num_envs": 2, "autoreset_mode": "sometimes"}, None),
+    ("role", {"num_envs": 2, "role": "referee"}, None),
+    ("parallel", {"render_size": "big"}, None),
+    ("parallel", {"render_mode": "rgb_array", "render_size": 8}, None),
 ]
 
 
@@ -710,7 +698,7 @@ class AECForm(ParallelForm):
             assert math.isfinite(reward) and info["step"] == self.t
 
     def reset(self, kwargs: dict[str, Any], seed_ok: bool | None, options_ok: bool) -> None:
-        if not self.started and not options_ok and "aec_failed_reset" in KNOWN_BUGS:
+        if not self.started and not (options_ok and seed_ok) and "aec_failed_reset" in KNOWN_BUGS:
             return
         before = self.snapshot()
         out, err = call(self.form, "reset", self.env.reset, **kwargs)
@@ -1049,9 +1037,8 @@ class RoleForm(VectorForm):
 # -- the machine -----------------------------------------------------------------------------
 P_BAD = 0.3  # probability of each bad component in a fuzzed call
 RENDER_ARGS = [((), True), ((None,), True), (("rgb_array",), True)]
-if "render_arg" not in KNOWN_BUGS:
-    RENDER_ARGS += [(("human",), False), (("ansi",), False), ((3,), False)]
-UNKNOWN_AGENTS = [] if "spaces" in KNOWN_BUGS else ["referee_0", "runner_1", ""]
+RENDER_ARGS += [(("human",), False), (("ansi",), False), ((3,), False)]
+UNKNOWN_AGENTS = ["referee_0", "runner_1", ""]
 
 
 # each rule draws one operation of its env form; the repetitions weight them
@@ -1287,35 +1274,36 @@ def known(entry: str, raises: Any, reason: str) -> Any:
     return pytest.mark.xfail(strict=True, raises=raises, reason=f"{entry}: {reason}")
 
 
-@known("seed", gymnasium.error.Error, "Gymnasium's seeding error, not a project error")
 @pytest.mark.parametrize("seed", [-1, 1.5, "7"])
-def test_known_bad_seed_single_env(seed):
-    with pytest.raises(PursuitEnvError):
+def test_bad_seed_single_env(seed):
+    """Formerly gymnasium.error.Error; now a project error that is still one."""
+    with pytest.raises(PursuitEnvError) as caught:
         pursuit_v0.parallel_env().reset(seed=seed)
+    assert isinstance(caught.value, (InvalidOptionError, gymnasium.error.Error))
 
 
-@known("seed", gymnasium.error.Error, "numpy integer seeds rejected (the vector env takes them)")
-def test_known_numpy_seed_single_env():
+def test_numpy_seed_single_env():
+    """numpy integer seeds are accepted, as the vector env takes them."""
     env = pursuit_v0.parallel_env()
     assert_same(env.reset(seed=np.int64(3)), env.reset(seed=3))
 
 
-@known("seed", (ValueError, TypeError), "bare ValueError/TypeError from _seed_list")
 @pytest.mark.parametrize("seed", [[1, 2], 1.5, True], ids=["short-list", "float", "bool"])
-def test_known_bad_seed_vector_env(seed):
+def test_bad_seed_vector_env(seed):
+    """Formerly a bare ValueError/TypeError from _seed_list."""
     with pytest.raises(PursuitEnvError):
         pursuit_v0.vector_env(3).reset(seed=seed)
 
 
-@known("seed", AssertionError, "a rejected seed list has reseeded the worlds before the bad one")
 @pytest.mark.parametrize("role", [None, "chaser"])
-def test_known_rejected_seed_list_reseeds(role):
+def test_rejected_seed_list_reseeds_nothing(role):
+    """The whole seed list is checked before any world is reseeded."""
     env, reference = pursuit_v0.vector_env(3, role=role), pursuit_v0.vector_env(3, role=role)
     env.reset(seed=0)
     reference.reset(seed=0)
-    with contextlib.suppress(Exception):  # gymnasium.error.Error today
+    with pytest.raises(InvalidOptionError):
         env.reset(seed=[5, 6, -1])
-    assert_same(env.reset(), reference.reset())  # worlds 0 and 1 now run seeds 5 and 6
+    assert_same(env.reset(), reference.reset())  # worlds 0 and 1 not reseeded with 5 and 6
 
 
 @known("aec_order", AssertionError, "PettingZoo's OrderEnforcingWrapper asserts")
@@ -1377,23 +1365,20 @@ def test_known_aec_max_cycles_assignment_is_not_validated(value):
         aec.max_cycles = value
 
 
-@known("render_arg", ValueError, "a bare ValueError")
-def test_known_render_with_another_mode():
+def test_render_with_another_mode():
+    """Formerly a bare ValueError."""
     env = pursuit_v0.parallel_env(render_mode="rgb_array", render_size=16)
     env.reset(seed=0)
     with pytest.raises(PursuitEnvError):
         env.render("human")
 
 
-@known("render_size", ValueError, "accepted at construction, bare ValueError from draw_frame")
-def test_known_small_render_size():
-    with pytest.raises(PursuitEnvError):
-        env = pursuit_v0.parallel_env(render_mode="rgb_array", render_size=8)
-        env.reset(seed=0)
-        env.render()  # ValueError: size must be >= 16 pixels, got 8
+def test_small_render_size():
+    """Formerly accepted at construction, then a bare ValueError from draw_frame."""
+    with pytest.raises(ConfigError):
+        pursuit_v0.parallel_env(render_mode="rgb_array", render_size=8)
 
 
-@known("ctor", ValueError, "bare ValueError, not ConfigError")
 @pytest.mark.parametrize(
     "make",
     [
@@ -1403,16 +1388,19 @@ def test_known_small_render_size():
     ],
     ids=["role", "autoreset_mode", "render_size"],
 )
-def test_known_constructor_errors_are_untyped(make):
+def test_constructor_errors_are_typed(make):
+    """Formerly bare ValueErrors."""
     with pytest.raises(ConfigError):
         make()
 
 
-@known("spaces", ValueError, "a bare ValueError")
 @pytest.mark.parametrize("method", ["observation_space", "action_space"])
-def test_known_space_of_an_unknown_agent(method):
-    with pytest.raises(PursuitEnvError):
-        getattr(pursuit_v0.parallel_env(), method)("referee_0")
+def test_space_of_an_unknown_agent(method):
+    """Formerly a bare ValueError; still a ValueError (and a KeyError)."""
+    for env in (pursuit_v0.parallel_env(), pursuit_v0.vector_env(2)):
+        with pytest.raises(PursuitEnvError) as caught:
+            getattr(env, method)("referee_0")
+        assert isinstance(caught.value, ValueError) and isinstance(caught.value, KeyError)
 
 
 @known("aec_order", AssertionError, "a bad action is checked one agent later, blocking the step")
