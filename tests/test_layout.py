@@ -166,3 +166,21 @@ def test_no_test_imports_conftest() -> None:
             if "conftest" in names:
                 hits.append(f"{path.relative_to(ROOT)}:{node.lineno}")
     assert hits == []
+
+
+def test_the_readme_layout_table_names_every_module():
+    """Every module of the packages and every script appears (in backticks) in the README's
+    layout table, and the table names no module that does not exist."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    table = readme[readme.index("## Layout") : readme.index("\nExtras:")]
+    named = set(re.findall(r"`([a-z_0-9]+\.py)`", table))
+    have = {
+        p.name
+        for d in ("pursuit_env", "planners", "planners/experiments", "scripts")
+        for p in (ROOT / d).glob("*.py")
+        if p.name != "__init__.py"
+    }
+    assert have - named == set(), "modules missing from the README's layout table"
+    assert named - have - {"helpers.py", "conftest.py"} == set(), (
+        "the table names modules that do not exist"
+    )
