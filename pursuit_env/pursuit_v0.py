@@ -552,14 +552,84 @@ class PursuitAECEnv(parallel_to_aec_wrapper):  # type: ignore[misc]
     def landmark_names(self) -> tuple[str, ...]:
         return tuple(self.env.landmark_names)
 
+    def step(self, action: Any) -> None:
+        """As the base wrapper's, but each action is checked when it is given (a bad one raises
+        InvalidActionError/ActionTypeError and is not stored, so it cannot block the next
+        agent's step), and an action other than ``None`` for a done agent raises
+        :class:`~pursuit_env.core.StepOrderError` (leaving the env as it was)."""
+        agent = self.agent_selection
+        if self.terminations[agent] or self.truncations[agent]:
+            if action is not None:
+                raise StepOrderError(
+                    f"{agent} is done (terminated or truncated): step(None) removes it; "
+                    "call reset() to start a new episode"
+                )
+        else:
+            core.validate_action(agent, action)
+        super().step(action)
+
     def __str__(self) -> str:
+        return str(self.env)
+
+
+class PursuitOrderEnforcingWrapper(OrderEnforcingWrapper):  # type: ignore[misc]
+    """PettingZoo's ``OrderEnforcingWrapper`` with the project's errors: ``step``, ``render``,
+    ``observe``, ``state`` and ``agent_iter`` before ``reset`` raise
+    :class:`~pursuit_env.core.StepOrderError`; a rejected ``reset`` leaves the env as it was
+    (not marked reset); ``max_cycles`` reads and assigns the env's (validated) episode length."""
+
+    _has_reset: bool  # set by OrderEnforcingWrapper
+    _has_updated: bool
+
+    def _check_reset(self, what: str) -> None:
+        if not self._has_reset:
+            raise StepOrderError(f"{what} called before reset(); call reset() first")
+
+    def step(self, action: Any) -> None:
+        self._check_reset("step()")
+        super().step(action)
+
+    def render(self) -> Any:
+        self._check_reset("render()")
+        return super().render()
+
+    def observe(self, agent: str) -> Any:
+        self._check_reset("observe()")
+        return super().observe(agent)
+
+    def state(self) -> np.ndarray:
+        self._check_reset("state()")
+        return super().state()
+
+    def agent_iter(self, max_iter: int = 2**63) -> Any:
+        self._check_reset("agent_iter()")
+        return super().agent_iter(max_iter)
+
+    def reset(self, seed: int | None = None, options: Mapping[str, Any] | None = None) -> None:
+        flags = self._has_reset, self._has_updated
+        try:
+            super().reset(seed=seed, options=options)
+        except BaseException:
+            self._has_reset, self._has_updated = flags  # not marked reset by a rejected call
+            raise
+
+    @property
+    def max_cycles(self) -> int:
+        return int(self.env.max_cycles)
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        self.env.max_cycles = value
+
+    def __str__(self) -> str:  # as OrderEnforcingWrapper's own: the env's name
         return str(self.env)
 
 
 def env(**kwargs: Any) -> AECEnv:
     """The AEC version (chaser acts first, then runner): :class:`PursuitAECEnv` inside
-    PettingZoo's ``OrderEnforcingWrapper``, as ``parallel_to_aec`` builds it."""
-    return OrderEnforcingWrapper(PursuitAECEnv(PursuitParallelEnv(**kwargs)))
+    :class:`PursuitOrderEnforcingWrapper` (PettingZoo's ``OrderEnforcingWrapper``, as
+    ``parallel_to_aec`` builds it, raising the project's errors)."""
+    return PursuitOrderEnforcingWrapper(PursuitAECEnv(PursuitParallelEnv(**kwargs)))
 
 
 def vector_env(num_envs: int, role: str | None = None, **kwargs: Any) -> Any:

@@ -72,17 +72,9 @@ from pursuit_env.opponents import UnknownOpponentError
 # the project's own error types: the only exceptions any env call may raise
 TYPED = (PursuitEnvError, RenderError, CityError, UnknownOpponentError)
 
-KNOWN_BUGS = frozenset(
-    {
-        # AEC: step/render/state/observe before reset raise PettingZoo's AssertionError
-        "aec_order",
-        # AEC: a reset rejected before the first reset leaves the env half-reset (AttributeError)
-        "aec_failed_reset",
-        # AEC: a non-None action for a done agent raises AssertionError and wedges the env
-        "aec_dead_step",
-        # AEC: `aec.max_cycles = v` sets an attribute of the outer wrapper only (ignored)
-        "aec_max_cycles",
-    }
+KNOWN_BUGS: frozenset[str] = frozenset(
+    # each entry: a comment saying which inputs it excludes, and a `known` xfail test below;
+    # none at present
 )
 
 CALLS: collections.Counter[tuple[str, str, str]] = collections.Counter()
@@ -698,8 +690,6 @@ class AECForm(ParallelForm):
             assert math.isfinite(reward) and info["step"] == self.t
 
     def reset(self, kwargs: dict[str, Any], seed_ok: bool | None, options_ok: bool) -> None:
-        if not self.started and not (options_ok and seed_ok) and "aec_failed_reset" in KNOWN_BUGS:
-            return
         before = self.snapshot()
         out, err = call(self.form, "reset", self.env.reset, **kwargs)
         if reset_rejected(err, seed_ok, options_ok):
@@ -725,8 +715,6 @@ class AECForm(ParallelForm):
 
     def step(self, action: Any, expected: set[type]) -> None:
         if not self.started:
-            if "aec_order" in KNOWN_BUGS:
-                return
             before = self.snapshot()
             _, err = call(self.form, "step", self.env.step, action)
             assert_rejected(err, {StepOrderError})
@@ -735,8 +723,6 @@ class AECForm(ParallelForm):
         agents = list(self.env.agents)
         sel = self.env.agent_selection
         dead = bool(agents) and (self.env.terminations[sel] or self.env.truncations[sel])
-        if dead and action is not None and "aec_dead_step" in KNOWN_BUGS:
-            return
         before = self.snapshot()
         out, err = call(self.form, "step", self.env.step, action)
         if not agents:  # every agent removed: PettingZoo only logs a warning
@@ -787,8 +773,6 @@ class AECForm(ParallelForm):
             self.twin_matches()
 
     def render(self, args: tuple[Any, ...], ok: bool) -> None:
-        if not self.started and "aec_order" in KNOWN_BUGS:
-            return
         before = self.snapshot()
         frame, err = call(self.form, "render", self.env.render)
         if not self.started:
@@ -801,14 +785,7 @@ class AECForm(ParallelForm):
                 assert_same(frame, twin("render", self.twin.render))
         assert_same(before, self.snapshot())
 
-    def set_max_cycles(self, value: Any, ok: bool) -> None:
-        if "aec_max_cycles" in KNOWN_BUGS:
-            return
-        super().set_max_cycles(value, ok)
-
     def state(self) -> None:
-        if not self.started and "aec_order" in KNOWN_BUGS:
-            return
         s, err = call(self.form, "state", self.env.state)
         if not self.started:
             assert_rejected(err, {StepOrderError})
@@ -1264,9 +1241,9 @@ def test_fuzz_long(fuzz_setup):
     assert fuzzed_calls() >= LONG_TARGET
 
 
-# -- known bugs: minimal examples (each XPASS, a failure, says the bug is fixed) --------------
+# -- known bugs: minimal examples (each XPASS, a failure, says the bug is fixed); then the ----
+# -- minimal examples of bugs fixed since (normal tests) ----------------------------------------
 ZEROS = np.zeros(3)
-FAILED = pytest.fail.Exception  # what pytest.raises raises when nothing was raised
 
 
 def known(entry: str, raises: Any, reason: str) -> Any:
@@ -1306,22 +1283,22 @@ def test_rejected_seed_list_reseeds_nothing(role):
     assert_same(env.reset(), reference.reset())  # worlds 0 and 1 not reseeded with 5 and 6
 
 
-@known("aec_order", AssertionError, "PettingZoo's OrderEnforcingWrapper asserts")
+# formerly a known bug (aec_order): PettingZoo's OrderEnforcingWrapper asserts
 @pytest.mark.parametrize("method", ["step", "render", "state", "observe"])
-def test_known_aec_call_before_reset(method):
+def test_aec_call_before_reset(method):
     aec = pursuit_v0.env(render_mode="rgb_array")
     args = {"step": (ZEROS,), "observe": (CHASER,)}.get(method, ())
     with pytest.raises(StepOrderError):
         getattr(aec, method)(*args)
 
 
-@known("aec_failed_reset", AttributeError, "OrderEnforcingWrapper marks itself reset first")
-def test_known_aec_rejected_first_reset():
+# formerly a known bug (aec_failed_reset): OrderEnforcingWrapper marks itself reset first
+def test_aec_rejected_first_reset():
     aec = pursuit_v0.env()
     with pytest.raises(InvalidOptionError):
         aec.reset(options={"runner_goal": "Z"})
     with pytest.raises(StepOrderError):
-        aec.step(ZEROS)  # AttributeError: 'PursuitAECEnv' object has no attribute 'agents'
+        aec.step(ZEROS)  # formerly AttributeError: no attribute 'agents'
 
 
 def aec_after_episode() -> Any:
@@ -1333,33 +1310,33 @@ def aec_after_episode() -> Any:
     return aec
 
 
-@known("aec_dead_step", AssertionError, "parallel_to_aec_wrapper: `assert action is None`")
-def test_known_aec_dead_step_with_an_action_is_untyped():
+# formerly a known bug (aec_dead_step): parallel_to_aec_wrapper: `assert action is None`
+def test_aec_dead_step_with_an_action_is_typed():
     with pytest.raises(StepOrderError):
         aec_after_episode().step(ZEROS)
 
 
-@known("aec_dead_step", KeyError, "the rejected dead step already deleted the stored action")
-def test_known_aec_dead_step_with_an_action_wedges_the_env():
+# formerly a known bug (aec_dead_step): the rejected dead step already deleted the stored action
+def test_aec_dead_step_with_an_action_leaves_the_env_usable():
     aec = aec_after_episode()
     with contextlib.suppress(Exception):
         aec.step(ZEROS)
-    aec.step(None)  # KeyError: 'chaser_0' (and so on every later step until reset)
+    aec.step(None)  # formerly KeyError: 'chaser_0' (and so on every later step until reset)
     aec.step(None)
     assert aec.agents == []
 
 
-@known("aec_max_cycles", AssertionError, "OrderEnforcingWrapper keeps the attribute itself")
-def test_known_aec_max_cycles_assignment_is_ignored():
+# formerly a known bug (aec_max_cycles): OrderEnforcingWrapper keeps the attribute itself
+def test_aec_max_cycles_assignment():
     aec = pursuit_v0.env()
     aec.max_cycles = 2
     assert aec.max_cycles == 2
-    assert aec.unwrapped.max_cycles == 2  # still 28: episodes run 28 steps
+    assert aec.unwrapped.max_cycles == 2  # formerly still 28: episodes ran 28 steps
 
 
-@known("aec_max_cycles", FAILED, "the assignment bypasses validation")
+# formerly a known bug (aec_max_cycles): the assignment bypasses validation
 @pytest.mark.parametrize("value", [0, "5"])
-def test_known_aec_max_cycles_assignment_is_not_validated(value):
+def test_aec_max_cycles_assignment_is_validated(value):
     aec = pursuit_v0.env()
     with pytest.raises(ConfigError):
         aec.max_cycles = value
@@ -1403,18 +1380,16 @@ def test_space_of_an_unknown_agent(method):
         assert isinstance(caught.value, ValueError) and isinstance(caught.value, KeyError)
 
 
-@known("aec_order", AssertionError, "a bad action is checked one agent later, blocking the step")
-def test_known_aec_bad_action_blocks_the_step():
-    """The chaser's NaN is stored without a check; the runner's step then fails, and keeps
-    failing whatever the runner does: only reset recovers (the parallel env rejects the bad
-    action itself and stays usable)."""
+# formerly a known bug (aec_order): a bad action is checked one agent later, blocking the step
+def test_aec_bad_action_does_not_block_the_step():
+    """Formerly the chaser's NaN was stored without a check; the runner's step then failed,
+    whatever the runner did, until reset.  Now the bad action is rejected at the chaser's own
+    step, as the parallel env rejects it, and the env stays usable."""
     aec = pursuit_v0.env()
     aec.reset(seed=0)
-    with contextlib.suppress(InvalidActionError):
-        aec.step(np.array([np.nan, 0.0, 0.0]))  # the chaser: accepted today
-    with contextlib.suppress(InvalidActionError):
-        aec.step(ZEROS)  # the runner: InvalidActionError naming the chaser
-    for _ in range(2):  # valid actions from whoever is to act must complete a step
-        with contextlib.suppress(InvalidActionError):
-            aec.step(ZEROS)
+    with pytest.raises(InvalidActionError):
+        aec.step(np.array([np.nan, 0.0, 0.0]))
+    assert aec.agent_selection == CHASER
+    aec.step(ZEROS)
+    aec.step(ZEROS)
     assert aec.state()[ST_T] == 1
