@@ -162,14 +162,16 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     |                            |              | a reward or reach the chaser's observation    |
     |                            |              | (counterfactual full-length rollouts)         |
     | ``render_mode``            | None         | None, ``"rgb_array"`` or ``"human"``          |
-    | ``render_size``            | 512          | longer side of rendered frames, pixels        |
+    | ``render_size``            | 512          | longer side of rendered frames, pixels (>= 16)|
 
     Invalid values raise :class:`~pursuit_env.core.ConfigError` (a ``ValueError``);
     ``max_cycles`` can also be assigned between episodes (PettingZoo's test does).
 
     ## Reset
 
-    ``reset(seed=None, options=None)``; ``options`` may name landmarks ``chaser_start``,
+    ``reset(seed=None, options=None)``; ``seed`` is None or an integer >= 0 (numpy integers
+    too; else :class:`~pursuit_env.core.InvalidSeedError`, also a ``gymnasium.error.Error``);
+    ``options`` may name landmarks ``chaser_start``,
     ``runner_start``, ``runner_goal`` (an unknown name raises
     :class:`~pursuit_env.core.InvalidOptionError` listing the valid ones; other keys are
     ignored).  Unnamed ones are drawn from the env's seeded ``np_random``: ``chaser_start``
