@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.errors import PlannerError
+from planners.errors import MissingExtraError
 from planners.experiments.bc_policy import BCPolicy
 from planners.experiments.datasets import DatasetConfig, load_episode, record_dataset
 from planners.experiments.stats import mcnemar_exact, wilson_interval
@@ -50,7 +50,7 @@ __all__ = [
 ]
 
 
-class MissingTorchError(PlannerError, ImportError):
+class MissingTorchError(MissingExtraError):
     """Training needs torch (the optional extra ``rl``)."""
 
 

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.errors import PlannerError
+from planners.errors import ExperimentConfigError, MissingExtraError
 from planners.experiments.parallel import run_units, unit_seed
 from planners.experiments.stats import wilson_interval
 from planners.experiments.storage import (
@@ -85,12 +85,12 @@ INFO_KEYS = ("position", "gaze", "step", "detected", "observed_other", "goal_ind
 RUN_KEYS_FREE = ("out", "workers", "episodes", "dataset_id")  # may change when resuming
 
 
-class DatasetConfigError(PlannerError, ValueError):
+class DatasetConfigError(ExperimentConfigError):
     """A recording run's argument that cannot run (a field out of range, an unknown level, a
     malformed dataset id); the scripts print it as one line."""
 
 
-class MissingDataExtraError(PlannerError, ImportError):
+class MissingDataExtraError(MissingExtraError):
     """Minari (the optional extra ``data``) is not installed."""
 
 
