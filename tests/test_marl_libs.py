@@ -444,7 +444,7 @@ def test_skrl_pettingzoo_wrapper_and_mappo(torch: Any, tmp_path: Path) -> None:
 # -- AgileRL ----------------------------------------------------------------------------------
 AGILERL_SKIP_REASON = (
     "AgileRL is not installed; CI does not run this test: .ci/run installs the extras dev, ray, "
-    "rl and marl, and AgileRL is in none of them, since agilerl 2.58 pins tensordict==0.13.0 "
+    "rl, marl and data, and AgileRL is in none of them, since agilerl 2.58 pins tensordict==0.13.0 "
     "(the marl extra's TorchRL 0.11 needs tensordict 0.11) and pettingzoo<1.27, and imports "
     "peft without declaring it; run it in a venv of its own (see the README)"
 )
@@ -465,7 +465,7 @@ def test_agilerl_is_in_no_extra_that_ci_installs() -> None:
     ci = (root / ".ci" / "run").read_text()
     assert "agilerl" not in ci.lower()
     installed = re.findall(r'-e "\.\[([a-z,]+)\]"', ci)
-    assert installed == ["dev,ray,rl,marl"]
+    assert installed == ["dev,ray,rl,marl,data"]
     assert "CI does not run this test" in AGILERL_SKIP_REASON
     assert all(f" {x}" in AGILERL_SKIP_REASON for x in installed[0].split(","))
 

@@ -275,7 +275,10 @@ def test_quiet_and_no_leak_report_at_exit(tmp_path: Path, backend: str) -> None:
         "s.plan_raw('A', ['C', 'D'], 1)\n"
         f"assert ('ompl' in sys.modules) == ({backend!r} == 'ompl'), 'ompl imported'\n"
     )
-    PathSampler("bremen", backend=backend).sample("A", "B", rng=0)  # type: ignore[arg-type]
+    warm = PathSampler("bremen", backend=backend)  # type: ignore[arg-type]
+    warm.sample("A", "B", rng=0)  # the child's calls, so that every kernel it runs is cached
+    warm.sample_many("A", ["C", "D"], 10, 1)
+    warm.plan_raw("A", ["C", "D"], 1)
     res = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path
     )
