@@ -1,0 +1,542 @@
+"""The named mutants of the mutation harness (:mod:`harness`): each one a small behaviour change
+that a real bug could look like (off-by-one, flipped comparison, wrong sign, wrong constant,
+dropped term), with the test files that should catch it.
+
+Keep each ``old`` text short but unique in its module: ``tests/test_mutation_harness.py``
+fails when one no longer occurs exactly once (a stale mutant after a refactor).  A mutant
+whose survival has been shown to be harmless gets an ``equivalent`` reason (it then leaves
+the non-equivalent score).
+"""
+
+from __future__ import annotations
+
+from .harness import Mutant
+
+CORE = "pursuit_env/core.py"
+GEOMETRY = "pursuit_env/geometry.py"
+INFERENCE = "planners/inference.py"
+PATH_KERNELS = "planners/path_kernels.py"
+MODELS = "planners/models.py"
+
+# the relevant tests per module, fast and pinpointed first (pytest stops at the first failure);
+# tests/test_mutation_kills.py holds the tests written for the survivors of the first run
+KILLS = "tests/test_mutation_kills.py"
+ENV_TESTS = (
+    "tests/test_env_rules.py",
+    "tests/test_env_behaviour.py",
+    "tests/test_rules_once.py",
+    "tests/test_regression.py",
+    KILLS,
+)
+GEOMETRY_TESTS = (
+    "tests/test_geometry.py",
+    "tests/test_rules_once.py",
+    "tests/test_env_rules.py",
+    "tests/test_regression.py",
+    KILLS,
+)
+INFERENCE_TESTS = ("tests/test_inference.py", "tests/test_models.py", KILLS)
+RRT_TESTS = ("tests/test_rrt.py", KILLS)
+MODEL_TESTS = ("tests/test_models.py", KILLS)
+
+MUTANTS: tuple[Mutant, ...] = (
+    # -- pursuit_env/core.py: the env's rules ----------------------------------------------
+    Mutant(
+        "core-wall-backoff-fraction",
+        CORE,
+        "f -= WALL_BACKOFF / length",
+        "f -= WALL_BACKOFF",
+        "blocked move backs off WALL_BACKOFF as a fraction of the move, not in distance",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-wall-backoff-sign",
+        CORE,
+        "f -= WALL_BACKOFF / length",
+        "f += WALL_BACKOFF / length",
+        "blocked move stops WALL_BACKOFF past the wall entry instead of short of it",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-goal-landing-radius",
+        CORE,
+        "and math.hypot(ex - gx, ey - gy) <= GOAL_RADIUS",
+        "and math.hypot(ex - gx, ey - gy) <= 10.0 * GOAL_RADIUS",
+        "a runner move lands on its goal from 10 goal radii away",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-goal-stays",
+        CORE,
+        "if has_goal and math.hypot(ax - gx, ay - gy) <= GOAL_RADIUS:",
+        "if has_goal and math.hypot(ax - gx, ay - gy) < 0.0:",
+        "the runner can walk away from its goal once there",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-detection-reward-signs",
+        CORE,
+        "rc, rr = (1.0, -1.0) if detected else (0.0, 0.0)",
+        "rc, rr = (-1.0, 1.0) if detected else (0.0, 0.0)",
+        "detection pays the chaser -1 and the runner +1",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-goal-reward-to-chaser",
+        CORE,
+        "        rr += goal_reward",
+        "        rc += goal_reward",
+        "the goal reward is paid to the chaser instead of the runner",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-truncation-off-by-one",
+        CORE,
+        "(not detected) and t >= max_cycles",
+        "(not detected) and t > max_cycles",
+        "truncation one step after max_cycles",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-truncated-and-terminated",
+        CORE,
+        "return detected, (not detected) and t >= max_cycles",
+        "return detected, t >= max_cycles",
+        "a detection on the last step reports both terminated and truncated",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-cone-full-angle",
+        CORE,
+        "math.cos(math.radians(fov) / 2.0)",
+        "math.cos(math.radians(fov))",
+        "the env's cone is fov_deg either side of the gaze (the full angle as the half-angle)",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-speed-l1-norm",
+        CORE,
+        "norm = math.sqrt(vx * vx + vy * vy)",
+        "norm = abs(vx) + abs(vy)",
+        "velocity rescaling by the L1 norm instead of the Euclidean one",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-bounds-no-upper-clip",
+        CORE,
+        "bx = min(max(ax + s * dx, x0), x1)",
+        "bx = max(ax + s * dx, x0)",
+        "the end of a move cut at the bounds is not clipped to x1 (rounding past the border)",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-detection-switch-ignored",
+        CORE,
+        "return chaser_sees and detection",
+        "return chaser_sees",
+        "detection=False is ignored: sightings still detect",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-oracle-coincident",
+        CORE,
+        "if 0.0 < dist <= oracle_range:",
+        "if 0.0 <= dist <= oracle_range:",
+        "oracle gaze looks 'toward' a runner at the chaser's own point (atan2(0, 0) = 0)",
+        ENV_TESTS,
+    ),
+    Mutant(
+        "core-landmark-exclusion",
+        CORE,
+        "return k + 1 if k >= exclude else k",
+        "return k + 1 if k > exclude else k",
+        "random landmarks may repeat the excluded one (runner starts on the chaser)",
+        ENV_TESTS,
+    ),
+    # -- pursuit_env/geometry.py: segment tests, cone, rays --------------------------------
+    Mutant(
+        "geo-crossing-non-strict",
+        GEOMETRY,
+        "if s1 * s2 < 0 and s3 * s4 < 0:",
+        "if s1 * s2 <= 0 and s3 * s4 <= 0:",
+        "touching a wall or corner counts as a proper crossing (blocked)",
+        GEOMETRY_TESTS,
+    ),
+    Mutant(
+        "geo-orientation-sign",
+        GEOMETRY,
+        "s2 = 0 if abs(d2) <= tol_ab else (1 if d2 > 0 else -1)",
+        "s2 = 0 if abs(d2) <= tol_ab else (-1 if d2 > 0 else 1)",
+        "the orientation sign of the edge's second end is flipped",
+        GEOMETRY_TESTS,
+    ),
+    Mutant(
+        "geo-strict-inside-boundary",
+        GEOMETRY,
+        "if abs(cr) <= EPS * scale * (scale + abs(px - x0) + abs(py - y0)):",
+        "if abs(cr) < 0.0:",
+        "point_strictly_inside counts boundary points by ray-casting parity (no on-edge rule)",
+        GEOMETRY_TESTS,
+    ),
+    Mutant(
+        "geo-midpoint-on-boundary",
+        GEOMETRY,
+        "return m_in and not m_on",
+        "return m_in",
+        "a segment whose midpoint lies on a wall is blocked when the parity says inside",
+        GEOMETRY_TESTS,
+    ),
+    Mutant(
+        "geo-touch-closed-segment",
+        GEOMETRY,
+        "if 0.0 < t < 1.0:",
+        "if 0.0 <= t <= 1.0:",
+        "vertices at the segment's end points are recorded as touches too",
+        GEOMETRY_TESTS,
+        equivalent=(
+            "a touch at t = 0 or 1 only adds a zero-length piece, which the piece loop "
+            "skips (nxt - prev > 1e-12); with only such touches the piece [0, 1] is tested "
+            "at its midpoint by point_strictly_inside, the same arithmetic as the fused "
+            "midpoint test (m_in and not m_on), so the boolean is the same"
+        ),
+    ),
+    Mutant(
+        "geo-cone-tolerance-sign",
+        GEOMETRY,
+        "if cosang < cos_half_fov - 1e-12:",
+        "if cosang < cos_half_fov + 1e-12:",
+        "the cone's edge is outside (tolerance of the wrong sign)",
+        GEOMETRY_TESTS,
+    ),
+    Mutant(
+        "geo-cone-no-sqrt",
+        GEOMETRY,
+        "cosang = (dx * math.cos(gaze) + dy * math.sin(gaze)) / math.sqrt(d2)",
+        "cosang = (dx * math.cos(gaze) + dy * math.sin(gaze)) / d2",
+        "the cone's cosine is divided by the squared distance",
+        GEOMETRY_TESTS,
+    ),
+    Mutant(
+        "geo-range-strict",
+        GEOMETRY,
+        "if d2 > range2:",
+        "if d2 >= range2:",
+        "a target at exactly the view range is out of range",
+        GEOMETRY_TESTS,
+    ),
+    Mutant(
+        "geo-ray-sign",
+        GEOMETRY,
+        "t = (qx * sy - qy * sx) / den  # distance along the ray",
+        "t = (qx * sy + qy * sx) / den  # distance along the ray",
+        "ray casting: wrong sign in the distance along the ray",
+        GEOMETRY_TESTS,
+    ),
+    Mutant(
+        "geo-bbox-xy-swap",
+        GEOMETRY,
+        "or bboxes[k, 1] >= hiy or bboxes[k, 3] <= loy:\n            continue\n        if _segment",
+        "or bboxes[k, 1] >= hix or bboxes[k, 3] <= loy:\n            continue\n        if _segment",
+        "any_blocked's box pre-filter compares the building's y0 with the segment's x range",
+        GEOMETRY_TESTS,
+    ),
+    Mutant(
+        "geo-sort-prefix-off-by-one",
+        GEOMETRY,
+        "while j >= 0 and a[j] > v:",
+        "while j > 0 and a[j] > v:",
+        "insertion sort never moves a value into slot 0 (touch parameters out of order)",
+        GEOMETRY_TESTS,
+    ),
+    Mutant(
+        "geo-bisect-returns-blocked",
+        GEOMETRY,
+        "            lo = mid\n    return lo",
+        "            lo = mid\n    return hi",
+        "free_fraction_bisect returns the blocked end of its bracket",
+        GEOMETRY_TESTS,
+    ),
+    # -- planners/inference.py: log-space reductions, ESS, resampling ----------------------
+    Mutant(
+        "inf-lse-drops-max",
+        INFERENCE,
+        "return m + math.log(float(np.sum(_shifted_weights(a, m))))",
+        "return math.log(float(np.sum(_shifted_weights(a, m))))",
+        "log_sum_exp forgets to add back the subtracted maximum",
+        INFERENCE_TESTS,
+    ),
+    Mutant(
+        "inf-lme-mean-of-logs",
+        INFERENCE,
+        "return log_sum_exp(a) - math.log(count)",
+        "return float(np.mean(a))",
+        "log_mean_exp is the mean of the log weights (Jensen-biased)",
+        INFERENCE_TESTS,
+    ),
+    Mutant(
+        "inf-lme-axis-count",
+        INFERENCE,
+        "count = int(np.prod([a.shape[ax] for ax in axes]))",
+        "count = int(a.shape[0])",
+        "log_mean_exp along an axis divides by the length of axis 0",
+        INFERENCE_TESTS,
+    ),
+    Mutant(
+        "inf-logz-sum",
+        INFERENCE,
+        "log_z = m + math.log(s1) - math.log(n)",
+        "log_z = m + math.log(s1)",
+        "importance sampling's log Z is the log of the sum of the weights, not their mean",
+        INFERENCE_TESTS,
+    ),
+    Mutant(
+        "inf-ess-no-square",
+        INFERENCE,
+        "min(max(s1 * s1 / s2, 1.0), float(n))",
+        "min(max(s1 / s2, 1.0), float(n))",
+        "ESS is sum(w) / sum(w^2) instead of sum(w)^2 / sum(w^2)",
+        INFERENCE_TESTS,
+    ),
+    Mutant(
+        "inf-normalize-by-max",
+        INFERENCE,
+        "return np.asarray(w / np.sum(w), dtype=np.float64)",
+        "return np.asarray(w / np.max(w), dtype=np.float64)",
+        "normalized_weights divides by the largest weight, not the sum",
+        INFERENCE_TESTS,
+    ),
+    Mutant(
+        "inf-cdf-side-left",
+        INFERENCE,
+        'idx = np.searchsorted(cdf, u, side="right")',
+        'idx = np.searchsorted(cdf, u, side="left")',
+        "inverse CDF with side='left': a uniform on a CDF step can pick a zero-weight particle",
+        INFERENCE_TESTS,
+    ),
+    Mutant(
+        "inf-systematic-off-by-one",
+        INFERENCE,
+        "return (rng.random() + np.arange(n)) / n",
+        "return (rng.random() + np.arange(1, n + 1)) / n",
+        "systematic resampling's points start at (u + 1) / n: the first stratum is skipped",
+        INFERENCE_TESTS,
+    ),
+    Mutant(
+        "inf-stratified-one-uniform",
+        INFERENCE,
+        "return (rng.random(n) + np.arange(n)) / n",
+        "return (rng.random() + np.arange(n)) / n",
+        "stratified resampling draws one uniform for all strata (it becomes systematic)",
+        INFERENCE_TESTS,
+    ),
+    Mutant(
+        "inf-collapse-check",
+        INFERENCE,
+        "if log_z == -math.inf:",
+        "if log_z == math.inf:",
+        "smc_step resamples even when every weight is zero",
+        INFERENCE_TESTS,
+    ),
+    Mutant(
+        "inf-accepts-plus-inf",
+        INFERENCE,
+        "    if m == math.inf:\n        first = int(np.flatnonzero(np.isposinf(out))[0])",
+        "    if m != m:\n        first = int(np.flatnonzero(np.isposinf(out))[0])",
+        "log weights of +inf are accepted",
+        INFERENCE_TESTS,
+    ),
+    # -- planners/path_kernels.py: the compiled RRT, shortcuts, walk, xoshiro --------------
+    Mutant(
+        "pk-goal-bias-flipped",
+        PATH_KERNELS,
+        "if uniform01(state) < goal_bias:",
+        "if uniform01(state) > goal_bias:",
+        "the RRT samples the goal with probability 1 - goal_bias",
+        RRT_TESTS,
+    ),
+    Mutant(
+        "pk-step-cap-doubled",
+        PATH_KERNELS,
+        "if d > step:",
+        "if d > 2.0 * step:",
+        "RRT extensions up to twice the range are not cut",
+        RRT_TESTS,
+    ),
+    Mutant(
+        "pk-interpolate-from-sample",
+        PATH_KERNELS,
+        "x = nx + (rx - nx) * t",
+        "x = rx + (nx - rx) * t",
+        "the new RRT node's x is interpolated from the sample instead of the nearest node",
+        RRT_TESTS,
+    ),
+    Mutant(
+        "pk-tolerance-squared",
+        PATH_KERNELS,
+        "if math.sqrt((x - gx) * (x - gx) + (y - gy) * (y - gy)) <= tolerance:",
+        "if (x - gx) * (x - gx) + (y - gy) * (y - gy) <= tolerance:",
+        "goal test compares the squared distance with the tolerance",
+        RRT_TESTS,
+    ),
+    Mutant(
+        "pk-nearest-tie-last",
+        PATH_KERNELS,
+        "if d2 < best:",
+        "if d2 <= best:",
+        "the nearest-node scan keeps the last of equal distances, not the first",
+        RRT_TESTS,
+        equivalent=(
+            "practically equivalent: the scan (trees below 128 nodes) sees a tie only when "
+            "two nodes are at exactly the same float distance from the sample; a duplicate "
+            "node needs a sample equal to a node, probability ~0 for the uniform samples, and "
+            "never the goal sample (a node at the goal ends the query at once); distinct "
+            "nodes at bit-equal distances from a random sample have probability ~0 too"
+        ),
+    ),
+    Mutant(
+        "pk-xoshiro-rotation",
+        PATH_KERNELS,
+        "s[3] = _rotl(s[3], 45)",
+        "s[3] = _rotl(s[3], 44)",
+        "xoshiro256** state rotation by 44 instead of 45",
+        RRT_TESTS,
+    ),
+    Mutant(
+        "pk-xoshiro-scrambler",
+        PATH_KERNELS,
+        "result = _rotl(s[1] * np.uint64(5), 7) * np.uint64(9)",
+        "result = _rotl(s[1] * np.uint64(5), 8) * np.uint64(9)",
+        "xoshiro256** output scrambler rotates by 8 instead of 7",
+        RRT_TESTS,
+    ),
+    Mutant(
+        "pk-uniform-bits",
+        PATH_KERNELS,
+        "return float(next_u64(s) >> np.uint64(11))",
+        "return float(next_u64(s) >> np.uint64(10))",
+        "uniform01 keeps 54 bits: values in [0, 2)",
+        RRT_TESTS,
+    ),
+    Mutant(
+        "pk-reduce-drops-endpoint",
+        PATH_KERNELS,
+        "shift = p2 - p1 - 1",
+        "shift = p2 - p1",
+        "reduceVertices drops the far end vertex of an accepted shortcut too",
+        RRT_TESTS,
+    ),
+    Mutant(
+        "pk-walk-chord-unchecked",
+        PATH_KERNELS,
+        "if s_exit >= 0.0 and segment_free(",
+        "if s_exit >= 0.0 or segment_free(",
+        "the walk's plain chord is taken without the segment test",
+        RRT_TESTS,
+    ),
+    Mutant(
+        "pk-circle-entry-root",
+        PATH_KERNELS,
+        "s = -b + math.sqrt(disc)",
+        "s = -b - math.sqrt(disc)",
+        "the walk's circle exit takes the smaller root (where the path enters the circle)",
+        RRT_TESTS,
+    ),
+    # -- planners/models.py: the nested models --------------------------------------------
+    Mutant(
+        "mod-runner-alpha-sign",
+        MODELS,
+        "return -self.config.alpha * self.visible_counts(chaser_paths, runner_paths, 0)",
+        "return self.config.alpha * self.visible_counts(chaser_paths, runner_paths, 0)",
+        "the runner's weight rewards being seen (exp(+alpha T_vis^R))",
+        MODEL_TESTS,
+    ),
+    Mutant(
+        "mod-chaser-alpha-sign",
+        MODELS,
+        "r_logw + self.config.alpha * vis, axis=1",
+        "r_logw - self.config.alpha * vis, axis=1",
+        "the chaser's weight penalises seeing the runner (exp(-alpha T_vis^C))",
+        MODEL_TESTS,
+    ),
+    Mutant(
+        "mod-chaser-first-step",
+        MODELS,
+        "runners.paths, sit.t + 1)",
+        "runners.paths, sit.t)",
+        "the chaser's T_vis^C also counts the current step t, not only the future",
+        MODEL_TESTS,
+    ),
+    Mutant(
+        "mod-runner-first-step",
+        MODELS,
+        "self.visible_counts(chaser_paths, runner_paths, 0)",
+        "self.visible_counts(chaser_paths, runner_paths, 1)",
+        "the runner's T_vis^R skips step 0",
+        MODEL_TESTS,
+    ),
+    Mutant(
+        "mod-chaser-lme-axis",
+        MODELS,
+        "r_logw + self.config.alpha * vis, axis=1)",
+        "r_logw + self.config.alpha * vis, axis=0)",
+        "the chaser's log-mean-exp runs over plans instead of runner samples",
+        MODEL_TESTS,
+    ),
+    Mutant(
+        "mod-risk-mean-of-logs",
+        MODELS,
+        "log_mean_exp(per_chaser + chaser_log_weights, axis=1)",
+        "np.mean(per_chaser + chaser_log_weights, axis=1)",
+        "the runner's risk over M chasers is a mean of log weights (Jensen-biased)",
+        MODEL_TESTS,
+    ),
+    Mutant(
+        "mod-goal-may-equal-start",
+        MODELS,
+        "(goal_idx >= start_idx), goal_idx + 1, goal_idx)",
+        "(goal_idx > start_idx), goal_idx + 1, goal_idx)",
+        "distinct_runner_goal: the goal can be the start landmark",
+        MODEL_TESTS,
+    ),
+    Mutant(
+        "mod-goal-range",
+        MODELS,
+        "goal_idx = rng.integers(0, n_lm - 1, size=n)",
+        "goal_idx = rng.integers(0, n_lm, size=n)",
+        "distinct_runner_goal draws from n landmarks before skipping the start",
+        MODEL_TESTS,
+    ),
+    Mutant(
+        "mod-motion-gaze-no-hold",
+        MODELS,
+        "np.where(moving[..., i], ang[..., i], out[..., i])",
+        "np.where(moving[..., i], ang[..., i], initial)",
+        "motion gaze resets to the initial heading when standing still",
+        MODEL_TESTS,
+    ),
+    Mutant(
+        "mod-condition-undetected-inverted",
+        MODELS,
+        "r_logw[seen_before] = -np.inf",
+        "r_logw[~seen_before] = -np.inf",
+        "condition_undetected zeroes the runners that were NOT seen in the past",
+        MODEL_TESTS,
+    ),
+    Mutant(
+        "mod-visible-no-range",
+        MODELS,
+        "vis = visible(self.city, c, gaze, r, cfg.fov_deg, cfg.view_range)",
+        "vis = visible(self.city, c, gaze, r, cfg.fov_deg)",
+        "the models' visibility ignores their view range (unlimited)",
+        MODEL_TESTS,
+    ),
+)
+
+
+def by_name(names: list[str] | tuple[str, ...]) -> list[Mutant]:
+    """The mutants called ``names`` (in that order); ``KeyError`` for an unknown name."""
+    index = {m.name: m for m in MUTANTS}
+    missing = [n for n in names if n not in index]
+    if missing:
+        raise KeyError(f"unknown mutants: {', '.join(missing)}")
+    return [index[n] for n in names]
