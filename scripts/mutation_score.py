@@ -5,8 +5,9 @@ with its relevant test files (``tests/mutation/harness.py``).  The checkout is n
 
 A mutant is *killed* when its tests fail, *survived* when they pass, *timeout* (counted as
 killed, reported separately) past ``--timeout``; *error* when pytest could not run them.  Each
-mutant recompiles the numba kernels it touches (20-60 s), so a full run takes most of an hour
-on one core; it is not part of the default test run.  Usage::
+mutant recompiles the numba kernels it touches (20-60 s; the path kernels' take longest), so a
+full run takes an hour or more on one core; it is not part of the default test run.  While it
+runs, the outcomes so far are in ``<out stem>.partial.json``.  Usage::
 
     python scripts/mutation_score.py --list
     python scripts/mutation_score.py --out results/mutation.json
@@ -108,7 +109,16 @@ def _rescore(harness: Any, mutants: Any, path: Path, out: Path) -> dict[str, Any
     return harness.write_report(out, results, baseline, doc.get("imported_from", {}), meta)
 
 
-_DERIVED = {"imported_from", "baseline", "modules", "total", "survivors", "errors", "mutants"}
+_DERIVED = {
+    "imported_from",
+    "baseline",
+    "modules",
+    "total",
+    "before_reruns",
+    "survivors",
+    "errors",
+    "mutants",
+}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -34,7 +34,7 @@ import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -380,11 +380,16 @@ def write_report(
 ) -> dict[str, Any]:
     """Write the JSON report (per-module scores, survivors, every mutant) and return it."""
     summary = summarize(results)
+    before: dict[str, Any] = {}
+    if any(r.previous for r in results):  # the scores before the mutants re-run (--merge)
+        earlier = [replace(r, status=r.previous["status"]) if r.previous else r for r in results]
+        before = {"before_reruns": summarize(earlier)}
     doc = {
         **meta,
         "imported_from": where,
         "baseline": None if baseline is None else asdict(baseline),
         **summary,
+        **before,
         "survivors": [
             {
                 "name": r.name,
