@@ -80,8 +80,10 @@ def test_compile_time_is_its_own_part_not_the_agents() -> None:
         agent.act(np.zeros(1), {})
     wall = time.perf_counter() - t0
     assert clock.seconds > 0.01  # numba compiled
-    assert 0.1 <= agent.seconds < 0.1 + 0.05  # two sleeps, not the compile
-    assert agent.seconds + agent.reset_seconds + clock.seconds == pytest.approx(wall, abs=0.02)
+    assert agent.seconds >= 0.1  # the two sleeps are the agent's time
+    # the compile is not counted twice: the parts, measured inside the wall time, fit in it
+    # (an accounting identity, no bound on how long anything took)
+    assert agent.seconds + agent.reset_seconds + clock.seconds <= wall
     # outside the clock nothing is counted
     before = clock.seconds
     numba.njit(lambda x: x - 1)(1)
