@@ -7,7 +7,9 @@ paper's claims (i)-(iii) and a heat map with the numbers in its cells (what is c
     python scripts/levels_report.py results/levels-core --chasers naive smart smartest \\
         --runners naive smarter
 
-writes ``matrix.md``, ``matrix.json`` and ``matrix.png`` into the folder.  The order of
+writes ``matrix.md``, ``matrix.json`` and ``matrix.png`` into the folder, and the strength per
+CPU-second (each level's rate beside its wall time per step) as ``cost.md`` and
+``rate_vs_cost.png``.  The order of
 ``--chasers`` / ``--runners`` is the order of the levels (neighbours are compared); a level-3
 chaser is ``3`` and a level-2 runner ``2``, as given to the tournament.
 """
@@ -20,11 +22,14 @@ from pathlib import Path
 from planners.experiments.cli import ScriptError, add_debug_flag, run_cli
 from planners.experiments.levels import (
     claims,
+    cost_markdown,
     levels_matrix,
     matrix_markdown,
     neighbour_tests,
     plot_matrix,
+    plot_rate_vs_cost,
     read_rows,
+    strength_per_cost,
 )
 from planners.experiments.storage import atomic_write_json, atomic_write_text
 
@@ -44,6 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     if not matrix:
         raise ScriptError(f"no episodes of those chasers and runners in {args.out}")
     md = matrix_markdown(matrix, args.chasers, args.runners)
+    costs = strength_per_cost(rows, args.chasers, args.runners, args.gaze)
+    atomic_write_text(args.out / "cost.md", cost_markdown(costs, args.chasers, args.runners))
+    plot_rate_vs_cost(costs, args.out / "rate_vs_cost.png", title=f"{args.gaze} gaze")
     atomic_write_text(args.out / "matrix.md", md)
     atomic_write_json(
         args.out / "matrix.json",
@@ -54,12 +62,14 @@ def main(argv: list[str] | None = None) -> int:
             ],
             "neighbour_tests": neighbour_tests(matrix, args.chasers, args.runners),
             "claims": claims(matrix),
+            "strength_per_cost": costs,
         },
     )
     n = min(x["n"] for x in matrix.values())
     plot_matrix(matrix, args.chasers, args.runners, args.out / "matrix.png",
                 title=f"detection rate, {args.gaze} gaze, >= {n} paired restarts")  # fmt: skip
     print(md)
+    print(cost_markdown(costs, args.chasers, args.runners))
     return 0
 
 

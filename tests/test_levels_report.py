@@ -17,7 +17,9 @@ from planners.experiments.levels import (
     matrix_markdown,
     neighbour_tests,
     plot_matrix,
+    plot_rate_vs_cost,
     read_rows,
+    strength_per_cost,
 )
 from planners.experiments.stats import wilson_interval
 
@@ -143,3 +145,39 @@ def test_markdown_plot_and_script_end_to_end(tmp_path: Path) -> None:
     out = json.loads((tmp_path / "matrix.json").read_text())
     assert len(out["cells"]) == 6 and (tmp_path / "matrix.png").exists()
     assert (tmp_path / "matrix.md").read_text(encoding="utf-8") == md
+    assert "strength_per_cost" in out and (tmp_path / "rate_vs_cost.png").exists()
+    assert (tmp_path / "cost.md").read_text(encoding="utf-8").startswith("| role | level |")
+
+
+def test_strength_per_cost_rates_and_time_per_step_by_hand(tmp_path: Path) -> None:
+    """Costs against the first listed opponent only; steps = detection_step or T."""
+
+    def row(c: str, r: str, i: int, detected: bool, runtime: float, step: int | None) -> dict:
+        return {"chaser": c, "runner": r, "restart": i, "gaze": "belief", "detected": detected,
+                "detection_step": step, "T": 28, "runtime_s": runtime}  # fmt: skip
+
+    rows = [
+        row("smart", "naive", 0, True, 10.0, 10),  # 1.0 s per step
+        row("smart", "naive", 1, False, 56.0, None),  # 2.0 s per step
+        row("smart", "smarter", 0, False, 999.0, None),  # not timed: not the first runner
+        row("naive", "naive", 0, False, 2.8, None),  # 0.1 s per step
+        row("naive", "smarter", 0, False, 28.0, None),  # the smarter runner: 1.0 s per step
+        row("naive", "smarter", 1, True, 0.0, 0),  # a step-0 detection counts one step
+    ]
+    got = {
+        (e["role"], e["level"]): e
+        for e in strength_per_cost(rows, ["naive", "smart"], ["naive", "smarter"])
+    }
+    smart = got[("chaser", "smart")]
+    assert smart["rate"] == 1 / 3 and smart["n"] == 3 and smart["n_cost"] == 2
+    assert smart["s_per_step"] == pytest.approx(1.5) and smart["s_per_episode"] == pytest.approx(
+        33.0
+    )
+    assert got[("chaser", "naive")]["rate"] == 1 / 3
+    smarter = got[("runner", "smarter")]
+    assert smarter["rate"] == 1 - 1 / 3 and smarter["n_cost"] == 2
+    assert smarter["s_per_step"] == pytest.approx(0.5)
+    assert got[("runner", "naive")]["rate"] == 1 - 1 / 3
+    assert got[("runner", "naive")]["s_per_step"] == pytest.approx(0.1)
+    png = plot_rate_vs_cost(list(got.values()), tmp_path / "c.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

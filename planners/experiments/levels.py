@@ -8,6 +8,15 @@ Neighbouring levels are consecutive entries of the chaser (or runner) order give
 ``chasers = ("naive", "smart", "smartest", "3")`` the tests are naive-smart, smart-smartest
 and smartest-3, for every runner.
 
+Strength per CPU-second (:func:`strength_per_cost`): for each level, its rate beside what it costs.
+A chaser's rate is its detection rate pooled over the runners of the matrix; a runner's is its
+evasion rate (1 - detection) pooled over the chasers.  Its cost is the mean wall time per
+episode step of its episodes against the *first* listed opponent (the naive one, whose own
+decisions cost well under a millisecond), from the rows' ``runtime_s`` (the episode's wall
+time, one process, one numba thread in the experiment's runs) divided by the steps played
+(``detection_step`` when detected, else ``T``).  A level-0 or level >= 1 runner plans once
+per episode, so its cost per step is its decision's cost spread over the episode.
+
 The claims (the paper's Table 1, general protocol):
 
 * (i) the smart chaser detects the smarter runner less often than it detects the naive one;
@@ -38,6 +47,9 @@ __all__ = [
     "claims",
     "matrix_markdown",
     "plot_matrix",
+    "strength_per_cost",
+    "cost_markdown",
+    "plot_rate_vs_cost",
 ]
 
 ALPHA = 0.05  # the level of the claims' verdicts
@@ -263,6 +275,114 @@ def plot_matrix(
     if title:
         ax.set_title(title, fontsize=9)
     fig.colorbar(im, ax=ax, label="detection rate")
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def _steps(row: dict[str, Any]) -> int:
+    if row.get("detected") and row.get("detection_step") is not None:
+        return max(int(row["detection_step"]), 1)
+    return int(row["T"])
+
+
+def strength_per_cost(
+    rows: Iterable[dict[str, Any]],
+    chasers: Sequence[str],
+    runners: Sequence[str],
+    gaze: str = "belief",
+) -> list[dict[str, Any]]:
+    """One entry per level (chasers first, then runners): ``role``, ``level``, ``rate`` (a
+    chaser's pooled detection rate, a runner's pooled evasion rate), ``n`` (its episodes in the
+    matrix), ``s_per_step`` and ``s_per_episode`` (mean wall time against the first listed
+    opponent; see the module docstring) and ``n_cost`` (the episodes that mean is over).
+    Levels without rows are left out."""
+    rows = [r for r in rows if r.get("gaze", gaze) == gaze]
+    out: list[dict[str, Any]] = []
+    for role, own, other in (("chaser", chasers, runners), ("runner", runners, chasers)):
+        if not other:
+            continue
+        for level in own:
+            mine = [r for r in rows if str(r[role]) == level]
+            mine = [r for r in mine if str(r["runner" if role == "chaser" else "chaser"]) in other]
+            if not mine:
+                continue
+            detected = sum(bool(r["detected"]) for r in mine)
+            rate = detected / len(mine) if role == "chaser" else 1.0 - detected / len(mine)
+            base = [
+                r for r in mine if str(r["runner" if role == "chaser" else "chaser"]) == other[0]
+            ]
+            timed = [r for r in base if r.get("runtime_s") is not None]
+            per_step = [float(r["runtime_s"]) / _steps(r) for r in timed]
+            out.append(
+                {
+                    "role": role,
+                    "level": level,
+                    "rate": rate,
+                    "n": len(mine),
+                    "s_per_step": sum(per_step) / len(per_step) if per_step else float("nan"),
+                    "s_per_episode": (
+                        sum(float(r["runtime_s"]) for r in timed) / len(timed)
+                        if timed
+                        else float("nan")
+                    ),
+                    "n_cost": len(timed),
+                }
+            )
+    return out
+
+
+def cost_markdown(
+    entries: Sequence[dict[str, Any]], chasers: Sequence[str], runners: Sequence[str]
+) -> str:
+    """:func:`strength_per_cost` as a Markdown table."""
+    lines = [
+        "| role | level | rate | episodes | s per step | s per episode | timed against |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for e in entries:
+        vs = (
+            f"{_name('runner', runners[0])} runner"
+            if e["role"] == "chaser"
+            else f"{_name('chaser', chasers[0])} chaser"
+        )
+        what = "detection" if e["role"] == "chaser" else "evasion"
+        lines.append(
+            f"| {e['role']} | {_name(e['role'], e['level'])} | {e['rate']:.2f} ({what}) | "
+            f"{e['n']} | {e['s_per_step']:.3g} | {e['s_per_episode']:.3g} | "
+            f"{vs} ({e['n_cost']}) |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot_rate_vs_cost(entries: Sequence[dict[str, Any]], path: str | Path, title: str = "") -> Path:
+    """Rate against wall time per step (log scale), one point per level, one panel per role
+    (matplotlib, Agg); returns the path written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.6))
+    for ax, role, ylabel in (
+        (axes[0], "chaser", "detection rate (pooled over runners)"),
+        (axes[1], "runner", "evasion rate (pooled over chasers)"),
+    ):
+        pts = [e for e in entries if e["role"] == role]
+        ax.plot([e["s_per_step"] for e in pts], [e["rate"] for e in pts], "o-", color="C0")
+        for e in pts:
+            ax.annotate(_name(role, e["level"]), (e["s_per_step"], e["rate"]),
+                        textcoords="offset points", xytext=(4, 4), fontsize=8)  # fmt: skip
+        ax.set_xscale("log")
+        ax.set_ylim(0.0, 1.0)
+        ax.set_xlabel("wall time per episode step (s, one core)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{role}s", fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
