@@ -149,7 +149,6 @@ class SB3Policy:
         self.deterministic = bool(deterministic)
         self.device = device
         self.algo = algo
-        self.diagnostics: dict[str, Any] = {}
         self._model: Any = None
         self._rng = np.random.default_rng()
         self._action_space = core.action_space()
@@ -182,7 +181,6 @@ class SB3Policy:
     def reset(self, seed: int | np.random.SeedSequence | None = None) -> None:
         """Start an episode; ``seed`` fixes the samples of a stochastic policy."""
         self._rng = np.random.default_rng(seed)
-        self.diagnostics = {}
 
     def act(self, observation: np.ndarray, info: dict[str, Any] | None = None) -> np.ndarray:
         """The action for ``observation``: float32 ``(3,)``, clipped to ``[-1, 1]``."""

@@ -45,8 +45,8 @@ def record(agent_options: dict[str, Any] | None = None) -> list[dict[str, Any]]:
         def on_step(
             env: Any, obs: Any, infos: Any, chaser: Any = chaser, log_z: Any = log_z
         ) -> None:
-            d = chaser.diagnostics
-            log_z.append(d["log_z"]["chaser"] if d else None)
+            d = chaser.decision  # the chaser's own level: log_z[0]
+            log_z.append(d.log_z[0] if d is not None else None)
 
         res = run_episode(env, chaser, runner, seed, on_step=on_step)
         out.append(

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from planners import make_agent
+from planners.agent.overlays import decision_overlays
 from planners.agents import Decision, parse_level
 from planners.errors import (
     AgentConfigError,
@@ -62,29 +63,39 @@ def test_act_twice_on_same_observation_does_not_advance() -> None:
     ch = agent("chaser", 2)
     ch.reset(seed=5)
     a1 = ch.act(obs["chaser_0"], infos["chaser_0"])
-    d1 = ch.diagnostics
+    d1 = ch.decision
     a2 = ch.act(obs["chaser_0"], infos["chaser_0"])
     np.testing.assert_array_equal(a1, a2)
-    assert ch.diagnostics is d1  # no new decision was made
+    assert d1 is not None and ch.decision is d1  # no new decision was made
 
 
-def test_chaser_diagnostics() -> None:
+def test_chaser_decision_fields() -> None:
     env = pursuit_v0.parallel_env(max_cycles=T)
     obs, infos = env.reset(seed=0, options=OPTS)
     ch = agent("chaser", 2, K=6, L=3)
     ch.reset(seed=0)
     ch.act(obs["chaser_0"], infos["chaser_0"])
-    d = ch.diagnostics
-    assert len(d["particles"]) == 6
-    assert d["particles"].shape == (6, T + 1, 2)
-    assert d["runner_samples"].shape == (6, 3, T + 1, 2)
-    assert d["imagined_chasers"].shape == (6, 3, T + 1, 2)
-    assert set(d["log_z"]) == {"chaser", "runner"}
-    assert 1.0 <= d["ess"] <= 6.0
-    assert 0 < d["fractional_ess"] <= 1
-    assert np.isfinite(d["gaze"])
+    d = ch.decision
+    assert d is not None
+    assert d.step.particles.paths.shape == (6, T + 1, 2)
+    runners = d.step.proposed.runners
+    assert runners.paths.shape == (6, 3, T + 1, 2)
+    assert runners.imagined_chasers.shape == (6, 3, 1, T + 1, 2)
+    assert len(d.log_z) == 3  # the plans, their runner samples, those runners' chasers
+    assert 1.0 <= d.ess[0] <= 6.0
+    assert 0 < d.fractional_ess[0] <= 1
+    assert np.isfinite(d.gaze)
     overlays = ch.overlays()
     assert overlays  # something to draw
+
+
+def test_a_naive_agent_keeps_no_decision_record() -> None:
+    obs, info = _first_obs()
+    ch = agent("chaser", 0)
+    ch.reset(seed=0)
+    ch.act(obs, info)
+    assert ch.decision is None and ch.overlays() == {}
+    assert not hasattr(ch, "diagnostics")  # the typed record is the only one
 
 
 def test_action_in_space_and_moves_at_speed() -> None:
@@ -376,10 +387,9 @@ def test_chaser_decision_is_a_typed_smc_record() -> None:
     assert d.ess == pytest.approx((ess(p.log_weights), ess(p.runners.log_weights.ravel()), 18))
     assert d.n_weights == (6, 18, 18)
     assert d.fractional_ess == pytest.approx((d.ess[0] / 6, d.ess[1] / 18, 1.0))
-    # the diagnostics dict and the overlays are built from the record
-    assert ch.diagnostics["log_z"] == {"chaser": d.log_z[0], "runner": d.log_z[1]}
-    assert ch.diagnostics["gaze"] == d.gaze
+    # the overlays are drawn from the record alone
     assert set(ch.overlays()) == {"belief", "imagined_runners", "plans"}
+    _assert_same_overlays(ch.overlays(), decision_overlays(d))
 
 
 def test_runner_weighs_each_candidate_over_M_imagined_chasers() -> None:
@@ -397,8 +407,21 @@ def test_runner_weighs_each_candidate_over_M_imagined_chasers() -> None:
     np.testing.assert_array_equal(d.step.log_weights, expect)
     assert d.n_weights == (4, 12)
     assert d.step.ancestors.shape == (1,) and d.chosen == d.step.ancestors[0]
-    assert r.diagnostics["imagined_chasers"].shape == (12, T + 1, 2)
     assert set(r.overlays()) == {"imagined_chasers"}
+    _assert_same_overlays(r.overlays(), decision_overlays(d))
+    assert len(r.overlays()["imagined_chasers"].paths) == 12  # n_candidates x M
+
+
+def _assert_same_overlays(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for key in a:
+        assert a[key].label == b[key].label and a[key].color == b[key].color
+        for pa, pb in zip(a[key].paths, b[key].paths, strict=True):
+            np.testing.assert_array_equal(pa, pb)
+        if a[key].points is None:
+            assert b[key].points is None
+        else:
+            np.testing.assert_array_equal(a[key].points, b[key].points)
 
 
 def test_runner_path_bank_option() -> None:

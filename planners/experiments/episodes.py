@@ -100,7 +100,7 @@ def _compile_listener(clock: CompileClock) -> Any:
 class TimedAgent:
     """An agent wrapper that adds up the time spent in ``act`` (``seconds``, over ``calls``
     calls) and in ``reset`` (``reset_seconds``); other attributes pass through, so overlays
-    and diagnostics stay reachable.  With a :class:`CompileClock`, numba's compile time inside
+    and the decision record stay reachable.  With a :class:`CompileClock`, numba's compile time inside
     those calls is left out (it is the clock's)."""
 
     def __init__(self, agent: Any, clock: CompileClock | None = None) -> None:

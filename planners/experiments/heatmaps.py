@@ -218,16 +218,19 @@ def panels_de(
     res = run_episode(env, agent, StandStill(), seed, options, on_step=stop_after_decision_t)
     env.close()
     past = res.chaser.positions[: args.t + 1]
-    d = agent.diagnostics
-    assert d["t"] == args.t
-    k = int(multinomial_resample(d["particle_log_weights"], 1, rng)[0])
+    d = agent.decision
+    assert d is not None and d.t == args.t
+    particle_log_weights = d.step.log_weights
+    samples = d.step.proposed.runners  # (K, L) runner samples of the K weighted plans
+    k = int(multinomial_resample(particle_log_weights, 1, rng)[0])
     t = args.t
-    imagined = np.asarray(d["imagined_chasers"][k])[:, t:]  # futures from x_t
-    runners = np.asarray(d["runner_samples"][k])
-    r_logw = np.asarray(d["runner_log_weights"][k], dtype=np.float64)
+    own = samples.imagined_chasers[k]  # (L, M, T+1, 2): each runner sample's imagined chasers
+    imagined = np.asarray(own.reshape(-1, *own.shape[2:]))[:, t:]  # futures from x_t
+    runners = np.asarray(samples.paths[k])
+    r_logw = np.asarray(samples.log_weights[k], dtype=np.float64)
     from planners.inference import ess, normalized_weights
 
-    common = {"past": np.asarray(past), "k": k, "particle_log_weights": d["particle_log_weights"]}
+    common = {"past": np.asarray(past), "k": k, "particle_log_weights": particle_log_weights}
     pd = {
         **common,
         "paths": imagined,

@@ -135,12 +135,17 @@ def rollout_unit(
     policy = build_policy(AgentSpec(role, spec), env_kwargs["city"], agent_opts)
 
     def record(p: Any) -> dict[str, Any]:
-        d = getattr(p, "diagnostics", {}) or {}
-        return {
-            "log_z_chaser": d.get("log_z", {}).get("chaser", math.nan),
-            "log_z_runner": d.get("log_z", {}).get("runner", math.nan),
-            "fractional_ess": d.get("fractional_ess", math.nan),
-        }
+        # the last decision's record (planners.agents.Decision); NaN for a policy without one.
+        # A chaser's levels are (its plans, their runner samples, ...), a runner's (its
+        # candidates, ...): the outermost chaser and runner levels of the decision
+        d = getattr(p, "decision", None)
+        rec = {"log_z_chaser": math.nan, "log_z_runner": math.nan, "fractional_ess": math.nan}
+        if d is not None:
+            rec["fractional_ess"] = d.fractional_ess[0]
+            rec[f"log_z_{d.role}"] = d.log_z[0]
+            if d.role == "chaser":
+                rec["log_z_runner"] = d.log_z[1]
+        return rec
 
     traj = rollout(
         lambda **kw: pursuit_v0.parallel_env(**env_kwargs, **kw),
