@@ -14,8 +14,11 @@ from typing import TYPE_CHECKING, Any
 import pursuit_env as _pursuit_env
 from pursuit_env.kernel_cache import use_kernel_cache as _use_kernel_cache
 
-# the path kernels call the world's compiled geometry: key their cache by both packages' sources
-_use_kernel_cache(_Path(_pursuit_env.__file__).parent, _Path(__file__).parent)
+# the path kernels (planners/paths/) call the world's compiled geometry: key their cache by the
+# sources of both packages and of that subpackage (a folder's own *.py files are hashed)
+_use_kernel_cache(
+    _Path(_pursuit_env.__file__).parent, _Path(__file__).parent, _Path(__file__).parent / "paths"
+)
 
 from planners.errors import (
     AgentConfigError,

@@ -3,7 +3,7 @@ Python bindings, with an exact motion validator; the only library module that im
 
 Step 1 of :mod:`planners.rrt` is OMPL's own planner: a Python ``ob.MotionValidator`` calls the
 compiled segment test once per RRT iteration.  Steps 2-4 (shortcut, smoothing, walk) are the
-kernels of :mod:`planners.path_kernels`, shared with the compiled backend.
+kernels of :mod:`planners.paths` (``simplify``, ``walk``), shared with the compiled backend.
 
 Seeding: OMPL's RNG is process-global and only planners created after ``RNG.setSeed`` use the
 seed.  Each batch draws one OMPL seed from the caller's ``numpy.random.Generator``, seeds OMPL,
@@ -25,18 +25,12 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from planners.path_kernels import (
-    MAX_REPLANS,
-    attach_goal,
-    escape_move,
-    point_free,
-    smooth_path,
-    walk_on_path,
-    walk_path,
-)
+from planners.paths.rrt_kernel import attach_goal
+from planners.paths.simplify import smooth_path
+from planners.paths.walk import MAX_REPLANS, escape_move, walk_on_path, walk_path
 from pursuit_env.city import City
 from pursuit_env.city_arrays import city_arrays
-from pursuit_env.geometry import any_blocked
+from pursuit_env.geometry import any_blocked, point_free
 
 __all__ = ["OmplBackend", "set_ompl_log_level"]
 

@@ -49,13 +49,13 @@ Pipeline of one sample
 Backends
 --------
 ``PathSampler(city, config, backend="compiled")`` (the default) runs steps 1-4 for a whole batch
-in one compiled call (:mod:`planners.path_kernels`), its plans spread over numba's threads
+in one compiled call (:mod:`planners.paths.batch`), its plans spread over numba's threads
 (``prange``; as many as ``numba.get_num_threads()``, set by ``NUMBA_NUM_THREADS`` or
 :func:`share_threads`) whenever ``n_steps`` is given; the paths do not depend on the thread
 count, since plan k draws only from its own random stream.  Its RRT is a numba implementation of OMPL's
 ``geometric::RRT::solve`` that follows it step by step (goal bias, uniform samples, exact
 nearest node, extension by at most ``range``, one motion check per iteration, goal test on added
-nodes, parent chain as the solution; see :mod:`planners.path_kernels`).  ``backend="ompl"``
+nodes, parent chain as the solution; see :mod:`planners.paths.rrt_kernel`).  ``backend="ompl"``
 plans step 1 with OMPL's own ``geometric.RRT`` through its Python bindings, with a Python
 ``ob.MotionValidator`` calling the same exact segment test (:mod:`planners.ompl_backend`, the
 only module importing ``ompl``; imported only when that backend is used).  Steps 2-4 are the
@@ -84,11 +84,13 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from planners import path_kernels as kernels
+from planners.compile_notice import announce_compile
 from planners.errors import AgentConfigError, PlannerError
+from planners.paths.batch import pad_paths, raw_batch, sample_batch, sample_padded
 from pursuit_env.city import City, load_city
 from pursuit_env.city_arrays import city_arrays
 from pursuit_env.core import DEFAULT_SPEED
+from pursuit_env.geometry import points_status
 
 if TYPE_CHECKING:
     from planners.ompl_backend import OmplBackend
@@ -314,7 +316,7 @@ class PathSampler:
     def _compile_notice(self) -> Any:
         """The compiled backend announces its first compile (OMPL's closure always compiles)."""
         if self.backend == "compiled":
-            return kernels.announce_compile()
+            return announce_compile()
         return contextlib.nullcontext()
 
     def _ompl_backend(self) -> OmplBackend:
@@ -365,7 +367,7 @@ class PathSampler:
 
     def _check_free(self, pts: np.ndarray, name: str) -> None:
         city = self.city
-        status = kernels.points_status(np.ascontiguousarray(pts), self._bounds, self._index)
+        status = points_status(np.ascontiguousarray(pts), self._bounds, self._index)
         if status.any():
             k = int(np.flatnonzero(status)[0])
             where = f"outside the bounds {city.bounds}" if status[k] == 1 else "inside a building"
@@ -449,7 +451,7 @@ class PathSampler:
                 return self._sample_ompl(a, b, n_steps, gen)
             seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
             if n_steps is not None:
-                padded, rejected, irregular, failed = kernels.sample_padded(
+                padded, rejected, irregular, failed = sample_padded(
                     a, b, seed, n_steps, self._params, self._iparams, *self._arrays
                 )
                 self.rejected_paths += rejected
@@ -457,7 +459,7 @@ class PathSampler:
                 if failed >= 0:
                     raise self._planning_error(a[failed], b[failed])
                 return padded
-            flat, offsets, rejected, irregular, failed = kernels.sample_batch(
+            flat, offsets, rejected, irregular, failed = sample_batch(
                 a, b, seed, self._params, self._iparams, *self._arrays
             )
         self.rejected_paths += rejected
@@ -465,7 +467,7 @@ class PathSampler:
         if failed >= 0:
             raise self._planning_error(a[failed], b[failed])
         if n_steps is not None:
-            return kernels.pad_paths(flat, offsets, n_steps)
+            return pad_paths(flat, offsets, n_steps)
         return [flat[offsets[k] : offsets[k + 1]].copy() for k in range(n)]
 
     def _sample_ompl(
@@ -495,7 +497,7 @@ class PathSampler:
                 paths, iterations = self._ompl_backend().plan_raw(a, b, gen)
                 return RawPlans(paths, iterations)
             seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
-            flat, offsets, iterations, failed = kernels.raw_batch(
+            flat, offsets, iterations, failed = raw_batch(
                 a, b, seed, self._params, self._iparams, *self._arrays
             )
         if failed >= 0:

@@ -19,6 +19,7 @@ Definitions (all exact up to a relative tolerance ``EPS`` on orientation tests):
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -41,6 +42,11 @@ __all__ = [
     "visible_pair",
     "free_fraction_bisect",
     "sort_prefix",
+    # compiled kernels on a city's CityArrays (numba; points_status is callable from Python)
+    "in_box",
+    "point_free",
+    "points_status",
+    "segment_free",
 ]
 
 EPS = 1e-12  # relative tolerance of the orientation (cross product) tests
@@ -199,6 +205,48 @@ def any_blocked(
         if _segment_blocked_by(ax, ay, bx, by, edges, starts[k], starts[k + 1], touches):
             return True
     return False
+
+
+# -- point and segment tests on a city's bundled arrays ---------------------------------------
+# ``ca`` is the city's :class:`~pursuit_env.city_arrays.CityArrays` (typed ``Any`` here, since
+# pursuit_env.city_arrays imports this module); ``bounds`` = float64 (x0, y0, x1, y1).
+@numba.njit(cache=True)
+def segment_free(ax: float, ay: float, bx: float, by: float, ca: Any) -> bool:
+    """Exact: the segment a-b has no point strictly inside a building (:func:`any_blocked`
+    on ``ca``'s arrays, negated)."""
+    return not any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)
+
+
+@numba.njit(cache=True)
+def in_box(x: float, y: float, bounds: np.ndarray) -> bool:
+    """(x, y) is inside the closed box ``bounds``."""
+    return bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3]
+
+
+@numba.njit(cache=True)
+def point_free(x: float, y: float, bounds: np.ndarray, ca: Any) -> bool:
+    """Inside the closed bounds and not strictly inside a building."""
+    if not in_box(x, y, bounds):
+        return False
+    bboxes, starts = ca.bboxes, ca.starts
+    for k in range(bboxes.shape[0]):
+        inside_box = bboxes[k, 0] < x < bboxes[k, 2] and bboxes[k, 1] < y < bboxes[k, 3]
+        if inside_box and point_strictly_inside(x, y, ca.edges, starts[k], starts[k + 1]):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def points_status(pts: np.ndarray, bounds: np.ndarray, ca: Any) -> np.ndarray:
+    """Per point: 0 free, 1 outside the bounds, 2 strictly inside a building."""
+    out = np.zeros(pts.shape[0], dtype=np.int8)
+    for i in range(pts.shape[0]):
+        x, y = pts[i, 0], pts[i, 1]
+        if not in_box(x, y, bounds):
+            out[i] = 1
+        elif not point_free(x, y, bounds, ca):
+            out[i] = 2
+    return out
 
 
 @numba.njit(cache=True)

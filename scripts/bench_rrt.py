@@ -154,9 +154,8 @@ def bench_backend(
 def _segment_ns(city: Any, length: float, n: int, seed: int) -> float:
     """ns per exact segment test (``geometry.segments_blocked``'s kernel) on ``n`` segments of
     ``length`` from uniform free points in random directions (one thread)."""
-    from planners.path_kernels import points_status
     from pursuit_env.city_arrays import city_arrays
-    from pursuit_env.geometry import _blocked_kernel
+    from pursuit_env.geometry import _blocked_kernel, points_status
 
     rng = np.random.default_rng(seed)
     x0, y0, x1, y1 = city.bounds
@@ -176,13 +175,13 @@ def bench_stages(
     sampler: PathSampler, starts: np.ndarray, goals: np.ndarray, seed: int
 ) -> dict[str, Any]:
     """The compiled backend's plan split into its stages, one thread, CPU time: the RRT
-    (:func:`~planners.path_kernels.raw_batch`), shortcut + smoothing
-    (:func:`~planners.path_kernels.smooth_batch`) and the walk
-    (:func:`~planners.path_kernels.walk_batch`), each over the same pairs, beside the whole
-    pipeline (:func:`~planners.path_kernels.sample_padded`, which also re-plans the rare
+    (:func:`~planners.paths.batch.raw_batch`), shortcut + smoothing
+    (:func:`~planners.paths.batch.smooth_batch`) and the walk
+    (:func:`~planners.paths.batch.walk_batch`), each over the same pairs, beside the whole
+    pipeline (:func:`~planners.paths.batch.sample_padded`, which also re-plans the rare
     unwalkable paths); the RRT's motion checks per plan and how much of them the slowest 5% of
     plans make; ns per exact segment test for RRT-sized (0.05) and long (0.3) segments."""
-    from planners import path_kernels as k
+    from planners.paths import batch as k
 
     p, ip, arrays = sampler._params, sampler._iparams, sampler._arrays
     seed64 = np.uint64(seed + 11)

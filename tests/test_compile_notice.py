@@ -1,4 +1,4 @@
-"""The first-run compile notice (planners/path_kernels.py ``announce_compile``): it stands on a
+"""The first-run compile notice (planners/compile_notice.py ``announce_compile``): it stands on a
 line of its own while a tqdm bar is drawn (this process's bar, or a bar another process drew on
 the same terminal line), it is printed once per process, and a bar that has not moved yet
 shows that kernels compile and starts its clock when compiling ends.
@@ -15,8 +15,8 @@ import sys
 
 import pytest
 
-from planners import path_kernels
-from planners.path_kernels import COMPILE_NOTICE
+from planners import compile_notice
+from planners.compile_notice import COMPILE_NOTICE
 
 tqdm = pytest.importorskip("tqdm").tqdm
 
@@ -57,7 +57,7 @@ class FakeTTY(io.StringIO):
 @pytest.fixture
 def fresh(monkeypatch: pytest.MonkeyPatch) -> None:
     """The notice not yet given in this process."""
-    monkeypatch.setattr(path_kernels, "_announced", False)
+    monkeypatch.setattr(compile_notice, "_announced", False)
 
 
 def test_notice_gets_its_own_line_under_this_processs_bar(
@@ -67,7 +67,7 @@ def test_notice_gets_its_own_line_under_this_processs_bar(
     monkeypatch.setattr(sys, "stderr", err)
     bar = tqdm(total=28, file=sys.stderr, desc="smart chaser vs naive runner", mininterval=0)
     try:
-        notice = path_kernels._CompileNotice()
+        notice = compile_notice._CompileNotice()
         notice.on_start(None)
         notice.on_start(None)  # a nested compile (a kernel's callee)
         assert bar.postfix is not None and "compiling" in bar.postfix
@@ -95,7 +95,7 @@ def test_a_bar_that_has_moved_keeps_its_clock_and_the_notice_is_given_once(
         bar.update(3)
         start = bar.start_t
         for _ in range(2):  # two compiles in one process: one notice, the postfix each time
-            notice = path_kernels._CompileNotice()
+            notice = compile_notice._CompileNotice()
             notice.on_start(None)
             assert "compiling" in bar.postfix
             notice.on_end(None)
@@ -111,8 +111,8 @@ def test_notice_overwrites_a_bar_another_process_drew_on_the_terminal_line(
     err = FakeTTY()
     err.write("\rtournament:   0%|          | 0/28 [00:00<?, ?it/s]")  # the parent's bar
     monkeypatch.setattr(sys, "stderr", err)
-    monkeypatch.setattr(path_kernels._CompileNotice, "_live_bars", staticmethod(lambda: []))
-    notice = path_kernels._CompileNotice()
+    monkeypatch.setattr(compile_notice._CompileNotice, "_live_bars", staticmethod(lambda: []))
+    notice = compile_notice._CompileNotice()
     notice.on_start(None)
     notice.on_end(None)
     assert screen(err.getvalue())[0] == COMPILE_NOTICE
@@ -124,9 +124,9 @@ def test_notice_in_a_worker_process_writing_to_a_file_starts_a_new_line(
     err = io.StringIO()
     err.write("\rtournament:   0%|          | 0/28")  # the parent's bar, in the same log file
     monkeypatch.setattr(sys, "stderr", err)
-    monkeypatch.setattr(path_kernels._CompileNotice, "_live_bars", staticmethod(lambda: []))
+    monkeypatch.setattr(compile_notice._CompileNotice, "_live_bars", staticmethod(lambda: []))
     monkeypatch.setattr(multiprocessing, "parent_process", lambda: object())
-    notice = path_kernels._CompileNotice()
+    notice = compile_notice._CompileNotice()
     notice.on_start(None)
     notice.on_end(None)
     assert err.getvalue().endswith("0/28\n" + COMPILE_NOTICE + "\n")
@@ -135,8 +135,8 @@ def test_notice_in_a_worker_process_writing_to_a_file_starts_a_new_line(
 def test_notice_alone_is_one_plain_line(fresh: None, monkeypatch: pytest.MonkeyPatch) -> None:
     err = io.StringIO()
     monkeypatch.setattr(sys, "stderr", err)
-    monkeypatch.setattr(path_kernels._CompileNotice, "_live_bars", staticmethod(lambda: []))
-    notice = path_kernels._CompileNotice()
+    monkeypatch.setattr(compile_notice._CompileNotice, "_live_bars", staticmethod(lambda: []))
+    notice = compile_notice._CompileNotice()
     notice.on_start(None)
     notice.on_end(None)
     assert err.getvalue() == COMPILE_NOTICE + "\n"
@@ -148,24 +148,24 @@ def test_real_numba_compiles_after_the_first_announce_compile(
     import numba
     from numba.core import event
 
-    monkeypatch.setattr(path_kernels, "_listening", True)  # as before the first sample call
-    monkeypatch.setattr(path_kernels, "_notice", None)
+    monkeypatch.setattr(compile_notice, "_listening", True)  # as before the first sample call
+    monkeypatch.setattr(compile_notice, "_notice", None)
     err = io.StringIO()
     monkeypatch.setattr(sys, "stderr", err)
     bar = tqdm(total=5, file=sys.stderr, mininterval=0)
     try:
-        with path_kernels.announce_compile():
+        with compile_notice.announce_compile():
             assert numba.njit(lambda x: x + 1)(1) == 2  # not cached: numba compiles it now
         assert not bar.postfix
         assert COMPILE_NOTICE in screen(err.getvalue())
-        assert not path_kernels._listening  # later calls do nothing
+        assert not compile_notice._listening  # later calls do nothing
         # a kernel first compiled after the first call still shows on the bar
         shown: list[str] = []
         bar.set_postfix_str = lambda text, refresh=True: shown.append(text)  # type: ignore[method-assign]
         assert numba.njit(lambda x: x + 2)(1) == 3
-        assert shown == [path_kernels._CompileNotice.POSTFIX]
+        assert shown == [compile_notice._CompileNotice.POSTFIX]
         assert err.getvalue().count(COMPILE_NOTICE) == 1  # the line once per process
     finally:
         bar.close()
-        if path_kernels._notice is not None:
-            event.unregister("numba:compile", path_kernels._notice)
+        if compile_notice._notice is not None:
+            event.unregister("numba:compile", compile_notice._notice)

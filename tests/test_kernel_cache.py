@@ -36,9 +36,17 @@ def test_the_packages_kernels_use_a_source_keyed_folder() -> None:
 
     folder = Path(numba.config.CACHE_DIR)  # type: ignore[attr-defined]
     assert folder.name.startswith("kernels-")
-    assert folder == kernel_cache_dir(
-        Path(pursuit_env.__file__).parent, Path(planners.__file__).parent
-    )
+    planners_dir = Path(planners.__file__).parent
+    keyed = (Path(pursuit_env.__file__).parent, planners_dir, planners_dir / "paths")
+    assert folder == kernel_cache_dir(*keyed)
+    # every folder holding compiled kernels is in the key (the key hashes a folder's own files)
+    with_kernels = {
+        p.parent
+        for d in keyed[:2]
+        for p in d.rglob("*.py")
+        if "numba.njit" in p.read_text(encoding="utf-8")
+    }
+    assert with_kernels <= set(keyed)
 
 
 def test_compile_times_are_recorded_per_kernel(tmp_path):

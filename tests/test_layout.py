@@ -176,7 +176,7 @@ def test_the_readme_layout_table_names_every_module():
     named = set(re.findall(r"`([a-z_0-9]+\.py)`", table))
     have = {
         p.name
-        for d in ("pursuit_env", "planners", "planners/experiments", "scripts")
+        for d in ("pursuit_env", "planners", "planners/experiments", "planners/paths", "scripts")
         for p in (ROOT / d).glob("*.py")
         if p.name != "__init__.py"
     }

@@ -18,7 +18,10 @@ def test_every_mutant_applies_exactly_once_to_the_current_sources() -> None:
     assert len(names) == len(set(names))
     for module in {m.module for m in mutants.MUTANTS}:
         assert (ROOT / module).is_file()
-        assert sum(m.module == module for m in mutants.MUTANTS) >= 8, module
+    # at least 8 mutants per mutated module; a subpackage's modules (planners/paths/) count as one
+    units = [str(Path(*Path(m.module).parts[:2])) for m in mutants.MUTANTS]
+    for unit in set(units):
+        assert units.count(unit) >= 8, unit
 
 
 def test_a_mutant_is_applied_and_restored_in_a_copy(tmp_path: Path) -> None:

@@ -231,7 +231,7 @@ def test_motion_gaze_holds_a_heading_other_than_the_initial_one() -> None:
     np.testing.assert_allclose(motion_gaze(still, initial=-1.0), [-1.0] * 3)
 
 
-# -- planners/path_kernels.py ----------------------------------------------------------------
+# -- planners/paths/rng.py ------------------------------------------------------------------
 _M64 = (1 << 64) - 1
 
 
@@ -259,10 +259,10 @@ def test_xoshiro256starstar_known_answers() -> None:
     xoshiro256**: from the state (1, 2, 3, 4) its first outputs are the reference
     implementation's (11520, 0, 1509978240, 1215971899390074240, ...), and it agrees with a
     plain-Python transcription from random states; uniform01 is its top 53 bits / 2^53."""
-    from planners import path_kernels as pk
+    from planners.paths.rng import next_u64, uniform01
 
     state = np.array([1, 2, 3, 4], dtype=np.uint64)
-    got = [int(pk.next_u64(state)) for _ in range(4)]
+    got = [int(next_u64(state)) for _ in range(4)]
     assert got == [11520, 0, 1509978240, 1215971899390074240]
     rng = np.random.default_rng(0)
     for _ in range(5):
@@ -271,10 +271,10 @@ def test_xoshiro256starstar_known_answers() -> None:
             for v in rng.integers(0, 1 << 63, 4, dtype=np.uint64) * np.uint64(2) + np.uint64(1)
         ]
         state = np.array(s, dtype=np.uint64)
-        got = [int(pk.next_u64(state)) for _ in range(64)]
+        got = [int(next_u64(state)) for _ in range(64)]
         assert got == _xoshiro_reference(list(s), 64)
     state = np.array([1, 2, 3, 4], dtype=np.uint64)
     ref = _xoshiro_reference([1, 2, 3, 4], 1000)
-    u = [pk.uniform01(state) for _ in range(1000)]
+    u = [uniform01(state) for _ in range(1000)]
     assert u == [(r >> 11) / 2.0**53 for r in ref]
     assert min(u) >= 0.0 and max(u) < 1.0

@@ -24,7 +24,8 @@ import shapely
 from helpers import run_script
 from shapely.geometry import Point, Polygon
 
-from planners import path_kernels
+from planners.paths.rng import seed_stream
+from planners.paths.rrt_kernel import RRTParams, rrt_query
 from planners.rrt import BACKENDS, PathSampler, PlanningError, RRTConfig
 from pursuit_env.city import City, load_city
 from pursuit_env.city_arrays import city_arrays
@@ -459,7 +460,7 @@ def test_bench_rrt_reports_its_fields(tmp_path: Path) -> None:
         assert np.isfinite(empty[key])
 
 
-# -- the compiled RRT kernel itself (planners.path_kernels.rrt_query) ------------------------------
+# -- the compiled RRT kernel itself (planners.paths.rrt_kernel.rrt_query) --------------------------
 # An empty map: the only building (a City needs one) is a small box in the far corner, away
 # from every query below.
 CORNER_BOX = Polygon(box(0.97, 0.97, 0.99, 0.99))
@@ -473,10 +474,11 @@ def open_city() -> City:
 def rrt_kernel(city: City, start, goal, budget: int, step: float, bias: float, tol: float, seed):
     """One direct ``rrt_query`` on ``city`` from a fresh xoshiro stream ``(seed, 0)``."""
     state = np.empty(4, dtype=np.uint64)
-    path_kernels.seed_stream(state, np.uint64(seed), 0)
-    return path_kernels.rrt_query(
+    seed_stream(state, np.uint64(seed), 0)
+    return rrt_query(
         float(start[0]), float(start[1]), float(goal[0]), float(goal[1]), budget,
-        np.array(city.bounds, dtype=np.float64), step, bias, tol, city_arrays(city), state,
+        np.array(city.bounds, dtype=np.float64), RRTParams(step, bias, tol),
+        city_arrays(city), state,
     )  # fmt: skip
 
 

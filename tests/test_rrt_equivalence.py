@@ -17,13 +17,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planners import path_kernels
+from planners.compile_notice import COMPILE_NOTICE
 from planners.experiments.equivalence import (
     BREMEN_PAIRS,
     TWO_CITY_PAIRS,
     compare,
     route_signatures,
 )
+from planners.paths.rng import next_u64, seed_stream, uniform01
+from planners.paths.rrt_kernel import RRTParams, rrt_query
 from planners.rrt import PathSampler, RRTConfig
 from pursuit_env.city import City, load_city
 from pursuit_env.city_arrays import city_arrays
@@ -105,14 +107,14 @@ def _xoshiro_reference(state: list[int], n: int) -> list[int]:
 
 def test_xoshiro_matches_the_reference_and_streams_differ() -> None:
     state = np.empty(4, dtype=np.uint64)
-    path_kernels.seed_stream(state, np.uint64(12345), 0)
+    seed_stream(state, np.uint64(12345), 0)
     start = [int(v) for v in state]
-    got = [int(path_kernels.next_u64(state)) for _ in range(20)]
+    got = [int(next_u64(state)) for _ in range(20)]
     assert got == _xoshiro_reference(start, 20)
     other = np.empty(4, dtype=np.uint64)
-    path_kernels.seed_stream(other, np.uint64(12345), 1)
+    seed_stream(other, np.uint64(12345), 1)
     assert [int(v) for v in other] != start
-    u = np.array([path_kernels.uniform01(state) for _ in range(20_000)])
+    u = np.array([uniform01(state) for _ in range(20_000)])
     assert ((u >= 0.0) & (u < 1.0)).all()
     assert abs(u.mean() - 0.5) < 5 * (1 / 12 / len(u)) ** 0.5  # 5 sd
 
@@ -150,7 +152,7 @@ def test_compile_notice_once_on_a_cold_cache_and_never_when_warm(tmp_path: Path)
             [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600
         )
         assert res.returncode == 0, res.stderr
-        assert res.stderr.count(path_kernels.COMPILE_NOTICE) == expect, res.stderr
+        assert res.stderr.count(COMPILE_NOTICE) == expect, res.stderr
         assert res.stdout == ""
 
 
@@ -162,11 +164,11 @@ def _reference_rrt(city: City, start, goal, budget: int, cfg: RRTConfig, state: 
     touches = np.empty(edges.shape[0] + 2)
     nodes, parent = [tuple(start)], [-1]
     for it in range(1, budget + 1):
-        if path_kernels.uniform01(state) < cfg.goal_bias:
+        if uniform01(state) < cfg.goal_bias:
             r = (goal[0], goal[1])
         else:
-            r = ((hix - lox) * path_kernels.uniform01(state) + lox, 0.0)
-            r = (r[0], (hiy - loy) * path_kernels.uniform01(state) + loy)
+            r = ((hix - lox) * uniform01(state) + lox, 0.0)
+            r = (r[0], (hiy - loy) * uniform01(state) + loy)
         d2 = [(x - r[0]) ** 2 + (y - r[1]) ** 2 for x, y in nodes]
         k = int(np.argmin(d2))  # first of equal distances
         nx, ny = nodes[k]
@@ -209,11 +211,11 @@ def test_compiled_rrt_is_the_ompl_loop_step_by_step() -> None:
             break
         start, goal = city.landmark(s), city.landmark(g)
         st1 = np.empty(4, dtype=np.uint64)
-        path_kernels.seed_stream(st1, np.uint64(77), k)
+        seed_stream(st1, np.uint64(77), k)
         st2 = st1.copy()
-        got, it = path_kernels.rrt_query(
-            start[0], start[1], goal[0], goal[1], budget, bounds, cfg.range, cfg.goal_bias,
-            cfg.goal_tolerance, index, st1,
+        got, it = rrt_query(
+            start[0], start[1], goal[0], goal[1], budget, bounds,
+            RRTParams(cfg.range, cfg.goal_bias, cfg.goal_tolerance), index, st1,
         )  # fmt: skip
         ref, ref_it = _reference_rrt(city, start, goal, budget, cfg, st2)
         assert it == ref_it

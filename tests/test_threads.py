@@ -1,4 +1,4 @@
-"""The threaded batch kernel (``path_kernels.sample_padded``): plans spread over numba's
+"""The threaded batch kernel (``planners.paths.batch.sample_padded``): plans spread over numba's
 threads give the same paths, bit for bit, for any thread count, and the same paths as the
 sequential kernel (``sample_batch`` then ``pad_paths``)."""
 
@@ -13,7 +13,7 @@ import numba
 import numpy as np
 import pytest
 
-from planners import path_kernels as kernels
+from planners.paths import batch as kernels
 from planners.rrt import PathSampler, PlanningError
 from pursuit_env.city import load_city
 

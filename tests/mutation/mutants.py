@@ -15,7 +15,10 @@ from .harness import Mutant
 CORE = "pursuit_env/core.py"
 GEOMETRY = "pursuit_env/geometry.py"
 INFERENCE = "planners/inference.py"
-PATH_KERNELS = "planners/path_kernels.py"
+RNG = "planners/paths/rng.py"
+RRT_KERNEL = "planners/paths/rrt_kernel.py"
+SIMPLIFY = "planners/paths/simplify.py"
+WALK = "planners/paths/walk.py"
 MODELS = "planners/models.py"
 
 # the relevant tests per module, fast and pinpointed first (pytest stops at the first failure);
@@ -345,10 +348,10 @@ MUTANTS: tuple[Mutant, ...] = (
         "log weights of +inf are accepted",
         INFERENCE_TESTS,
     ),
-    # -- planners/path_kernels.py: the compiled RRT, shortcuts, walk, xoshiro --------------
+    # -- planners/paths/: the compiled RRT, shortcuts, walk, xoshiro ------------------------
     Mutant(
         "pk-goal-bias-flipped",
-        PATH_KERNELS,
+        RRT_KERNEL,
         "if uniform01(state) < goal_bias:",
         "if uniform01(state) > goal_bias:",
         "the RRT samples the goal with probability 1 - goal_bias",
@@ -356,7 +359,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "pk-step-cap-doubled",
-        PATH_KERNELS,
+        RRT_KERNEL,
         "if d > step:",
         "if d > 2.0 * step:",
         "RRT extensions up to twice the range are not cut",
@@ -364,7 +367,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "pk-interpolate-from-sample",
-        PATH_KERNELS,
+        RRT_KERNEL,
         "x = nx + (rx - nx) * t",
         "x = rx + (nx - rx) * t",
         "the new RRT node's x is interpolated from the sample instead of the nearest node",
@@ -372,7 +375,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "pk-tolerance-squared",
-        PATH_KERNELS,
+        RRT_KERNEL,
         "if math.sqrt((x - gx) * (x - gx) + (y - gy) * (y - gy)) <= tolerance:",
         "if (x - gx) * (x - gx) + (y - gy) * (y - gy) <= tolerance:",
         "goal test compares the squared distance with the tolerance",
@@ -380,7 +383,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "pk-nearest-tie-last",
-        PATH_KERNELS,
+        RRT_KERNEL,
         "if d2 < best:",
         "if d2 <= best:",
         "the nearest-node scan keeps the last of equal distances, not the first",
@@ -395,7 +398,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "pk-xoshiro-rotation",
-        PATH_KERNELS,
+        RNG,
         "s[3] = _rotl(s[3], 45)",
         "s[3] = _rotl(s[3], 44)",
         "xoshiro256** state rotation by 44 instead of 45",
@@ -403,7 +406,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "pk-xoshiro-scrambler",
-        PATH_KERNELS,
+        RNG,
         "result = _rotl(s[1] * np.uint64(5), 7) * np.uint64(9)",
         "result = _rotl(s[1] * np.uint64(5), 8) * np.uint64(9)",
         "xoshiro256** output scrambler rotates by 8 instead of 7",
@@ -411,7 +414,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "pk-uniform-bits",
-        PATH_KERNELS,
+        RNG,
         "return float(next_u64(s) >> np.uint64(11))",
         "return float(next_u64(s) >> np.uint64(10))",
         "uniform01 keeps 54 bits: values in [0, 2)",
@@ -419,7 +422,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "pk-reduce-drops-endpoint",
-        PATH_KERNELS,
+        SIMPLIFY,
         "shift = p2 - p1 - 1",
         "shift = p2 - p1",
         "reduceVertices drops the far end vertex of an accepted shortcut too",
@@ -427,7 +430,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "pk-walk-chord-unchecked",
-        PATH_KERNELS,
+        WALK,
         "if s_exit >= 0.0 and segment_free(",
         "if s_exit >= 0.0 or segment_free(",
         "the walk's plain chord is taken without the segment test",
@@ -435,7 +438,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "pk-circle-entry-root",
-        PATH_KERNELS,
+        WALK,
         "s = -b + math.sqrt(disc)",
         "s = -b - math.sqrt(disc)",
         "the walk's circle exit takes the smaller root (where the path enters the circle)",

@@ -1,0 +1,295 @@
+"""The compiled backend's whole-batch pipeline: steps 1-4 of :mod:`planners.rrt` for N
+start/goal pairs in one call (:func:`sample_batch`; :func:`sample_padded` spreads the plans over
+numba's threads), step 1 alone (:func:`raw_batch`), steps 2-3 and 4 alone for the benchmark's
+stage breakdown (:func:`smooth_batch`, :func:`walk_batch`), and :func:`pad_paths`.
+
+The batch kernels take ``params`` = float64 (range, goal_bias, goal_tolerance, speed,
+shortcut_range_ratio, smooth_fraction) and ``iparams`` = int64 (max_iterations, shortcut,
+smooth_iterations), as :class:`planners.rrt.PathSampler` builds them, the map's
+``bounds = (x0, y0, x1, y1)`` and its :class:`~pursuit_env.city_arrays.CityArrays`.  Plan k of
+a batch draws its random numbers from stream k of the batch's seed (:mod:`planners.paths.rng`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numba
+import numpy as np
+
+from planners.paths.rng import seed_stream, uniform01
+from planners.paths.rrt_kernel import RRTParams, plan_path
+from planners.paths.simplify import smooth_path
+from planners.paths.walk import MAX_REPLANS, escape_move, walk_on_path, walk_path
+from pursuit_env.city_arrays import CityArrays, with_scratch
+
+__all__ = [
+    "pad_paths",
+    "raw_batch",
+    "sample_batch",
+    "sample_padded",
+    "smooth_batch",
+    "walk_batch",
+]
+
+
+@numba.njit(cache=True)
+def _walk_some_plan(
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    ca: CityArrays,
+    state: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, int, bool]:
+    """Up to ``1 + MAX_REPLANS`` plans until one can be walked (the OMPL backend's
+    ``_walk_some_plan``): (walk or empty, last smoothed polyline, rejected plans, found)."""
+    step, goal_bias, tolerance, speed, ratio, fraction = (
+        params[0], params[1], params[2], params[3], params[4], params[5],
+    )  # fmt: skip
+    max_iterations, shortcut, smooth_iterations = iparams[0], iparams[1] != 0, iparams[2]
+    rrt = RRTParams(step, goal_bias, tolerance)
+    rejected = 0
+    poly = np.empty((0, 2))
+    for _ in range(MAX_REPLANS + 1):
+        raw, _, found = plan_path(sx, sy, gx, gy, max_iterations, bounds, rrt, ca, state)
+        if not found:
+            return np.empty((0, 2)), poly, rejected, False
+        u = np.empty(4 * raw.shape[0])
+        for i in range(u.shape[0]):
+            u[i] = uniform01(state)
+        poly = smooth_path(raw, u, shortcut, ratio, smooth_iterations, fraction, ca)
+        w = walk_path(poly, speed, bounds, ca)
+        if w.shape[0] > 0:
+            return w, poly, rejected, True
+        rejected += 1
+    return np.empty((0, 2)), poly, rejected, True
+
+
+@numba.njit(cache=True)
+def _one_path(
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    ca: CityArrays,
+    state: np.ndarray,
+) -> tuple[np.ndarray, int, int, bool]:
+    """Plan, shortcut, smooth and walk one path (the OMPL backend's ``_one_path``):
+    (walk, rejected plans, irregular steps, found)."""
+    w, poly, rejected, found = _walk_some_plan(sx, sy, gx, gy, params, iparams, bounds, ca, state)
+    if not found or w.shape[0] > 0:
+        return w, rejected, 0, found
+    ok, x, y = escape_move(sx, sy, gx, gy, params[3], bounds, ca)
+    if ok:
+        rest, _, rej2, found = _walk_some_plan(x, y, gx, gy, params, iparams, bounds, ca, state)
+        rejected += rej2
+        if not found:
+            return rest, rejected, 0, False
+        if rest.shape[0] > 0:
+            out = np.empty((rest.shape[0] + 1, 2))
+            out[0, 0], out[0, 1] = sx, sy
+            out[1:] = rest
+            return out, rejected, 0, True
+    w, irregular = walk_on_path(poly, params[3], ca)
+    return w, rejected, irregular, True
+
+
+@numba.njit(cache=True)
+def _append(flat: np.ndarray, used: int, path: np.ndarray) -> np.ndarray:
+    """``flat`` with ``path`` written at row ``used`` (grown by doubling when full)."""
+    need = used + path.shape[0]
+    if need > flat.shape[0]:
+        grown = np.empty((max(2 * flat.shape[0], need), 2))
+        grown[:used] = flat[:used]
+        flat = grown
+    flat[used:need] = path
+    return flat
+
+
+@numba.njit(cache=True)
+def sample_batch(
+    a: np.ndarray,
+    b: np.ndarray,
+    seed: Any,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    ca: CityArrays,
+) -> tuple[np.ndarray, np.ndarray, int, int, int]:
+    """The compiled backend's whole pipeline for N start/goal pairs in one call.
+
+    ``params`` = (range, goal_bias, goal_tolerance, speed, shortcut_range_ratio,
+    smooth_fraction), ``iparams`` = (max_iterations, shortcut, smooth_iterations).  Plan k draws
+    its random numbers from stream k of ``seed``.  Returns (positions of all walks stacked,
+    offsets (N + 1), rejected plans, irregular steps, index of the first pair without a path
+    or -1); the walks stop at that pair.
+    """
+    n = a.shape[0]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    flat = np.empty((max(32 * n, 32), 2))
+    state = np.empty(4, dtype=np.uint64)
+    rejected = 0
+    irregular = 0
+    for k in range(n):
+        seed_stream(state, seed, k)
+        w, rej, irr, found = _one_path(
+            a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, ca, state,
+        )  # fmt: skip
+        rejected += rej
+        irregular += irr
+        if not found:
+            return flat[: offsets[k]], offsets[: k + 1], rejected, irregular, k
+        flat = _append(flat, offsets[k], w)
+        offsets[k + 1] = offsets[k] + w.shape[0]
+    return flat[: offsets[n]], offsets, rejected, irregular, -1
+
+
+@numba.njit(cache=True, parallel=True)
+def sample_padded(
+    a: np.ndarray,
+    b: np.ndarray,
+    seed: Any,
+    n_steps: int,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    ca: CityArrays,
+) -> tuple[np.ndarray, int, int, int]:
+    """:func:`sample_batch` followed by :func:`pad_paths` to ``n_steps`` rows, with the plans
+    spread over numba's threads (``prange``).
+
+    Plan k draws from stream k of ``seed`` and writes only row k, so the result is the same,
+    bit for bit, for any number of threads, and equal to
+    ``pad_paths(*sample_batch(...)[:2], n_steps)``.  Returns (paths ``(N, n_steps, 2)``,
+    rejected plans, irregular steps, index of the first pair without a path or -1); the
+    counts cover the pairs up to and including that one, as :func:`sample_batch`'s.
+    """
+    n = a.shape[0]
+    out = np.empty((n, n_steps, 2))
+    rej = np.zeros(n, dtype=np.int64)
+    irr = np.zeros(n, dtype=np.int64)
+    found = np.zeros(n, dtype=np.bool_)
+    for k in numba.prange(n):
+        state = np.empty(4, dtype=np.uint64)
+        own = with_scratch(ca)  # the segment test's scratch, one per plan (thread-safe)
+        seed_stream(state, seed, k)
+        w, r, i, ok = _one_path(
+            a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, own, state,
+        )  # fmt: skip
+        rej[k] = r
+        irr[k] = i
+        found[k] = ok
+        if ok:
+            m = min(w.shape[0], n_steps)
+            for t in range(m):
+                out[k, t, 0], out[k, t, 1] = w[t, 0], w[t, 1]
+            for t in range(m, n_steps):
+                out[k, t, 0], out[k, t, 1] = w[w.shape[0] - 1, 0], w[w.shape[0] - 1, 1]
+    failed = -1
+    for k in range(n):
+        if not found[k]:
+            failed = k
+            break
+    last = n if failed < 0 else failed + 1
+    return out, int(rej[:last].sum()), int(irr[:last].sum()), failed
+
+
+@numba.njit(cache=True)
+def raw_batch(
+    a: np.ndarray,
+    b: np.ndarray,
+    seed: Any,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    ca: CityArrays,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Step 1 only (raw RRT paths ending exactly at the goal) for N pairs, with the same
+    seeding as :func:`sample_batch` (so plan k's path is the first RRT path behind
+    ``sample_batch``'s walk k).  Returns (paths stacked, offsets, motion checks per plan, index
+    of the first pair without a path or -1)."""
+    n = a.shape[0]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    iterations = np.zeros(n, dtype=np.int64)
+    flat = np.empty((max(32 * n, 32), 2))
+    state = np.empty(4, dtype=np.uint64)
+    rrt = RRTParams(params[0], params[1], params[2])
+    for k in range(n):
+        seed_stream(state, seed, k)
+        raw, used, found = plan_path(
+            a[k, 0], a[k, 1], b[k, 0], b[k, 1], iparams[0], bounds, rrt, ca, state
+        )
+        iterations[k] = used
+        if not found:
+            return flat[: offsets[k]], offsets[: k + 1], iterations[:k], k
+        flat = _append(flat, offsets[k], raw)
+        offsets[k + 1] = offsets[k] + raw.shape[0]
+    return flat[: offsets[n]], offsets, iterations, -1
+
+
+@numba.njit(cache=True)
+def smooth_batch(
+    flat: np.ndarray,
+    offsets: np.ndarray,
+    seed: Any,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    ca: CityArrays,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Step 2-3 alone (shortcut and smoothing) for the raw paths ``flat[offsets[k]:offsets[k +
+    1]]`` (as :func:`raw_batch` returns them), uniforms from stream k of ``seed``: the smoothed
+    polylines stacked, and their offsets.  For the benchmark's stage breakdown."""
+    n = offsets.shape[0] - 1
+    out_off = np.zeros(n + 1, dtype=np.int64)
+    out = np.empty((max(flat.shape[0], 32), 2))
+    state = np.empty(4, dtype=np.uint64)
+    for k in range(n):
+        seed_stream(state, seed, k)
+        raw = flat[offsets[k] : offsets[k + 1]]
+        u = np.empty(4 * raw.shape[0])
+        for i in range(u.shape[0]):
+            u[i] = uniform01(state)
+        poly = smooth_path(raw, u, iparams[1] != 0, params[4], iparams[2], params[5], ca)
+        out = _append(out, out_off[k], poly)
+        out_off[k + 1] = out_off[k] + poly.shape[0]
+    return out[: out_off[n]], out_off
+
+
+@numba.njit(cache=True)
+def walk_batch(
+    flat: np.ndarray,
+    offsets: np.ndarray,
+    speed: float,
+    bounds: np.ndarray,
+    ca: CityArrays,
+) -> int:
+    """Step 4 alone (the constant-speed walk) of the polylines ``flat[offsets[k]:offsets[k +
+    1]]``; returns how many could be walked.  For the benchmark's stage breakdown."""
+    walked = 0
+    for k in range(offsets.shape[0] - 1):
+        w = walk_path(flat[offsets[k] : offsets[k + 1]], speed, bounds, ca)
+        walked += w.shape[0] > 0
+    return walked
+
+
+@numba.njit(cache=True)
+def pad_paths(flat: np.ndarray, offsets: np.ndarray, n_steps: int) -> np.ndarray:
+    """(N, n_steps, 2): path k = ``flat[offsets[k]:offsets[k + 1]]`` cut to n_steps rows or
+    held at its last row."""
+    n = offsets.shape[0] - 1
+    out = np.empty((n, n_steps, 2))
+    for k in range(n):
+        lo, hi = offsets[k], offsets[k + 1]
+        m = min(hi - lo, n_steps)
+        for t in range(m):
+            out[k, t, 0], out[k, t, 1] = flat[lo + t, 0], flat[lo + t, 1]
+        for t in range(m, n_steps):
+            out[k, t, 0], out[k, t, 1] = flat[hi - 1, 0], flat[hi - 1, 1]
+    return out

@@ -1,0 +1,52 @@
+"""Arc length on polylines (compiled): cumulative lengths, the edge holding an arc length, the
+point at an arc length.  Shared by the shortcut (:mod:`planners.paths.simplify`) and the walk
+(:mod:`planners.paths.walk`).
+
+A polyline is a float64 ``(m, 2)`` array of vertices; ``cum`` holds the arc length at each
+vertex (``cum[0] == 0``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["cumulative", "locate", "point_at"]
+
+
+@numba.njit(cache=True)
+def cumulative(pts: np.ndarray) -> np.ndarray:
+    """Arc length at each vertex of the polyline."""
+    m = pts.shape[0]
+    cum = np.zeros(m)
+    for i in range(m - 1):
+        cum[i + 1] = cum[i] + math.hypot(pts[i + 1, 0] - pts[i, 0], pts[i + 1, 1] - pts[i, 1])
+    return cum
+
+
+@numba.njit(cache=True)
+def locate(cum: np.ndarray, m: int, s: float) -> int:
+    """Index i of the edge pts[i] -> pts[i + 1] holding arc length s (cum = cumulative lengths)."""
+    lo, hi = 0, m - 2
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if cum[mid] <= s:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@numba.njit(cache=True)
+def point_at(pts: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
+    """The point of the polyline at arc length s (on the edge :func:`locate` finds)."""
+    m = pts.shape[0]
+    j = locate(cum, m, s)
+    seg = cum[j + 1] - cum[j]
+    f = min(max((s - cum[j]) / seg, 0.0), 1.0) if seg > 0.0 else 0.0
+    return (
+        pts[j, 0] + f * (pts[j + 1, 0] - pts[j, 0]),
+        pts[j, 1] + f * (pts[j + 1, 1] - pts[j, 1]),
+    )

@@ -1,0 +1,295 @@
+"""Step 1 of :mod:`planners.rrt`, compiled: one RRT query (:func:`rrt_query`), the goal
+attached exactly (:func:`attach_goal`), and queries until it attaches (:func:`plan_path`).
+
+The compiled RRT follows OMPL's ``geometric::RRT::solve`` (``RRT.cpp``) step by step:
+
+* the tree starts with the start state (OMPL: ``pis_.nextStart()``, added to ``nn_``);
+* every iteration draws one uniform ``u`` and samples the goal state itself when
+  ``u < goal_bias`` (OMPL: ``rng_.uniform01() < goalBias_`` then ``GoalState::sampleGoal``, a
+  copy of the goal); otherwise a uniform state in the bounds, x then y, each
+  ``(high - low) * uniform01() + low`` (OMPL: ``RealVectorStateSampler::sampleUniform``);
+* the nearest tree node by Euclidean distance, exactly (OMPL: ``nn_->nearest``, GNAT, exact;
+  we scan all nodes, through a uniform grid of cells of side ``range`` once the tree has
+  ``_GRID_FROM`` nodes, and keep the first of equal distances, a tie OMPL may break
+  otherwise);
+* ``d`` = distance(nearest, sample); when ``d > range`` the new state is
+  ``nearest + (sample - nearest) * (range / d)`` (OMPL: ``interpolate(..., maxDistance_ / d)``),
+  else the sample itself, also when ``d == 0`` (then a duplicate node, as in OMPL);
+* one motion check nearest -> new state (OMPL: ``si_->checkMotion``, our exact segment test,
+  the same one the OMPL backend's motion validator calls); an invalid extension adds nothing
+  and the iteration ends (OMPL the same);
+* a valid one adds the node with the nearest as its parent; the goal is satisfied when its
+  distance to the goal is ``<= goal_tolerance`` (OMPL: ``GoalRegion::isSatisfied``,
+  ``distanceGoal(st) <= threshold_`` with ``GoalState::distanceGoal`` = distance to the goal
+  state); only added nodes are tested, never the start (OMPL the same);
+* the solution is the chain of parents from that node back to the root, reversed (OMPL's
+  ``mpath``); the iteration cap counts motion checks, as the OMPL backend's validator does.
+
+Random numbers come from the caller's xoshiro256** state (:mod:`planners.paths.rng`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from planners.paths.rng import uniform01
+from pursuit_env.city_arrays import CityArrays
+from pursuit_env.geometry import segment_free
+
+__all__ = ["RRTParams", "attach_goal", "plan_path", "rrt_query"]
+
+
+class RRTParams(NamedTuple):
+    """The RRT's settings for the kernels, one value: ``step`` (``RRTConfig.range``, the
+    longest tree edge), ``goal_bias`` and ``tolerance`` (``RRTConfig.goal_tolerance``)."""
+
+    step: float
+    goal_bias: float
+    tolerance: float
+
+
+_GRID_FROM = 128  # tree size from which the nearest-node search uses the grid (below: a scan)
+_CELL = 1.0  # grid cell side, in units of the RRT range
+
+
+class _Grid(NamedTuple):
+    """The nearest-node grid of one query: lower corner (lox, loy), cell side ``size``, ``gw``
+    by ``gh`` cells."""
+
+    lox: float
+    loy: float
+    size: float
+    gw: int
+    gh: int
+
+
+@numba.njit(cache=True)
+def _cell(x: float, lo: float, size: float, n: int) -> int:
+    c = int((x - lo) / size)
+    return 0 if c < 0 else (n - 1 if c >= n else c)
+
+
+@numba.njit(cache=True)
+def _grid_nearest(
+    rx: float,
+    ry: float,
+    nodes: np.ndarray,
+    head: np.ndarray,
+    nxt: np.ndarray,
+    grid: _Grid,
+) -> int:
+    """Exact nearest node to (rx, ry) (smallest index among equal distances, as the scan):
+    rings of grid cells around the query's cell until no unvisited cell can hold a nearer
+    node (the distance to the visited block's border, less 1e-12, exceeds the best)."""
+    lox, loy, size, gw, gh = grid
+    cx = _cell(rx, lox, size, gw)
+    cy = _cell(ry, loy, size, gh)
+    best = math.inf
+    k = -1
+    ring = 0
+    while True:
+        for q in range(8 * ring if ring > 0 else 1):
+            # the 8 * ring cells at Chebyshev distance `ring`: four sides of 2 * ring cells
+            if ring == 0:
+                x, y = cx, cy
+            else:
+                side = q // (2 * ring)
+                off = q % (2 * ring)
+                if side == 0:
+                    x, y = cx - ring + off, cy - ring
+                elif side == 1:
+                    x, y = cx + ring, cy - ring + off
+                elif side == 2:
+                    x, y = cx + ring - off, cy + ring
+                else:
+                    x, y = cx - ring, cy + ring - off
+            if x < 0 or x >= gw or y < 0 or y >= gh:
+                continue
+            i = head[y * gw + x]
+            while i >= 0:
+                dx = nodes[i, 0] - rx
+                dy = nodes[i, 1] - ry
+                d2 = dx * dx + dy * dy
+                if d2 < best or (d2 == best and i < k):
+                    best = d2
+                    k = i
+                i = nxt[i]
+        bound = math.inf
+        if cx - ring > 0:
+            bound = min(bound, rx - (lox + (cx - ring) * size))
+        if cx + ring < gw - 1:
+            bound = min(bound, lox + (cx + ring + 1) * size - rx)
+        if cy - ring > 0:
+            bound = min(bound, ry - (loy + (cy - ring) * size))
+        if cy + ring < gh - 1:
+            bound = min(bound, loy + (cy + ring + 1) * size - ry)
+        if bound == math.inf:
+            return k
+        bound -= 1e-12
+        if k >= 0 and bound > 0.0 and best < bound * bound:
+            return k
+        ring += 1
+
+
+@numba.njit(cache=True)
+def rrt_query(
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    budget: int,
+    bounds: np.ndarray,
+    rrt: RRTParams,
+    ca: CityArrays,
+    state: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    """One RRT query as OMPL's ``RRT::solve`` (this module's docstring), at most ``budget``
+    motion checks.  Returns (path from the start to the node within ``rrt.tolerance`` of the
+    goal, motion checks made); the path is empty when the budget ran out.
+
+    The nearest node is found by a scan of all nodes while the tree is small, then by a
+    uniform grid of cells of side ``range`` (the same node: exact, same tie rule)."""
+    step, goal_bias, tolerance = rrt
+    cap = 256
+    nodes = np.empty((cap, 2))
+    parent = np.empty(cap, dtype=np.int64)
+    nxt = np.empty(cap, dtype=np.int64)
+    nodes[0, 0], nodes[0, 1] = sx, sy
+    parent[0] = -1
+    n = 1
+    lox, loy, hix, hiy = bounds[0], bounds[1], bounds[2], bounds[3]
+    size = step * _CELL
+    gw = max(1, min(1024, int(math.ceil((hix - lox) / size))))
+    gh = max(1, min(1024, int(math.ceil((hiy - loy) / size))))
+    size = max((hix - lox) / gw, (hiy - loy) / gh)
+    grid = _Grid(lox, loy, size, gw, gh)
+    head = np.empty(0, dtype=np.int64)
+    it = 0
+    while it < budget:
+        if uniform01(state) < goal_bias:
+            rx, ry = gx, gy
+        else:
+            rx = (hix - lox) * uniform01(state) + lox
+            ry = (hiy - loy) * uniform01(state) + loy
+        if n < _GRID_FROM:
+            best = math.inf
+            k = 0
+            for i in range(n):
+                dx = nodes[i, 0] - rx
+                dy = nodes[i, 1] - ry
+                d2 = dx * dx + dy * dy
+                if d2 < best:
+                    best = d2
+                    k = i
+        else:
+            if head.shape[0] == 0:  # the tree got big: index it
+                head = np.full(gw * gh, -1, dtype=np.int64)
+                for i in range(n):
+                    c = _cell(nodes[i, 1], loy, size, gh) * gw + _cell(nodes[i, 0], lox, size, gw)
+                    nxt[i] = head[c]
+                    head[c] = i
+            k = _grid_nearest(rx, ry, nodes, head, nxt, grid)
+        nx, ny = nodes[k, 0], nodes[k, 1]
+        d = math.sqrt((nx - rx) * (nx - rx) + (ny - ry) * (ny - ry))
+        if d > step:
+            t = step / d
+            x = nx + (rx - nx) * t
+            y = ny + (ry - ny) * t
+        else:
+            x, y = rx, ry
+        it += 1
+        if not segment_free(nx, ny, x, y, ca):
+            continue
+        if n == cap:
+            cap *= 2
+            grown = np.empty((cap, 2))
+            grown[:n] = nodes[:n]
+            nodes = grown
+            grown_p = np.empty(cap, dtype=np.int64)
+            grown_p[:n] = parent[:n]
+            parent = grown_p
+            grown_n = np.empty(cap, dtype=np.int64)
+            grown_n[:n] = nxt[:n]
+            nxt = grown_n
+        nodes[n, 0], nodes[n, 1] = x, y
+        parent[n] = k
+        if head.shape[0] > 0:
+            c = _cell(y, loy, size, gh) * gw + _cell(x, lox, size, gw)
+            nxt[n] = head[c]
+            head[c] = n
+        n += 1
+        if math.sqrt((x - gx) * (x - gx) + (y - gy) * (y - gy)) <= tolerance:
+            length = 0
+            j = n - 1
+            while j >= 0:
+                length += 1
+                j = parent[j]
+            path = np.empty((length, 2))
+            j = n - 1
+            for q in range(length - 1, -1, -1):
+                path[q, 0], path[q, 1] = nodes[j, 0], nodes[j, 1]
+                j = parent[j]
+            return path, it
+    return np.empty((0, 2)), it
+
+
+@numba.njit(cache=True)
+def attach_goal(
+    raw: np.ndarray,
+    gx: float,
+    gy: float,
+    ca: CityArrays,
+) -> np.ndarray:
+    """End the RRT path exactly at the goal through a free segment.
+
+    RRT stops within the goal tolerance; join the goal to the last vertex that sees it (the last
+    one unless that segment clips a corner).  Returns an empty array when no vertex sees it.
+    """
+    n = raw.shape[0]
+    if raw[n - 1, 0] == gx and raw[n - 1, 1] == gy:
+        return raw.copy()
+    for k in range(n - 1, -1, -1):
+        if segment_free(raw[k, 0], raw[k, 1], gx, gy, ca):
+            out = np.empty((k + 2, 2))
+            out[: k + 1] = raw[: k + 1]
+            out[k + 1, 0] = gx
+            out[k + 1, 1] = gy
+            return out
+    return np.empty((0, 2))
+
+
+@numba.njit(cache=True)
+def plan_path(
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    max_iterations: int,
+    bounds: np.ndarray,
+    rrt: RRTParams,
+    ca: CityArrays,
+    state: np.ndarray,
+) -> tuple[np.ndarray, int, bool]:
+    """Raw RRT path from start to exactly the goal (step 1 of :mod:`planners.rrt`, as the OMPL
+    backend's ``_plan``): queries until the goal attaches, within ``max_iterations`` motion
+    checks in all.  Returns (path, motion checks, found)."""
+    if sx == gx and sy == gy:
+        single = np.empty((1, 2))
+        single[0, 0], single[0, 1] = sx, sy
+        return single, 0, True
+    budget = max_iterations
+    used = 0
+    while budget > 0:
+        raw, n_it = rrt_query(sx, sy, gx, gy, budget, bounds, rrt, ca, state)
+        budget -= n_it
+        used += n_it
+        if raw.shape[0] == 0:
+            break
+        path = attach_goal(raw, gx, gy, ca)
+        if path.shape[0] > 0:
+            return path, used, True
+    return np.empty((0, 2)), used, False
