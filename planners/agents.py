@@ -77,10 +77,24 @@ from planners.models import (
     Situation,
 )
 from planners.rrt import PathSampler, RRTConfig, share_threads
-from pursuit_env import core
 from pursuit_env.city import City, load_city
-from pursuit_env.core import EnvConfig
+from pursuit_env.config import DEFAULT_SPEED, EnvConfig
+from pursuit_env.errors import ConfigError
 from pursuit_env.geometry import visible
+from pursuit_env.state import (
+    OBS_DIM,
+    OBS_GAZE_COS,
+    OBS_GAZE_SIN,
+    OBS_GOAL_X,
+    OBS_GOAL_Y,
+    OBS_OTHER_SEEN,
+    OBS_OTHER_X,
+    OBS_OTHER_Y,
+    OBS_ROLE,
+    OBS_T,
+    OBS_X,
+    OBS_Y,
+)
 
 __all__ = [
     "AGENT_OPTIONS",
@@ -254,7 +268,7 @@ def ensure_path_bank_file(
     horizon: int,
     size: int,
     seed: int = 0,
-    speed: float = core.DEFAULT_SPEED,
+    speed: float = DEFAULT_SPEED,
     backend: Literal["compiled", "ompl"] = "compiled",
 ) -> str:
     """Build the landmark path bank once and save it (``.npz``) unless the file exists; the
@@ -449,7 +463,7 @@ class PlannerAgent:
             step beyond the agent's horizon, or an own move longer than the agent's speed.
         """
         obs = self._check_observation(observation)
-        t = int(round(obs[core.OBS_T]))
+        t = int(round(obs[OBS_T]))
         mem = self._mem
         if t == mem.t and mem.last_action is not None:
             return mem.last_action.copy()
@@ -475,19 +489,17 @@ class PlannerAgent:
             obs = np.asarray(observation, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise ObservationError(f"observation must be a numeric array: {exc}") from None
-        if obs.shape != (core.OBS_DIM,):
-            raise ObservationError(
-                f"observation must have shape ({core.OBS_DIM},), got {obs.shape}"
-            )
+        if obs.shape != (OBS_DIM,):
+            raise ObservationError(f"observation must have shape ({OBS_DIM},), got {obs.shape}")
         bad = ~np.isfinite(obs)
         if bad.any():
             raise ObservationError(
                 f"observation has non-finite entries at indices {np.flatnonzero(bad).tolist()}"
             )
-        role = "runner" if obs[core.OBS_ROLE] > 0.5 else "chaser"
+        role = "runner" if obs[OBS_ROLE] > 0.5 else "chaser"
         if role != self.role:
             raise ObservationError(f"a {self.role} agent was given the {role}'s observation")
-        t = obs[core.OBS_T]
+        t = obs[OBS_T]
         if t < 0 or t != round(t):
             raise ObservationError(f"observation step must be an integer >= 0, got {t}")
         if t > self.config.max_cycles:
@@ -532,14 +544,14 @@ class PlannerAgent:
         if info is not None and "position" in info:  # exact float64: always free
             pos = np.asarray(info["position"], dtype=np.float64).copy()
         else:
-            pos = self._free(obs[core.OBS_X : core.OBS_Y + 1].copy())
+            pos = self._free(obs[OBS_X : OBS_Y + 1].copy())
         mem.own.append(pos)
         if self.role == "runner":
-            seen = obs[core.OBS_OTHER_SEEN] > 0.5
-            other = obs[core.OBS_OTHER_X : core.OBS_OTHER_Y + 1]
+            seen = obs[OBS_OTHER_SEEN] > 0.5
+            other = obs[OBS_OTHER_X : OBS_OTHER_Y + 1]
             mem.chaser_seen.append(self._free(other.copy()) if seen else None)
         if t == 0:
-            g = obs[core.OBS_GAZE_COS : core.OBS_GAZE_SIN + 1]
+            g = obs[OBS_GAZE_COS : OBS_GAZE_SIN + 1]
             mem.gaze = float(math.atan2(g[1], g[0]))
 
     def _free(self, p: np.ndarray) -> np.ndarray:
@@ -588,7 +600,7 @@ class PlannerAgent:
         return mem.plan[i + 1]
 
     def _goal(self, obs: np.ndarray) -> np.ndarray:
-        return obs[core.OBS_GOAL_X : core.OBS_GOAL_Y + 1].astype(np.float64)
+        return obs[OBS_GOAL_X : OBS_GOAL_Y + 1].astype(np.float64)
 
     def _follow_naive(self, obs: np.ndarray, t: int) -> np.ndarray:
         nxt = self._plan_position(t)
@@ -859,7 +871,7 @@ AGENT_OPTIONS: dict[str, tuple[str, str]] = {
     "condition_undetected": ("ModelConfig", "zero weight for runners the past would have seen"),
     "distinct_runner_goal": ("ModelConfig", "runner goal drawn from the other landmarks"),
     "max_cycles": ("EnvConfig", "the horizon T (the env's max_cycles, 28)"),
-    "speed": ("EnvConfig", "distance per step (the env's speed, core.DEFAULT_SPEED)"),
+    "speed": ("EnvConfig", "distance per step (the env's speed, config.DEFAULT_SPEED)"),
     "env": ("AgentConfig", "the env's config (EnvConfig) or an env: horizon, speed and city"),
     "model": ("AgentConfig", "a ModelConfig (flat model options override its fields)"),
     "rrt": ("AgentConfig", "an RRTConfig for the path sampler (its speed becomes the env's)"),
@@ -884,7 +896,7 @@ def _env_config_of(env: Any) -> EnvConfig:
         if isinstance(cfg, EnvConfig):
             return cfg
     raise AgentConfigError(
-        f"env must be a pursuit_env.core.EnvConfig or a pursuit env, got {type(env).__name__}"
+        f"env must be a pursuit_env.EnvConfig or a pursuit env, got {type(env).__name__}"
     )
 
 
@@ -930,7 +942,7 @@ def agent_config(city: str | City | None = None, **options: Any) -> AgentConfig:
     else:
         try:
             env = EnvConfig(city=city if city is not None else "bremen", **env_opts)
-        except core.ConfigError as exc:
+        except ConfigError as exc:
             raise AgentConfigError(f"bad env option: {exc}") from exc
     model = opts.pop("model", None)
     if model is None:

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from planners.errors import AgentConfigError, MissingExtraError
-from pursuit_env import core
+from pursuit_env.state import OBS_DIM, action_space
 
 __all__ = ["SB3Policy", "load_sb3_model", "box_scaler_class", "RL_EXTRA_HINT"]
 
@@ -152,7 +152,7 @@ class SB3Policy:
         self.diagnostics: dict[str, Any] = {}
         self._model: Any = None
         self._rng = np.random.default_rng()
-        self._action_space = core.action_space()
+        self._action_space = action_space()
 
     # -- loading -----------------------------------------------------------------------------
     @property
@@ -169,10 +169,10 @@ class SB3Policy:
         model = load_sb3_model(self.path, self.algo, self.device)
         obs_shape = tuple(getattr(model.observation_space, "shape", ()) or ())
         act_shape = tuple(getattr(model.action_space, "shape", ()) or ())
-        if obs_shape != (core.OBS_DIM,) or act_shape != self._action_space.shape:
+        if obs_shape != (OBS_DIM,) or act_shape != self._action_space.shape:
             raise AgentConfigError(
                 f"{self.path} was trained on observations {obs_shape} and actions {act_shape}; "
-                f"pursuit_v0 has observations ({core.OBS_DIM},) and actions "
+                f"pursuit_v0 has observations ({OBS_DIM},) and actions "
                 f"{self._action_space.shape}"
             )
         self._model = model
@@ -187,8 +187,8 @@ class SB3Policy:
     def act(self, observation: np.ndarray, info: dict[str, Any] | None = None) -> np.ndarray:
         """The action for ``observation``: float32 ``(3,)``, clipped to ``[-1, 1]``."""
         obs = np.asarray(observation, dtype=np.float32)
-        if obs.shape != (core.OBS_DIM,):
-            raise ValueError(f"observation must have shape ({core.OBS_DIM},), got {obs.shape}")
+        if obs.shape != (OBS_DIM,):
+            raise ValueError(f"observation must have shape ({OBS_DIM},), got {obs.shape}")
         model = self.model
         if self.deterministic:
             action, _ = model.predict(obs, deterministic=True)

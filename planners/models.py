@@ -46,7 +46,7 @@ import numpy as np
 from planners.errors import AgentConfigError, check_bool, check_choice, check_int, check_real
 from planners.inference import Sampler, importance_sample, log_mean_exp
 from pursuit_env.city import City
-from pursuit_env.core import DEFAULT_FOV_DEG
+from pursuit_env.config import DEFAULT_FOV_DEG
 from pursuit_env.geometry import visible
 
 __all__ = [
@@ -74,7 +74,7 @@ class ModelConfig:
     """Parameters shared by all levels of the nested models.
 
     The game's own constants (the horizon ``T`` and the speed) are not here: they belong to
-    the env (:class:`pursuit_env.core.EnvConfig`) and the agents take them from it.
+    the env (:class:`pursuit_env.config.EnvConfig`) and the agents take them from it.
 
     Attributes
     ----------

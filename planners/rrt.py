@@ -88,7 +88,7 @@ from planners import path_kernels as kernels
 from planners.errors import AgentConfigError, PlannerError
 from pursuit_env.city import City, load_city
 from pursuit_env.city_arrays import city_arrays
-from pursuit_env.core import DEFAULT_SPEED
+from pursuit_env.config import DEFAULT_SPEED
 
 if TYPE_CHECKING:
     from planners.ompl_backend import OmplBackend
@@ -127,7 +127,7 @@ class RRTConfig:
                                              the goal itself is appended
     ``max_iterations``            200,000    RRT iterations (= exact motion checks) before
                                              :class:`PlanningError`; see below
-    ``speed``                     env's      distance per env step (``core.DEFAULT_SPEED``): every move of a sampled
+    ``speed``                     env's      distance per env step (``config.DEFAULT_SPEED``): every move of a sampled
                                              path has this length
     ``shortcut``                  True       shortcut the raw RRT path (step 2 of the module
                                              docstring)

@@ -15,15 +15,12 @@ if _kernel_cache.os.environ.get(_kernel_cache.COMPILE_LOG_ENV):
     _kernel_cache.record_compile_times(_kernel_cache.os.environ[_kernel_cache.COMPILE_LOG_ENV])
 
 from pursuit_env import opponents, pursuit_v0
+from pursuit_env.agent import Agent
 from pursuit_env.city import City, CityError, bundled_cities, load_city
-from pursuit_env.core import (
-    AGENTS,
-    CHASER,
-    RUNNER,
+from pursuit_env.config import AGENTS, CHASER, RUNNER, EnvConfig
+from pursuit_env.errors import (
     ActionTypeError,
-    Agent,
     ConfigError,
-    EnvConfig,
     InvalidActionError,
     InvalidOptionError,
     InvalidSeedError,
@@ -31,11 +28,11 @@ from pursuit_env.core import (
     SeedTypeError,
     StepOrderError,
     UnknownAgentError,
-    WorldState,
 )
 from pursuit_env.pursuit_v0 import PursuitParallelEnv
 from pursuit_env.render import HeadlessRenderWarning, Overlay, RenderError, draw_frame
 from pursuit_env.scripted import GreedyAgent, RandomAgent
+from pursuit_env.state import WorldState
 from pursuit_env.wrappers import ENV_IDS, SingleAgentEnv, register_envs
 
 __all__ = [

@@ -22,10 +22,11 @@ from typing import Any
 
 import numpy as np
 
+from pursuit_env.agent import Agent as Policy
 from pursuit_env.city import City
-from pursuit_env.core import CHASER, RUNNER, oracle_gaze_step
-from pursuit_env.core import Agent as Policy
+from pursuit_env.config import CHASER, RUNNER
 from pursuit_env.geometry import visible
+from pursuit_env.step_kernels import oracle_gaze_step
 
 __all__ = [
     "Policy",
@@ -173,7 +174,7 @@ def oracle_gaze(
     oracle_range: float = 0.4,
 ) -> np.ndarray:
     """The paper's original ground-truth gaze rule, per step (the env's rule,
-    :func:`pursuit_env.core.oracle_gaze_step`): at the runner's true position when within
+    :func:`pursuit_env.step_kernels.oracle_gaze_step`): at the runner's true position when within
     ``oracle_range`` (and not at the chaser's point), else along the chaser's own last motion
     (kept when it stood still)."""
     c = np.asarray(chaser_positions, dtype=np.float64)

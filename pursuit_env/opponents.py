@@ -20,10 +20,11 @@ import importlib.metadata
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
-from pursuit_env import core
 from pursuit_env.city import City
+from pursuit_env.config import DEFAULT_MAX_CYCLES, DEFAULT_SPEED
 from pursuit_env.errors import PursuitEnvError
 from pursuit_env.scripted import normalize_role
+from pursuit_env.state import action_space
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -142,8 +143,8 @@ def resolve_opponent(
     opponent: Any,
     role: str,
     city: City,
-    speed: float = core.DEFAULT_SPEED,
-    max_cycles: int = core.DEFAULT_MAX_CYCLES,
+    speed: float = DEFAULT_SPEED,
+    max_cycles: int = DEFAULT_MAX_CYCLES,
     options: Mapping[str, Any] | None = None,
 ) -> Any:
     """Turn ``opponent`` into an agent object playing ``role``.
@@ -182,7 +183,7 @@ def _scripted(role: str, *, city: City, speed: float, max_cycles: int) -> Any:
 def _random(role: str, *, city: City, speed: float, max_cycles: int) -> Any:
     from pursuit_env.scripted import RandomAgent
 
-    return RandomAgent(core.action_space())
+    return RandomAgent(action_space())
 
 
 register_opponent("scripted", _scripted)

@@ -26,20 +26,25 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
-from pursuit_env import core, render
+from pursuit_env import render
 from pursuit_env.city import City
-from pursuit_env.core import (
+from pursuit_env.config import (
     AGENTS,
     CHASER,
+    DEFAULT_FOV_DEG,
+    DEFAULT_MAX_CYCLES,
+    DEFAULT_ORACLE_RANGE,
+    DEFAULT_SPEED,
     NO_GOAL,
     RUNNER,
-    ConfigError,
     EnvConfig,
-    StepOrderError,
-    UnknownAgentError,
-    WorldState,
 )
+from pursuit_env.errors import ConfigError, StepOrderError, UnknownAgentError
 from pursuit_env.render import Overlay
+from pursuit_env.reset import sample_initial_state
+from pursuit_env.state import WorldState, action_space, observation_space, state_space, state_vector
+from pursuit_env.step import observations, transition_with_observations
+from pursuit_env.validation import check_seed, validate_action, validate_actions
 
 __all__ = [
     "NO_GOAL",
@@ -92,16 +97,16 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     ``speed``.  **Movement rule**: an agent at ``p`` moves to ``p + speed * v``.  If that
     straight segment would leave the bounds it is cut at the border; if it would pass strictly
     inside a building (touching a wall or corner is allowed) the agent moves the largest free
-    fraction of it, stopping :data:`~pursuit_env.core.WALL_BACKOFF` (1e-9) short of the wall
+    fraction of it, stopping :data:`~pursuit_env.config.WALL_BACKOFF` (1e-9) short of the wall
     (no sliding).  So no agent ever ends inside a building or crosses one.  The runner does not
-    move once within :data:`~pursuit_env.core.GOAL_RADIUS` (1e-6) of its goal, and a move that
+    move once within :data:`~pursuit_env.config.GOAL_RADIUS` (1e-6) of its goal, and a move that
     ends within it lands exactly on the goal (so a planner path's last step lands on it).
 
     ## Observation space (both agents)
 
     ``Box(float32, (14,))``; the bounds of positions are the city bounds (widened to contain 0
     for the entries that are zero when masked), ``t`` is in ``[0, max_cycles]``, the rest in
-    ``[-1, 1]`` or ``{0, 1}``.  Index constants: ``pursuit_env.core.OBS_*``.
+    ``[-1, 1]`` or ``{0, 1}``.  Index constants: ``pursuit_env.state.OBS_*``.
 
     | index | constant                 | meaning                                            |
     |-------|--------------------------|----------------------------------------------------|
@@ -164,16 +169,16 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     | ``render_mode``            | None         | None, ``"rgb_array"`` or ``"human"``          |
     | ``render_size``            | 512          | longer side of rendered frames, pixels (>= 16)|
 
-    Invalid values raise :class:`~pursuit_env.core.ConfigError` (a ``ValueError``);
+    Invalid values raise :class:`~pursuit_env.errors.ConfigError` (a ``ValueError``);
     ``max_cycles`` can also be assigned between episodes (PettingZoo's test does).
 
     ## Reset
 
     ``reset(seed=None, options=None)``; ``seed`` is None or an integer >= 0 (numpy integers
-    too; else :class:`~pursuit_env.core.InvalidSeedError`, also a ``gymnasium.error.Error``);
+    too; else :class:`~pursuit_env.errors.InvalidSeedError`, also a ``gymnasium.error.Error``);
     ``options`` may name landmarks ``chaser_start``,
     ``runner_start``, ``runner_goal`` (an unknown name raises
-    :class:`~pursuit_env.core.InvalidOptionError` listing the valid ones; other keys are
+    :class:`~pursuit_env.errors.InvalidOptionError` listing the valid ones; other keys are
     ignored).  Unnamed ones are drawn from the env's seeded ``np_random``: ``chaser_start``
     uniformly, ``runner_start`` other than it, ``runner_goal`` other than ``runner_start``.
     Overlays are cleared.
@@ -181,8 +186,8 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     ## State
 
     ``state()`` (float32, ``state_space``): chaser x, y, gaze cos, sin; runner x, y; runner
-    goal x, y; t; detected flag (``pursuit_env.core.ST_*``).  ``env.unwrapped.world`` is the
-    exact float64 :class:`~pursuit_env.core.WorldState` (for planning agents).
+    goal x, y; t; detected flag (``pursuit_env.state.ST_*``).  ``env.unwrapped.world`` is the
+    exact float64 :class:`~pursuit_env.state.WorldState` (for planning agents).
 
     ## Infos
 
@@ -209,10 +214,10 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
 
     ## Bad input
 
-    ``step`` raises before changing anything: :class:`~pursuit_env.core.InvalidActionError`
+    ``step`` raises before changing anything: :class:`~pursuit_env.errors.InvalidActionError`
     (ValueError: wrong shape, NaN/inf, outside the box, missing or unknown agent key),
-    :class:`~pursuit_env.core.ActionTypeError` (TypeError: non-numeric dtype) and
-    :class:`~pursuit_env.core.StepOrderError` (RuntimeError: before ``reset`` or after the
+    :class:`~pursuit_env.errors.ActionTypeError` (TypeError: non-numeric dtype) and
+    :class:`~pursuit_env.errors.StepOrderError` (RuntimeError: before ``reset`` or after the
     episode ended, ``step({})`` included).
 
     ## Rendering
@@ -237,13 +242,13 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     def __init__(
         self,
         city: City | str | os.PathLike[str] = "bremen",
-        max_cycles: int = core.DEFAULT_MAX_CYCLES,
-        speed: float = core.DEFAULT_SPEED,
-        fov_deg: float = core.DEFAULT_FOV_DEG,
+        max_cycles: int = DEFAULT_MAX_CYCLES,
+        speed: float = DEFAULT_SPEED,
+        fov_deg: float = DEFAULT_FOV_DEG,
         view_range: float = math.inf,
         runner_observes_chaser: bool = True,
         chaser_gaze: str = "action",
-        oracle_range: float = core.DEFAULT_ORACLE_RANGE,
+        oracle_range: float = DEFAULT_ORACLE_RANGE,
         goal_reward: float = 0.0,
         detection: bool = True,
         render_mode: str | None = None,
@@ -270,7 +275,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         self.agents: list[str] = []
         self.agent_name_mapping = {a: i for i, a in enumerate(AGENTS)}
         self._goal_index = {n: i for i, n in enumerate(self.city.landmark_names)}
-        self._action_space = core.action_space()
+        self._action_space = action_space()
         self._build_spaces()
         self._np_random: np.random.Generator | None = None
         self._np_random_seed: int | None = None
@@ -281,10 +286,10 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
 
     # -- spaces and attributes ---------------------------------------------------------------
     def _build_spaces(self) -> None:
-        obs = core.observation_space(self.config)
+        obs = observation_space(self.config)
         self.observation_spaces: dict[str, spaces.Box] = {a: obs for a in AGENTS}
         self.action_spaces: dict[str, spaces.Box] = {a: self._action_space for a in AGENTS}
-        self.state_space = core.state_space(self.config)
+        self.state_space = state_space(self.config)
 
     @property
     def city(self) -> City:
@@ -317,7 +322,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
 
     @property
     def world(self) -> WorldState:
-        """The exact current :class:`~pursuit_env.core.WorldState` (after ``reset``)."""
+        """The exact current :class:`~pursuit_env.state.WorldState` (after ``reset``)."""
         if self._world is None:
             raise StepOrderError("the env has no state before reset(); call reset() first")
         return self._world
@@ -343,12 +348,12 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
         rng_seed: int | None
-        seed = core.check_seed(seed)  # typed errors; numpy integers accepted
+        seed = check_seed(seed)  # typed errors; numpy integers accepted
         if seed is not None:
             rng, rng_seed = seeding.np_random(seed)
         else:
             rng, rng_seed = self.np_random, self._np_random_seed
-        world = core.sample_initial_state(self.config, rng, options)  # may reject options
+        world = sample_initial_state(self.config, rng, options)  # may reject options
         self._np_random, self._np_random_seed = rng, rng_seed
         self._world = world
         self.agents = list(AGENTS)
@@ -356,7 +361,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         self._trails = ([(cx, cy)], [(rx, ry)])
         self._overlays = {}
         runner_sees = self.config.runner_observes_chaser
-        obs_c, obs_r = core.observations(world, False, runner_sees)
+        obs_c, obs_r = observations(world, False, runner_sees)
         infos = self._infos(world, False, runner_sees)
         if self.render_mode == "human":
             self._show()
@@ -378,8 +383,8 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
             raise StepOrderError(
                 "step() called after the episode ended (all agents are done); call reset()"
             )
-        acts = core.validate_actions(actions, AGENTS)
-        out, obs_c, obs_r = core.transition_with_observations(self.config, world, acts)
+        acts = validate_actions(actions, AGENTS)
+        out, obs_c, obs_r = transition_with_observations(self.config, world, acts)
         new = out.state
         self._world = new
         (cx, cy), (rx, ry) = new.positions.tolist()
@@ -426,7 +431,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         }
 
     def state(self) -> np.ndarray:
-        return core.state_vector(self.world)
+        return state_vector(self.world)
 
     # -- rendering ---------------------------------------------------------------------------
     def set_overlay(self, key: str, overlay: Overlay | None) -> None:
@@ -558,7 +563,7 @@ class PursuitAECEnv(parallel_to_aec_wrapper):  # type: ignore[misc]
         """As the base wrapper's, but each action is checked when it is given (a bad one raises
         InvalidActionError/ActionTypeError and is not stored, so it cannot block the next
         agent's step), and an action other than ``None`` for a done agent raises
-        :class:`~pursuit_env.core.StepOrderError` (leaving the env as it was)."""
+        :class:`~pursuit_env.errors.StepOrderError` (leaving the env as it was)."""
         agent = self.agent_selection
         if self.terminations[agent] or self.truncations[agent]:
             if action is not None:
@@ -567,7 +572,7 @@ class PursuitAECEnv(parallel_to_aec_wrapper):  # type: ignore[misc]
                     "call reset() to start a new episode"
                 )
         else:
-            core.validate_action(agent, action)
+            validate_action(agent, action)
         super().step(action)
 
     def __str__(self) -> str:
@@ -577,7 +582,7 @@ class PursuitAECEnv(parallel_to_aec_wrapper):  # type: ignore[misc]
 class PursuitOrderEnforcingWrapper(OrderEnforcingWrapper):  # type: ignore[misc]
     """PettingZoo's ``OrderEnforcingWrapper`` with the project's errors: ``step``, ``render``,
     ``observe``, ``state`` and ``agent_iter`` before ``reset`` raise
-    :class:`~pursuit_env.core.StepOrderError`; a rejected ``reset`` leaves the env as it was
+    :class:`~pursuit_env.errors.StepOrderError`; a rejected ``reset`` leaves the env as it was
     (not marked reset); ``max_cycles`` reads and assigns the env's (validated) episode length."""
 
     _has_reset: bool  # set by OrderEnforcingWrapper

@@ -1,6 +1,6 @@
 """Rendering of the pursuit env with pillow: a pure :func:`draw_frame` and agent overlays.
 
-:func:`draw_frame` draws a city, a :class:`~pursuit_env.core.WorldState` and any number of
+:func:`draw_frame` draws a city, a :class:`~pursuit_env.state.WorldState` and any number of
 :class:`Overlay` objects (imagined paths, particle positions) onto an ``H x W x 3`` ``uint8``
 array; it needs no env.  :func:`frame_layout` says where it put the landmarks, their letters,
 the caption and the legend (which never covers a landmark, a letter or the caption).  The
@@ -28,9 +28,9 @@ from typing import Any
 import numpy as np
 
 from pursuit_env.city import City
-from pursuit_env.core import WorldState
 from pursuit_env.errors import PursuitEnvError
 from pursuit_env.geometry import isovist
+from pursuit_env.state import WorldState
 
 __all__ = [
     "Overlay",

@@ -1,4 +1,4 @@
-"""Simple scripted policies implementing the :class:`~pursuit_env.core.Agent` interface
+"""Simple scripted policies implementing the :class:`~pursuit_env.agent.Agent` interface
 (``reset(seed)``, ``act(observation, info) -> action``): baselines, default Gym opponents and
 the demo's players."""
 
@@ -11,8 +11,10 @@ import numba
 import numpy as np
 from gymnasium import spaces
 
-from pursuit_env import core
-from pursuit_env.core import (
+from pursuit_env import state
+from pursuit_env.config import CHASER, DEFAULT_SPEED, RUNNER
+from pursuit_env.errors import ConfigError
+from pursuit_env.state import (
     OBS_GOAL_X,
     OBS_GOAL_Y,
     OBS_OTHER_SEEN,
@@ -27,9 +29,9 @@ __all__ = ["GreedyAgent", "RandomAgent", "normalize_role", "greedy_action", "gre
 
 def normalize_role(role: str) -> str:
     """``"chaser"``/``"chaser_0"`` -> ``"chaser"``, same for the runner; else ``ConfigError``."""
-    names = {"chaser": "chaser", core.CHASER: "chaser", "runner": "runner", core.RUNNER: "runner"}
+    names = {"chaser": "chaser", CHASER: "chaser", "runner": "runner", RUNNER: "runner"}
     if role not in names:
-        raise core.ConfigError(f"role must be 'chaser' or 'runner', got {role!r}")
+        raise ConfigError(f"role must be 'chaser' or 'runner', got {role!r}")
     return names[role]
 
 
@@ -130,7 +132,7 @@ class GreedyAgent:
     def __init__(
         self,
         role: str,
-        speed: float = core.DEFAULT_SPEED,
+        speed: float = DEFAULT_SPEED,
         centre: tuple[float, float] = (0.5, 0.5),
         fov_deg: float = 45.0,
     ) -> None:
@@ -164,7 +166,7 @@ class RandomAgent:
     """Uniformly random actions in the action space, from its own seeded Generator."""
 
     def __init__(self, action_space: spaces.Box | None = None, seed: int | None = None) -> None:
-        self.action_space = action_space if action_space is not None else core.action_space()
+        self.action_space = action_space if action_space is not None else state.action_space()
         if not isinstance(self.action_space, spaces.Box):
             raise TypeError(f"action_space must be a gymnasium Box, got {self.action_space!r}")
         self._rng = np.random.default_rng(seed)

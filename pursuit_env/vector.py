@@ -1,4 +1,5 @@
-"""Batched pursuit envs: ``N`` worlds stepped in one compiled call (:func:`core.step_batch`).
+"""Batched pursuit envs: ``N`` worlds stepped in one compiled call
+(:func:`pursuit_env.step_kernels.step_batch`).
 
 ``pursuit_v0.vector_env(num_envs, role=None, **env_kwargs)`` builds them:
 
@@ -47,8 +48,8 @@ Stable-Baselines3's ``VecEnv``.  Needs gymnasium >= 1.1 (``gymnasium.vector.Auto
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -56,18 +57,32 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from pursuit_env import core
-from pursuit_env.core import (
-    AGENTS,
-    CHASER,
-    NO_GOAL,
-    RUNNER,
+from pursuit_env.config import AGENTS, CHASER, NO_GOAL, RUNNER, EnvConfig
+from pursuit_env.errors import (
     ConfigError,
-    EnvConfig,
+    InvalidSeedError,
+    SeedTypeError,
     StepOrderError,
+    UnknownAgentError,
 )
 from pursuit_env.opponents import DEFAULT_OPPONENT, resolve_opponent
+from pursuit_env.reset import landmark_options
 from pursuit_env.scripted import greedy_batch, normalize_role
+from pursuit_env.state import ACT_DIM, action_space, observation_space, state_rows
+from pursuit_env.step_kernels import (
+    BATCH_RESET,
+    BATCH_SKIP,
+    BATCH_STEP,
+    batch_state,
+    step_batch,
+    step_params,
+)
+from pursuit_env.validation import (
+    check_seed,
+    validate_action,
+    validate_action_batch,
+    validate_actions_batch,
+)
 
 __all__ = [
     "PursuitVectorEnv",
@@ -95,13 +110,13 @@ def _parse_mode(mode: str | AutoresetMode) -> AutoresetMode:
 
 def _seed_list(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
     """One seed per world, every entry checked before any world is seeded (so a rejected seed
-    changes nothing): :class:`~pursuit_env.core.SeedTypeError` or
-    :class:`~pursuit_env.core.InvalidSeedError`."""
+    changes nothing): :class:`~pursuit_env.errors.SeedTypeError` or
+    :class:`~pursuit_env.errors.InvalidSeedError`."""
     if seed is None:
         return [None] * n
     if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-        return [core.check_seed(seed) + i for i in range(n)]  # type: ignore[operator]
-    problem = core.SeedTypeError(
+        return [check_seed(seed) + i for i in range(n)]  # type: ignore[operator]
+    problem = SeedTypeError(
         f"reset(seed=...) must be None, an integer >= 0 or a list of {n} of them "
         f"(None or integers >= 0), got {seed!r}"
     )
@@ -112,20 +127,19 @@ def _seed_list(seed: int | Sequence[int | None] | None, n: int) -> list[int | No
     except TypeError:
         raise problem from None
     if len(seeds) != n:
-        raise core.InvalidSeedError(
-            f"reset(seed=[...]) needs one seed per env ({n}), got {len(seeds)}"
-        )
-    return [core.check_seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
+        raise InvalidSeedError(f"reset(seed=[...]) needs one seed per env ({n}), got {len(seeds)}")
+    return [check_seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
 
 
 def _known_agent(agent: str) -> str:
     if agent not in AGENTS:
-        raise core.UnknownAgentError(f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}")
+        raise UnknownAgentError(f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}")
     return agent
 
 
 class _Worlds:
-    """The state arrays of ``N`` worlds and the compiled step over them."""
+    """The state arrays of ``N`` worlds (one :class:`~pursuit_env.step_kernels.BatchState`,
+    its fields also attributes) and the compiled step over them."""
 
     def __init__(self, config: EnvConfig, n: int) -> None:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
@@ -134,28 +148,20 @@ class _Worlds:
             raise ConfigError("the vector env does not render (render_mode must be None)")
         self.config = config
         self.n = n = int(n)
-        self.pos = np.zeros((n, 2, 2))
-        self.gaze = np.zeros((n, 2))
-        self.goal = np.zeros((n, 2))
-        self.goal_index = np.zeros(n, dtype=np.int64)
-        self.t = np.zeros(n, dtype=np.int64)
-        self.detected = np.zeros(n, dtype=np.bool_)
-        self.at_goal = np.zeros(n, dtype=np.bool_)
-        self.sees = np.zeros(n, dtype=np.bool_)
-        self.obs = np.zeros((n, 2, core.OBS_DIM), dtype=np.float32)
-        self.rew = np.zeros((n, 2))
-        self.term = np.zeros(n, dtype=np.bool_)
-        self.trunc = np.zeros(n, dtype=np.bool_)
+        self.params = step_params(config)
+        self.state = batch_state(n)
+        (
+            self.pos, self.gaze, self.goal, self.goal_index, self.t, self.detected,
+            self.at_goal, self.obs, self.rew, self.term, self.trunc, self.sees,
+        ) = self.state  # fmt: skip
         self.no_fix = np.full((n, 3), -1, dtype=np.int64)
 
     def run(self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray) -> None:
-        city = self.config.resolved_city
-        core.step_batch(
-            mode, u, fixed, act, self.pos, self.gaze, self.goal, self.goal_index, self.t,
-            self.detected, self.at_goal, self.config.kernel_params, city.landmark_xy,
-            city.edges, city.building_edge_start, city.building_bboxes, self.obs, self.rew,
-            self.term, self.trunc, self.sees,
-        )  # fmt: skip
+        step_batch(mode, u, fixed, act, self.state, self.params, self.config.arrays)
+
+    def states(self) -> np.ndarray:
+        """The ``(N, 10)`` float32 states (rows of the single env's ``state()``)."""
+        return state_rows(self.pos, self.gaze, self.goal, self.t, self.detected)
 
     def infos(self, agent: str, rows: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Infos of ``agent`` (arrays; only ``rows`` when given)."""
@@ -210,6 +216,63 @@ class _UniformStreams:
         return u
 
 
+def _resetting(mode: AutoresetMode, ended: np.ndarray) -> np.ndarray:
+    """The worlds a step resets instead of stepping (their actions are ignored): under
+    ``NEXT_STEP`` those whose episode ended on the last step (``ended``), under ``SAME_STEP``
+    none (they were reset on that step)."""
+    if mode == AutoresetMode.NEXT_STEP:
+        return ended
+    return np.zeros(ended.shape, dtype=np.bool_)
+
+
+_Final = TypeVar("_Final")
+
+
+def _step_with_autoreset(
+    w: _Worlds,
+    mode: AutoresetMode,
+    resetting: np.ndarray,
+    act: np.ndarray,
+    new_episodes: Callable[[np.ndarray], np.ndarray],
+    final: Callable[[np.ndarray], _Final],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, _Final | None]:
+    """One step of both vector envs, with Gymnasium's autoreset: the worlds in ``resetting``
+    (see :func:`_resetting`) start a new episode, the others step with the validated actions
+    ``act (N, 2, 3)``.  Under ``SAME_STEP`` the worlds whose episode ends in this step then
+    start the next one at once, after ``final(done)`` has taken what the env reports of the
+    ended episodes (its final observations and infos).  ``new_episodes(rows)`` returns the
+    reset uniforms ``(N, 3)`` of the worlds in ``rows`` (and begins whatever else a new
+    episode has, e.g. the opponents').
+
+    Returns copies of this step's rewards ``(N, 2)``, terminated and truncated, the ended
+    worlds ``done`` (the next step's ``ended``) and ``final``'s value (None when it was not
+    called).  The worlds' reward and flag arrays keep this step's values.
+    """
+    u = new_episodes(resetting) if resetting.any() else np.zeros((w.n, 3))
+    w.run(np.where(resetting, BATCH_RESET, BATCH_STEP).astype(np.int8), u, w.no_fix, act)
+    rew, term, trunc = w.rew.copy(), w.term.copy(), w.trunc.copy()
+    done = term | trunc
+    ended: _Final | None = None
+    if mode == AutoresetMode.SAME_STEP and done.any():
+        ended = final(done)
+        mode_ = np.where(done, BATCH_RESET, BATCH_SKIP).astype(np.int8)
+        w.run(mode_, new_episodes(done), w.no_fix, act)
+        w.rew[:], w.term[:], w.trunc[:] = rew, term, trunc
+    return rew, term, trunc, done, ended
+
+
+def _add_final(
+    infos: dict[str, Any], final_obs: np.ndarray, final_info: Any, done: np.ndarray
+) -> None:
+    """Gymnasium's ``SAME_STEP`` keys: ``final_obs`` (an object array, the ended worlds' final
+    observation rows, ``None`` elsewhere), ``final_info`` and their masks (``done``)."""
+    fo = np.full(done.shape[0], None, dtype=object)
+    for k in np.flatnonzero(done):
+        fo[k] = final_obs[k]
+    infos["final_obs"], infos["_final_obs"] = fo, done.copy()
+    infos["final_info"], infos["_final_info"] = final_info, done.copy()
+
+
 class PursuitVectorEnv:
     """Both agents of ``N`` pursuit worlds, batched (see the module docstring).
 
@@ -235,15 +298,15 @@ class PursuitVectorEnv:
         }
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
-        single_obs = core.observation_space(self.config)
-        single_act = core.action_space()
+        single_obs = observation_space(self.config)
+        single_act = action_space()
         self.single_observation_spaces = {a: single_obs for a in AGENTS}
         self.single_action_spaces = {a: single_act for a in AGENTS}
         self.observation_spaces = {a: batch_space(single_obs, self.num_envs) for a in AGENTS}
         self.action_spaces = {a: batch_space(single_act, self.num_envs) for a in AGENTS}
         self._streams = _UniformStreams(self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
-        self._act = np.zeros((self.num_envs, 2, core.ACT_DIM))
+        self._act = np.zeros((self.num_envs, 2, ACT_DIM))
 
     @property
     def city(self) -> Any:
@@ -267,9 +330,9 @@ class PursuitVectorEnv:
         options: Mapping[str, Any] | None = None,
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, np.ndarray]]]:
         n = self.num_envs
-        fixed = np.tile(core.landmark_options(self.city, options), (n, 1))  # may reject
+        fixed = np.tile(landmark_options(self.city, options), (n, 1))  # may reject
         self._streams.seed(_seed_list(seed, n))
-        mode = np.full(n, core.BATCH_RESET, dtype=np.int8)
+        mode = np.full(n, BATCH_RESET, dtype=np.int8)
         self._w.run(mode, self._streams.take(np.ones(n, dtype=np.bool_)), fixed, self._act)
         self._autoreset[:] = False
         self.agents = list(AGENTS)
@@ -286,51 +349,30 @@ class PursuitVectorEnv:
     ]:
         if not self.agents:
             raise StepOrderError("step() called before reset(); call reset() first")
-        w = self._w
-        n = self.num_envs
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            resetting = self._autoreset
-        else:
-            resetting = np.zeros(n, dtype=np.bool_)
-        act = core.validate_actions_batch(actions, n, ~resetting, AGENTS)
-        mode = np.where(resetting, core.BATCH_RESET, core.BATCH_STEP).astype(np.int8)
-        u = self._streams.take(resetting)
-        w.run(mode, u, w.no_fix, act)
-        done = w.term | w.trunc
-        rewards = {CHASER: w.rew[:, 0].copy(), RUNNER: w.rew[:, 1].copy()}
-        terms = {a: w.term.copy() for a in AGENTS}
-        truncs = {a: w.trunc.copy() for a in AGENTS}
-        infos: dict[str, Any]
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
-            final_obs, final_info = self._obs(), self._infos()
-            mode = np.where(done, core.BATCH_RESET, core.BATCH_SKIP).astype(np.int8)
-            keep = (w.rew.copy(), w.term.copy(), w.trunc.copy())
-            w.run(mode, self._streams.take(done), w.no_fix, act)
-            w.rew[:], w.term[:], w.trunc[:] = keep
-            infos = self._infos()
+        resetting = _resetting(self.autoreset_mode, self._autoreset)
+        act = validate_actions_batch(actions, self.num_envs, ~resetting, AGENTS)
+        rew, term, trunc, done, final = _step_with_autoreset(
+            self._w,
+            self.autoreset_mode,
+            resetting,
+            act,
+            self._streams.take,
+            lambda done: (self._obs(), self._infos()),
+        )
+        rewards = {CHASER: rew[:, 0].copy(), RUNNER: rew[:, 1].copy()}
+        terms = {a: term.copy() for a in AGENTS}
+        truncs = {a: trunc.copy() for a in AGENTS}
+        infos = self._infos()
+        if final is not None:
+            final_obs, final_info = final
             for a in AGENTS:
-                fo = np.full(n, None, dtype=object)
-                for k in np.flatnonzero(done):
-                    fo[k] = final_obs[a][k]
-                infos[a]["final_obs"] = fo
-                infos[a]["_final_obs"] = done.copy()
-                infos[a]["final_info"] = final_info[a]
-                infos[a]["_final_info"] = done.copy()
-        else:
-            infos = self._infos()
+                _add_final(infos[a], final_obs[a], final_info[a], done)
         self._autoreset = done
         return self._obs(), rewards, terms, truncs, infos
 
     def state(self) -> np.ndarray:
         """The ``(N, 10)`` float32 states (rows of the single env's ``state()``)."""
-        w = self._w
-        g = w.gaze[:, 0]
-        cols = [
-            w.pos[:, 0, 0], w.pos[:, 0, 1], np.cos(g), np.sin(g), w.pos[:, 1, 0],
-            w.pos[:, 1, 1], w.goal[:, 0], w.goal[:, 1], w.t.astype(np.float64),
-            w.detected.astype(np.float64),
-        ]  # fmt: skip
-        return np.stack(cols, axis=1).astype(np.float32)
+        return self._w.states()
 
     def close(self) -> None:
         pass
@@ -369,8 +411,8 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         self.autoreset_mode = _parse_mode(autoreset_mode)
         self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
         self.render_mode = None
-        self.single_observation_space = core.observation_space(self.config)
-        self.single_action_space = core.action_space()
+        self.single_observation_space = observation_space(self.config)
+        self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         n = self.num_envs
@@ -411,7 +453,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         self._has_last = np.zeros(n, dtype=np.bool_)
         self._last = np.zeros((n, 2))
         self._last_gaze = np.zeros(n)
-        self._rand_acts = np.zeros((n, cfg.max_cycles, core.ACT_DIM))
+        self._rand_acts = np.zeros((n, cfg.max_cycles, ACT_DIM))
         self._opp_info: list[dict[str, Any]] = [{} for _ in range(n)]
 
     @property
@@ -423,7 +465,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         """Draw the world and opponent seeds of a new episode for every world in ``rows``;
         returns the worlds' reset uniforms."""
         u = np.zeros((self.num_envs, 3))
-        space = core.action_space()
+        space = action_space()
         for i in np.flatnonzero(rows):
             g = self._np_randoms[i]
             if g is None:
@@ -432,7 +474,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
             u[i] = seeding.np_random(env_seed)[0].random(3)
             if self._kind == "random":
                 draws = np.random.default_rng(opp_seed).uniform(
-                    space.low, space.high, size=(self.config.max_cycles, core.ACT_DIM)
+                    space.low, space.high, size=(self.config.max_cycles, ACT_DIM)
                 )
                 self._rand_acts[i] = draws.astype(space.dtype)
             elif self._kind == "agents":
@@ -448,18 +490,18 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         if self._kind == "random":
             return self._rand_acts[np.arange(n), np.minimum(w.t, self.config.max_cycles - 1)]
         if self._kind == "scripted":
-            out = np.zeros((n, core.ACT_DIM), dtype=np.float32)
+            out = np.zeros((n, ACT_DIM), dtype=np.float32)
             greedy_batch(
                 np.ascontiguousarray(w.obs[:, self._oi]), rows, self.role == "chaser",
                 self.config.speed, self._centre[0], self._centre[1], self._fov,
                 self._has_last, self._last, self._last_gaze, out,
             )  # fmt: skip
             return out.astype(np.float64)
-        out64 = np.zeros((n, core.ACT_DIM))
+        out64 = np.zeros((n, ACT_DIM))
         infos = self._single_infos(self.other, rows)
         for i in np.flatnonzero(rows).tolist():
             a = self._agents[i].act(w.obs[i, self._oi].copy(), infos[i])
-            out64[i] = core.validate_action(self.other, a)
+            out64[i] = validate_action(self.other, a)
         return out64
 
     def _single_infos(self, agent: str, rows: np.ndarray) -> dict[int, dict[str, Any]]:
@@ -493,13 +535,13 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         options: Mapping[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
         n = self.num_envs
-        fixed = np.tile(core.landmark_options(self.city, options), (n, 1))  # may reject
+        fixed = np.tile(landmark_options(self.city, options), (n, 1))  # may reject
         for i, s in enumerate(_seed_list(seed, n)):
             if s is not None:
                 self._np_randoms[i] = seeding.np_random(s)[0]
         rows = np.ones(n, dtype=np.bool_)
         u = self._begin_episodes(rows)
-        self._w.run(np.full(n, core.BATCH_RESET, dtype=np.int8), u, fixed, np.zeros((n, 2, 3)))
+        self._w.run(np.full(n, BATCH_RESET, dtype=np.int8), u, fixed, np.zeros((n, 2, 3)))
         self._autoreset[:] = False
         self._started = True
         return self._w.obs[:, self._li].copy(), self._infos()
@@ -511,43 +553,32 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
             raise StepOrderError("step() called before reset(); call reset() first")
         w = self._w
         n = self.num_envs
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            resetting = self._autoreset
-        else:
-            resetting = np.zeros(n, dtype=np.bool_)
+        resetting = _resetting(self.autoreset_mode, self._autoreset)
         stepping = ~resetting
-        learner = core.validate_action_batch(self.agent, actions, n, stepping)
-        act = np.empty((n, 2, core.ACT_DIM))
+        learner = validate_action_batch(self.agent, actions, n, stepping)
+        act = np.empty((n, 2, ACT_DIM))
         act[:, self._li] = learner
         act[:, self._oi] = self._opponent_actions(stepping)
-        u = self._begin_episodes(resetting) if resetting.any() else np.zeros((n, 3))
-        mode = np.where(resetting, core.BATCH_RESET, core.BATCH_STEP).astype(np.int8)
-        w.run(mode, u, w.no_fix, act)
-        rew = w.rew[:, self._li].copy()
-        term, trunc = w.term.copy(), w.trunc.copy()
-        done = term | trunc
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
-            final_obs = w.obs[:, self._li].copy()
-            final_info = self._infos()
-            for k in list(final_info):
-                if k.startswith("_"):
-                    final_info[k] = done.copy()
-                else:  # SyncVectorEnv leaves the other rows zero
-                    final_info[k][~done] = 0
-            u = self._begin_episodes(done)
-            w.run(
-                np.where(done, core.BATCH_RESET, core.BATCH_SKIP).astype(np.int8), u, w.no_fix, act
-            )
-            infos = self._infos()
-            fo = np.full(n, None, dtype=object)
-            for j in np.flatnonzero(done):
-                fo[j] = final_obs[j]
-            infos["final_obs"], infos["_final_obs"] = fo, done.copy()
-            infos["final_info"], infos["_final_info"] = final_info, done.copy()
-        else:
-            infos = self._infos()
+        rew, term, trunc, done, final = _step_with_autoreset(
+            w, self.autoreset_mode, resetting, act, self._begin_episodes, self._final
+        )
+        infos = self._infos()
+        if final is not None:
+            _add_final(infos, *final, done)
         self._autoreset = done
-        return w.obs[:, self._li].copy(), rew, term, trunc, infos
+        return w.obs[:, self._li].copy(), rew[:, self._li].copy(), term, trunc, infos
+
+    def _final(self, done: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+        """The learner's final observations and infos of the worlds in ``done`` (the infos in
+        ``SyncVectorEnv``'s layout: other rows zero, masks ``done``)."""
+        final_obs = self._w.obs[:, self._li].copy()
+        final_info = self._infos()
+        for k in list(final_info):
+            if k.startswith("_"):
+                final_info[k] = done.copy()
+            else:  # SyncVectorEnv leaves the other rows zero
+                final_info[k][~done] = 0
+        return final_obs, final_info
 
     @property
     def opponent_observations(self) -> np.ndarray:
@@ -676,7 +707,7 @@ def gym_vector_entry_point(
     batched class's own default is ``"scripted"``).  The autoreset mode is a keyword here
     (``autoreset_mode="SameStep"``), where sync/async take it in ``vector_kwargs``.  The
     batched env does not render and has no ``max_episode_steps`` (the env's ``max_cycles``
-    ends episodes): both raise :class:`~pursuit_env.core.ConfigError`.
+    ends episodes): both raise :class:`~pursuit_env.errors.ConfigError`.
     """
     if render_mode is not None:
         raise ConfigError(

@@ -3,7 +3,7 @@
 :class:`SingleAgentEnv` plays one role; the other role is played by an *opponent*: a name
 looked up in :mod:`pursuit_env.opponents` (``"scripted"``, ``"random"``, and whatever
 installed packages register, such as the planning agents' levels ``"naive"``, ``"smart"``) or any
-object with the :class:`~pursuit_env.core.Agent` interface (``reset(seed)``, ``act(obs, info)``).
+object with the :class:`~pursuit_env.agent.Agent` interface (``reset(seed)``, ``act(obs, info)``).
 Registered ids (on ``import pursuit_env``)::
 
     gymnasium.make("pursuit_env/Chaser-v0")                      # opponent: "naive" runner
@@ -25,10 +25,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pursuit_env import core
+from pursuit_env.config import CHASER, RUNNER
+from pursuit_env.errors import StepOrderError
 from pursuit_env.opponents import DEFAULT_OPPONENT, resolve_opponent
 from pursuit_env.pursuit_v0 import PursuitParallelEnv
 from pursuit_env.scripted import normalize_role
+from pursuit_env.validation import check_seed, validate_action
 
 # resolve_opponent and DEFAULT_OPPONENT live in pursuit_env.opponents (so that the vector env
 # can use them without importing this module); imported here under their old home's names
@@ -70,8 +72,8 @@ class SingleAgentEnv(gym.Env):  # type: ignore[misc]
         **env_kwargs: Any,
     ) -> None:
         self.role = normalize_role(role)
-        self.agent = core.CHASER if self.role == "chaser" else core.RUNNER
-        self.other = core.RUNNER if self.role == "chaser" else core.CHASER
+        self.agent = CHASER if self.role == "chaser" else RUNNER
+        self.other = RUNNER if self.role == "chaser" else CHASER
         self.parallel_env = PursuitParallelEnv(**env_kwargs)
         self.render_mode = self.parallel_env.render_mode
         other_role = "runner" if self.role == "chaser" else "chaser"
@@ -92,7 +94,7 @@ class SingleAgentEnv(gym.Env):  # type: ignore[misc]
     def reset(
         self, *, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=core.check_seed(seed))  # typed errors; numpy integers accepted
+        super().reset(seed=check_seed(seed))  # typed errors; numpy integers accepted
         env_seed, opponent_seed = (int(s) for s in self.np_random.integers(0, 2**63 - 1, size=2))
         obs, infos = self.parallel_env.reset(seed=env_seed, options=options)
         self.opponent.reset(opponent_seed)
@@ -101,12 +103,12 @@ class SingleAgentEnv(gym.Env):  # type: ignore[misc]
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.opponent_observation is None or self.opponent_info is None:
-            raise core.StepOrderError("step() called before reset(); call reset() first")
+            raise StepOrderError("step() called before reset(); call reset() first")
         if not self.parallel_env.agents:
-            raise core.StepOrderError(
+            raise StepOrderError(
                 "step() called after the episode ended (terminated or truncated); call reset()"
             )
-        core.validate_action(self.agent, action)  # reject before the opponent acts
+        validate_action(self.agent, action)  # reject before the opponent acts
         other_action = self.opponent.act(self.opponent_observation, self.opponent_info)
         obs, rew, term, trunc, infos = self.parallel_env.step(
             {self.agent: action, self.other: other_action}

@@ -24,7 +24,7 @@ from planners.experiments.cli import (
     run_cli,
 )
 from pursuit_env.city import load_city
-from pursuit_env.core import DEFAULT_MAX_CYCLES
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 
 def parse_pair(text: str) -> tuple[int, int]:

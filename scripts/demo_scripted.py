@@ -19,7 +19,7 @@ from typing import Any
 
 from planners.experiments.cli import add_debug_flag, run_cli
 from planners.experiments.episodes import check_video_path, record_episode, write_video
-from pursuit_env.core import DEFAULT_MAX_CYCLES
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 
 def run_episode(

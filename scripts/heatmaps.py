@@ -23,7 +23,7 @@ from planners.experiments.cli import (
 )
 from planners.experiments.heatmaps import PANELS, HeatmapConfig, run_heatmaps
 from pursuit_env.city import load_city
-from pursuit_env.core import DEFAULT_MAX_CYCLES
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 
 class _DeprecatedT(argparse._StoreAction):

@@ -12,7 +12,7 @@ runs, the outcomes so far are in ``<out stem>.partial.json``.  Usage::
     python scripts/mutation_score.py --list
     python scripts/mutation_score.py --out results/mutation.json
     python scripts/mutation_score.py --only pk-step-cap-doubled --merge --out results/mutation.json
-    python scripts/mutation_score.py --modules core geometry --jobs 2
+    python scripts/mutation_score.py --modules step_kernels geometry --jobs 2
     python scripts/mutation_score.py --rescore results/mutation.json
 
 Prints one line per mutant; the JSON has per-module scores (``score`` = killed + timeouts

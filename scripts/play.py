@@ -47,7 +47,7 @@ from planners.experiments.episodes import (
     record_episode,
     write_video,
 )
-from pursuit_env.core import DEFAULT_MAX_CYCLES
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:

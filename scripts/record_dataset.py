@@ -22,7 +22,7 @@ from pathlib import Path
 
 from planners.experiments.cli import add_debug_flag, run_cli
 from planners.experiments.datasets import DatasetConfig, record_dataset
-from pursuit_env import core
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -53,8 +53,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--max-cycles",
         dest="T",
         type=int,
-        default=core.DEFAULT_MAX_CYCLES,
-        help=f"episode length (default {core.DEFAULT_MAX_CYCLES})",
+        default=DEFAULT_MAX_CYCLES,
+        help=f"episode length (default {DEFAULT_MAX_CYCLES})",
     )
     p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
     p.add_argument("--episodes", type=int, default=100, help="episodes to record (100)")

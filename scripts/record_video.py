@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
 from planners.experiments.episodes import check_video_path, record_episode, write_video
-from pursuit_env.core import DEFAULT_FOV_DEG, DEFAULT_MAX_CYCLES
+from pursuit_env.config import DEFAULT_FOV_DEG, DEFAULT_MAX_CYCLES
 
 if TYPE_CHECKING:
     from planners.agents import Role

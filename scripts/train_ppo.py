@@ -66,7 +66,7 @@ from pathlib import Path
 
 from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
 from planners.experiments.training import ROLES, train
-from pursuit_env.core import DEFAULT_MAX_CYCLES
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 OPPONENT_HELP = (
     "who plays the other role: a planner level (for a runner opponent: naive, smarter, smartest; for a "

@@ -224,7 +224,7 @@ def test_unknown_option_names_it_and_lists_the_valid_ones() -> None:
         ({"speed": -1.0}, "speed must be finite and > 0"),
         ({"model": {"alpha": 1}}, "model must be a ModelConfig"),
         ({"rrt": "fast"}, "rrt must be None or an RRTConfig"),
-        ({"env": "bremen"}, "env must be a pursuit_env.core.EnvConfig or a pursuit env"),
+        ({"env": "bremen"}, "env must be a pursuit_env.EnvConfig or a pursuit env"),
     ],
 )
 def test_bad_option_values(options: dict[str, object], match: str) -> None:
@@ -323,7 +323,7 @@ def test_flat_options_map_onto_the_composed_config() -> None:
     from planners.agents import agent_options
     from planners.models import ModelConfig
     from planners.rrt import RRTConfig
-    from pursuit_env.core import DEFAULT_SPEED, EnvConfig
+    from pursuit_env.config import DEFAULT_SPEED, EnvConfig
 
     a = make_agent(
         "chaser",

@@ -21,7 +21,7 @@ from planners.experiments.episodes import VideoFormatError
 from planners.experiments.storage import RunConfigError
 from planners.rrt import PlanningError, RRTConfig
 from pursuit_env.city import CityError, UnknownLandmarkError
-from pursuit_env.core import ConfigError, PursuitEnvError
+from pursuit_env.errors import ConfigError, PursuitEnvError
 from pursuit_env.errors import PursuitEnvError as BaseFromErrors
 from pursuit_env.opponents import UnknownOpponentError
 from pursuit_env.render import RenderError

@@ -8,6 +8,7 @@ import functools
 import pickle
 import types
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,8 +25,9 @@ with warnings.catch_warnings():  # pettingzoo.test imports a deprecated classic 
         state_test,
     )
 
-from pursuit_env import core, pursuit_v0
-from pursuit_env.core import AGENTS, CHASER, OBS_DIM, RUNNER, STATE_DIM
+from pursuit_env import pursuit_v0
+from pursuit_env.config import AGENTS, CHASER, RUNNER
+from pursuit_env.state import OBS_DIM, OBS_T, OBS_X, ST_T, STATE_DIM
 
 
 def test_parallel_api():
@@ -80,15 +82,20 @@ def test_module_convention():
     assert pursuit_v0.parallel_env().metadata["name"] == "pursuit_v0"
 
 
-def test_core_exports_only_what_is_used() -> None:
+def test_env_modules_export_only_what_is_used() -> None:
     """The stage wrappers nothing called are gone (the step is transition_with_observations,
-    the batch kernel step_batch with one world); every name of __all__ exists."""
-    for name in ("initial_state", "update_gaze", "detect", "compute_rewards", "transition"):
-        assert not hasattr(core, name), name
-        assert name not in core.__all__
-    assert all(hasattr(core, name) for name in core.__all__)
-    doc = core.__doc__ or ""
-    assert ":func:`transition`" not in doc and ":func:`transition_with_observations`" in doc
+    the batch kernel step_batch with one world); every name of each module's __all__ exists,
+    and no module docstring presents an unused ``transition`` as the step.  The former
+    ``pursuit_env.core`` is split into these modules, one concern each."""
+    from pursuit_env import agent, config, errors, reset, state, step, step_kernels, validation
+
+    assert not (Path(config.__file__).parent / "core.py").exists()
+    for module in (agent, config, errors, reset, state, step, step_kernels, validation):
+        for name in ("initial_state", "update_gaze", "detect", "compute_rewards", "transition"):
+            assert not hasattr(module, name), (module.__name__, name)
+        assert all(hasattr(module, name) for name in module.__all__), module.__name__
+        assert ":func:`transition`" not in (module.__doc__ or ""), module.__name__
+    assert ":func:`transition_with_observations`" in (step.__doc__ or "")
 
 
 def test_agents_and_spaces():
@@ -114,12 +121,12 @@ def test_agents_and_spaces():
 def test_observation_space_bounds_follow_city_and_max_cycles():
     env = pursuit_v0.parallel_env(max_cycles=50)
     space = env.observation_space(CHASER)
-    assert space.high[core.OBS_T] == 50
-    assert space.low[core.OBS_X] == 0 and space.high[core.OBS_X] == 1
+    assert space.high[OBS_T] == 50
+    assert space.low[OBS_X] == 0 and space.high[OBS_X] == 1
     assert np.isfinite(space.low).all() and np.isfinite(space.high).all()
     env.max_cycles = 10
-    assert env.observation_space(CHASER).high[core.OBS_T] == 10
-    assert env.state_space.high[core.ST_T] == 10
+    assert env.observation_space(CHASER).high[OBS_T] == 10
+    assert env.state_space.high[ST_T] == 10
 
 
 def run_random_episodes(env, n_episodes, seed):

@@ -17,7 +17,7 @@ from pursuit_env import (
     StepOrderError,
     pursuit_v0,
 )
-from pursuit_env.core import CHASER, RUNNER
+from pursuit_env.config import CHASER, RUNNER
 
 GOOD = {
     CHASER: np.array([0.5, -0.2, 0.1], dtype=np.float32),

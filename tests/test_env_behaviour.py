@@ -11,15 +11,22 @@ import pytest
 import shapely
 from helpers import run_script
 
-from pursuit_env import GreedyAgent, Overlay, RandomAgent, core, draw_frame, geometry, pursuit_v0
-from pursuit_env.core import (
-    AGENTS,
-    CHASER,
-    RUNNER,
-    WALL_BACKOFF,
-    EnvConfig,
+from pursuit_env import GreedyAgent, Overlay, RandomAgent, draw_frame, geometry, pursuit_v0
+from pursuit_env.config import AGENTS, CHASER, RUNNER, WALL_BACKOFF, EnvConfig
+from pursuit_env.errors import StepOrderError
+from pursuit_env.state import (
+    OBS_DIM,
+    OBS_GAZE_COS,
+    OBS_OTHER_SEEN,
+    OBS_OTHER_X,
+    OBS_OTHER_Y,
+    OBS_T,
+    ST_DETECTED,
+    STATE_DIM,
     WorldState,
+    action_space,
 )
+from pursuit_env.step import move_agents, observe
 
 
 def act(vx=0.0, vy=0.0, gaze=0.0):
@@ -160,7 +167,7 @@ def state_at(chaser, runner, goal=(0.9, 0.5), gaze=(0.0, 0.0)):
 
 def move(cfg, chaser, runner, a_chaser, a_runner, goal=(0.9, 0.5)):
     s = state_at(chaser, runner, goal)
-    return core.move_agents(cfg, s, np.array([a_chaser, a_runner], dtype=np.float64))
+    return move_agents(cfg, s, np.array([a_chaser, a_runner], dtype=np.float64))
 
 
 def test_free_move_and_speed(square_city):
@@ -261,9 +268,9 @@ def test_detection_terminates_with_plus_minus_one(square_city):
     assert env.agents == []
     assert infos[CHASER]["detected"] and infos[RUNNER]["detected"]
     o = obs[CHASER]
-    assert o[core.OBS_OTHER_SEEN] == 1
-    np.testing.assert_allclose(o[[core.OBS_OTHER_X, core.OBS_OTHER_Y]], [0.5, 0.1], rtol=1e-6)
-    assert env.state()[core.ST_DETECTED] == 1
+    assert o[OBS_OTHER_SEEN] == 1
+    np.testing.assert_allclose(o[[OBS_OTHER_X, OBS_OTHER_Y]], [0.5, 0.1], rtol=1e-6)
+    assert env.state()[ST_DETECTED] == 1
 
 
 def test_detection_switched_off_hides_the_sighting(square_city):
@@ -275,7 +282,7 @@ def test_detection_switched_off_hides_the_sighting(square_city):
         obs, rew, term, trunc, infos = env.step({CHASER: act(gaze=-0.25), RUNNER: act()})
         assert rew == {CHASER: 0.0, RUNNER: 0.0} and not term[CHASER]
         assert infos[CHASER]["observed_other"]
-        assert not obs[CHASER][core.OBS_OTHER_SEEN :].any()
+        assert not obs[CHASER][OBS_OTHER_SEEN:].any()
         assert infos[CHASER]["detected"] is False
         assert trunc[CHASER] is (t == 3)
 
@@ -285,8 +292,8 @@ def test_occluded_runner_is_not_detected(square_city):
     env.reset(seed=0, options={"chaser_start": "W", "runner_start": "E", "runner_goal": "S"})
     obs, rew, term, trunc, infos = env.step({CHASER: act(gaze=0.0), RUNNER: act()})
     assert rew == {CHASER: 0.0, RUNNER: 0.0} and not term[CHASER]
-    assert obs[CHASER][core.OBS_OTHER_SEEN] == 0
-    assert (obs[CHASER][core.OBS_OTHER_X :] == 0).all()
+    assert obs[CHASER][OBS_OTHER_SEEN] == 0
+    assert (obs[CHASER][OBS_OTHER_X:] == 0).all()
     assert infos[CHASER]["detected"] is False
 
 
@@ -296,7 +303,7 @@ def test_truncation_at_max_cycles():
     for t in range(1, 8):
         obs, rew, term, trunc, infos = env.step(still(env))
         assert infos[CHASER]["step"] == t
-        assert obs[CHASER][core.OBS_T] == t
+        assert obs[CHASER][OBS_T] == t
         assert trunc[CHASER] is (t == 7) and trunc[RUNNER] is (t == 7)
         assert not term[CHASER]
     assert env.agents == []
@@ -307,7 +314,7 @@ def test_env_detection_agrees_with_geometry_visible():
     rng = np.random.default_rng(1)
     pos = rng.uniform(0, 1, size=(3000, 2, 2))
     gaze = rng.uniform(-math.pi, math.pi, size=(3000, 2))
-    ours = [core.observe(cfg, p, g)[0] for p, g in zip(pos, gaze, strict=True)]
+    ours = [observe(cfg, p, g)[0] for p, g in zip(pos, gaze, strict=True)]
     theirs = geometry.visible(cfg.resolved_city, pos[:, 0], gaze[:, 0], pos[:, 1], 45.0)
     np.testing.assert_array_equal(ours, theirs)
     assert 0 < np.sum(ours) < len(ours)
@@ -327,7 +334,7 @@ def test_action_gaze_is_pi_times_the_action(square_city):
     for g in (-1.0, -0.5, 0.0, 0.3, 1.0):
         obs, *_, infos = env.step({CHASER: act(gaze=g), RUNNER: act(gaze=0.9)})
         assert infos[CHASER]["gaze"] == pytest.approx(math.pi * g)
-        assert obs[CHASER][core.OBS_GAZE_COS] == pytest.approx(math.cos(math.pi * g), abs=1e-6)
+        assert obs[CHASER][OBS_GAZE_COS] == pytest.approx(math.cos(math.pi * g), abs=1e-6)
 
 
 def test_oracle_gaze_looks_at_the_runner_within_range(square_city):
@@ -382,7 +389,7 @@ def test_observation_layout(square_city):
 def test_blind_runner_does_not_observe_the_chaser(square_city):
     env = pursuit_v0.parallel_env(city=square_city, runner_observes_chaser=False)
     obs, infos = env.reset(seed=0)
-    assert obs[RUNNER][core.OBS_OTHER_SEEN] == 0 and (obs[RUNNER][10:] == 0).all()
+    assert obs[RUNNER][OBS_OTHER_SEEN] == 0 and (obs[RUNNER][10:] == 0).all()
     assert infos[RUNNER]["observed_other"] is False
 
 
@@ -417,7 +424,7 @@ def test_state_layout():
     env.reset(seed=2)
     env.step({a: act(0.3, -0.2, 0.4) for a in AGENTS})
     w, s = env.world, env.state()
-    assert s.dtype == np.float32 and s.shape == (core.STATE_DIM,)
+    assert s.dtype == np.float32 and s.shape == (STATE_DIM,)
     expected = [
         *w.positions[0],
         math.cos(w.gaze[0]),
@@ -481,7 +488,7 @@ def test_draw_frame_without_an_env(square_city):
 
 def test_render_needs_a_mode_and_a_reset():
     env = pursuit_v0.parallel_env(render_mode="rgb_array")
-    with pytest.raises(core.StepOrderError, match="reset"):
+    with pytest.raises(StepOrderError, match="reset"):
         env.render()
     env = pursuit_v0.parallel_env()
     env.reset(seed=0)
@@ -520,7 +527,7 @@ def test_greedy_runner_walks_straight_to_its_goal(square_city):
 
 def test_greedy_chaser_sweeps_when_stuck(square_city):
     agent = GreedyAgent("chaser_0", centre=(0.5, 0.5))  # agent names are accepted too
-    obs = np.zeros(core.OBS_DIM, dtype=np.float32)
+    obs = np.zeros(OBS_DIM, dtype=np.float32)
     obs[[0, 1]] = 0.5, 0.3
     a1 = agent.act(obs, {})
     a2 = agent.act(obs, {})  # did not move: sweeps by the field of view
@@ -537,7 +544,7 @@ def test_random_agent_is_seeded_and_in_space():
     agent.reset(5)
     b = [agent.act(np.zeros(14), {}) for _ in range(20)]
     np.testing.assert_array_equal(a, b)
-    space = core.action_space()
+    space = action_space()
     assert all(space.contains(x) for x in a)
 
 

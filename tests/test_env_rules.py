@@ -2,10 +2,10 @@
 
 Each test pins one rule with expectations derived by hand from the geometry of the square city
 (the unit square with one building [0.4, 0.6]^2, see ``helpers.SQUARE``), through the compiled
-kernel (:func:`pursuit_env.core.move_agents`) and through the public env's ``step``:
+kernel (:func:`pursuit_env.step.move_agents`) and through the public env's ``step``:
 
-* a blocked move stops :data:`~pursuit_env.core.WALL_BACKOFF` *in distance* short of the wall;
-* a runner move ending within :data:`~pursuit_env.core.GOAL_RADIUS` of its goal lands on it,
+* a blocked move stops :data:`~pursuit_env.config.WALL_BACKOFF` *in distance* short of the wall;
+* a runner move ending within :data:`~pursuit_env.config.GOAL_RADIUS` of its goal lands on it,
   one ending a few radii short does not;
 * the chaser's view cone is ``fov_deg / 2`` either side of the gaze, edge included, for the
   env's default (45 degrees) and the paper protocol's cone (40 degrees);
@@ -22,8 +22,10 @@ import numpy as np
 import pytest
 from helpers import SQUARE, TINY_LANDMARKS
 
-from pursuit_env import City, core, pursuit_v0
-from pursuit_env.core import CHASER, GOAL_RADIUS, RUNNER, WALL_BACKOFF, EnvConfig, WorldState
+from pursuit_env import City, pursuit_v0
+from pursuit_env.config import CHASER, DEFAULT_FOV_DEG, GOAL_RADIUS, RUNNER, WALL_BACKOFF, EnvConfig
+from pursuit_env.state import WorldState
+from pursuit_env.step import move_agents
 
 # The square city plus four landmarks for these set-ups: P and Q face the building's left and
 # right walls (x = 0.4 and x = 0.6) from 0.2 away; SW and SE are joined by the free line
@@ -83,7 +85,7 @@ def test_blocked_move_stops_wall_backoff_short_in_distance_kernel(city, speed) -
         vc = (math.cos(th), math.sin(th))
         vr = (-math.cos(th), math.sin(th))
         s = state_at(LANDMARKS["P"], LANDMARKS["Q"], LANDMARKS["N"])
-        new = core.move_agents(cfg, s, np.array([[*vc, 0.0], [*vr, 0.0]]))
+        new = move_agents(cfg, s, np.array([[*vc, 0.0], [*vr, 0.0]]))
         for row, start, v, wall in ((0, "P", vc, 0.4), (1, "Q", vr, 0.6)):
             along, off = backoff_along_move(LANDMARKS[start], v, wall, new[row])
             assert along == pytest.approx(WALL_BACKOFF, rel=1e-3), (speed, deg, row)
@@ -123,7 +125,7 @@ def test_runner_lands_on_its_goal_only_within_goal_radius_kernel(city, short, la
     goal = LANDMARKS["E"]
     s = state_at(LANDMARKS["SW"], (0.8, 0.5), goal)
     vx = (0.1 - short) / 0.1
-    new = core.move_agents(cfg, s, np.array([[0.0, 0.0, 0.0], [vx, 0.0, 0.0]]))
+    new = move_agents(cfg, s, np.array([[0.0, 0.0, 0.0], [vx, 0.0, 0.0]]))
     np.testing.assert_array_equal(new[0], LANDMARKS["SW"])
     if lands:
         assert tuple(new[1]) == goal
@@ -174,7 +176,7 @@ def test_view_cone_edge_through_step(city, name, fov_arg, fov_deg) -> None:
     (fov/2 + EPS) does not.  Checked for the env's default cone (45 degrees) and the paper
     protocol's (40 degrees, passed as ``fov_deg``)."""
     if fov_arg is None:
-        assert fov_deg == core.DEFAULT_FOV_DEG
+        assert fov_deg == DEFAULT_FOV_DEG
     else:
         assert fov_arg == fov_deg
     kwargs = {} if fov_arg is None else {"fov_deg": fov_arg}

@@ -66,8 +66,9 @@ from pursuit_env import (
     load_city,
     pursuit_v0,
 )
-from pursuit_env.core import AGENTS, CHASER, DEFAULT_SPEED, OBS_T, RUNNER, ST_T
+from pursuit_env.config import AGENTS, CHASER, DEFAULT_SPEED, RUNNER
 from pursuit_env.opponents import UnknownOpponentError
+from pursuit_env.state import OBS_T, ST_T
 
 # the project's own error types: the only exceptions any env call may raise
 TYPED = (PursuitEnvError, RenderError, CityError, UnknownOpponentError)

@@ -12,7 +12,8 @@ from gymnasium.utils.env_checker import check_env
 
 import pursuit_env
 from pursuit_env import GreedyAgent, RandomAgent, SingleAgentEnv, StepOrderError
-from pursuit_env.core import OBS_DIM, InvalidActionError
+from pursuit_env.errors import InvalidActionError
+from pursuit_env.state import OBS_DIM
 
 IDS = ["pursuit_env/Chaser-v0", "pursuit_env/Runner-v0"]
 

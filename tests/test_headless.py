@@ -20,7 +20,7 @@ from pettingzoo.test import render_test
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from pursuit_env import HeadlessRenderWarning, pursuit_v0, render
-from pursuit_env.core import AGENTS
+from pursuit_env.config import AGENTS
 
 IDS = ["pursuit_env/Chaser-v0", "pursuit_env/Runner-v0"]
 DISPLAY_VARS = ("DISPLAY", "WAYLAND_DISPLAY", "MPLBACKEND")

@@ -103,7 +103,7 @@ def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 def test_the_import_graph_sees_imports_inside_functions() -> None:
     graph = _import_graph()
-    assert "pursuit_env.core" in graph["pursuit_env.opponents"]  # imported inside a function
+    assert "pursuit_env.vector" in graph["pursuit_env.pursuit_v0"]  # imported inside a function
     assert "planners.ompl_backend" in graph["planners.rrt"]  # under TYPE_CHECKING / in methods
     assert _find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert _find_cycle({"a": {"b"}, "b": set()}) is None

@@ -11,7 +11,7 @@ import pytest
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv, VectorEnv
 
 from pursuit_env import ConfigError, SingleAgentEnv
-from pursuit_env.core import OBS_DIM
+from pursuit_env.state import OBS_DIM
 from pursuit_env.vector import PursuitRoleVectorEnv
 
 IDS = {"chaser": "pursuit_env/Chaser-v0", "runner": "pursuit_env/Runner-v0"}

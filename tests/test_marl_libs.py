@@ -23,7 +23,7 @@ import pytest
 from pettingzoo import AECEnv, ParallelEnv
 
 from pursuit_env import pursuit_v0
-from pursuit_env.core import AGENTS, CHASER, RUNNER
+from pursuit_env.config import AGENTS, CHASER, RUNNER
 
 # -- what every wrapper relies on (no library needed) ---------------------------------------
 

@@ -18,7 +18,8 @@ def test_every_mutant_applies_exactly_once_to_the_current_sources() -> None:
     assert len(names) == len(set(names))
     for module in {m.module for m in mutants.MUTANTS}:
         assert (ROOT / module).is_file()
-        assert sum(m.module == module for m in mutants.MUTANTS) >= 8, module
+    for group in {m.name.split("-")[0] for m in mutants.MUTANTS}:  # "core" spans three modules
+        assert sum(m.name.startswith(f"{group}-") for m in mutants.MUTANTS) >= 8, group
 
 
 def test_a_mutant_is_applied_and_restored_in_a_copy(tmp_path: Path) -> None:

@@ -11,20 +11,22 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from pursuit_env import City, core, pursuit_v0
+from pursuit_env import City, pursuit_v0
 from pursuit_env import geometry as geo
-from pursuit_env.core import CHASER, RUNNER, EnvConfig, WorldState
+from pursuit_env.config import CHASER, RUNNER, EnvConfig
+from pursuit_env.state import WorldState
+from pursuit_env.step import episode_done, move_agents
 
 STILL = np.zeros(3, dtype=np.float32)
 
 
-# -- pursuit_env/core.py ---------------------------------------------------------------------
+# -- the env's rules (pursuit_env/step_kernels.py, config.py, reset.py) ---------------------------
 def test_detection_on_the_last_step_terminates_without_truncation(square_city: City) -> None:
     """Kills core-truncated-and-terminated.  Rule: terminated on detection, otherwise
     truncated at t == max_cycles, never both -- also when the detection is on the last step.
     W sees S at -45 degrees in the open (tests/test_env_behaviour.py); max_cycles = 1."""
-    assert core.episode_done(EnvConfig(city=square_city, max_cycles=3), 3, True) == (True, False)
-    assert core.episode_done(EnvConfig(city=square_city, max_cycles=3), 3, False) == (False, True)
+    assert episode_done(EnvConfig(city=square_city, max_cycles=3), 3, True) == (True, False)
+    assert episode_done(EnvConfig(city=square_city, max_cycles=3), 3, False) == (False, True)
     env = pursuit_v0.parallel_env(city=square_city, max_cycles=1)
     env.reset(seed=0, options={"chaser_start": "W", "runner_start": "S", "runner_goal": "E"})
     gaze = np.array([0.0, 0.0, -0.25], dtype=np.float32)
@@ -57,7 +59,7 @@ def test_move_cut_at_a_border_other_than_one_ends_exactly_on_it(ax: float, speed
     s = WorldState(
         np.array([[ax, 0.1], [0.1, 0.6]]), np.zeros(2), np.array([0.6, 0.6]), "B", 0, False, False
     )
-    new = core.move_agents(cfg, s, np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
+    new = move_agents(cfg, s, np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
     assert new[0, 0] == x1 and new[0, 1] == 0.1
     assert city.in_bounds(new).all()
 

@@ -12,7 +12,7 @@ import pytest
 
 import pursuit_env
 from pursuit_env import GreedyAgent, load_city
-from pursuit_env.core import DEFAULT_MAX_CYCLES, DEFAULT_SPEED
+from pursuit_env.config import DEFAULT_MAX_CYCLES, DEFAULT_SPEED
 from pursuit_env.opponents import ENTRY_POINT_GROUP, OpponentRegistry, UnknownOpponentError
 
 ROOT = Path(__file__).resolve().parents[1]

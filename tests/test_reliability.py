@@ -273,7 +273,7 @@ def _fds() -> int:
 def test_soak_env_steps_and_planner_decisions_keep_memory_flat() -> None:
     from planners import make_agent
     from pursuit_env import pursuit_v0
-    from pursuit_env.core import AGENTS
+    from pursuit_env.config import AGENTS
 
     env = pursuit_v0.parallel_env()
     rng = np.random.default_rng(0)

@@ -14,7 +14,6 @@ from shapely.geometry import Polygon
 pytest.importorskip("PIL")
 
 from pursuit_env import City, pursuit_v0, render  # noqa: E402
-from pursuit_env.core import WorldState  # noqa: E402
 from pursuit_env.render import (  # noqa: E402
     BACKGROUND,
     Overlay,
@@ -23,6 +22,7 @@ from pursuit_env.render import (  # noqa: E402
     drawn_color,
     frame_layout,
 )
+from pursuit_env.state import WorldState  # noqa: E402
 
 
 def _episode(size: int, seed: int, steps: int = 4) -> tuple[Any, list[np.ndarray], list[Any]]:

@@ -7,8 +7,9 @@ import math
 
 import numpy as np
 
-from pursuit_env import CHASER, RUNNER, City, core, evaluation, geometry, pursuit_v0
+from pursuit_env import CHASER, RUNNER, City, agent, config, evaluation, geometry, pursuit_v0
 from pursuit_env.evaluation import Trajectory, first_detection, oracle_gaze
+from pursuit_env.step_kernels import oracle_gaze_step
 
 
 def _step_both(env, vc, vr):  # type: ignore[no-untyped-def]
@@ -36,7 +37,7 @@ def test_oracle_gaze_when_the_agents_coincide_follows_the_chasers_motion() -> No
     assert infos[CHASER]["gaze"] == math.pi / 2  # along its motion (north)
     g = oracle_gaze(np.array([c0, c1]), np.array([r0, r1]), g0, 0.4)
     assert g[1] == infos[CHASER]["gaze"]
-    assert core.oracle_gaze_step(*c0, *c1, *r1, g0, 0.4) == math.pi / 2
+    assert oracle_gaze_step(*c0, *c1, *r1, g0, 0.4) == math.pi / 2
 
 
 def test_first_detection_with_the_oracle_rule_matches_direct_episodes() -> None:
@@ -73,6 +74,6 @@ def test_max_free_fraction_is_the_envs_wall_bisection(square_city) -> None:
 
 
 def test_names_and_agent_protocol_are_defined_once() -> None:
-    assert evaluation.CHASER is core.CHASER and evaluation.RUNNER is core.RUNNER
-    assert evaluation.Policy is core.Agent
-    assert isinstance(evaluation.StandStill(), core.Agent)
+    assert evaluation.CHASER is config.CHASER and evaluation.RUNNER is config.RUNNER
+    assert evaluation.Policy is agent.Agent
+    assert isinstance(evaluation.StandStill(), agent.Agent)

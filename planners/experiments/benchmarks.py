@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from planners.errors import ExperimentConfigError
-from pursuit_env.core import DEFAULT_MAX_CYCLES
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 from pursuit_env.kernel_cache import COMPILE_LOG_ENV
 
 __all__ = [
@@ -47,7 +47,7 @@ def bench_env(seconds: float, seed: int, **env_kwargs: Any) -> dict[str, Any]:
     ``seconds`` and the settings.
     """
     from pursuit_env import pursuit_v0
-    from pursuit_env.core import AGENTS
+    from pursuit_env.config import AGENTS
 
     if not seconds > 0:
         raise ExperimentConfigError(f"seconds must be > 0, got {seconds}")
@@ -558,7 +558,7 @@ def bench_vector(
     ``seconds`` each).  Each run reports wall-clock (``env_steps_per_s``) and process CPU time
     (``env_steps_per_cpu_s``: what one core does, less sensitive to a loaded machine)."""
     from pursuit_env import pursuit_v0
-    from pursuit_env.core import AGENTS
+    from pursuit_env.config import AGENTS
 
     if not seconds > 0:
         raise ExperimentConfigError(f"seconds must be > 0, got {seconds}")

@@ -72,7 +72,7 @@ from planners.experiments.storage import (
     save_npz_atomic,
     write_run_config,
 )
-from pursuit_env import core
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 __all__ = [
     "DEFAULT_LS",
@@ -429,7 +429,7 @@ class SweepConfig:
     budget: int = 2048
     pairs: tuple[tuple[int, int], ...] | None = None
     restarts: int = 10
-    T: int = core.DEFAULT_MAX_CYCLES
+    T: int = DEFAULT_MAX_CYCLES
     chaser_level: int | str = 2
     chaser_start: str | None = None
     alpha: float = 1.0

@@ -57,7 +57,7 @@ from planners.experiments.storage import (
     save_npz_atomic,
     write_run_config,
 )
-from pursuit_env import core
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 __all__ = [
     "DatasetConfig",
@@ -133,7 +133,7 @@ class DatasetConfig:
     episodes: int = 100
     seed: int = 0
     workers: int = 1
-    T: int = core.DEFAULT_MAX_CYCLES
+    T: int = DEFAULT_MAX_CYCLES
     city: str = "bremen"
     dataset_id: str | None = None
     dataset: bool = True

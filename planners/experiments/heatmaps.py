@@ -47,7 +47,7 @@ import numpy as np
 
 from planners.experiments.parallel import unit_seed
 from planners.experiments.storage import atomic_write_bytes, check_run_config, write_run_config
-from pursuit_env.core import DEFAULT_MAX_CYCLES
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 __all__ = ["PANELS", "HeatmapConfig", "run_heatmaps", "path_points", "density"]
 

@@ -55,7 +55,7 @@ from planners.experiments.storage import (
     save_npz_atomic,
     write_run_config,
 )
-from pursuit_env import core
+from pursuit_env.config import DEFAULT_FOV_DEG, DEFAULT_MAX_CYCLES
 
 if TYPE_CHECKING:
     from planners.agents import Role
@@ -246,9 +246,9 @@ class TournamentConfig:
             )
         paper = self.protocol == "paper"
         if not self.T:
-            set_(self, "T", PAPER["T"] if paper else core.DEFAULT_MAX_CYCLES)
+            set_(self, "T", PAPER["T"] if paper else DEFAULT_MAX_CYCLES)
         if not self.fov:
-            set_(self, "fov", PAPER["fov_deg"] if paper else core.DEFAULT_FOV_DEG)
+            set_(self, "fov", PAPER["fov_deg"] if paper else DEFAULT_FOV_DEG)
         if not self.gaze:
             set_(self, "gaze", ("oracle", "belief") if paper else ("belief",))
         for name in ("chasers", "runners", "gaze"):

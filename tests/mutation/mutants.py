@@ -12,7 +12,9 @@ from __future__ import annotations
 
 from .harness import Mutant
 
-CORE = "pursuit_env/core.py"
+STEP_KERNELS = "pursuit_env/step_kernels.py"
+CONFIG = "pursuit_env/config.py"
+RESET = "pursuit_env/reset.py"
 GEOMETRY = "pursuit_env/geometry.py"
 INFERENCE = "planners/inference.py"
 PATH_KERNELS = "planners/path_kernels.py"
@@ -40,10 +42,10 @@ RRT_TESTS = ("tests/test_rrt.py", KILLS)
 MODEL_TESTS = ("tests/test_models.py", KILLS)
 
 MUTANTS: tuple[Mutant, ...] = (
-    # -- pursuit_env/core.py: the env's rules ----------------------------------------------
+    # -- the env's rules: pursuit_env/step_kernels.py, config.py, reset.py -----------------
     Mutant(
         "core-wall-backoff-fraction",
-        CORE,
+        STEP_KERNELS,
         "f -= WALL_BACKOFF / length",
         "f -= WALL_BACKOFF",
         "blocked move backs off WALL_BACKOFF as a fraction of the move, not in distance",
@@ -51,7 +53,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-wall-backoff-sign",
-        CORE,
+        STEP_KERNELS,
         "f -= WALL_BACKOFF / length",
         "f += WALL_BACKOFF / length",
         "blocked move stops WALL_BACKOFF past the wall entry instead of short of it",
@@ -59,7 +61,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-goal-landing-radius",
-        CORE,
+        STEP_KERNELS,
         "and math.hypot(ex - gx, ey - gy) <= GOAL_RADIUS",
         "and math.hypot(ex - gx, ey - gy) <= 10.0 * GOAL_RADIUS",
         "a runner move lands on its goal from 10 goal radii away",
@@ -67,7 +69,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-goal-stays",
-        CORE,
+        STEP_KERNELS,
         "if has_goal and math.hypot(ax - gx, ay - gy) <= GOAL_RADIUS:",
         "if has_goal and math.hypot(ax - gx, ay - gy) < 0.0:",
         "the runner can walk away from its goal once there",
@@ -75,7 +77,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-detection-reward-signs",
-        CORE,
+        STEP_KERNELS,
         "rc, rr = (1.0, -1.0) if detected else (0.0, 0.0)",
         "rc, rr = (-1.0, 1.0) if detected else (0.0, 0.0)",
         "detection pays the chaser -1 and the runner +1",
@@ -83,7 +85,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-goal-reward-to-chaser",
-        CORE,
+        STEP_KERNELS,
         "        rr += goal_reward",
         "        rc += goal_reward",
         "the goal reward is paid to the chaser instead of the runner",
@@ -91,7 +93,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-truncation-off-by-one",
-        CORE,
+        STEP_KERNELS,
         "(not detected) and t >= max_cycles",
         "(not detected) and t > max_cycles",
         "truncation one step after max_cycles",
@@ -99,7 +101,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-truncated-and-terminated",
-        CORE,
+        STEP_KERNELS,
         "return detected, (not detected) and t >= max_cycles",
         "return detected, t >= max_cycles",
         "a detection on the last step reports both terminated and truncated",
@@ -107,7 +109,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-cone-full-angle",
-        CORE,
+        CONFIG,
         "math.cos(math.radians(fov) / 2.0)",
         "math.cos(math.radians(fov))",
         "the env's cone is fov_deg either side of the gaze (the full angle as the half-angle)",
@@ -115,7 +117,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-speed-l1-norm",
-        CORE,
+        STEP_KERNELS,
         "norm = math.sqrt(vx * vx + vy * vy)",
         "norm = abs(vx) + abs(vy)",
         "velocity rescaling by the L1 norm instead of the Euclidean one",
@@ -123,7 +125,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-bounds-no-upper-clip",
-        CORE,
+        STEP_KERNELS,
         "bx = min(max(ax + s * dx, x0), x1)",
         "bx = max(ax + s * dx, x0)",
         "the end of a move cut at the bounds is not clipped to x1 (rounding past the border)",
@@ -131,7 +133,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-detection-switch-ignored",
-        CORE,
+        STEP_KERNELS,
         "return chaser_sees and detection",
         "return chaser_sees",
         "detection=False is ignored: sightings still detect",
@@ -139,7 +141,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-oracle-coincident",
-        CORE,
+        STEP_KERNELS,
         "if 0.0 < dist <= oracle_range:",
         "if 0.0 <= dist <= oracle_range:",
         "oracle gaze looks 'toward' a runner at the chaser's own point (atan2(0, 0) = 0)",
@@ -147,7 +149,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-landmark-exclusion",
-        CORE,
+        RESET,
         "return k + 1 if k >= exclude else k",
         "return k + 1 if k > exclude else k",
         "random landmarks may repeat the excluded one (runner starts on the chaser)",
