@@ -25,7 +25,6 @@ from pursuit_env.step_kernels import (
     move_kernel,
     observe_kernel,
     sees_kernel,
-    step_params,
     transition_kernel,
 )
 
@@ -100,7 +99,8 @@ def transition_with_observations(
         np.ascontiguousarray(actions, dtype=np.float64),
         state.t,
         state.at_goal,
-        step_params(config),
+        config.kernel_params,
+        config.resolved_city.landmark_xy,
         config.arrays,
     )
     freeze(positions, gaze)

@@ -497,12 +497,15 @@ def transition_kernel(
     act: np.ndarray,
     t: int,
     at_goal: bool,
-    params: StepParams,
+    p: np.ndarray,
+    xy: np.ndarray,
     ca: CityArrays,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool, bool, float, float, bool, bool, bool]:
     """:func:`step_batch` with ``N = 1`` for one immutable state: copies the state into a
     :class:`BatchState`, steps, returns (positions, gaze, observations, chaser_sees, detected,
-    rewards, terminated, truncated, at_goal)."""
+    rewards, terminated, truncated, at_goal).  ``p`` and ``xy`` are the
+    :class:`StepParams` fields, taken loose (each bundle a Python caller passes costs numba's
+    dispatcher a pass over its fields)."""
     s = BatchState(
         pos.copy().reshape(1, 2, 2),
         gaze.copy().reshape(1, 2),
@@ -519,7 +522,7 @@ def transition_kernel(
     )
     step_batch(
         np.zeros(1, dtype=np.int8), np.zeros((1, 3)), np.full((1, 3), -1, dtype=np.int64),
-        act.reshape(1, 2, ACT_DIM), s, params, ca,
+        act.reshape(1, 2, ACT_DIM), s, StepParams(p, xy), ca,
     )  # fmt: skip
     return (
         s.pos[0],
