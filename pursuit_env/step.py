@@ -8,7 +8,7 @@ One step is :func:`pursuit_env.validation.validate_actions` followed by
     (-> infos, built by the adapter)
 
 :func:`move_agents`, :func:`observe` and :func:`episode_done` run single stages of it on their
-own (for planners and tests); :func:`observations` gives the observations of a state (the
+own (for planning agents and tests); :func:`observations` gives the observations of a state (the
 env's reset).  The PettingZoo class in :mod:`pursuit_env.pursuit_v0` only translates dicts,
 spaces and rendering; a planner can use these functions without the env.
 """
