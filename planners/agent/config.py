@@ -22,9 +22,9 @@ from planners.errors import (
 )
 from planners.models import ModelConfig
 from planners.rrt import RRTConfig
-from pursuit_env import core
 from pursuit_env.city import City
-from pursuit_env.core import EnvConfig
+from pursuit_env.config import EnvConfig
+from pursuit_env.errors import ConfigError
 
 __all__ = [
     "AGENT_OPTIONS",
@@ -172,7 +172,7 @@ AGENT_OPTIONS: dict[str, tuple[str, str]] = {
     "condition_undetected": ("ModelConfig", "zero weight for runners the past would have seen"),
     "distinct_runner_goal": ("ModelConfig", "runner goal drawn from the other landmarks"),
     "max_cycles": ("EnvConfig", "the horizon T (the env's max_cycles, 28)"),
-    "speed": ("EnvConfig", "distance per step (the env's speed, core.DEFAULT_SPEED)"),
+    "speed": ("EnvConfig", "distance per step (the env's speed, config.DEFAULT_SPEED)"),
     "env": ("AgentConfig", "the env's config (EnvConfig) or an env: horizon, speed and city"),
     "model": ("AgentConfig", "a ModelConfig (flat model options override its fields)"),
     "rrt": ("AgentConfig", "an RRTConfig for the path sampler (its speed becomes the env's)"),
@@ -197,7 +197,7 @@ def _env_config_of(env: Any) -> EnvConfig:
         if isinstance(cfg, EnvConfig):
             return cfg
     raise AgentConfigError(
-        f"env must be a pursuit_env.core.EnvConfig or a pursuit env, got {type(env).__name__}"
+        f"env must be a pursuit_env.EnvConfig or a pursuit env, got {type(env).__name__}"
     )
 
 
@@ -243,7 +243,7 @@ def agent_config(city: str | City | None = None, **options: Any) -> AgentConfig:
     else:
         try:
             env = EnvConfig(city=city if city is not None else "bremen", **env_opts)
-        except core.ConfigError as exc:
+        except ConfigError as exc:
             raise AgentConfigError(f"bad env option: {exc}") from exc
     model = opts.pop("model", None)
     if model is None:

@@ -12,8 +12,8 @@ import numpy as np
 from planners.agent.config import Role
 from planners.agent.memory import Memory
 from planners.inference import SMCStep, ess, log_mean_exp
-from pursuit_env import core
 from pursuit_env.city import City
+from pursuit_env.state import OBS_GOAL_X, OBS_GOAL_Y
 
 __all__ = ["Decision", "DecisionPart", "Move", "level_stats", "observed_goal", "steps_left"]
 
@@ -90,7 +90,7 @@ class DecisionPart(Protocol):
 def observed_goal(obs: np.ndarray, city: City) -> np.ndarray:
     """The runner's goal from its observation: the observation holds it in float32, so the
     exact landmark it names (the point itself when it names none)."""
-    p = obs[core.OBS_GOAL_X : core.OBS_GOAL_Y + 1].astype(np.float64)
+    p = obs[OBS_GOAL_X : OBS_GOAL_Y + 1].astype(np.float64)
     d = np.hypot(*(city.landmark_xy - p).T)
     i = int(np.argmin(d))
     return city.landmark_xy[i].copy() if d[i] < 1e-5 else p

@@ -13,9 +13,8 @@ import numpy as np
 from planners.agent.config import AgentConfig
 from planners.models import LandmarkPathBank
 from planners.rrt import PathSampler
-from pursuit_env import core
 from pursuit_env.city import City, load_city
-from pursuit_env.core import EnvConfig
+from pursuit_env.config import DEFAULT_SPEED, EnvConfig
 
 __all__ = ["ensure_path_bank_file", "get_path_bank", "make_path_sampler"]
 
@@ -78,7 +77,7 @@ def ensure_path_bank_file(
     horizon: int,
     size: int,
     seed: int = 0,
-    speed: float = core.DEFAULT_SPEED,
+    speed: float = DEFAULT_SPEED,
     backend: Literal["compiled", "ompl"] = "compiled",
 ) -> str:
     """Build the landmark path bank once and save it (``.npz``) unless the file exists; the

@@ -20,8 +20,19 @@ from planners.agent.paths import get_path_bank, make_path_sampler
 from planners.agent.runner import ReasoningRunner
 from planners.errors import EnvMismatchError, ObservationError
 from planners.models import PlanningModel
-from pursuit_env import core
 from pursuit_env.city import City
+from pursuit_env.state import (
+    OBS_DIM,
+    OBS_GAZE_COS,
+    OBS_GAZE_SIN,
+    OBS_OTHER_SEEN,
+    OBS_OTHER_X,
+    OBS_OTHER_Y,
+    OBS_ROLE,
+    OBS_T,
+    OBS_X,
+    OBS_Y,
+)
 
 __all__ = ["PlannerAgent", "decision_part"]
 
@@ -93,7 +104,7 @@ class PlannerAgent:
             step beyond the agent's horizon, or an own move longer than the agent's speed.
         """
         obs = self._check_observation(observation)
-        t = int(round(obs[core.OBS_T]))
+        t = int(round(obs[OBS_T]))
         mem = self._mem
         if t == mem.t and mem.last_action is not None:
             return mem.last_action.copy()
@@ -134,19 +145,17 @@ class PlannerAgent:
             obs = np.asarray(observation, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise ObservationError(f"observation must be a numeric array: {exc}") from None
-        if obs.shape != (core.OBS_DIM,):
-            raise ObservationError(
-                f"observation must have shape ({core.OBS_DIM},), got {obs.shape}"
-            )
+        if obs.shape != (OBS_DIM,):
+            raise ObservationError(f"observation must have shape ({OBS_DIM},), got {obs.shape}")
         bad = ~np.isfinite(obs)
         if bad.any():
             raise ObservationError(
                 f"observation has non-finite entries at indices {np.flatnonzero(bad).tolist()}"
             )
-        role = "runner" if obs[core.OBS_ROLE] > 0.5 else "chaser"
+        role = "runner" if obs[OBS_ROLE] > 0.5 else "chaser"
         if role != self.role:
             raise ObservationError(f"a {self.role} agent was given the {role}'s observation")
-        t = obs[core.OBS_T]
+        t = obs[OBS_T]
         if t < 0 or t != round(t):
             raise ObservationError(f"observation step must be an integer >= 0, got {t}")
         if t > self.config.max_cycles:
@@ -176,14 +185,14 @@ class PlannerAgent:
         if info is not None and "position" in info:  # exact float64: always free
             pos = np.asarray(info["position"], dtype=np.float64).copy()
         else:
-            pos = self._free(obs[core.OBS_X : core.OBS_Y + 1].copy())
+            pos = self._free(obs[OBS_X : OBS_Y + 1].copy())
         mem.own.append(pos)
         if self.role == "runner":
-            seen = obs[core.OBS_OTHER_SEEN] > 0.5
-            other = obs[core.OBS_OTHER_X : core.OBS_OTHER_Y + 1]
+            seen = obs[OBS_OTHER_SEEN] > 0.5
+            other = obs[OBS_OTHER_X : OBS_OTHER_Y + 1]
             mem.chaser_seen.append(self._free(other.copy()) if seen else None)
         if t == 0:
-            g = obs[core.OBS_GAZE_COS : core.OBS_GAZE_SIN + 1]
+            g = obs[OBS_GAZE_COS : OBS_GAZE_SIN + 1]
             mem.gaze = float(math.atan2(g[1], g[0]))
 
     def _free(self, p: np.ndarray) -> np.ndarray:

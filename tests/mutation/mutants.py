@@ -12,7 +12,9 @@ from __future__ import annotations
 
 from .harness import Mutant
 
-CORE = "pursuit_env/core.py"
+STEP_KERNELS = "pursuit_env/step_kernels.py"
+CONFIG = "pursuit_env/config.py"
+RESET = "pursuit_env/reset.py"
 GEOMETRY = "pursuit_env/geometry.py"
 INFERENCE = "planners/inference.py"
 RNG = "planners/paths/rng.py"
@@ -43,10 +45,10 @@ RRT_TESTS = ("tests/test_rrt.py", KILLS)
 MODEL_TESTS = ("tests/test_models.py", KILLS)
 
 MUTANTS: tuple[Mutant, ...] = (
-    # -- pursuit_env/core.py: the env's rules ----------------------------------------------
+    # -- the env's rules: pursuit_env/step_kernels.py, config.py, reset.py -----------------
     Mutant(
         "core-wall-backoff-fraction",
-        CORE,
+        STEP_KERNELS,
         "f -= WALL_BACKOFF / length",
         "f -= WALL_BACKOFF",
         "blocked move backs off WALL_BACKOFF as a fraction of the move, not in distance",
@@ -54,7 +56,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-wall-backoff-sign",
-        CORE,
+        STEP_KERNELS,
         "f -= WALL_BACKOFF / length",
         "f += WALL_BACKOFF / length",
         "blocked move stops WALL_BACKOFF past the wall entry instead of short of it",
@@ -62,7 +64,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-goal-landing-radius",
-        CORE,
+        STEP_KERNELS,
         "and math.hypot(ex - gx, ey - gy) <= GOAL_RADIUS",
         "and math.hypot(ex - gx, ey - gy) <= 10.0 * GOAL_RADIUS",
         "a runner move lands on its goal from 10 goal radii away",
@@ -70,7 +72,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-goal-stays",
-        CORE,
+        STEP_KERNELS,
         "if has_goal and math.hypot(ax - gx, ay - gy) <= GOAL_RADIUS:",
         "if has_goal and math.hypot(ax - gx, ay - gy) < 0.0:",
         "the runner can walk away from its goal once there",
@@ -78,7 +80,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-detection-reward-signs",
-        CORE,
+        STEP_KERNELS,
         "rc, rr = (1.0, -1.0) if detected else (0.0, 0.0)",
         "rc, rr = (-1.0, 1.0) if detected else (0.0, 0.0)",
         "detection pays the chaser -1 and the runner +1",
@@ -86,7 +88,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-goal-reward-to-chaser",
-        CORE,
+        STEP_KERNELS,
         "        rr += goal_reward",
         "        rc += goal_reward",
         "the goal reward is paid to the chaser instead of the runner",
@@ -94,7 +96,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-truncation-off-by-one",
-        CORE,
+        STEP_KERNELS,
         "(not detected) and t >= max_cycles",
         "(not detected) and t > max_cycles",
         "truncation one step after max_cycles",
@@ -102,7 +104,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-truncated-and-terminated",
-        CORE,
+        STEP_KERNELS,
         "return detected, (not detected) and t >= max_cycles",
         "return detected, t >= max_cycles",
         "a detection on the last step reports both terminated and truncated",
@@ -110,7 +112,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-cone-full-angle",
-        CORE,
+        CONFIG,
         "math.cos(math.radians(fov) / 2.0)",
         "math.cos(math.radians(fov))",
         "the env's cone is fov_deg either side of the gaze (the full angle as the half-angle)",
@@ -118,7 +120,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-speed-l1-norm",
-        CORE,
+        STEP_KERNELS,
         "norm = math.sqrt(vx * vx + vy * vy)",
         "norm = abs(vx) + abs(vy)",
         "velocity rescaling by the L1 norm instead of the Euclidean one",
@@ -126,7 +128,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-bounds-no-upper-clip",
-        CORE,
+        STEP_KERNELS,
         "bx = min(max(ax + s * dx, x0), x1)",
         "bx = max(ax + s * dx, x0)",
         "the end of a move cut at the bounds is not clipped to x1 (rounding past the border)",
@@ -134,7 +136,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-detection-switch-ignored",
-        CORE,
+        STEP_KERNELS,
         "return chaser_sees and detection",
         "return chaser_sees",
         "detection=False is ignored: sightings still detect",
@@ -142,7 +144,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-oracle-coincident",
-        CORE,
+        STEP_KERNELS,
         "if 0.0 < dist <= oracle_range:",
         "if 0.0 <= dist <= oracle_range:",
         "oracle gaze looks 'toward' a runner at the chaser's own point (atan2(0, 0) = 0)",
@@ -150,7 +152,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "core-landmark-exclusion",
-        CORE,
+        RESET,
         "return k + 1 if k >= exclude else k",
         "return k + 1 if k > exclude else k",
         "random landmarks may repeat the excluded one (runner starts on the chaser)",
