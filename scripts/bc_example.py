@@ -24,7 +24,14 @@ from planners.experiments.bc import (
     result_markdown,
     run_bc_example,
 )
-from planners.experiments.cli import ScriptError, add_debug_flag, run_cli
+from planners.experiments.cli import (
+    ScriptError,
+    add_agent_flags,
+    add_debug_flag,
+    checked,
+    planner_options,
+    run_cli,
+)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -35,8 +42,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument(
         "--eval-episodes", type=int, default=100, help="paired evaluation seeds per policy (100)"
     )
-    p.add_argument("-K", type=int, default=16, help="chaser particles of the planners (16)")
-    p.add_argument("-L", type=int, default=4, help="runner samples per particle (4)")
+    add_agent_flags(p)  # the smart chaser's options (and the naive runner's rrt_backend)
     p.add_argument("-T", type=int, default=28, help="episode length (28)")
     p.add_argument("--seed", type=int, default=0, help="seed of the recorded episodes (0)")
     p.add_argument("--eval-seed", type=int, default=1, help="seed of the evaluation (1)")
@@ -48,7 +54,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--train-seed", type=int, default=0, help="seed of the MLP's training (0)")
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
     add_debug_flag(p)
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    args.planner = checked(p, args, lambda: planner_options(args))
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,8 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         out=args.out,
         episodes=args.episodes,
         eval_episodes=args.eval_episodes,
-        K=args.K,
-        L=args.L,
+        planner=args.planner,
         T=args.T,
         seed=args.seed,
         eval_seed=args.eval_seed,

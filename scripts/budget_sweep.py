@@ -18,13 +18,16 @@ from pathlib import Path
 from planners.experiments.budget_sweep import SweepConfig, print_trends, replot, run_budget_sweep
 from planners.experiments.cli import (
     ScriptError,
+    add_agent_flags,
     add_debug_flag,
-    add_rrt_backend_flag,
-    config_from_args,
+    checked,
+    planner_options,
     run_cli,
 )
 from pursuit_env.city import load_city
 from pursuit_env.core import DEFAULT_MAX_CYCLES
+
+FLAGS = ("inner_M", "alpha", "rrt_backend")  # the chaser's planner options (K, L: the pairs)
 
 
 def parse_pair(text: str) -> tuple[int, int]:
@@ -80,9 +83,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="fixed chaser start landmark for every restart (default: drawn per restart from "
         "--seed, the same for every pair)",
     )
-    p.add_argument(
-        "--alpha", type=float, default=1.0, help="utility scale alpha of the models (default 1)"
-    )
     p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
     p.add_argument("--seed", type=int, default=0, help="seed of the whole run (default 0)")
     p.add_argument(
@@ -120,13 +120,34 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "SIZE RRT paths per landmark pair (built once, saved in OUT) instead of fresh RRT calls; "
         "imagined chasers and chaser plans stay fresh (default: off, every path fresh)",
     )
-    add_rrt_backend_flag(p)
+    add_agent_flags(p, *FLAGS)
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
     add_debug_flag(p)
     args = p.parse_args(argv)
-    if args.restarts < 1 or args.T < 1 or args.budget < 1:
-        p.error("--restarts, -T and --budget must be >= 1")
+    if not args.plot_only:
+        args.config = checked(p, args, lambda: config_of(args))
     return args
+
+
+def config_of(args: argparse.Namespace) -> SweepConfig:
+    """The run's :class:`SweepConfig` from the parsed flags (the library checks them)."""
+    return SweepConfig(
+        out=args.out,
+        budget=args.budget,
+        pairs=None if args.pairs is None else tuple(args.pairs),
+        restarts=args.restarts,
+        T=args.T,
+        chaser_level=args.chaser_level,
+        chaser_start=args.chaser_start,
+        city=args.city,
+        seed=args.seed,
+        workers=args.workers,
+        backend=args.backend,
+        logz_c=args.logz_c,
+        box_of=args.box_of,
+        path_bank=args.path_bank,
+        planner=planner_options(args),
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -134,8 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.plot_only:
         print_trends(replot(args.out, args.logz_c, args.box_of))
         return 0
-    options = {k: v for k, v in vars(args).items() if k not in ("plot_only", "debug")}
-    config = config_from_args(SweepConfig, **options)
+    config = args.config
     city = load_city(args.city)  # CityError
     if args.chaser_start is not None and args.chaser_start not in city.landmark_names:
         raise ScriptError(

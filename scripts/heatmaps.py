@@ -11,27 +11,22 @@ Example (the paper's setting)::
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
-from typing import Any
 
 from planners.experiments.cli import (
+    add_agent_flags,
     add_debug_flag,
-    add_rrt_backend_flag,
-    config_from_args,
+    add_deprecated_alias,
+    checked,
+    fail,
+    planner_options,
     run_cli,
 )
 from planners.experiments.heatmaps import PANELS, HeatmapConfig, run_heatmaps
 from pursuit_env.city import load_city
 from pursuit_env.core import DEFAULT_MAX_CYCLES
 
-
-class _DeprecatedT(argparse._StoreAction):
-    """``--t``: the old name of ``--decision-step`` (works, says so on stderr)."""
-
-    def __call__(self, parser: Any, namespace: Any, values: Any, option_string: Any = None) -> None:
-        print(f"{parser.prog}: --t is deprecated; use --decision-step", file=sys.stderr)
-        super().__call__(parser, namespace, values, option_string)
+FLAGS = ("K", "L", "inner_M", "alpha", "rrt_backend")  # the planner options of the panels
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -44,8 +39,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument(
         "--goal", default="B", help="chaser's goal = runner's start landmark (default B, bottom)"
     )
-    p.add_argument("-K", type=int, default=128, help="chaser particles for (c)-(e) (default 128)")
-    p.add_argument("-L", type=int, default=16, help="runner samples per particle (default 16)")
     p.add_argument(
         "-T",
         type=int,
@@ -64,14 +57,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         metavar="t",
         help="the smartest chaser's decision step t of panels (d)-(e) (default 3; paper: t >= 3)",
     )
-    p.add_argument(  # the old name, kept working: hidden from --help, warns
-        "--t",
-        dest="t",
-        type=int,
-        default=argparse.SUPPRESS,
-        action=_DeprecatedT,
-        help=argparse.SUPPRESS,
-    )
+    add_deprecated_alias(p, "--t", "--decision-step", "t", int)  # the old name, kept working
     p.add_argument(
         "--panels",
         nargs="+",
@@ -83,7 +69,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument(
         "--smooth", type=float, default=1.0, help="Gaussian smoothing in cells (0: none)"
     )
-    p.add_argument("--alpha", type=float, default=1.0, help="utility scale alpha (default 1)")
     p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
     p.add_argument("--seed", type=int, default=0, help="seed of the whole run (default 0)")
     p.add_argument(
@@ -93,29 +78,42 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="accepted for a uniform interface; ignored: the model calls run in this process",
     )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
-    add_rrt_backend_flag(p)
+    add_agent_flags(p, *FLAGS)
     add_debug_flag(p)
     args = p.parse_args(argv)
-    for name in ("K", "L", "T", "samples", "batches", "grid"):
-        value = getattr(args, name)
-        if value < 1:
-            flag = f"-{name}" if len(name) == 1 else f"--{name}"
-            p.error(f"{flag} must be an integer >= 1, got {value}")
-    if not 0 <= args.t < args.T:
-        p.error(f"--decision-step must be in [0, T) = [0, {args.T}), got {args.t}")
+    if args.T >= 1 and not 0 <= args.t < args.T:
+        fail(p, f"--decision-step must be in [0, T) = [0, {args.T}), got {args.t}")
     if args.start == args.goal:
-        p.error("--start and --goal must differ")
+        fail(p, "--start and --goal must differ")
+    args.config = checked(p, args, lambda: config_of(args))
     return args
+
+
+def config_of(args: argparse.Namespace) -> HeatmapConfig:
+    """The run's :class:`HeatmapConfig` from the parsed flags (the library checks them)."""
+    return HeatmapConfig(
+        out=args.out,
+        start=args.start,
+        goal=args.goal,
+        T=args.T,
+        samples=args.samples,
+        batches=args.batches,
+        t=args.t,
+        panels=tuple(args.panels),
+        grid=args.grid,
+        smooth=args.smooth,
+        city=args.city,
+        seed=args.seed,
+        planner=planner_options(args),
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    options = {k: v for k, v in vars(args).items() if k not in ("workers", "debug")}
-    config = config_from_args(HeatmapConfig, **options)
     city = load_city(args.city)  # CityError; an unknown landmark: UnknownLandmarkError
     for name in (args.start, args.goal):
         city.landmark(name)
-    run_heatmaps(config)
+    run_heatmaps(args.config)
     return 0
 
 

@@ -37,7 +37,16 @@ from typing import Any
 
 import numpy as np
 
-from planners.experiments.cli import ScriptError, add_debug_flag, add_rrt_backend_flag, run_cli
+from planners.experiments.cli import (
+    ScriptError,
+    add_agent_flags,
+    add_debug_flag,
+    check_counts,
+    checked,
+    fail,
+    planner_options,
+    run_cli,
+)
 from planners.experiments.episodes import (
     CompileClock,
     TimedAgent,
@@ -64,19 +73,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         default="naive",
         help="runner level: int or naive/smarter/smartest (default naive)",
     )
-    p.add_argument("-K", type=int, default=32, help="chaser particles (level >= 1; default 32)")
-    p.add_argument("-L", type=int, default=8, help="runner samples per particle (default 8)")
     p.add_argument(
         "-T",
         type=int,
         default=DEFAULT_MAX_CYCLES,
         help="episode length in steps (default %(default)s)",
-    )
-    p.add_argument(
-        "--runner-candidates",
-        type=int,
-        default=64,
-        help="paths a smarter runner weighs when it plans (default 64)",
     )
     p.add_argument(
         "--gaze",
@@ -108,22 +109,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         action="store_true",
         help="also draw a smarter runner's imagined chaser paths",
     )
-    add_rrt_backend_flag(p)
+    add_agent_flags(p)
     add_debug_flag(p)
     args = p.parse_args(argv)
     if args.known_runner_start and args.runner_start is None:
-        p.error("--known-runner-start needs --runner-start")
-    for flag in ("-K", "-L", "-T", "--runner-candidates", "--workers"):
-        value = getattr(args, flag.lstrip("-").replace("-", "_"))
-        if value < 1:
-            p.error(f"{flag} must be an integer >= 1, got {value}")
-    if args.fps <= 0:
-        p.error("--fps must be > 0")
+        fail(p, "--known-runner-start needs --runner-start")
+    args.planner = checked(p, args, lambda: planner_options(args))
+    check_counts(p, args, "T", "workers")
+    if not args.fps > 0:
+        fail(p, f"--fps must be > 0, got {args.fps}")
     if args.gif is not None:
-        try:
-            check_video_path(args.gif)  # before an episode is played
-        except ValueError as exc:
-            p.error(str(exc))
+        checked(p, args, lambda: check_video_path(args.gif))  # before an episode is played
     return args
 
 
@@ -134,18 +130,15 @@ def _nearest_landmark(city: Any, p: np.ndarray) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    from planners import make_agent
-    from planners.agents import LEVEL_NAMES, parse_level
+    from planners.experiments.options import AgentSpec, build_agent
     from pursuit_env import pursuit_v0
 
     try:
-        c_level = parse_level("chaser", args.chaser)
-        r_level = parse_level("runner", args.runner)
+        c_spec = AgentSpec.parse("chaser", args.chaser, kinds=("planner",))
+        r_spec = AgentSpec.parse("runner", args.runner, kinds=("planner",))
     except ValueError as exc:
         raise ScriptError(str(exc)) from None
-    names = {role: {v: k for k, v in LEVEL_NAMES[role].items()} for role in LEVEL_NAMES}
-    c_name = names["chaser"].get(c_level, f"level-{c_level}")
-    r_name = names["runner"].get(r_level, f"level-{r_level}")
+    c_name, r_name = c_spec.name, r_spec.name
     env = pursuit_v0.parallel_env(
         city=args.city,
         max_cycles=args.T,
@@ -154,20 +147,12 @@ def main(argv: list[str] | None = None) -> int:
         render_size=args.size,
     )
     t_build = time.perf_counter()
-    chaser_opts: dict[str, Any] = {"K": args.K, "L": args.L, "max_cycles": args.T}
+    chaser_opts: dict[str, Any] = {**args.planner.chaser_kwargs(), "max_cycles": args.T}
     chaser_opts["workers"] = args.workers
-    chaser_opts["rrt_backend"] = args.rrt_backend
     if args.known_runner_start:
         chaser_opts["runner_start"] = args.runner_start
-    chaser = make_agent("chaser", c_level, city=env.city, **chaser_opts)
-    runner = make_agent(
-        "runner",
-        r_level,
-        city=env.city,
-        max_cycles=args.T,
-        n_candidates=args.runner_candidates,
-        rrt_backend=args.rrt_backend,
-    )
+    chaser = build_agent(c_spec, env.city, chaser_opts)
+    runner = build_agent(r_spec, env.city, {**args.planner.runner_kwargs(), "max_cycles": args.T})
     t_build = time.perf_counter() - t_build
     options = {
         k: v

@@ -7,7 +7,7 @@ resume rules are those of :mod:`planners.experiments.datasets` (needs ``pip inst
 Example::
 
     python scripts/record_dataset.py --role chaser --level smart --opponent naive \\
-        -K 16 -L 4 --episodes 100 --workers 2 --out out/smart-chaser \\
+        -K 16 -L 4 --runner-candidates 16 --episodes 100 --workers 2 --out out/smart-chaser \\
         --dataset-id pursuit/smart-chaser-v0
     # then: MINARI_DATASETS_PATH=out/smart-chaser/datasets python -c \\
     #   "import minari; print(minari.load_dataset('pursuit/smart-chaser-v0').total_steps)"
@@ -20,7 +20,13 @@ import json
 import time
 from pathlib import Path
 
-from planners.experiments.cli import add_debug_flag, run_cli
+from planners.experiments.cli import (
+    add_agent_flags,
+    add_debug_flag,
+    checked,
+    planner_options,
+    run_cli,
+)
 from planners.experiments.datasets import DatasetConfig, record_dataset
 from pursuit_env import core
 
@@ -43,11 +49,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="the other role: a registered opponent name (planner levels, random, scripted); "
         "default naive",
     )
-    p.add_argument("-K", type=int, default=16, help="chaser particles of every planner (16)")
-    p.add_argument("-L", type=int, default=4, help="runner samples per chaser particle (4)")
-    p.add_argument(
-        "--runner-candidates", type=int, default=16, help="paths a smarter runner weighs (16)"
-    )
+    add_agent_flags(p)  # every planner of the run: the recorded agent and a planner opponent
     p.add_argument(
         "-T",
         "--max-cycles",
@@ -67,14 +69,32 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
     add_debug_flag(p)
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    args.config = checked(p, args, lambda: config_of(args))
+    return args
+
+
+def config_of(args: argparse.Namespace) -> DatasetConfig:
+    """The run's :class:`DatasetConfig` from the parsed flags (the library checks them)."""
+    return DatasetConfig(
+        out=args.out,
+        role=args.role,
+        level=args.level,
+        opponent=args.opponent,
+        episodes=args.episodes,
+        seed=args.seed,
+        workers=args.workers,
+        T=args.T,
+        city=args.city,
+        dataset_id=args.dataset_id,
+        planner=planner_options(args),
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    options = {k: v for k, v in vars(args).items() if k != "debug"}
     t0 = time.time()
-    summary = record_dataset(DatasetConfig(**options))
+    summary = record_dataset(args.config)
     shown = {k: v for k, v in summary.items() if k not in ("args", "env_kwargs")}
     print(json.dumps(shown, indent=2))
     print(

@@ -2,7 +2,9 @@
 """Record one episode of any pairing to an mp4 or a GIF, with the planners' beliefs drawn.
 
 Each side is a planner level (chaser: naive, smart, smartest; runner: naive, smarter, smartest; or an int
-level), ``scripted``, ``random`` or a saved SB3 model ``ppo:PATH.zip``.  The format follows the
+level), ``scripted``, ``random`` or a saved SB3 model ``ppo:PATH.zip`` (``ppo-sample:PATH.zip``:
+its sampled actions); the planners' options (``-K``, ``-L``, ``--runner-candidates``, ...) have
+every script's defaults.  The format follows the
 extension of ``--out``: ``.gif`` (pillow, always available with the ``plot`` extra) or ``.mp4``
 (needs ``imageio-ffmpeg``: ``pip install imageio-ffmpeg``).
 
@@ -26,40 +28,31 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, cast
+from typing import Any
 
-from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
+from planners.experiments.cli import (
+    add_agent_flags,
+    add_debug_flag,
+    add_deprecated_alias,
+    check_counts,
+    checked,
+    fail,
+    planner_options,
+    run_cli,
+)
 from planners.experiments.episodes import check_video_path, record_episode, write_video
+from planners.experiments.options import AgentSpec
 from pursuit_env.core import DEFAULT_FOV_DEG, DEFAULT_MAX_CYCLES
 
-if TYPE_CHECKING:
-    from planners.agents import Role
+KINDS = ("planner", "named", "ppo", "ppo-sample")
 
 
-def build_agent(role: str, spec: str, args: argparse.Namespace) -> Any:
-    """An agent from a spec: planner level, ``scripted``, ``random`` or ``ppo:PATH.zip``."""
-    if spec.startswith("ppo:"):
-        from planners.learned import SB3Policy
+def build_agent(spec: AgentSpec, args: argparse.Namespace) -> Any:
+    """The agent of a parsed spec, with the run's planner options, horizon and cone."""
+    from planners.experiments.options import build_agent as build
 
-        return SB3Policy(spec[4:])
-    if spec in ("scripted", "random"):
-        from pursuit_env import load_city
-        from pursuit_env.opponents import resolve_opponent
-
-        return resolve_opponent(spec, role, load_city(args.city), max_cycles=args.T)
-    from planners import make_agent
-
-    return make_agent(
-        cast("Role", role),
-        spec,
-        city=args.city,
-        K=args.K,
-        L=args.L,  # type: ignore[arg-type]
-        n_candidates=args.n_candidates,
-        max_cycles=args.T,
-        fov_deg=args.fov,
-        rrt_backend=args.rrt_backend,
-    )
+    options = {**args.planner.agent_kwargs(), "max_cycles": args.T, "fov_deg": args.fov}
+    return build(spec, args.city, options, max_cycles=args.T)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -80,19 +73,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
     p.add_argument("--fps", type=float, default=4.0, help="frames per second (default 4)")
     p.add_argument(
-        "-K", type=int, default=128, help="planner chaser particles (default 128, paper)"
-    )
-    p.add_argument(
-        "-L", type=int, default=16, help="runner samples per particle (default 16, paper)"
-    )
-    p.add_argument(
         "-T",
         type=int,
         default=DEFAULT_MAX_CYCLES,
         help="episode length (default %(default)s, paper)",
-    )
-    p.add_argument(
-        "--n-candidates", type=int, default=64, help="paths a smarter runner weighs (default 64)"
     )
     p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
     p.add_argument(
@@ -106,15 +90,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--runner-start", default=None, help="landmark the runner starts at")
     p.add_argument("--runner-goal", default=None, help="landmark the runner heads for")
     p.add_argument("--no-overlay", action="store_true", help="do not draw the planners' beliefs")
-    add_rrt_backend_flag(p)
+    add_agent_flags(p)
+    add_deprecated_alias(p, "--n-candidates", "--runner-candidates", "runner_candidates", int)
     add_debug_flag(p)
     args = p.parse_args(argv)
-    if args.fps <= 0:
-        p.error("--fps must be > 0")
-    try:
-        check_video_path(args.out)  # fail before playing a long episode
-    except ValueError as exc:
-        p.error(str(exc))
+    args.planner = checked(p, args, lambda: planner_options(args))
+    check_counts(p, args, "T", "size")
+    if not args.fps > 0:
+        fail(p, f"--fps must be > 0, got {args.fps}")
+    checked(p, args, lambda: check_video_path(args.out))  # fail before playing a long episode
     return args
 
 
@@ -129,8 +113,8 @@ def main(argv: list[str] | None = None) -> int:
         max_cycles=args.T,
         fov_deg=args.fov,
     )
-    chaser = build_agent("chaser", args.chaser, args)
-    runner = build_agent("runner", args.runner, args)
+    chaser = build_agent(AgentSpec.parse("chaser", args.chaser, KINDS), args)
+    runner = build_agent(AgentSpec.parse("runner", args.runner, KINDS), args)
     names = {
         "chaser_start": args.chaser_start,
         "runner_start": args.runner_start,

@@ -15,7 +15,13 @@ import argparse
 import time
 from pathlib import Path
 
-from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
+from planners.experiments.cli import (
+    add_agent_flags,
+    add_debug_flag,
+    checked,
+    planner_options,
+    run_cli,
+)
 from planners.experiments.tournament import TournamentConfig, run_tournament, summary_markdown
 
 
@@ -27,13 +33,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--chasers",
         nargs="+",
         default=["smart", "smartest"],
-        help="chaser levels: ints or names naive/smart/smartest, or ppo:PATH.zip (default: smart smartest)",
+        help="chaser levels: ints or names naive/smart/smartest, random, scripted, or "
+        "ppo:PATH.zip / ppo-sample:PATH.zip (default: smart smartest)",
     )
     p.add_argument(
         "--runners",
         nargs="+",
         default=["naive", "smarter"],
-        help="runner levels: ints or names naive/smarter/smartest, or ppo:PATH.zip (default: naive smarter)",
+        help="runner levels: ints or names naive/smarter/smartest, random, scripted, or "
+        "ppo:PATH.zip / ppo-sample:PATH.zip (default: naive smarter)",
     )
     p.add_argument(
         "--protocol",
@@ -44,13 +52,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument(
         "--restarts", type=int, default=50, help="restarts per scenario (chaser restarts for paper)"
     )
-    p.add_argument("-K", type=int, default=128, help="chaser particles")
-    p.add_argument("-L", type=int, default=16, help="runner samples per chaser particle")
     p.add_argument(
         "-T", type=int, default=None, help="episode length (default: 28 general, 15 paper)"
-    )
-    p.add_argument(
-        "--runner-candidates", type=int, default=64, help="paths a smarter runner weighs"
     )
     p.add_argument(
         "--gaze",
@@ -87,22 +90,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "from a bank of SIZE RRT paths per landmark pair (built once, saved in OUT); "
         "chaser plans and imagined chasers stay fresh (default: off)",
     )
-    add_rrt_backend_flag(p)
-    p.add_argument(
-        "--alpha", type=float, default=1.0, help="utility scale of every planner (default 1)"
-    )
-    p.add_argument(
-        "-M",
-        type=int,
-        default=1,
-        help="imagined chasers per candidate path of a level >= 1 runner (default 1)",
-    )
-    p.add_argument(
-        "--inner-M",
-        type=int,
-        default=1,
-        help="imagined chasers per runner sample inside a level >= 2 chaser's model (default 1)",
-    )
+    add_agent_flags(p)
     p.add_argument(
         "--summary-only",
         action="store_true",
@@ -110,14 +98,37 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     p.add_argument("--out", type=Path, required=True, help="output directory (re-use it to resume)")
     add_debug_flag(p)
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    args.config = checked(p, args, lambda: config_of(args))
+    return args
+
+
+def config_of(args: argparse.Namespace) -> TournamentConfig:
+    """The run's :class:`TournamentConfig` from the parsed flags (the library checks them)."""
+    return TournamentConfig(
+        out=args.out,
+        chasers=tuple(args.chasers),
+        runners=tuple(args.runners),
+        protocol=args.protocol,
+        restarts=args.restarts,
+        T=args.T,
+        gaze=tuple(args.gaze or ()),
+        runner_path_seeds=args.runner_path_seeds,
+        fov=args.fov,
+        city=args.city,
+        seed=args.seed,
+        workers=args.workers,
+        backend=args.backend,
+        direct=args.direct,
+        path_bank=args.path_bank,
+        planner=planner_options(args),
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    options = {k: v for k, v in vars(args).items() if k not in ("summary_only", "debug")}
     t0 = time.time()
-    summary = run_tournament(TournamentConfig(**options), summary_only=args.summary_only)
+    summary = run_tournament(args.config, summary_only=args.summary_only)
     print(summary_markdown(summary))
     if not args.summary_only:
         print(f"done in {time.time() - t0:.0f} s; episodes in {args.out / 'episodes.jsonl'}")

@@ -8,9 +8,11 @@ logs are written only when ``tensorboard`` is installed.
 Single-agent mode (default)
     The learner plays ``--role`` through ``gymnasium.make("pursuit_env/Chaser-v0")`` (or
     ``Runner-v0``) with ``opponent=`` the other role: a planner level (chaser: naive, smart,
-    smartest; runner: naive, smarter, smartest; small budgets ``-K -L --n-candidates`` by default so
-    that training is not dominated by planning), ``scripted`` (the greedy agent), ``random``,
-    or a saved model ``ppo:PATH.zip``.  ``--n-envs`` copies run in a ``DummyVecEnv`` or a
+    smartest; runner: naive, smarter, smartest; with the planner options ``-K -L
+    --runner-candidates -M --inner-M --alpha``, whose defaults are every script's, the paper's
+    budget: pass ``-K 16 -L 4 --runner-candidates 16``, the Gym opponents' RL budget, so that
+    training is not dominated by planning), ``scripted`` (the greedy agent), ``random``, or a
+    saved model ``ppo:PATH.zip`` (``ppo-sample:PATH.zip``: its sampled actions).  ``--n-envs`` copies run in a ``DummyVecEnv`` or a
     ``SubprocVecEnv`` (``--vec``): every env gets its own copy of the opponent, made by
     pickling it, so planner opponents work in subprocesses too.  ``--vec batched`` steps all
     ``--n-envs`` worlds in one compiled call (``pursuit_env.vector``; bit-identical to the
@@ -62,28 +64,49 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import MISSING, fields
 from pathlib import Path
+from typing import Any
 
-from planners.experiments.cli import add_debug_flag, add_rrt_backend_flag, run_cli
-from planners.experiments.training import ROLES, train
-from pursuit_env.core import DEFAULT_MAX_CYCLES
+from planners.experiments.cli import (
+    add_agent_flags,
+    add_debug_flag,
+    add_deprecated_alias,
+    checked,
+    planner_options,
+    run_cli,
+)
+from planners.experiments.training import (
+    ROLES,
+    EnvOptions,
+    EvalOptions,
+    PPOOptions,
+    TrainConfig,
+    train,
+)
 
 OPPONENT_HELP = (
     "who plays the other role: a planner level (for a runner opponent: naive, smarter, smartest; for a "
     "chaser opponent: naive, smart, smartest; or an int level), scripted, random, or "
-    "ppo:PATH.zip (default: naive)"
+    "ppo:PATH.zip / ppo-sample:PATH.zip (default: naive)"
 )
 
 
+def _defaults(cls: Any) -> dict[str, Any]:
+    """The defaults of a config dataclass's fields (their one home)."""
+    return {f.name: f.default for f in fields(cls) if f.default is not MISSING}
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    run, env, ppo, ev = (_defaults(c) for c in (TrainConfig, EnvOptions, PPOOptions, EvalOptions))
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     g = p.add_argument_group("what to train")
     g.add_argument(
-        "--role", choices=ROLES, default="chaser", help="the learner's role (default: chaser)"
+        "--role", choices=ROLES, default=run["role"], help="the learner's role (default: chaser)"
     )
-    g.add_argument("--opponent", default="naive", help=OPPONENT_HELP)
+    g.add_argument("--opponent", default=run["opponent"], help=OPPONENT_HELP)
     g.add_argument(
         "--parameter-sharing",
         action="store_true",
@@ -93,81 +116,106 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     g.add_argument(
         "--timesteps",
         type=int,
-        default=100_000,
-        help="total env steps of training (summed over envs; default 100000)",
+        default=run["timesteps"],
+        help="total env steps of training (summed over envs; default %(default)s)",
     )
-    g.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
+    g.add_argument("--seed", type=int, default=run["seed"], help="seed of the run (default 0)")
     g.add_argument("--out", type=Path, required=True, help="output directory")
     g = p.add_argument_group("vectorization")
-    g.add_argument("--n-envs", type=int, default=8, help="parallel env copies (default 8)")
+    g.add_argument(
+        "--n-envs",
+        type=int,
+        default=run["n_envs"],
+        help="parallel env copies (default %(default)s)",
+    )
     g.add_argument(
         "--vec",
         choices=["auto", "dummy", "subproc", "batched"],
-        default="auto",
+        default=run["vec"],
         help="DummyVecEnv (one process), SubprocVecEnv, or batched: pursuit_v0.vector_env's "
         "worlds in one compiled step (pursuit_env.vector.make_sb3_vec_env; scripted/random "
         "opponents batched, planners called per world); auto: subproc when --n-envs > 1 and "
         "the opponent is a planner of level >= 1, else dummy",
     )
-    g = p.add_argument_group("opponent planner budget (small by default, for fast training)")
-    g.add_argument(
-        "-K", type=int, default=16, help="chaser particles of a planner chaser (default 16)"
+    g = p.add_argument_group(
+        "opponent planner options (every script's defaults; -K 16 -L 4 --runner-candidates 16 "
+        "for fast training)"
     )
-    g.add_argument(
-        "-L",
-        type=int,
-        default=4,
-        help="runner samples per particle of a planner chaser (default 4)",
-    )
-    g.add_argument(
-        "--n-candidates",
-        type=int,
-        default=16,
-        help="paths a smarter planner runner weighs (default 16)",
-    )
+    add_agent_flags(g)
+    add_deprecated_alias(g, "--n-candidates", "--runner-candidates", "runner_candidates", int)
     g = p.add_argument_group("env options (pursuit_v0.parallel_env)")
     g.add_argument(
         "-T",
         type=int,
-        default=DEFAULT_MAX_CYCLES,
+        default=env["T"],
         help="episode length max_cycles (default %(default)s, paper)",
     )
-    g.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
-    g.add_argument("--fov", type=float, default=45.0, help="view cone in degrees (default 45)")
+    g.add_argument("--city", default=env["city"], help="bundled city name or GeoJSON path")
+    g.add_argument(
+        "--fov", type=float, default=env["fov"], help="view cone in degrees (default %(default)s)"
+    )
     g.add_argument(
         "--view-range",
         type=float,
-        default=float("inf"),
+        default=env["view_range"],
         help="detection distance (default inf, paper)",
     )
     g.add_argument(
         "--chaser-gaze",
         choices=["action", "oracle"],
-        default="action",
+        default=env["chaser_gaze"],
         help="gaze rule of the env (default: action)",
     )
     g.add_argument(
         "--goal-reward",
         type=float,
-        default=0.0,
+        default=env["goal_reward"],
         help="runner's reward on reaching its goal (default 0, paper)",
     )
     g = p.add_argument_group("PPO")
     g.add_argument(
-        "--n-steps", type=int, default=256, help="rollout steps per env per update (default 256)"
+        "--n-steps",
+        type=int,
+        default=ppo["n_steps"],
+        help="rollout steps per env per update (default %(default)s)",
     )
-    g.add_argument("--batch-size", type=int, default=256, help="minibatch size (default 256)")
-    g.add_argument("--n-epochs", type=int, default=10, help="epochs per update (default 10)")
     g.add_argument(
-        "--learning-rate", type=float, default=3e-4, help="Adam step size (default 3e-4)"
+        "--batch-size",
+        type=int,
+        default=ppo["batch_size"],
+        help="minibatch size (default %(default)s)",
     )
-    g.add_argument("--gamma", type=float, default=0.99, help="discount (default 0.99)")
-    g.add_argument("--gae-lambda", type=float, default=0.95, help="GAE lambda (default 0.95)")
-    g.add_argument("--ent-coef", type=float, default=0.0, help="entropy bonus (default 0)")
+    g.add_argument(
+        "--n-epochs",
+        type=int,
+        default=ppo["n_epochs"],
+        help="epochs per update (default %(default)s)",
+    )
+    g.add_argument(
+        "--learning-rate",
+        type=float,
+        default=ppo["learning_rate"],
+        help="Adam step size (default %(default)s)",
+    )
+    g.add_argument(
+        "--gamma", type=float, default=ppo["gamma"], help="discount (default %(default)s)"
+    )
+    g.add_argument(
+        "--gae-lambda",
+        type=float,
+        default=ppo["gae_lambda"],
+        help="GAE lambda (default %(default)s)",
+    )
+    g.add_argument(
+        "--ent-coef",
+        type=float,
+        default=ppo["ent_coef"],
+        help="entropy bonus (default %(default)s)",
+    )
     g.add_argument(
         "--log-std-init",
         type=float,
-        default=-1.0,
+        default=ppo["log_std_init"],
         help="initial log std of the Gaussian policy (default -1: std 0.37; SB3's 0 puts a third "
         "of each action coordinate's samples outside [-1, 1], where they are clipped)",
     )
@@ -175,21 +223,21 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--net-arch",
         type=int,
         nargs="+",
-        default=[64, 64],
+        default=list(ppo["net_arch"]),
         help="hidden layer sizes of policy and value nets (default 64 64)",
     )
     g.add_argument(
         "--obs-scaling",
         choices=["box", "none"],
-        default="box",
+        default=ppo["obs_scaling"],
         help="box: map the observation box onto [-1, 1] inside the policy "
         "(planners.learned.BoxScaler, saved with the model); none: raw",
     )
-    g.add_argument("--device", default="cpu", help="torch device (default cpu)")
+    g.add_argument("--device", default=ppo["device"], help="torch device (default cpu)")
     g.add_argument(
         "--torch-threads",
         type=int,
-        default=1,
+        default=ppo["torch_threads"],
         help="torch CPU threads (default 1: for these tiny nets more threads only "
         "contend with the envs)",
     )
@@ -197,19 +245,19 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     g.add_argument(
         "--eval-freq",
         type=int,
-        default=10_000,
-        help="evaluate every this many timesteps (0: never; default 10000)",
+        default=ev["eval_freq"],
+        help="evaluate every this many timesteps (0: never; default %(default)s)",
     )
     g.add_argument(
         "--eval-episodes",
         type=int,
-        default=50,
-        help="held-out episodes per evaluation (default 50)",
+        default=ev["eval_episodes"],
+        help="held-out episodes per evaluation (default %(default)s)",
     )
     g.add_argument(
         "--eval-policy",
         choices=["sample", "mean"],
-        default="sample",
+        default=ev["eval_policy"],
         help="evaluate with sampled actions (the policy PPO trains; default) or with the mean "
         "action (SB3's deterministic=True). Against the naive runner the sampled policy "
         "detected more at 100k steps: a fixed gaze per position and time sees less",
@@ -217,7 +265,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     g.add_argument(
         "--final-eval-episodes",
         type=int,
-        default=None,
+        default=ev["final_eval_episodes"],
         help="held-out episodes of the final evaluation in summary.json "
         "(default: --eval-episodes; 0: none)",
     )
@@ -227,40 +275,64 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         action="store_true",
         help="no progress bar on stderr (the line per evaluation stays)",
     )
-    g.add_argument("--verbose", type=int, default=0, choices=[0, 1, 2], help="SB3 verbosity")
-    add_rrt_backend_flag(p)
+    g.add_argument(
+        "--verbose", type=int, default=ppo["verbose"], choices=[0, 1, 2], help="SB3 verbosity"
+    )
     add_debug_flag(p)
     args = p.parse_args(argv)
-    for name in (
-        "timesteps",
-        "n_envs",
-        "n_steps",
-        "batch_size",
-        "n_epochs",
-        "K",
-        "L",
-        "n_candidates",
-        "T",
-        "torch_threads",
-    ):
-        value = getattr(args, name)
-        if value < 1:
-            flag = f"-{name}" if len(name) == 1 else f"--{name.replace('_', '-')}"
-            p.error(f"{flag} must be an integer >= 1, got {value}")
-    if args.eval_freq < 0:
-        p.error(f"--eval-freq must be an integer >= 0, got {args.eval_freq}")
-    if args.eval_episodes < 1:
-        p.error(f"--eval-episodes must be an integer >= 1, got {args.eval_episodes}")
-    if args.parameter_sharing and args.vec == "batched":
-        p.error("--vec batched trains one role; it does not combine with --parameter-sharing")
-    if args.final_eval_episodes is None:
-        args.final_eval_episodes = args.eval_episodes
+    args.config = checked(p, args, lambda: config_of(args))
     return args
+
+
+def config_of(args: argparse.Namespace) -> TrainConfig:
+    """The run's :class:`TrainConfig` from the parsed flags (the library checks the values)."""
+    return TrainConfig(
+        out=args.out,
+        role=args.role,
+        opponent=args.opponent,
+        parameter_sharing=args.parameter_sharing,
+        timesteps=args.timesteps,
+        seed=args.seed,
+        n_envs=args.n_envs,
+        vec=args.vec,
+        tensorboard=not args.no_tensorboard,
+        progress=not args.no_progress,
+        planner=planner_options(args),
+        env=EnvOptions(
+            city=args.city,
+            T=args.T,
+            fov=args.fov,
+            view_range=args.view_range,
+            chaser_gaze=args.chaser_gaze,
+            goal_reward=args.goal_reward,
+        ),
+        ppo=PPOOptions(
+            n_steps=args.n_steps,
+            batch_size=args.batch_size,
+            n_epochs=args.n_epochs,
+            learning_rate=args.learning_rate,
+            gamma=args.gamma,
+            gae_lambda=args.gae_lambda,
+            ent_coef=args.ent_coef,
+            log_std_init=args.log_std_init,
+            net_arch=tuple(args.net_arch),
+            obs_scaling=args.obs_scaling,
+            device=args.device,
+            torch_threads=args.torch_threads,
+            verbose=args.verbose,
+        ),
+        eval=EvalOptions(
+            eval_freq=args.eval_freq,
+            eval_episodes=args.eval_episodes,
+            eval_policy=args.eval_policy,
+            final_eval_episodes=args.final_eval_episodes,
+        ),
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    summary = train(args)
+    summary = train(args.config)
     print(json.dumps(summary, indent=2))
     return 0
 

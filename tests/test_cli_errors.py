@@ -130,6 +130,7 @@ def test_a_script_shows_a_bug_but_one_line_for_a_user_error(
 
 def test_config_validation_errors_are_the_projects() -> None:
     """User-facing config checks raise project errors (ValueError subclasses as before)."""
+    from planners.experiments.options import PlannerOptions
     from planners.experiments.tournament import TournamentConfig
 
     with pytest.raises(AgentConfigError, match=r"RRTConfig\.speed must be > 0"):
@@ -137,7 +138,7 @@ def test_config_validation_errors_are_the_projects() -> None:
     with pytest.raises(ExperimentConfigError, match="fov must be in"):
         TournamentConfig(out="x", fov=400.0)
     with pytest.raises(ExperimentConfigError, match="K must be an integer >= 1"):
-        TournamentConfig(out="x", K=0)
+        TournamentConfig(out="x", planner=PlannerOptions(K=0))
 
 
 def test_an_unknown_landmark_is_a_project_key_error() -> None:
@@ -151,10 +152,88 @@ def test_an_unknown_landmark_is_a_project_key_error() -> None:
 def test_config_from_args_turns_a_config_check_into_the_users_error() -> None:
     from planners.experiments.cli import config_from_args
     from planners.experiments.heatmaps import HeatmapConfig
+    from planners.experiments.options import OptionError
 
-    with pytest.raises(ScriptError, match="smooth must be >= 0") as info:
-        config_from_args(HeatmapConfig, out="x", smooth=-1.0)
+    with pytest.raises(ScriptError, match="start and goal must differ") as info:
+        config_from_args(HeatmapConfig, out="x", goal="J")
     assert type(info.value.__cause__) is ValueError  # --debug shows the check that failed
+    with pytest.raises(OptionError, match="smooth must be >= 0"):  # a project error: as is
+        config_from_args(HeatmapConfig, out="x", smooth=-1.0)
     with pytest.raises(TypeError):  # a script passing a field the config lacks: a bug
         config_from_args(HeatmapConfig, out="x", no_such_field=1)
     assert config_from_args(HeatmapConfig, out="x").smooth == 1.0
+
+
+# -- a bad value of a script's option: one line naming the flag and the value, exit status 2 ---
+@pytest.mark.parametrize(
+    ("name", "argv", "line"),
+    [
+        ("play", ["-K", "-3"], "error: -K must be an integer >= 1, got -3"),
+        ("play", ["--runner-candidates", "0"], "error: --runner-candidates must be an integer >= 1, got 0"),
+        ("play", ["-T", "0"], "error: -T must be an integer >= 1, got 0"),
+        ("record_video", ["--alpha", "-1", "--out", "v.gif"], "error: --alpha must be a finite number >= 0, got -1.0"),
+        ("record_video", ["-L", "0", "--out", "v.gif"], "error: -L must be an integer >= 1, got 0"),
+        ("tournament", ["-M", "0", "--out", "OUT"], "error: -M must be an integer >= 1, got 0"),
+        ("tournament", ["-K", "-3", "--out", "OUT"], "error: -K must be an integer >= 1, got -3"),
+        ("tournament", ["--restarts", "0", "--out", "OUT"], "error: --restarts must be an integer >= 1, got 0"),
+        ("tournament", ["--fov", "400", "--out", "OUT"], "error: --fov must be in (0, 360] degrees, got 400.0"),
+        ("budget_sweep", ["--inner-M", "0", "--out", "OUT"], "error: --inner-M must be an integer >= 1, got 0"),
+        ("budget_sweep", ["--alpha", "inf", "--out", "OUT"], "error: --alpha must be a finite number >= 0, got inf"),
+        ("budget_sweep", ["--workers", "0", "--out", "OUT"], "error: --workers must be an integer >= 1, got 0"),
+        ("heatmaps", ["-L", "0", "--out", "OUT"], "error: -L must be an integer >= 1, got 0"),
+        ("heatmaps", ["--samples", "0", "--out", "OUT"], "error: --samples must be an integer >= 1, got 0"),
+        ("train_ppo", ["--runner-candidates", "0", "--out", "OUT"], "error: --runner-candidates must be an integer >= 1, got 0"),
+        ("train_ppo", ["--n-steps", "0", "--out", "OUT"], "error: --n-steps must be an integer >= 1, got 0"),
+        ("train_ppo", ["--final-eval-episodes", "-1", "--out", "OUT"], "error: --final-eval-episodes must be an integer >= 0, got -1"),
+        ("record_dataset", ["-K", "0", "--out", "OUT"], "error: -K must be an integer >= 1, got 0"),
+        ("record_dataset", ["--episodes", "0", "--out", "OUT"], "error: --episodes must be an integer >= 1, got 0"),
+        ("bc_example", ["-L", "-1", "--out", "OUT"], "error: -L must be an integer >= 1, got -1"),
+    ],
+)  # fmt: skip
+def test_a_bad_value_is_one_line_naming_the_flag_and_the_value(
+    name: str, argv: list[str], line: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    script = _script(name)
+    with pytest.raises(SystemExit) as info:
+        script.parse_args(argv)
+    assert info.value.code == 2
+    assert capsys.readouterr().err.splitlines() == [line]
+    with pytest.raises(ValueError):  # --debug: the library's error itself (its traceback)
+        script.parse_args([*argv, "--debug"])
+
+
+def test_a_bad_value_through_run_cli_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    """In the whole script path (run_cli), in process and as a subprocess."""
+    from helpers import run_script
+
+    tournament = _script("tournament")
+    assert run_cli(tournament.main, ["-K", "-3", "--out", "OUT"]) == 2
+    assert capsys.readouterr().err.splitlines() == ["error: -K must be an integer >= 1, got -3"]
+    res = run_script("play.py", "-K", "-3", timeout=120)
+    assert res.returncode == 2
+    assert res.stderr.splitlines() == ["error: -K must be an integer >= 1, got -3"]
+
+
+def test_checked_names_the_flag_of_an_option_error() -> None:
+    import argparse
+
+    from planners.experiments.cli import checked, flag_of
+    from planners.experiments.options import OptionError
+
+    p = argparse.ArgumentParser()
+    p.add_argument("--n-envs", type=int, dest="n_envs")
+    p.add_argument("-T", type=int)
+    assert (flag_of(p, "n_envs"), flag_of(p, "T"), flag_of(p, "nothing")) == (
+        "--n-envs",
+        "-T",
+        "nothing",
+    )
+    args = p.parse_args([])
+
+    def bad() -> None:
+        raise OptionError("n_envs", "an integer >= 1", 0)
+
+    with pytest.raises(SystemExit):
+        checked(p, args, bad)
+    with pytest.raises(TypeError):  # anything but a ValueError is a bug: it propagates
+        checked(p, args, lambda: int(None))  # type: ignore[arg-type]

@@ -4,6 +4,7 @@ Tiny budgets (K=4, L=2, T=6); skipped without the optional extra ``data``."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -22,9 +23,11 @@ from planners.experiments.datasets import (  # noqa: E402
     load_episode,
     record_dataset,
 )
+from planners.experiments.options import PlannerOptions  # noqa: E402
 from planners.experiments.storage import RunConfigError  # noqa: E402
 
-TINY: dict[str, Any] = {"K": 4, "L": 2, "runner_candidates": 4, "T": 6, "seed": 0}
+TINY_PLANNER = PlannerOptions(K=4, L=2, runner_candidates=4)
+TINY: dict[str, Any] = {"planner": TINY_PLANNER, "T": 6, "seed": 0}
 N_EPISODES = 3  # with seed 0 and T=6: one detection (terminated) and two truncations
 
 
@@ -134,7 +137,8 @@ def test_resume_runs_only_missing_episodes(tmp_path: Path, monkeypatch: pytest.M
     ds = datasets.load_dataset(out, "pursuit/naive-runner-v0")
     assert ds.total_episodes == 3  # rebuilt from every finished episode
     with pytest.raises(RunConfigError, match="K"):
-        record_dataset(DatasetConfig(out=out, episodes=3, **{**kw, "K": 5}))
+        five = dataclasses.replace(TINY_PLANNER, K=5)
+        record_dataset(DatasetConfig(out=out, episodes=3, **{**kw, "planner": five}))
 
 
 def test_cli_records_and_reports_bad_options_in_one_line(tmp_path: Path) -> None:

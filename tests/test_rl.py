@@ -190,11 +190,17 @@ def test_sb3_policy_without_stable_baselines3(
 
 # -- the tournament ranks a saved model ---------------------------------------------------------
 def test_tournament_accepts_a_saved_model(trained_chaser: Path, tmp_path: Path) -> None:
+    from planners.experiments.options import PlannerOptions
     from planners.experiments.tournament import TournamentConfig, run_tournament
 
     chasers = ("smart", f"ppo:{trained_chaser}", f"ppo-sample:{trained_chaser}")
     cfg = TournamentConfig(
-        out=tmp_path, chasers=chasers, runners=("naive",), restarts=2, K=4, L=2, T=5
+        out=tmp_path,
+        chasers=chasers,
+        runners=("naive",),
+        restarts=2,
+        planner=PlannerOptions(K=4, L=2),
+        T=5,
     )
     run_tournament(cfg)
     summary = json.loads((tmp_path / "summary.json").read_text())

@@ -15,6 +15,7 @@ import pytest
 from helpers import ROOT, run_script
 
 from planners.experiments import budget_sweep, heatmaps
+from planners.experiments.options import PlannerOptions
 from planners.experiments.storage import RunConfigError
 
 
@@ -180,7 +181,8 @@ def test_budget_sweep_resumes_without_recomputing(tmp_path: Path) -> None:
 
 def test_heatmaps_writes_all_panels_and_resumes(tmp_path: Path) -> None:
     out = tmp_path / "hm"
-    kw: dict[str, Any] = dict(K=4, L=2, T=6, t=3, samples=16, batches=1, grid=40)
+    kw: dict[str, Any] = dict(T=6, t=3, samples=16, batches=1, grid=40)
+    kw["planner"] = PlannerOptions(K=4, L=2)
     heatmaps.run_heatmaps(heatmaps.HeatmapConfig(out=out, **kw))
     assert_png(out / "fig2_heatmaps.png")
     for p, name in heatmaps.PANELS.items():

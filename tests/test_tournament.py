@@ -3,6 +3,7 @@ statistics, Ray, clean CLI errors."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -11,11 +12,13 @@ import pytest
 from helpers import run_script
 
 from planners.experiments import JsonlLog, mcnemar_exact, unit_seed, wilson_interval
+from planners.experiments.options import PlannerOptions
 from planners.experiments.storage import RunConfigError
 from planners.experiments.tournament import TournamentConfig, run_tournament
 
 TINY_ARGV = ["-K", "3", "-L", "2", "--runner-candidates", "3", "-T", "4"]
-TINY: dict[str, Any] = {"K": 3, "L": 2, "runner_candidates": 3, "T": 4}
+TINY_PLANNER = PlannerOptions(K=3, L=2, runner_candidates=3)
+TINY: dict[str, Any] = {"planner": TINY_PLANNER, "T": 4}
 
 
 def run(out: Path, **kw: Any) -> dict[str, Any]:
@@ -102,7 +105,8 @@ def test_changed_arguments_refuse_to_resume(tmp_path: Path) -> None:
     out = tmp_path / "run"
     run(out, restarts=1, chasers=("naive",), runners=("naive",))
     with pytest.raises(RunConfigError, match=r"other arguments \(K: 3 -> 5\)"):
-        run(out, restarts=1, K=5, chasers=("naive",), runners=("naive",))
+        five = dataclasses.replace(TINY_PLANNER, K=5)
+        run(out, restarts=1, planner=five, chasers=("naive",), runners=("naive",))
     run(out, restarts=2, workers=2, chasers=("naive",), runners=("naive",))  # may grow
     assert len(rows(out)) == 2
 
@@ -190,11 +194,7 @@ def test_deeper_levels_and_the_runner_risk_options(tmp_path: Path) -> None:
         restarts=1,
         chasers=("3",),
         runners=("2",),
-        M=2,
-        inner_M=2,
-        alpha=0.5,
-        K=2,
-        L=1,
+        planner=PlannerOptions(K=2, L=1, runner_candidates=3, M=2, inner_M=2, alpha=0.5),
         T=3,
     )
     assert len(rows(out)) == 1
@@ -208,9 +208,20 @@ def test_deeper_levels_and_the_runner_risk_options(tmp_path: Path) -> None:
     row = rows(out)[0]
     assert "level-3 chaser" in row["scenario"] and (row["M"], row["inner_M"]) == (2, 2)
     with pytest.raises(ValueError, match="M must be"):
-        TournamentConfig(out=out, M=0)
+        PlannerOptions(M=0)
     with pytest.raises(ValueError, match="rrt_backend"):
-        TournamentConfig(out=out, rrt_backend="fast")
+        PlannerOptions(rrt_backend="fast")
+
+
+def test_the_env_s_own_agents_play_too(tmp_path: Path) -> None:
+    """random and scripted (AgentSpec's named agents) play in a tournament; the scripted runner
+    reacts to the chaser, so the episodes are played directly."""
+    out = tmp_path / "named"
+    run(out, restarts=1, chasers=("random",), runners=("naive", "scripted"))
+    assert {(r["scenario"], r["mode"]) for r in rows(out)} == {
+        ("random chaser vs naive runner", "direct"),
+        ("random chaser vs scripted runner", "direct"),
+    }
 
 
 def test_wilson_interval_known_values() -> None:

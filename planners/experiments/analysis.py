@@ -62,7 +62,7 @@ def analyze(out: Path, perimeter: float = 0.28) -> dict[str, Any]:
     centre = np.array(city.footprint.centroid.coords[0])
 
     def runner_file(r: dict[str, Any]) -> Path:
-        from planners.experiments.tournament import AgentSpec
+        from planners.experiments.options import AgentSpec
 
         name = AgentSpec("runner", r["runner"]).name
         if r["runner_path"] is None:
@@ -70,7 +70,7 @@ def analyze(out: Path, perimeter: float = 0.28) -> dict[str, Any]:
         return roll / f"runner-{name}-path{r['runner_path']:04d}.npz"
 
     def chaser_file(r: dict[str, Any]) -> Path:
-        from planners.experiments.tournament import AgentSpec
+        from planners.experiments.options import AgentSpec
 
         return (
             roll / f"chaser-{AgentSpec('chaser', r['chaser']).name}-restart{r['restart']:04d}.npz"

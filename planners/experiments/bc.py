@@ -35,6 +35,7 @@ import numpy as np
 from planners.errors import MissingExtraError
 from planners.experiments.bc_policy import BCPolicy
 from planners.experiments.datasets import DatasetConfig, load_episode, record_dataset
+from planners.experiments.options import PlannerOptions
 from planners.experiments.stats import mcnemar_exact, wilson_interval
 
 __all__ = [
@@ -243,16 +244,15 @@ def evaluate_policies(
 # -- the example, end to end ----------------------------------------------------------------------
 @dataclass(frozen=True)
 class BCExampleConfig:
-    """Arguments of ``scripts/bc_example.py``: record ``episodes`` of the smart chaser (``K``,
-    ``L``) against the naive runner (seed ``seed``), clone it, then evaluate the clone, the
-    random chaser and the smart planner on ``eval_episodes`` fresh paired seeds
-    (``eval_seed``)."""
+    """Arguments of ``scripts/bc_example.py``: record ``episodes`` of the smart chaser (its
+    options ``planner``: :class:`~planners.experiments.options.PlannerOptions`) against the
+    naive runner (seed ``seed``), clone it, then evaluate the clone, the random chaser and the
+    smart planner on ``eval_episodes`` fresh paired seeds (``eval_seed``)."""
 
     out: Path
     episodes: int = 150
     eval_episodes: int = 100
-    K: int = 16
-    L: int = 4
+    planner: PlannerOptions = dataclasses.field(default_factory=PlannerOptions)
     T: int = 28
     seed: int = 0
     eval_seed: int = 1
@@ -278,8 +278,7 @@ class BCExampleConfig:
             role="chaser",
             level="smart",
             opponent="naive",
-            K=self.K,
-            L=self.L,
+            planner=self.planner,
             T=self.T,
             episodes=self.episodes,
             seed=self.seed,

@@ -35,8 +35,8 @@ largest magnitude over the run: :func:`planners.experiments.stats.trend`).
 
 Resume.  Re-running with the same ``out`` skips every unit whose file exists; a unit whose
 file is missing is (re)computed.  ``restarts`` and ``pairs`` may grow between runs; the
-arguments that change results (seed, T, level, city, chaser start, alpha, path bank) may not,
-once a unit finished.
+arguments that change results (seed, T, level, city, chaser start, path bank and the planner
+options alpha, inner_M, rrt_backend) may not, once a unit finished.
 
 Cost.  A level-2 unit plans K + 2 K L RRT paths per step (K chaser plans, K L runner paths,
 K L imagined naive chasers); measured unit times are in ``results/README.md``.  Use
@@ -46,6 +46,7 @@ K L imagined naive chasers); measured unit times are in ``results/README.md``.  
 
     from planners.experiments.budget_sweep import SweepConfig, run_budget_sweep
     summary = run_budget_sweep(SweepConfig(out="out/sweep", pairs=((8, 2), (4, 4)), T=6))
+    # planner options (alpha, inner_M, rrt_backend): planner=PlannerOptions(alpha=0.5)
 """
 
 from __future__ import annotations
@@ -55,12 +56,13 @@ import math
 import sys
 import time
 from collections.abc import Collection
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from planners.experiments.options import PlannerOptions, check_count, check_one_of
 from planners.experiments.parallel import run_units, unit_seed
 from planners.experiments.stats import nanmean as _nanmean
 from planners.experiments.stats import trend
@@ -155,6 +157,7 @@ def sweep_unit(
     step_bar: bool = False,
     path_bank: str | None = None,
     rrt_backend: str = "compiled",
+    inner_M: int = 1,
 ) -> dict[str, Any]:
     """Roll one chaser out at (K, L) and save its per-step records to ``out_file`` (npz)."""
     from planners import make_agent
@@ -169,6 +172,7 @@ def sweep_unit(
         L=L,
         max_cycles=T,
         alpha=alpha,
+        inner_M=inner_M,
         workers=1,
         runner_path_bank=path_bank,
         rrt_backend=rrt_backend,
@@ -423,7 +427,10 @@ def print_trends(summary: dict[str, Any]) -> None:
 @dataclass(frozen=True)
 class SweepConfig:
     """Arguments of a budget sweep (the options of ``scripts/budget_sweep.py``); ``pairs``
-    None means :func:`default_pairs` of ``budget``.  Invalid values raise ``ValueError``."""
+    None means :func:`default_pairs` of ``budget``.  ``planner`` holds the chaser's planner
+    options (:class:`~planners.experiments.options.PlannerOptions`: ``alpha``, ``inner_M``,
+    ``rrt_backend``; its ``K`` and ``L`` come from the pairs, and the sweep has no acting
+    runner).  Invalid values raise ``ValueError``."""
 
     out: Path
     budget: int = 2048
@@ -432,7 +439,6 @@ class SweepConfig:
     T: int = core.DEFAULT_MAX_CYCLES
     chaser_level: int | str = 2
     chaser_start: str | None = None
-    alpha: float = 1.0
     city: str = "bremen"
     seed: int = 0
     workers: int = 1
@@ -440,17 +446,22 @@ class SweepConfig:
     logz_c: str = "mean"
     box_of: str = "weights"
     path_bank: int | None = None
-    rrt_backend: str = "compiled"
+    planner: PlannerOptions = field(default_factory=PlannerOptions)
 
     def __post_init__(self) -> None:
         from planners.agents import parse_level
 
         set_ = object.__setattr__
         set_(self, "out", Path(self.out))
+        if not isinstance(self.planner, PlannerOptions):
+            raise ValueError(f"planner must be a PlannerOptions, got {self.planner!r}")
+        self.planner.check_unused(
+            "the budget sweep",
+            ("K", "L", "runner_candidates", "M"),
+            "K and L come from the pairs; no acting runner",
+        )
         for name in ("budget", "restarts", "T", "workers"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+            check_count(name, getattr(self, name))
         if self.pairs is not None:
             pairs = tuple((int(k), int(l_)) for k, l_ in self.pairs)
             if not pairs or min(min(p) for p in pairs) < 1:
@@ -465,10 +476,9 @@ class SweepConfig:
             ("logz_c", ("mean", "paper")),
             ("box_of", ("weights", "restarts")),
         ):
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
-        if self.path_bank is not None and self.path_bank < 1:
-            raise ValueError(f"path_bank must be >= 1, got {self.path_bank}")
+            check_one_of(name, getattr(self, name), allowed)
+        if self.path_bank is not None:
+            check_count("path_bank", self.path_bank)
 
     @property
     def level(self) -> int:
@@ -478,16 +488,19 @@ class SweepConfig:
         return list(self.pairs) if self.pairs is not None else default_pairs(self.budget)
 
     def identity(self) -> dict[str, Any]:
-        """The arguments that change what a unit computes: a resumed run must keep them."""
+        """The arguments that change what a unit computes: a resumed run must keep them (the
+        run's ``config.json``; a folder made before ``rrt_backend`` and ``inner_M`` were
+        recorded resumes at their defaults)."""
         return {
             "seed": self.seed,
             "T": self.T,
             "chaser_level": self.level,
             "city": self.city,
             "chaser_start": self.chaser_start,
-            "alpha": self.alpha,
+            "alpha": self.planner.alpha,
             "path_bank": self.path_bank,
-            "rrt_backend": self.rrt_backend,
+            "rrt_backend": self.planner.rrt_backend,
+            "inner_M": self.planner.inner_M,
         }
 
 
@@ -522,7 +535,8 @@ def run_budget_sweep(
     units_dir = out / "units"
     identity = args.identity()
     started = units_dir.is_dir() and any(units_dir.glob("*.npz"))
-    check_run_config(out, identity, ignore=("argv",), started=started)
+    defaults = PlannerOptions().as_dict()
+    check_run_config(out, identity, ignore=("argv",), started=started, defaults=defaults)
     units_dir.mkdir(parents=True, exist_ok=True)
     write_run_config(out, {**identity, "argv": argv})
     bank_file = None
@@ -535,7 +549,7 @@ def run_budget_sweep(
             args.T,
             args.path_bank,
             args.seed,
-            backend=args.rrt_backend,  # type: ignore[arg-type]
+            backend=args.planner.rrt_backend,  # type: ignore[arg-type]
         )
     log = JsonlLog(out / "rows.jsonl", key=lambda r: (r["K"], r["L"], r["restart"]))
     for f in sorted(units_dir.glob("*.npz")):
@@ -563,11 +577,12 @@ def run_budget_sweep(
                 args.level,
                 args.T,
                 args.city,
-                args.alpha,
+                args.planner.alpha,
                 str(f),
                 step_bars,
                 bank_file,
-                args.rrt_backend,
+                args.planner.rrt_backend,
+                args.planner.inner_M,
             )
         )
     # restart-major order: the pairs of a restart finish together (plots are paired early)

@@ -34,19 +34,24 @@ its HDF5 storage).  ``scripts/record_dataset.py`` is the command line.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import os
 import shutil
 import time
 import warnings
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from planners.errors import ExperimentConfigError, MissingExtraError
+from planners.experiments.options import (
+    PlannerOptions,
+    check_count,
+    check_one_of,
+    is_planner_level,
+)
 from planners.experiments.parallel import run_units, unit_seed
 from planners.experiments.stats import wilson_interval
 from planners.experiments.storage import (
@@ -83,6 +88,29 @@ INFO_KEYS = ("position", "gaze", "step", "detected", "observed_other", "goal_ind
 """The keys of the env's infos, stored per step (``info_<key>`` in the episode files)."""
 
 RUN_KEYS_FREE = ("out", "workers", "episodes", "dataset_id")  # may change when resuming
+CONFIG_KEYS = (
+    "out",
+    "role",
+    "level",
+    "opponent",
+    "K",
+    "L",
+    "runner_candidates",
+    "episodes",
+    "seed",
+    "workers",
+    "T",
+    "city",
+    "dataset_id",
+    "dataset",
+    "M",
+    "inner_M",
+    "alpha",
+    "rrt_backend",
+)
+"""The keys of a run's ``config.json`` in their order (the planner options flat among the
+config's fields; a folder made before ``M``, ``inner_M``, ``alpha`` and ``rrt_backend`` were
+recorded resumes at their defaults)."""
 
 
 class DatasetConfigError(ExperimentConfigError):
@@ -101,7 +129,7 @@ def _planner_names() -> dict[str, dict[str, int]]:
 
 
 def _is_planner_level(role: str, spec: str) -> bool:
-    return spec.isdigit() or spec in _planner_names()[role]
+    return is_planner_level(role, spec)
 
 
 def default_dataset_id(role: str, level: str) -> str:
@@ -118,18 +146,18 @@ class DatasetConfig:
     naive/smart/smartest, runner naive/smarter/smartest), a named non-planner opponent of the
     env (``random``, ``scripted``) as a baseline, or ``bc:PATH`` (a behaviour-cloned policy
     file of :mod:`planners.experiments.bc`).  ``opponent`` is the other role, a registered
-    opponent name (default ``naive``); a planner opponent gets the same ``K``, ``L`` and
-    ``runner_candidates``.  ``dataset=False`` records the episode files and the summary only
-    (evaluation runs).  Invalid values raise :class:`DatasetConfigError` naming the field.
+    opponent name (default ``naive``).  ``planner`` holds the planner options of every planner
+    in the run, the recorded agent's and a planner opponent's
+    (:class:`~planners.experiments.options.PlannerOptions`).  ``dataset=False`` records the
+    episode files and the summary only (evaluation runs).  Invalid values raise
+    :class:`DatasetConfigError` naming the field (an
+    :class:`~planners.experiments.options.OptionError` for a bad number).
     """
 
     out: Path
     role: str = "chaser"
     level: str = "smart"
     opponent: str = "naive"
-    K: int = 16
-    L: int = 4
-    runner_candidates: int = 16
     episodes: int = 100
     seed: int = 0
     workers: int = 1
@@ -137,20 +165,19 @@ class DatasetConfig:
     city: str = "bremen"
     dataset_id: str | None = None
     dataset: bool = True
+    planner: PlannerOptions = field(default_factory=PlannerOptions)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "out", Path(self.out))
-        if self.role not in ("chaser", "runner"):
-            raise DatasetConfigError(f"role must be 'chaser' or 'runner', got {self.role!r}")
+        check_one_of("role", self.role, ("chaser", "runner"))
         set_(self, "level", str(self.level))
         set_(self, "opponent", str(self.opponent))
-        for name in ("K", "L", "runner_candidates", "episodes", "T", "workers"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise DatasetConfigError(f"{name} must be an integer >= 1, got {v!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise DatasetConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not isinstance(self.planner, PlannerOptions):
+            raise DatasetConfigError(f"planner must be a PlannerOptions, got {self.planner!r}")
+        for name in ("episodes", "T", "workers"):
+            check_count(name, getattr(self, name))
+        check_count("seed", self.seed, low=0)
         if self.dataset_id is None:
             set_(self, "dataset_id", default_dataset_id(self.role, self.level))
 
@@ -165,9 +192,9 @@ class DatasetConfig:
         return ENV_IDS[self.role]
 
     def planner_options(self) -> dict[str, Any]:
-        """The budget of every planner in the run (the recorded agent and a planner
-        opponent)."""
-        return {"K": self.K, "L": self.L, "n_candidates": self.runner_candidates}
+        """The options of every planner in the run (the recorded agent and a planner
+        opponent): keyword options of :func:`planners.make_agent`."""
+        return self.planner.agent_kwargs()
 
     def env_kwargs(self) -> dict[str, Any]:
         """The keywords of ``gymnasium.make(env_id, **kwargs)`` (all JSON: the dataset's env
@@ -178,7 +205,10 @@ class DatasetConfig:
         return kw
 
     def as_dict(self) -> dict[str, Any]:
-        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        """The arguments (the run's ``config.json``): the config's fields with the planner
+        options flat (:data:`CONFIG_KEYS`)."""
+        options = self.planner.as_dict()
+        d = {k: options[k] if k in options else getattr(self, k) for k in CONFIG_KEYS}
         d["out"] = str(self.out)
         return d
 
@@ -406,7 +436,8 @@ def build_minari_dataset(
 
 def _algorithm_name(args: DatasetConfig) -> str:
     if _is_planner_level(args.role, args.level):
-        return f"{args.level} {args.role} planner (K={args.K}, L={args.L}, n_candidates={args.runner_candidates})"
+        p = args.planner
+        return f"{args.level} {args.role} planner (K={p.K}, L={p.L}, n_candidates={p.runner_candidates})"
     return f"{args.level} {args.role}"
 
 
@@ -461,7 +492,8 @@ def record_episodes(args: DatasetConfig) -> dict[str, Any]:
     config = args.as_dict()
     files = [_episode_file(args.out, i) for i in range(args.episodes)]
     started = any((args.out / "episodes").glob("episode-*.npz"))
-    check_run_config(args.out, config, ignore=RUN_KEYS_FREE, started=started)
+    defaults = PlannerOptions().as_dict()
+    check_run_config(args.out, config, ignore=RUN_KEYS_FREE, started=started, defaults=defaults)
     (args.out / "episodes").mkdir(parents=True, exist_ok=True)
     write_run_config(args.out, config)
     units = []

@@ -31,7 +31,8 @@ alone), ``panels/<panel>.npz`` (the density and the paths, written as each panel
 ``scripts/heatmaps.py`` is its command line; from Python::
 
     from planners.experiments.heatmaps import HeatmapConfig, run_heatmaps
-    run_heatmaps(HeatmapConfig(out="out/hm", K=16, L=4, samples=256))
+    from planners.experiments.options import PlannerOptions
+    run_heatmaps(HeatmapConfig(out="out/hm", planner=PlannerOptions(K=16, L=4), samples=256))
 """
 
 from __future__ import annotations
@@ -39,12 +40,13 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from planners.experiments.options import OptionError, PlannerOptions, check_count
 from planners.experiments.parallel import unit_seed
 from planners.experiments.storage import atomic_write_bytes, check_run_config, write_run_config
 from pursuit_env.core import DEFAULT_MAX_CYCLES
@@ -58,7 +60,26 @@ PANELS = {
     "d": "particle_naive_chasers",
     "e": "particle_runners",
 }
-IDENTITY = ("start", "goal", "K", "L", "T", "samples", "batches", "t", "seed", "city", "alpha")
+IDENTITY = (
+    "start",
+    "goal",
+    "K",
+    "L",
+    "T",
+    "samples",
+    "batches",
+    "t",
+    "seed",
+    "city",
+    "alpha",
+    "grid",
+    "smooth",
+    "inner_M",
+    "rrt_backend",
+)
+"""The arguments that change the panels, the keys of the run's ``config.json`` (``K``, ``L``,
+``alpha``, ``inner_M`` and ``rrt_backend`` are the planner options'; a folder made before
+``inner_M`` and ``rrt_backend`` were recorded resumes at their defaults)."""
 
 
 # -- density ---------------------------------------------------------------------------------
@@ -113,15 +134,7 @@ def _model(args: HeatmapConfig, **options: Any) -> Any:
     from planners import make_agent
 
     return make_agent(
-        "chaser",
-        2,
-        city=args.city,
-        K=args.K,
-        L=args.L,
-        max_cycles=args.T,
-        alpha=args.alpha,
-        rrt_backend=args.rrt_backend,
-        **options,
+        "chaser", 2, city=args.city, max_cycles=args.T, **args.planner.chaser_kwargs(), **options
     )
 
 
@@ -174,19 +187,19 @@ def panel_c(args: HeatmapConfig, agent: Any, rng: np.random.Generator, bar: Any)
     sit = _fixed_situation(args, agent.city)
     paths, weights, esss = [], [], []
     for _ in range(args.batches):
-        c = agent.model.chaser(sit, 2, args.K, args.L, rng)
-        idx = systematic_resample(c.log_weights, args.K, rng)
+        c = agent.model.chaser(sit, 2, args.planner.K, args.planner.L, rng)
+        idx = systematic_resample(c.log_weights, args.planner.K, rng)
         paths.append(c.paths)
-        weights.append(np.bincount(idx, minlength=args.K).astype(np.float64))
+        weights.append(np.bincount(idx, minlength=args.planner.K).astype(np.float64))
         esss.append(ess(c.log_weights))
         bar.update(1)
     return {
         "paths": np.concatenate(paths),
         "weights": np.concatenate(weights),
         "title": (
-            f"(c) level-2 chaser {args.start}→{args.goal}, (K, L) = ({args.K}, {args.L}):\n"
-            f"{args.batches}×{args.K} plans resampled by particle weight "
-            f"(mean ESS {np.mean(esss):.0f}/{args.K})"
+            f"(c) level-2 chaser {args.start}→{args.goal}, (K, L) = ({args.planner.K}, {args.planner.L}):\n"
+            f"{args.batches}×{args.planner.K} plans resampled by particle weight "
+            f"(mean ESS {np.mean(esss):.0f}/{args.planner.K})"
         ),
         "starts": [args.start, args.goal],
         "goals": [args.goal],
@@ -234,7 +247,7 @@ def panels_de(
         "weights": np.ones(len(imagined)),
         "title": (
             f"(d) t = {t}, one particle k drawn by weight:\n"
-            f"its L = {args.L} imagined naive-chaser futures (weight 1)"
+            f"its L = {args.planner.L} imagined naive-chaser futures (weight 1)"
         ),
         "starts": [args.start],
         "goals": [],
@@ -245,7 +258,7 @@ def panels_de(
         "weights": normalized_weights(r_logw) * len(r_logw),
         "log_weights": r_logw,
         "title": (
-            f"(e) t = {t}, the same particle: its L = {args.L} runner paths\n"
+            f"(e) t = {t}, the same particle: its L = {args.planner.L} runner paths\n"
             f"from {args.goal}, weighted by w^R (ESS {ess(r_logw):.1f})"
         ),
         "starts": [args.start, args.goal],
@@ -312,11 +325,11 @@ def _legend_text(args: HeatmapConfig) -> str:
             f"chaser start {args.start}, goal {args.goal}",
             f"runner (a-c) {args.goal} -> {args.start}",
             f"runner start (d-e) {args.goal}, goals free",
-            f"(K, L) = ({args.K}, {args.L}), T = {args.T}",
+            f"(K, L) = ({args.planner.K}, {args.planner.L}), T = {args.T}",
             f"paths (a, b): {args.samples}",
             f"batches (c): {args.batches}",
             f"step (d, e): t = {args.t}",
-            f"alpha = {args.alpha}, seed = {args.seed}",
+            f"alpha = {args.planner.alpha}, seed = {args.seed}",
             f"grid {args.grid}^2, smoothing {args.smooth} cells",
         ]
     )
@@ -330,8 +343,6 @@ class HeatmapConfig:
     out: Path
     start: str = "J"
     goal: str = "B"
-    K: int = 128
-    L: int = 16
     T: int = DEFAULT_MAX_CYCLES
     samples: int = 2048
     batches: int = 4
@@ -339,20 +350,20 @@ class HeatmapConfig:
     panels: tuple[str, ...] = tuple(sorted(PANELS))
     grid: int = 200
     smooth: float = 1.0
-    alpha: float = 1.0
     city: str = "bremen"
     seed: int = 0
-    rrt_backend: str = "compiled"
+    planner: PlannerOptions = field(default_factory=PlannerOptions)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "out", Path(self.out))
         object.__setattr__(self, "panels", tuple(self.panels))
-        if self.rrt_backend not in ("compiled", "ompl"):
-            raise ValueError(f"rrt_backend must be 'compiled' or 'ompl', got {self.rrt_backend!r}")
-        for name in ("K", "L", "T", "samples", "batches", "grid"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if not isinstance(self.planner, PlannerOptions):
+            raise ValueError(f"planner must be a PlannerOptions, got {self.planner!r}")
+        self.planner.check_unused(
+            "the heat maps", ("runner_candidates", "M"), "their models have no acting runner"
+        )
+        for name in ("T", "samples", "batches", "grid"):
+            check_count(name, getattr(self, name))
         if not 0 <= self.t < self.T:
             raise ValueError(f"t must be in [0, T) = [0, {self.T}), got {self.t}")
         if self.start == self.goal:
@@ -360,8 +371,8 @@ class HeatmapConfig:
         bad = sorted(set(self.panels) - set(PANELS))
         if bad or not self.panels:
             raise ValueError(f"panels must be among {sorted(PANELS)}, got {list(self.panels)}")
-        if self.smooth < 0:
-            raise ValueError(f"smooth must be >= 0, got {self.smooth}")
+        if not self.smooth >= 0:
+            raise OptionError("smooth", ">= 0", self.smooth)
 
 
 def _save_panel(path: Path, panel: dict[str, Any], dens: np.ndarray) -> None:
@@ -403,10 +414,10 @@ def run_heatmaps(args: HeatmapConfig) -> list[Path]:
                 f"unknown landmark {name!r}; {city.name} has {', '.join(city.landmark_names)}"
             )
     out: Path = args.out
-    identity = {k: getattr(args, k) for k in IDENTITY}
-    identity["grid"], identity["smooth"] = args.grid, args.smooth
+    options = args.planner.as_dict()
+    identity = {k: options[k] if k in options else getattr(args, k) for k in IDENTITY}
     started = any((out / "panels").glob("*.npz")) if (out / "panels").is_dir() else False
-    check_run_config(out, identity, started=started)
+    check_run_config(out, identity, started=started, defaults=PlannerOptions().as_dict())
     (out / "panels").mkdir(parents=True, exist_ok=True)
     write_run_config(out, identity)
 

@@ -179,7 +179,7 @@ def claims(matrix: dict[tuple[str, str], Cell]) -> list[dict[str, Any]]:
 
 
 def _name(role: str, spec: str) -> str:
-    from planners.experiments.tournament import AgentSpec
+    from planners.experiments.options import AgentSpec
 
     return AgentSpec(role, spec).name
 

@@ -199,12 +199,15 @@ def check_run_config(
     config: Mapping[str, Any],
     ignore: Iterable[str] = (),
     started: bool = True,
+    defaults: Mapping[str, Any] | None = None,
 ) -> None:
     """Refuse to resume a run in ``out`` whose ``config.json`` differs from ``config`` in any
     key outside ``ignore``.
 
     ``started=False`` says that no unit of the old run finished: its config is then no claim on
-    the folder (a failed start never locks ``--out``).
+    the folder (a failed start never locks ``--out``).  ``defaults`` are the values of options
+    added since an old run was made: a key of ``config`` that the old ``config.json`` lacks
+    counts as holding its default there.
     """
     cfg_file = Path(out) / "config.json"
     if not cfg_file.exists() or not started:
@@ -215,6 +218,9 @@ def check_run_config(
         return  # written atomically since; an unreadable one is no claim
     skip = set(ignore)
     new = jsonable(config)
+    if isinstance(old, dict):  # an option the old run predates: its default
+        assumed = {k: v for k, v in jsonable(dict(defaults or {})).items() if k in new}
+        old = {**assumed, **old}
     diff = {
         k: (old.get(k), new.get(k))
         for k in sorted(set(old) | set(new))

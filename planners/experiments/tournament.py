@@ -28,21 +28,31 @@ the same arguments resumes: finished rollouts and episodes are neither lost nor 
 ``scripts/tournament.py`` is its command line; from Python::
 
     from planners.experiments.tournament import TournamentConfig, run_tournament
-    summary = run_tournament(TournamentConfig(out="out/t", restarts=5, K=16, L=4))
+    from planners.experiments.options import PlannerOptions
+    config = TournamentConfig(out="out/t", restarts=5, planner=PlannerOptions(K=16, L=4))
+    summary = run_tournament(config)
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import combinations
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, cast
+from typing import Any
 
 import numpy as np
 
 from planners.errors import ExperimentConfigError
+from planners.experiments.options import (
+    AgentSpec,
+    OptionError,
+    PlannerOptions,
+    build_agent,
+    check_count,
+    check_number,
+    check_one_of,
+)
 from planners.experiments.parallel import run_units, unit_seed
 from planners.experiments.stats import mcnemar_exact, wilson_interval
 from planners.experiments.storage import (
@@ -57,11 +67,11 @@ from planners.experiments.storage import (
 )
 from pursuit_env import core
 
-if TYPE_CHECKING:
-    from planners.agents import Role
-
 __all__ = [
     "PAPER",
+    "CONFIG_KEYS",
+    "ROW_OPTIONS",
+    "TOURNAMENT_KINDS",
     "TournamentConfig",
     "AgentSpec",
     "run_tournament",
@@ -82,39 +92,15 @@ PAPER: dict[str, Any] = {
 
 
 # -- agents --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class AgentSpec:
-    role: str
-    spec: str  # "smart", "2", "ppo:path/model.zip", ...
-
-    @property
-    def name(self) -> str:
-        from planners.agents import LEVEL_NAMES, parse_level
-
-        if self.spec.startswith(("ppo:", "ppo-sample:")):
-            kind, path = self.spec.split(":", 1)
-            return f"{kind}({Path(path).stem})"
-        lvl = parse_level(self.role, self.spec)
-        names = {v: k for k, v in LEVEL_NAMES[self.role].items()}
-        return names.get(lvl, f"level-{lvl}")
-
-    @property
-    def reacts(self) -> bool:
-        """Does this agent react to the other agent's moves (then rollouts are not valid)?"""
-        return self.spec.startswith(("ppo:", "ppo-sample:")) and self.role == "runner"
+TOURNAMENT_KINDS = ("planner", "named", "ppo", "ppo-sample")
+"""The agent specs a tournament plays (:class:`~planners.experiments.options.AgentSpec`)."""
 
 
-def build_policy(spec: AgentSpec, city: Any, options: dict[str, Any]) -> Any:
-    """The agent of ``spec`` (a planner level or a saved SB3 model ``ppo:PATH``)."""
-    if spec.spec.startswith(("ppo:", "ppo-sample:")):
-        from planners.learned import SB3Policy  # optional extra "rl"
-
-        # ppo: the mean action; ppo-sample: actions sampled from the policy, seeded by reset()
-        sampled = spec.spec.startswith("ppo-sample:")
-        return SB3Policy(spec.spec.split(":", 1)[1], deterministic=not sampled)
-    from planners import make_agent
-
-    return make_agent(cast("Role", spec.role), spec.spec, city=city, **options)
+def build_policy(spec: AgentSpec, city: Any, options: dict[str, Any], max_cycles: int) -> Any:
+    """The agent of ``spec``: a planner level built with ``options``, the env's random or
+    scripted agent, or a saved SB3 model (``ppo:`` its mean action, ``ppo-sample:`` actions
+    sampled from the policy, seeded by ``reset()``)."""
+    return build_agent(spec, city, options, max_cycles=max_cycles)
 
 
 # -- units of work (top level: picklable for process pools and Ray) -------------------------------
@@ -132,7 +118,8 @@ def rollout_unit(
     from pursuit_env import pursuit_v0
     from pursuit_env.evaluation import rollout
 
-    policy = build_policy(AgentSpec(role, spec), env_kwargs["city"], agent_opts)
+    horizon = env_kwargs["max_cycles"]
+    policy = build_policy(AgentSpec(role, spec), env_kwargs["city"], agent_opts, horizon)
 
     def record(p: Any) -> dict[str, Any]:
         d = getattr(p, "diagnostics", {}) or {}
@@ -178,8 +165,9 @@ def direct_unit(
     from pursuit_env import pursuit_v0
     from pursuit_env.evaluation import run_episode
 
-    c = build_policy(AgentSpec("chaser", chaser), env_kwargs["city"], chaser_opts)
-    r = build_policy(AgentSpec("runner", runner), env_kwargs["city"], runner_opts)
+    city, horizon = env_kwargs["city"], env_kwargs["max_cycles"]
+    c = build_policy(AgentSpec("chaser", chaser), city, chaser_opts, horizon)
+    r = build_policy(AgentSpec("runner", runner), city, runner_opts, horizon)
     res = run_episode(pursuit_v0.parallel_env(**env_kwargs), c, r, seed, options)
     for p in (c, r):
         if hasattr(p, "close"):
@@ -204,14 +192,47 @@ def restart_draw(city_name: str, seed: int, restart: int) -> dict[str, str]:
 
 RUN_KEYS_FREE = ("workers", "backend", "out", "restarts")  # may change when resuming a run
 
+CONFIG_KEYS = (
+    "out",
+    "chasers",
+    "runners",
+    "protocol",
+    "restarts",
+    "K",
+    "L",
+    "T",
+    "runner_candidates",
+    "gaze",
+    "runner_path_seeds",
+    "fov",
+    "city",
+    "seed",
+    "workers",
+    "backend",
+    "direct",
+    "path_bank",
+    "rrt_backend",
+    "alpha",
+    "M",
+    "inner_M",
+)
+"""The keys of a run's ``config.json`` and of its summary's ``args``, in their order: the
+config's own fields and its planner options, flat (the format of every results folder)."""
+
+ROW_OPTIONS = ("K", "L", "T", "M", "inner_M", "alpha", "rrt_backend")
+"""The run's options that every episode row repeats, in the rows' order."""
+
 
 @dataclass(frozen=True)
 class TournamentConfig:
     """Arguments of a tournament (the options of ``scripts/tournament.py``).
 
-    ``T``, ``fov`` and ``gaze`` left unset (or None) default by protocol (general: 28, 45,
-    belief; paper: 15, 40, both rules).  Invalid values raise
-    :class:`~planners.errors.ExperimentConfigError` (a ``ValueError``) naming the field.
+    ``planner`` holds the planners' options (:class:`~planners.experiments.options.
+    PlannerOptions`: ``K``, ``L``, ``runner_candidates``, ``M``, ``inner_M``, ``alpha``,
+    ``rrt_backend``).  ``T``, ``fov`` and ``gaze`` left unset (or None) default by protocol
+    (general: 28, 45, belief; paper: 15, 40, both rules).  Invalid values raise
+    :class:`~planners.errors.ExperimentConfigError` (a ``ValueError``) naming the field; an
+    unknown agent spec :class:`~planners.errors.AgentConfigError`.
     """
 
     out: Path
@@ -219,10 +240,7 @@ class TournamentConfig:
     runners: tuple[str, ...] = ("naive", "smarter")
     protocol: str = "general"
     restarts: int = 50
-    K: int = 128
-    L: int = 16
     T: int = 0  # 0 or None: by protocol
-    runner_candidates: int = 64
     gaze: tuple[str, ...] = ()  # empty or None: by protocol
     runner_path_seeds: int = 20
     fov: float = 0.0  # 0 or None: by protocol
@@ -232,18 +250,12 @@ class TournamentConfig:
     backend: str = "local"
     direct: bool = False
     path_bank: int | None = None
-    rrt_backend: str = "compiled"
-    alpha: float = 1.0
-    M: int = 1
-    inner_M: int = 1
+    planner: PlannerOptions = field(default_factory=PlannerOptions)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "out", Path(self.out))
-        if self.protocol not in ("general", "paper"):
-            raise ExperimentConfigError(
-                f"protocol must be 'general' or 'paper', got {self.protocol!r}"
-            )
+        check_one_of("protocol", self.protocol, ("general", "paper"))
         paper = self.protocol == "paper"
         if not self.T:
             set_(self, "T", PAPER["T"] if paper else core.DEFAULT_MAX_CYCLES)
@@ -260,39 +272,32 @@ class TournamentConfig:
             raise ExperimentConfigError(
                 f"gaze must be 'belief' and/or 'oracle', got {list(self.gaze)}"
             )
-        for name in (
-            "restarts",
-            "K",
-            "L",
-            "T",
-            "runner_candidates",
-            "runner_path_seeds",
-            "M",
-            "inner_M",
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ExperimentConfigError(f"{name} must be an integer >= 1, got {v!r}")
-        if self.workers < 1:
-            raise ExperimentConfigError(f"workers must be >= 1, got {self.workers}")
-        if self.backend not in ("local", "ray"):
-            raise ExperimentConfigError(f"backend must be 'local' or 'ray', got {self.backend!r}")
-        if self.path_bank is not None and self.path_bank < 1:
-            raise ExperimentConfigError(f"path_bank must be >= 1, got {self.path_bank}")
-        if self.rrt_backend not in ("compiled", "ompl"):
+        if not isinstance(self.planner, PlannerOptions):
             raise ExperimentConfigError(
-                f"rrt_backend must be 'compiled' or 'ompl', got {self.rrt_backend!r}"
+                f"planner must be a PlannerOptions, got {type(self.planner).__name__}"
             )
-        if isinstance(self.alpha, bool) or not (
-            isinstance(self.alpha, (int, float)) and math.isfinite(self.alpha) and self.alpha >= 0
-        ):
-            raise ExperimentConfigError(f"alpha must be a finite number >= 0, got {self.alpha!r}")
+        for name in ("restarts", "T", "runner_path_seeds", "workers"):
+            check_count(name, getattr(self, name))
+        check_one_of("backend", self.backend, ("local", "ray"))
+        if self.path_bank is not None:
+            check_count("path_bank", self.path_bank)
+        check_number("fov", self.fov)
         if not 0.0 < self.fov <= 360.0:
-            raise ExperimentConfigError(f"fov must be in (0, 360] degrees, got {self.fov!r}")
+            raise OptionError("fov", "in (0, 360] degrees", self.fov)
+        self.agents()  # every spec parses
+
+    def agents(self) -> tuple[list[AgentSpec], list[AgentSpec]]:
+        """The chasers' and the runners' parsed specs."""
+        return (
+            [AgentSpec.parse("chaser", s, TOURNAMENT_KINDS) for s in self.chasers],
+            [AgentSpec.parse("runner", s, TOURNAMENT_KINDS) for s in self.runners],
+        )
 
     def as_dict(self) -> dict[str, Any]:
-        """The arguments with their types (the run's ``config.json`` and summary ``args``)."""
-        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        """The arguments with their types (the run's ``config.json`` and summary ``args``):
+        :data:`CONFIG_KEYS`, the planner options flat among the config's own fields."""
+        options = self.planner.as_dict()
+        d = {k: options[k] if k in options else getattr(self, k) for k in CONFIG_KEYS}
         d["out"] = str(self.out)
         return d
 
@@ -315,21 +320,23 @@ def validate(args: TournamentConfig) -> None:
                 f"{city.name!r} lacks (it has {', '.join(city.landmark_names)})"
             )
     base = _base_opts(args)
-    for role, specs in (("chaser", args.chasers), ("runner", args.runners)):
-        for text in specs:
-            spec = AgentSpec(role, text)
-            if text.startswith(("ppo:", "ppo-sample:")):
-                path = Path(text.split(":", 1)[1])
-                if not path.exists() and not path.with_suffix(".zip").exists():
-                    raise FileNotFoundError(f"no SB3 model at {str(path)!r} ({role} {text!r})")
-                continue
-            opts = (
-                _chaser_opts(args, base, spec)
-                if role == "chaser"
-                else _runner_opts(args, base, spec)
-            )
-            opts.pop("runner_path_bank", None)  # the bank file is built once the run starts
-            build_policy(spec, city, opts).close()
+    for spec in (s for group in args.agents() for s in group):
+        if spec.path is not None:
+            path = Path(spec.path)
+            if not path.exists() and not path.with_suffix(".zip").exists():
+                raise FileNotFoundError(
+                    f"no SB3 model at {str(path)!r} ({spec.role} {spec.spec!r})"
+                )
+            continue
+        if not spec.plans:
+            continue
+        opts = (
+            _chaser_opts(args, base, spec)
+            if spec.role == "chaser"
+            else _runner_opts(args, base, spec)
+        )
+        opts.pop("runner_path_bank", None)  # the bank file is built once the run starts
+        build_policy(spec, city, opts, args.T).close()
 
 
 def _episode_key(r: dict[str, Any]) -> tuple[Any, ...]:
@@ -364,8 +371,7 @@ def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[s
     check_run_config(out, config, ignore=RUN_KEYS_FREE, started=started)
     (out / "rollouts").mkdir(parents=True, exist_ok=True)
     write_run_config(out, config)
-    chasers = [AgentSpec("chaser", s) for s in args.chasers]
-    runners = [AgentSpec("runner", s) for s in args.runners]
+    chasers, runners = args.agents()
     env_kwargs = {"city": args.city, "max_cycles": args.T, "fov_deg": args.fov}
     base_opts = _base_opts(args)
     log = JsonlLog(log_file, key=_episode_key)
@@ -378,7 +384,7 @@ def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[s
             args.T,
             args.path_bank,
             args.seed,
-            backend=args.rrt_backend,  # type: ignore[arg-type]
+            backend=args.planner.rrt_backend,  # type: ignore[arg-type]
         )
     if args.direct or any(r.reacts for r in runners):
         run_direct(args, chasers, runners, env_kwargs, base_opts, log)
@@ -389,18 +395,13 @@ def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[s
 
 def _base_opts(args: TournamentConfig) -> dict[str, Any]:
     """Planner options shared by both roles."""
-    return {
-        "max_cycles": args.T,
-        "rrt_backend": args.rrt_backend,
-        "alpha": args.alpha,
-        "inner_M": args.inner_M,
-    }
+    return {"max_cycles": args.T}
 
 
 def _chaser_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
-    if spec.spec.startswith(("ppo:", "ppo-sample:")):
+    if not spec.plans:
         return {}
-    opts = dict(base, K=args.K, L=args.L)
+    opts = dict(base, **args.planner.chaser_kwargs())
     if args.path_bank is not None:
         opts["runner_path_bank"] = str(args.out / f"path_bank_M{args.path_bank}_T{args.T}.npz")
     if args.protocol == "paper":
@@ -409,9 +410,9 @@ def _chaser_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) 
 
 
 def _runner_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
-    if spec.spec.startswith(("ppo:", "ppo-sample:")):
+    if not spec.plans:
         return {}
-    return dict(base, n_candidates=args.runner_candidates, M=args.M)
+    return dict(base, **args.planner.runner_kwargs())
 
 
 def _episode_list(
@@ -451,7 +452,8 @@ def episode_row(
     runtime_s: float,
     mode: str,
 ) -> dict[str, Any]:
-    """One row of ``episodes.jsonl``."""
+    """One row of ``episodes.jsonl`` (its run options: :data:`ROW_OPTIONS` of the config)."""
+    config = args.as_dict()
     return {
         "protocol": args.protocol,
         "scenario": scenario,
@@ -464,13 +466,7 @@ def episode_row(
         **options,
         "detected": step is not None,
         "detection_step": step,
-        "K": args.K,
-        "L": args.L,
-        "T": args.T,
-        "M": args.M,
-        "inner_M": args.inner_M,
-        "alpha": args.alpha,
-        "rrt_backend": args.rrt_backend,
+        **{k: config[k] for k in ROW_OPTIONS},
         "runtime_s": runtime_s,
         "mode": mode,
         "commit": project_commit(),

@@ -1,7 +1,10 @@
 """PPO against a fixed opponent, or one shared policy for both roles (SuperSuit parameter
 sharing): the training code behind ``scripts/train_ppo.py``, whose module docstring and
-``--help`` describe the options, outputs and seeding.  :func:`train` takes the parsed options
-(any object with those attributes) and returns the summary it writes to ``OUT/summary.json``.
+``--help`` describe the options, outputs and seeding.  :func:`train` takes a
+:class:`TrainConfig` (frozen, validated: the run, the opponent's planner options
+:class:`~planners.experiments.options.PlannerOptions`, the env's :class:`EnvOptions`, PPO's
+:class:`PPOOptions` and the evaluation's :class:`EvalOptions`) and returns the summary it
+writes to ``OUT/summary.json``.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import platform
 import sys
 import time
 import warnings
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -20,46 +24,209 @@ import gymnasium as gym
 import numpy as np
 
 from planners.experiments.cli import ScriptError
+from planners.experiments.options import (
+    AgentSpec,
+    OptionError,
+    PlannerOptions,
+    build_agent,
+    check_count,
+    check_number,
+    check_one_of,
+)
 from planners.experiments.storage import atomic_write_json
+from pursuit_env import core
+
+__all__ = [
+    "ROLES",
+    "OPPONENT_KINDS",
+    "EnvOptions",
+    "EvalOptions",
+    "PPOOptions",
+    "TrainConfig",
+    "build_opponent",
+    "train",
+]
 
 ROLES = ("chaser", "runner")
+OPPONENT_KINDS = ("planner", "named", "ppo", "ppo-sample")
+"""The opponent specs training plays against (:class:`~planners.experiments.options.AgentSpec`)."""
+
+
+# -- the config --------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class EnvOptions:
+    """The env of training: keywords of ``pursuit_v0.parallel_env`` (checked by the env's own
+    :class:`~pursuit_env.core.EnvConfig` when the run starts)."""
+
+    city: str = "bremen"
+    T: int = core.DEFAULT_MAX_CYCLES
+    fov: float = core.DEFAULT_FOV_DEG
+    view_range: float = math.inf
+    chaser_gaze: str = "action"
+    goal_reward: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_count("T", self.T)
+        check_one_of("chaser_gaze", self.chaser_gaze, ("action", "oracle"))
+
+    def kwargs(self) -> dict[str, Any]:
+        """Keywords of ``pursuit_v0.parallel_env``."""
+        return {
+            "city": self.city,
+            "max_cycles": self.T,
+            "fov_deg": self.fov,
+            "view_range": self.view_range,
+            "chaser_gaze": self.chaser_gaze,
+            "goal_reward": self.goal_reward,
+        }
+
+
+@dataclass(frozen=True)
+class PPOOptions:
+    """Stable-Baselines3 PPO's settings (``obs_scaling="box"``: the observation box mapped onto
+    [-1, 1] inside the policy, :func:`planners.learned.box_scaler_class`)."""
+
+    n_steps: int = 256
+    batch_size: int = 256
+    n_epochs: int = 10
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    ent_coef: float = 0.0
+    log_std_init: float = -1.0
+    net_arch: tuple[int, ...] = (64, 64)
+    obs_scaling: str = "box"
+    device: str = "cpu"
+    torch_threads: int = 1
+    verbose: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "net_arch", tuple(self.net_arch))
+        for name in ("n_steps", "batch_size", "n_epochs", "torch_threads"):
+            check_count(name, getattr(self, name))
+        if not self.net_arch:
+            raise OptionError("net_arch", "one or more layer sizes", list(self.net_arch))
+        for size in self.net_arch:
+            check_count("net_arch", size)
+        check_number("learning_rate", self.learning_rate)
+        check_number("ent_coef", self.ent_coef)
+        check_one_of("obs_scaling", self.obs_scaling, ("box", "none"))
+        check_one_of("verbose", self.verbose, (0, 1, 2))
+
+
+@dataclass(frozen=True)
+class EvalOptions:
+    """Evaluations on held-out seeds: every ``eval_freq`` timesteps (0: never)
+    ``eval_episodes`` episodes, and ``final_eval_episodes`` at the end (None: as many as
+    ``eval_episodes``; 0: none); ``eval_policy`` ``"sample"`` plays sampled actions,
+    ``"mean"`` the policy's mean action."""
+
+    eval_freq: int = 10_000
+    eval_episodes: int = 50
+    eval_policy: str = "sample"
+    final_eval_episodes: int | None = None
+
+    def __post_init__(self) -> None:
+        check_count("eval_freq", self.eval_freq, low=0)
+        check_count("eval_episodes", self.eval_episodes)
+        if self.final_eval_episodes is None:
+            object.__setattr__(self, "final_eval_episodes", self.eval_episodes)
+        check_count("final_eval_episodes", self.final_eval_episodes, low=0)
+        check_one_of("eval_policy", self.eval_policy, ("sample", "mean"))
+
+    @property
+    def deterministic(self) -> bool:
+        return self.eval_policy == "mean"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run (the options of ``scripts/train_ppo.py``): the learner's ``role``
+    against ``opponent`` (a spec of :class:`~planners.experiments.options.AgentSpec`: a planner
+    level built with ``planner``, ``scripted``, ``random``, ``ppo:PATH``), or with
+    ``parameter_sharing`` one policy for both roles (``opponent``: the evaluation's).  Invalid
+    values raise :class:`~planners.experiments.options.OptionError` (or another
+    ``ValueError``) naming the field."""
+
+    out: Path
+    role: str = "chaser"
+    opponent: str = "naive"
+    parameter_sharing: bool = False
+    timesteps: int = 100_000
+    seed: int = 0
+    n_envs: int = 8
+    vec: str = "auto"
+    tensorboard: bool = True
+    progress: bool = True
+    planner: PlannerOptions = field(default_factory=PlannerOptions)
+    env: EnvOptions = field(default_factory=EnvOptions)
+    ppo: PPOOptions = field(default_factory=PPOOptions)
+    eval: EvalOptions = field(default_factory=EvalOptions)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "out", Path(self.out))
+        check_one_of("role", self.role, ROLES)
+        check_one_of("vec", self.vec, ("auto", "dummy", "subproc", "batched"))
+        for name in ("timesteps", "n_envs"):
+            check_count(name, getattr(self, name))
+        for name, kind in (
+            ("planner", PlannerOptions),
+            ("env", EnvOptions),
+            ("ppo", PPOOptions),
+            ("eval", EvalOptions),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if self.parameter_sharing and self.vec == "batched":
+            raise ValueError(
+                "vec 'batched' trains one role; it does not combine with parameter sharing"
+            )
+        self.opponent_spec()  # the opponent parses
+
+    @property
+    def opponent_role(self) -> str:
+        """The opponent's role (parameter sharing evaluates the shared policy as the chaser)."""
+        learner = "chaser" if self.parameter_sharing else self.role
+        return "runner" if learner == "chaser" else "chaser"
+
+    @property
+    def learner_role(self) -> str:
+        return "runner" if self.opponent_role == "chaser" else "chaser"
+
+    def opponent_spec(self) -> AgentSpec:
+        return AgentSpec.parse(self.opponent_role, self.opponent, OPPONENT_KINDS)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The run's options, flat (its ``config.json``)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("planner", "env", "ppo", "eval"):
+                out.update({g.name: getattr(value, g.name) for g in fields(value)})
+            else:
+                out[f.name] = str(value) if isinstance(value, Path) else value
+        return out
 
 
 # -- building blocks (module level: picklable for subprocess envs) ---------------------------------
-def env_options(args: Any) -> dict[str, Any]:
-    """Keywords of ``pursuit_v0.parallel_env`` from the command line."""
-    return {
-        "city": args.city,
-        "max_cycles": args.T,
-        "fov_deg": args.fov,
-        "view_range": args.view_range,
-        "chaser_gaze": args.chaser_gaze,
-        "goal_reward": args.goal_reward,
+def env_options(env: EnvOptions) -> dict[str, Any]:
+    """Keywords of ``pursuit_v0.parallel_env`` of the run's env."""
+    return env.kwargs()
+
+
+def build_opponent(config: TrainConfig) -> Any:
+    """The agent playing the opponent's role: a string the Gym wrapper resolves itself for
+    ``scripted``/``random``, else an agent object (a planner with the run's planner options,
+    horizon and cone; a saved model on the run's torch device)."""
+    spec = config.opponent_spec()
+    if spec.kind == "named":
+        return spec.spec
+    options = {
+        **config.planner.agent_kwargs(),
+        "max_cycles": config.env.T,
+        "fov_deg": config.env.fov,
     }
-
-
-def build_opponent(role: str, spec: str, args: Any) -> Any:
-    """The agent playing ``role`` from a command-line spec (a string the Gym wrapper resolves
-    itself for ``scripted``/``random``, else an agent object)."""
-    if spec in ("scripted", "random"):
-        return spec
-    if spec.startswith("ppo:"):
-        from planners.learned import SB3Policy
-
-        return SB3Policy(spec[4:], device=args.device)
-    from planners import make_agent
-
-    return make_agent(
-        role,  # type: ignore[arg-type]
-        spec,
-        city=args.city,
-        K=args.K,
-        L=args.L,
-        n_candidates=args.n_candidates,
-        max_cycles=args.T,
-        fov_deg=args.fov,
-        rrt_backend=getattr(args, "rrt_backend", "compiled"),
-    )
+    return build_agent(spec, config.env.city, options, device=config.ppo.device)
 
 
 class SuccessInfo(gym.Wrapper):  # type: ignore[misc]
@@ -102,7 +269,7 @@ def eval_seed(seed: int) -> int:
 
 
 def make_vec(
-    args: Any,
+    env: EnvOptions,
     role: str,
     opponent: Any,
     n_envs: int,
@@ -119,7 +286,7 @@ def make_vec(
         from pursuit_env.vector import make_sb3_vec_env
 
         opp = opponent if isinstance(opponent, str) else partial(_opponent_copy, opponent)
-        venv = make_sb3_vec_env(n_envs, role, opponent=opp, **env_options(args))
+        venv = make_sb3_vec_env(n_envs, role, opponent=opp, **env.kwargs())
         venv.seed(seed)  # world i gets seed + i, as make_vec_env seeds its envs
         filename = None
         if monitor_dir is not None:
@@ -127,7 +294,7 @@ def make_vec(
             filename = str(monitor_dir / "batched")
         return VecMonitor(venv, filename=filename)
     return make_vec_env(
-        partial(make_single_env, role, opponent, env_options(args)),
+        partial(make_single_env, role, opponent, env.kwargs()),
         n_envs=n_envs,
         seed=seed,
         monitor_dir=str(monitor_dir) if monitor_dir is not None else None,
@@ -137,14 +304,16 @@ def make_vec(
     )
 
 
-def make_shared_vec(args: Any, n_envs: int, seed: int, monitor_dir: Path | None, vec: str) -> Any:
+def make_shared_vec(
+    env: EnvOptions, n_envs: int, seed: int, monitor_dir: Path | None, vec: str
+) -> Any:
     """The parameter-sharing vector env (SuperSuit), seeded through ``reset(seed=seed)``."""
     import supersuit as ss
     from stable_baselines3.common.vec_env import VecMonitor
 
     from pursuit_env import pursuit_v0
 
-    venv = ss.pettingzoo_env_to_vec_env_v1(pursuit_v0.parallel_env(**env_options(args)))
+    venv = ss.pettingzoo_env_to_vec_env_v1(pursuit_v0.parallel_env(**env.kwargs()))
     num_cpus = n_envs if vec == "subproc" else 0
     venv = ss.concat_vec_envs_v1(venv, n_envs, num_cpus=num_cpus, base_class="stable_baselines3")
     # PPO(seed=...) and SB3VecEnvWrapper.reset(seed=...) both call the Gymnasium vector env's
@@ -316,18 +485,9 @@ def evaluate(
 
 
 # -- the run -----------------------------------------------------------------------------------
-def _opponent_role(args: Any) -> str:
-    # parameter sharing evaluates the shared policy as the chaser
-    learner = "chaser" if args.parameter_sharing else args.role
-    return "runner" if learner == "chaser" else "chaser"
-
-
-def _is_planning(role: str, spec: str) -> bool:
-    if spec in ("scripted", "random") or spec.startswith("ppo:"):
-        return False
-    from planners.agents import parse_level
-
-    return parse_level(role, spec) >= 1
+def _is_planning(spec: AgentSpec) -> bool:
+    """Is the opponent a planner that plans (level >= 1)?"""
+    return spec.plans and int(spec.level or 0) >= 1
 
 
 def _import_rl() -> None:
@@ -342,8 +502,8 @@ def _import_rl() -> None:
         raise ScriptError(f"train_ppo.py needs {', '.join(missing)}: {RL_EXTRA_HINT}")
 
 
-def train(args: Any) -> dict[str, Any]:
-    """Run the training described by ``args``; returns the summary (also in summary.json)."""
+def train(config: TrainConfig) -> dict[str, Any]:
+    """Run the training described by ``config``; returns the summary (also in summary.json)."""
     _import_rl()
     import stable_baselines3
     import torch
@@ -351,20 +511,19 @@ def train(args: Any) -> dict[str, Any]:
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
 
-    torch.set_num_threads(args.torch_threads)
-    out: Path = args.out
-    opp_role = _opponent_role(args)
-    learner_role = "runner" if opp_role == "chaser" else "chaser"
-    opponent = build_opponent(opp_role, args.opponent, args)  # validates --opponent early
-    from pursuit_env import load_city
-
-    load_city(args.city)  # a bad --city fails before anything is written
+    ppo, ev, env = config.ppo, config.eval, config.env
+    torch.set_num_threads(ppo.torch_threads)
+    out: Path = config.out
+    learner_role = config.learner_role
+    opponent = build_opponent(config)  # validates the opponent early
+    core.EnvConfig(**env.kwargs())  # a bad --city or env option fails before anything is written
     out.mkdir(parents=True, exist_ok=True)
-    vec = args.vec
+    vec = config.vec
     if vec == "auto":
-        vec = "subproc" if args.n_envs > 1 and _is_planning(opp_role, args.opponent) else "dummy"
-    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
-    config.update(
+        planning = _is_planning(config.opponent_spec())
+        vec = "subproc" if config.n_envs > 1 and planning else "dummy"
+    record = config.as_dict()
+    record.update(
         vec_resolved=vec,
         learner_role=learner_role,
         versions={
@@ -374,88 +533,81 @@ def train(args: Any) -> dict[str, Any]:
             "numpy": np.__version__,
         },
     )
-    atomic_write_json(out / "config.json", config)
+    atomic_write_json(out / "config.json", record)
 
     # SB3 and torch draw from their global generators (weights, minibatch order, action
     # sampling); this seeds them.  Our envs and opponents are seeded through reset(seed).
-    set_random_seed(args.seed)
-    if args.parameter_sharing:
-        train_env = make_shared_vec(args, args.n_envs, args.seed, out / "monitor", vec)
+    set_random_seed(config.seed)
+    if config.parameter_sharing:
+        train_env = make_shared_vec(env, config.n_envs, config.seed, out / "monitor", vec)
     else:
         train_env = make_vec(
-            args, learner_role, opponent, args.n_envs, args.seed, out / "monitor", vec
+            env, learner_role, opponent, config.n_envs, config.seed, out / "monitor", vec
         )
-    eval_env = make_vec(args, learner_role, opponent, 1, eval_seed(args.seed), None, "dummy")
+    eval_env = make_vec(env, learner_role, opponent, 1, eval_seed(config.seed), None, "dummy")
     policy_kwargs: dict[str, Any] = {
-        "net_arch": list(args.net_arch),
-        "log_std_init": args.log_std_init,
+        "net_arch": list(ppo.net_arch),
+        "log_std_init": ppo.log_std_init,
     }
-    if args.obs_scaling == "box":
+    if ppo.obs_scaling == "box":
         from planners.learned import box_scaler_class
 
         policy_kwargs["features_extractor_class"] = box_scaler_class()
     model = PPO(
         "MlpPolicy",
         train_env,
-        n_steps=args.n_steps,
-        batch_size=args.batch_size,
-        n_epochs=args.n_epochs,
-        learning_rate=args.learning_rate,
-        gamma=args.gamma,
-        gae_lambda=args.gae_lambda,
-        ent_coef=args.ent_coef,
+        n_steps=ppo.n_steps,
+        batch_size=ppo.batch_size,
+        n_epochs=ppo.n_epochs,
+        learning_rate=ppo.learning_rate,
+        gamma=ppo.gamma,
+        gae_lambda=ppo.gae_lambda,
+        ent_coef=ppo.ent_coef,
         policy_kwargs=policy_kwargs,
-        device=args.device,
-        verbose=args.verbose,
+        device=ppo.device,
+        verbose=ppo.verbose,
         # no seed=...: set_random_seed above (PPO(seed=) fails on SuperSuit's vector env)
     )
-    formats = ["csv"] + (["stdout"] if args.verbose else [])
-    if not args.no_tensorboard and importlib.util.find_spec("tensorboard") is not None:
+    formats = ["csv"] + (["stdout"] if ppo.verbose else [])
+    if config.tensorboard and importlib.util.find_spec("tensorboard") is not None:
         formats.append("tensorboard")
     model.set_logger(configure(str(out), formats))
-    progress = _progress_callback_class()(bar=not getattr(args, "no_progress", False))
+    progress = _progress_callback_class()(bar=config.progress)
     callbacks = []
-    if args.eval_freq > 0:
+    if ev.eval_freq > 0:
         cb = _eval_callback_class()(
             eval_env,
-            eval_seed=eval_seed(args.seed),
+            eval_seed=eval_seed(config.seed),
             report=progress,
-            n_eval_episodes=args.eval_episodes,
-            eval_freq=max(args.eval_freq // train_env.num_envs, 1),
+            n_eval_episodes=ev.eval_episodes,
+            eval_freq=max(ev.eval_freq // train_env.num_envs, 1),
             log_path=str(out),
             best_model_save_path=str(out),
-            deterministic=args.eval_policy == "mean",
-            verbose=args.verbose,
+            deterministic=ev.deterministic,
+            verbose=ppo.verbose,
         )
         callbacks.append(cb)
     callbacks.append(progress)  # after the evaluation: its bar closes after the last one
     t0 = time.perf_counter()
-    model.learn(total_timesteps=args.timesteps, callback=callbacks)
+    model.learn(total_timesteps=config.timesteps, callback=callbacks)
     train_s = time.perf_counter() - t0
     model.save(out / "model.zip")
     summary: dict[str, Any] = {
         "model": str(out / "model.zip"),
         "role": learner_role,
-        "opponent": args.opponent,
-        "parameter_sharing": args.parameter_sharing,
+        "opponent": config.opponent,
+        "parameter_sharing": config.parameter_sharing,
         "timesteps": int(model.num_timesteps),
         "train_seconds": train_s,
         "steps_per_second": model.num_timesteps / train_s if train_s > 0 else float("nan"),
         "vec": vec,
-        "n_envs": args.n_envs,
+        "n_envs": config.n_envs,
     }
-    if args.final_eval_episodes > 0:
-        print(
-            f"final evaluation: {args.final_eval_episodes} held-out episodes…",
-            file=sys.stderr,
-            flush=True,
-        )
+    final = int(ev.final_eval_episodes or 0)
+    if final > 0:
+        print(f"final evaluation: {final} held-out episodes…", file=sys.stderr, flush=True)
         summary["final_eval"] = evaluate(
-            model,
-            eval_env,
-            args.final_eval_episodes,
-            eval_seed(args.seed),
-            deterministic=args.eval_policy == "mean",
+            model, eval_env, final, eval_seed(config.seed), deterministic=ev.deterministic
         )
     train_env.close()
     eval_env.close()
