@@ -38,7 +38,7 @@ from pursuit_env.city import City
 from pursuit_env.city_arrays import city_arrays
 from pursuit_env.geometry import any_blocked
 
-__all__ = ["OmplBackend", "set_ompl_log_level"]
+__all__ = ["OmplBackend", "empty_square_queries", "set_ompl_log_level", "state_read_seconds"]
 
 _OMPL_SEED_HIGH = 2**31 - 1  # OMPL seeds are uint32; 0 is reserved (OMPL warns on it)
 
@@ -211,7 +211,8 @@ class OmplBackend:
         self._ctx: _OmplContext | None = None
 
     def context(self) -> _OmplContext:
-        """The OMPL objects (built on first use); for measurements (``scripts/bench_rrt.py``)."""
+        """The OMPL objects (built on first use); for measurements
+        (:mod:`planners.experiments.rrt_benchmark`)."""
         if self._ctx is None:
             self._ctx = _OmplContext(self.city, self.config)
             _live_backends.add(self)
@@ -327,3 +328,85 @@ class OmplBackend:
             if len(path) > 0:
                 return path, self.config.max_iterations - budget
         raise self.bad_plan(start, goal)
+
+
+# -- measurements of OMPL itself (planners.experiments.rrt_benchmark) ----------------------------
+class _CountingValidator(ob.MotionValidator):
+    """A no-op Python motion validator that counts its calls (= RRT iterations)."""
+
+    def __init__(self, si: Any) -> None:
+        super().__init__(si)
+        self.calls = 0
+
+    def checkMotion(self, s1: Any, s2: Any) -> bool:  # noqa: N802 (OMPL's name)
+        self.calls += 1
+        return True
+
+
+def empty_square_queries(
+    starts: np.ndarray,
+    goals: np.ndarray,
+    seed: int,
+    rrt_range: float,
+    goal_bias: float,
+    tol: float,
+    python_callback: bool,
+    trivial: bool = False,
+) -> tuple[float, int]:
+    """OMPL's RRT on the bare unit square (no map), one query per start/goal pair: the wall
+    seconds of the queries and the calls of the Python motion validator (a no-op that counts,
+    with ``python_callback``; else OMPL's own C++ checks and 0).  ``trivial`` puts each goal
+    within the tolerance of its start (the fixed cost of a query).  For measurements only."""
+    import time
+
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    space = ob.RealVectorStateSpace(2)
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0.0)
+    bounds.setHigh(1.0)
+    space.setBounds(bounds)
+    si = ob.SpaceInformation(space)
+    validator = _CountingValidator(si) if python_callback else None
+    if validator is not None:
+        si.setMotionValidator(validator)
+    si.setup()
+    pdef = ob.ProblemDefinition(si)
+    ou.RNG.setSeed(seed)
+    rrt = og.RRT(si)
+    rrt.setRange(rrt_range)
+    rrt.setGoalBias(goal_bias)
+    rrt.setProblemDefinition(pdef)
+    rrt.setup()
+    a, b = space.allocState(), space.allocState()
+    ptc = ob.plannerNonTerminatingCondition()
+    t0 = time.perf_counter()
+    for k in range(len(starts)):
+        rrt.clear()
+        pdef.clearSolutionPaths()
+        pdef.clearStartStates()
+        a[0], a[1] = float(starts[k, 0]), float(starts[k, 1])
+        if trivial:  # goal within the tolerance of the start: the fixed cost of a query
+            b[0], b[1] = float(starts[k, 0]) + 0.5 * tol, float(starts[k, 1])
+        else:
+            b[0], b[1] = float(goals[k, 0]), float(goals[k, 1])
+        pdef.setStartAndGoalStates(a, b, tol)
+        rrt.solve(ptc)
+    elapsed = time.perf_counter() - t0
+    calls = validator.calls if validator is not None else 0
+    del rrt, pdef, a, b, ptc, validator, si, space  # OMPL objects before the interpreter ends
+    return elapsed, calls
+
+
+def state_read_seconds(reps: int = 100_000) -> float:
+    """Seconds per read of two states' coordinates through the bindings (4 reads, what any
+    Python motion check makes).  For measurements only."""
+    import time
+
+    space = ob.RealVectorStateSpace(2)
+    s1, s2 = space.allocState(), space.allocState()
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        s1[0], s1[1], s2[0], s2[1]  # noqa: B018 (the reads are what is timed)
+    seconds = (time.perf_counter() - t0) / reps
+    del s1, s2, space
+    return seconds

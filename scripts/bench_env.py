@@ -2,7 +2,9 @@
 
     python scripts/bench_env.py --seconds 5 --seed 0     # prints one JSON object
 
-The measurement is :func:`planners.experiments.benchmarks.bench_env`.
+The measurement is :func:`planners.experiments.benchmarks.bench_env`; the JSON's ``target``
+checks it against the env's speed target, ``TARGETS["env_steps_per_s"]`` of
+:mod:`planners.experiments.benchmarks` (as ``scripts/benchmark.py`` does).
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from planners.experiments.benchmarks import bench_env
+from planners.experiments.benchmarks import bench_env, check_target
 from planners.experiments.cli import add_debug_flag, run_cli
 
 
@@ -20,7 +22,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of the random actions")
     add_debug_flag(parser)
     args = parser.parse_args(argv)
-    print(json.dumps(bench_env(args.seconds, args.seed), indent=2))
+    result = bench_env(args.seconds, args.seed)
+    result["target"] = check_target("env_steps_per_s", result["steps_per_s"])
+    print(json.dumps(result, indent=2))
     return 0
 
 

@@ -3,30 +3,29 @@
 planner decision and episode times, the smart chaser at an RL opponent's budget, the Gym ids'
 opponents and the cold start.  The measurements are :mod:`planners.experiments.benchmarks`.
 
-Speed targets are checked here, never by timed unit tests (a 2-core machine):
+Speed targets are checked here, never by timed unit tests (a 2-core machine); they are one
+table, ``planners.experiments.benchmarks.TARGETS`` (listed at the end of ``--help``, rendered in
+the README):
 
-===========  ===========================================================  ======================
-what         measured                                                     target
-===========  ===========================================================  ======================
-env          parallel env steps/s, random actions, no render              >= 10,000 /s
-rrt          plans/s on one core (one numba thread), Bremen, random       >= 20,000 /s and
-             landmark pairs, incl. shortcut, smoothing and walk: compiled >= 8x OMPL
-             and OMPL backends in the same run (one batched
-             ``sample_many`` call; per-call ``sample()`` median / p95 ms
-             beside it; the batch on all threads too)
-agents       smartest-chaser decision at (K, L) = (128, 16), fresh paths  <= 0.16 s (1 core),
-             (no path bank), one process with 1 and 2 numba threads and   <= 0.09 s (2 cores),
-             two worker processes; a whole 28-step episode                episode <= 3 s (2 c.)
-smart        smart-chaser decision at (16, 4), one core                   <= 2 ms
-cold_start   the README's first command (``scripts/play.py ...``) with    <= 12 s
-             an empty numba cache (``NUMBA_CACHE_DIR`` -> a fresh folder)
-gym          ms per step of the Gym ids with each named opponent at its   (reported)
-             default (RL) budget
-vector       batched env (``vector_env``) env steps/s at N = 1, 64, 1024, >= 1,000,000 /s at
-             random actions, one core; the single env and mpe2's          N = 1024 and >= 40x
-             simple_tag in the same run                                   the single env
-mpe          mpe2's simple_tag (v4, or v3) steps/s beside the env         (reported)
-===========  ===========================================================  ======================
+===========  ================================================================================
+what         measured
+===========  ================================================================================
+env          parallel env steps/s, random actions, no render
+rrt          plans/s on one core (one numba thread), Bremen, random landmark pairs, incl.
+             shortcut, smoothing and walk: compiled and OMPL backends in the same run (one
+             batched ``sample_many`` call; per-call ``sample()`` median / p95 ms beside it; the
+             batch on all threads too); :mod:`planners.experiments.rrt_benchmark`
+agents       smartest-chaser decision at (K, L) = (128, 16), fresh paths (no path bank), one
+             process with 1 and 2 numba threads and two worker processes; a whole 28-step
+             episode
+smart        smart-chaser decision at (16, 4), one core
+cold_start   the README's first command (``scripts/play.py ...``) with an empty numba cache
+             (``NUMBA_CACHE_DIR`` -> a fresh folder)
+gym          ms per step of the Gym ids with each named opponent at its default (RL) budget
+vector       batched env (``vector_env``) env steps/s at N = 1, 64, 1024, random actions, one
+             core; the single env and mpe2's simple_tag in the same run
+mpe          mpe2's simple_tag (v4, or v3) steps/s beside the env
+===========  ================================================================================
 
 Usage (from the repository root)::
 
@@ -48,6 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from planners.experiments.benchmarks import (
+    TARGETS,
     bench_agents,
     bench_cold_start,
     bench_env,
@@ -75,8 +75,13 @@ def _workers_threads(text: str) -> tuple[int, int]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    targets = "\n".join(
+        f"  {name} ({t.benchmark}): {t.what}: {t.text()}" for name, t in TARGETS.items()
+    )
     p = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        description=__doc__,
+        epilog=f"speed targets (planners.experiments.benchmarks.TARGETS):\n{targets}",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
         "--only", nargs="+", choices=BENCHES, default=None, help="benchmarks to run (default: all)"
@@ -130,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     if "vector" in todo:
         results["vector"] = bench_vector_section(args.env_seconds, args.seed)
     if "rrt" in todo:
-        from bench_rrt import bench_rrt  # the sibling script (it imports OMPL itself)
+        from planners.experiments.rrt_benchmark import bench_rrt
 
         results["rrt"] = bench_rrt(n_plans=args.rrt_plans, seed=args.seed, breakdown=args.breakdown)
         print("rrt:", {k: v for k, v in results["rrt"].items() if k != "backends"}, flush=True)

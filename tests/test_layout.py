@@ -184,3 +184,24 @@ def test_the_readme_layout_table_names_every_module():
     assert named - have - {"helpers.py", "conftest.py"} == set(), (
         "the table names modules that do not exist"
     )
+
+
+def test_only_the_ompl_backend_imports_ompl() -> None:
+    """planners/ompl_backend.py is the one module of the packages and scripts that imports
+    OMPL (measurements of OMPL itself go through it too)."""
+    import ast
+
+    hits = []
+    for folder in ("pursuit_env", "planners", "scripts"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(), str(path))):
+                names = (
+                    [a.name for a in node.names]
+                    if isinstance(node, ast.Import)
+                    else [node.module or ""]
+                    if isinstance(node, ast.ImportFrom)
+                    else []
+                )
+                if any(n == "ompl" or n.startswith("ompl.") for n in names):
+                    hits.append(str(path.relative_to(ROOT)))
+    assert sorted(set(hits)) == ["planners/ompl_backend.py"]

@@ -11,8 +11,12 @@
 * :mod:`~planners.experiments.tournament`, :mod:`~planners.experiments.budget_sweep`,
   :mod:`~planners.experiments.heatmaps`: the paper's Table 1, Figs. 4-5 and Fig. 2;
 * :mod:`~planners.experiments.training`: PPO against a fixed opponent (the ``rl`` extra);
-* :mod:`~planners.experiments.benchmarks`: env, mpe2, planner and Gym-opponent timings;
-* :mod:`~planners.experiments.cli`: one-line errors and ``--debug`` for every script.
+* :mod:`~planners.experiments.options`: the agent specs (``AgentSpec``) and the planner options
+  every experiment shares (``PlannerOptions``);
+* :mod:`~planners.experiments.benchmarks`: the speed targets (``TARGETS``), env, mpe2, planner
+  and Gym-opponent timings; :mod:`~planners.experiments.rrt_benchmark`: the RRT sampler's;
+* :mod:`~planners.experiments.cli`: one-line errors, ``--debug`` and the agent flags for every
+  script.
 """
 
 from planners.experiments.parallel import progress, run_units, unit_seed

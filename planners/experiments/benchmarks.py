@@ -1,6 +1,12 @@
 """Benchmarks (JSON-ready dicts): env throughput (single and batched), mpe2's ``simple_tag``
-(v4, or v3 before mpe2 1.2.0) for comparison, and planner decisions.  ``scripts/benchmark.py`` runs them all; ``scripts/bench_env.py`` and
-``scripts/bench_mpe.py`` one each.  Speed is measured here, never asserted by tests.
+(v4, or v3 before mpe2 1.2.0) for comparison, and planner decisions; the RRT sampler's are in
+:mod:`planners.experiments.rrt_benchmark`.  ``scripts/benchmark.py`` runs them all;
+``scripts/bench_env.py``, ``scripts/bench_mpe.py``, ``scripts/bench_vector.py`` and
+``scripts/bench_rrt.py`` one each.  Speed is measured here, never asserted by tests.
+
+The speed targets are one table, :data:`TARGETS`: :func:`check_targets` checks a benchmark's
+JSON against it (the JSON's ``targets``), :func:`targets_markdown` renders it for the README
+(a test checks that the README's table is this one) and the scripts quote it.
 
 Env benchmarks draw random actions up front from a seeded Generator (a pool cycled through),
 so the figure measures the env, not the sampler; a 200-step warm-up compiles the kernels, then
@@ -15,6 +21,7 @@ import os
 import platform
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +33,10 @@ from pursuit_env.kernel_cache import COMPILE_LOG_ENV
 
 __all__ = [
     "TARGETS",
+    "Target",
     "bench_cold_start",
+    "check_target",
+    "targets_markdown",
     "bench_smart",
     "check_targets",
     "machine",
@@ -188,18 +198,84 @@ def _mpe2_version(mpe2: Any) -> str:
 README_FIRST_COMMAND = [
     "scripts/play.py", "--chaser", "smart", "--runner", "naive", "-K", "32", "-L", "8",
 ]  # fmt: skip
-TARGETS: dict[str, tuple[str, float]] = {
-    # name: (comparison, value); the measured value comes from the benchmark's JSON
-    # the targets of the planning-speed issue: "one core" = one process, one numba thread;
-    # "two cores" = one process, two numba threads (the plans of a batch in prange)
-    "rrt_compiled_plans_per_s": (">=", 20_000.0),
-    "rrt_compiled_over_ompl": (">=", 8.0),
-    "smartest_decision_1_core_s": ("<=", 0.16),
-    "smartest_decision_2_cores_s": ("<=", 0.09),
-    "smartest_episode_2_cores_s": ("<=", 3.0),
-    "smart_decision_ms": ("<=", 2.0),
-    "cold_start_s": ("<=", 12.0),
+
+
+@dataclass(frozen=True)
+class Target:
+    """A speed target: ``benchmark`` (its block in the JSON), ``what`` is measured, the
+    comparison ``op`` (``">="`` or ``"<="``) with ``value`` in ``unit``."""
+
+    benchmark: str
+    what: str
+    op: str
+    value: float
+    unit: str
+
+    def met(self, measured: float) -> bool:
+        return measured >= self.value if self.op == ">=" else measured <= self.value
+
+    def text(self) -> str:
+        """The target as the README writes it (``≥ <value> <unit>``)."""
+        v = self.value
+        number = f"{int(v):,}" if float(v).is_integer() else f"{v:g}"
+        unit = self.unit if self.unit == "×" else f" {self.unit}"
+        return f"{'≥' if self.op == '>=' else '≤'} {number}{unit}"
+
+
+TARGETS: dict[str, Target] = {
+    # the env's own target, then the planning-speed issue's: "one core" = one process, one numba
+    # thread; "two cores" = one process, two numba threads (the plans of a batch in prange)
+    "env_steps_per_s": Target(
+        "env", "parallel env steps/s, random actions, no rendering", ">=", 10_000, "steps/s"
+    ),
+    "vector_env_steps_per_s_at_1024": Target(
+        "vector", "batched env steps/s at N = 1024, random actions", ">=", 1e6, "env steps/s"
+    ),
+    "vector_1024_over_single": Target(
+        "vector", "batched env at N = 1024 over the single env (steps/s)", ">=", 40, "×"
+    ),
+    "rrt_compiled_plans_per_s": Target(
+        "rrt", "compiled plans/s, one batched call, one core", ">=", 20_000, "plans/s"
+    ),
+    "rrt_compiled_over_ompl": Target(
+        "rrt", "compiled over OMPL plans/s, one batched call each", ">=", 8, "×"
+    ),
+    "smartest_decision_1_core_s": Target(
+        "agents", "smartest-chaser decision at (K, L) = (128, 16), one core", "<=", 0.16, "s"
+    ),
+    "smartest_decision_2_cores_s": Target(
+        "agents", "smartest-chaser decision at (K, L) = (128, 16), two cores", "<=", 0.09, "s"
+    ),
+    "smartest_episode_2_cores_s": Target(
+        "agents", "smartest-chaser 28-step episode at (128, 16), two cores", "<=", 3, "s"
+    ),
+    "smart_decision_ms": Target(
+        "smart", "smart-chaser decision at (K, L) = (16, 4), one core", "<=", 2, "ms"
+    ),
+    "cold_start_s": Target(
+        "cold_start", "the README's first command with an empty numba cache", "<=", 12, "s"
+    ),
 }
+"""Every speed target, by the name the benchmark JSON's ``targets`` gives it."""
+
+
+def check_target(name: str, measured: float | None) -> dict[str, Any]:
+    """The JSON row of target ``name``: the target, the measured value (None: not run) and
+    whether it was met."""
+    t = TARGETS[name]
+    return {
+        "target": f"{t.op} {t.value:g}",
+        "measured": measured,
+        "met": None if measured is None else t.met(measured),
+    }
+
+
+def targets_markdown() -> str:
+    """:data:`TARGETS` as the README's Markdown table."""
+    lines = ["| target | benchmark | measured | goal |", "|---|---|---|---|"]
+    for name, t in TARGETS.items():
+        lines.append(f"| `{name}` | `{t.benchmark}` | {t.what} | {t.text()} |")
+    return "\n".join(lines) + "\n"
 
 
 def bench_agents(
@@ -442,8 +518,14 @@ def machine() -> dict[str, Any]:
 
 
 def check_targets(results: dict[str, Any]) -> dict[str, Any]:
-    """Each target with its measured value (None when not run) and whether it was met."""
+    """Each target of :data:`TARGETS` with its measured value in ``results`` (a benchmark
+    run's JSON; None when not run) and whether it was met."""
     measured: dict[str, float | None] = dict.fromkeys(TARGETS)
+    env = results.get("env") or results.get("vector", {}).get("single_env") or {}
+    measured["env_steps_per_s"] = env.get("steps_per_s")
+    vector = results.get("vector", {})
+    measured["vector_env_steps_per_s_at_1024"] = vector.get("env_steps_per_s_at_1024")
+    measured["vector_1024_over_single"] = vector.get("ratio_1024_over_single")
     rrt = results.get("rrt", {}).get("backends", {})
     if "compiled" in rrt:
         measured["rrt_compiled_plans_per_s"] = rrt["compiled"]["batch_plans_per_s"]
@@ -464,12 +546,7 @@ def check_targets(results: dict[str, Any]) -> dict[str, Any]:
         measured["smart_decision_ms"] = results["smart"]["decision_ms"]
     if "cold_start" in results:
         measured["cold_start_s"] = results["cold_start"]["cold_start_s"]
-    out = {}
-    for name, (op, target) in TARGETS.items():
-        value = measured[name]
-        met = None if value is None else (value >= target if op == ">=" else value <= target)
-        out[name] = {"target": f"{op} {target:g}", "measured": value, "met": met}
-    return out
+    return {name: check_target(name, value) for name, value in measured.items()}
 
 
 GYM_OPPONENTS = (
@@ -615,8 +692,8 @@ def bench_vector(
 def bench_vector_section(seconds: float, seed: int) -> dict[str, Any]:
     """The batched env at N = 1, 64, 1024, the single env (PettingZoo dict API; ``bench_env``
     and the batched benchmark's own harness, ``batched.single``, which the ratios use) and
-    mpe2's simple_tag, measured one after the other in this run, with the ratios and
-    targets (>= 1,000,000 env steps/s at N = 1024, >= 40x the single env)."""
+    mpe2's simple_tag, measured one after the other in this run, with the ratios and whether
+    the batched env's targets (:data:`TARGETS` ``vector_*``) were met."""
     single = bench_env(seconds=seconds, seed=seed)
     print(f"vector section, single env: {single['steps_per_s']:,.0f} steps/s", flush=True)
     mpe = bench_mpe(seconds=seconds, seed=seed)
@@ -629,8 +706,12 @@ def bench_vector_section(seconds: float, seed: int) -> dict[str, Any]:
         out["env_steps_per_cpu_s_at_1024"] = top["env_steps_per_cpu_s"]
         out["ratio_1024_over_single"] = top["env_steps_per_s"] / one["env_steps_per_s"]
         out["ratio_1024_over_single_cpu"] = top["env_steps_per_cpu_s"] / one["env_steps_per_cpu_s"]
-        out["target_1e6_met"] = top["env_steps_per_s"] >= 1e6
-        out["target_40x_met"] = out["ratio_1024_over_single"] >= 40
+        out["target_1e6_met"] = TARGETS["vector_env_steps_per_s_at_1024"].met(
+            top["env_steps_per_s"]
+        )
+        out["target_40x_met"] = TARGETS["vector_1024_over_single"].met(
+            out["ratio_1024_over_single"]
+        )
         if mpe.get("steps_per_s"):
             out["ratio_1024_over_simple_tag"] = top["env_steps_per_s"] / mpe["steps_per_s"]
     print("vector:", {k: v for k, v in out.items() if not isinstance(v, dict)}, flush=True)
