@@ -6,8 +6,8 @@ segment test's scratch).  It is a ``NamedTuple``, so numba passes it as one valu
 fields at no cost.  Its scratch is per thread: :func:`with_scratch` gives a copy with scratch of
 its own (the city's read-only arrays shared).
 
-The exact segment test on it is :func:`segment_blocked`, the boolean of
-:func:`pursuit_env.geometry.any_blocked` (it is that function).
+The geometry on it (the exact segment test :func:`pursuit_env.geometry.segment_blocked`, the
+point tests) lives in :mod:`pursuit_env.geometry`, which imports this module.
 """
 
 from __future__ import annotations
@@ -19,9 +19,8 @@ import numba
 import numpy as np
 
 from pursuit_env.city import City, CityError
-from pursuit_env.geometry import any_blocked
 
-__all__ = ["CityArrays", "city_arrays", "segment_blocked", "with_scratch"]
+__all__ = ["CityArrays", "city_arrays", "with_scratch"]
 
 
 class CityArrays(NamedTuple):
@@ -57,10 +56,3 @@ def city_arrays(city: City) -> CityArrays:
 def with_scratch(ca: CityArrays) -> CityArrays:
     """``ca`` with scratch of its own (for one thread); the city's arrays are shared."""
     return CityArrays(ca.edges, ca.starts, ca.bboxes, np.empty(ca.touches.shape[0]))
-
-
-@numba.njit(cache=True, inline="always")
-def segment_blocked(ax: float, ay: float, bx: float, by: float, ca: CityArrays) -> bool:
-    """:func:`pursuit_env.geometry.any_blocked` on ``ca``: does the segment a-b have a point
-    strictly inside a building?"""
-    return any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)

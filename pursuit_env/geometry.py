@@ -14,18 +14,23 @@ Definitions (all exact up to a relative tolerance ``EPS`` on orientation tests):
   ``|q - p| <= view_range``, the angle between ``q - p`` and the gaze is ``<= fov/2`` (the
   cone's edge counts as inside; ``q == p`` counts as visible) and the segment ``p q`` is not
   blocked.
+
+The compiled kernels for other compiled code take a city's arrays bundled, as one
+:class:`~pursuit_env.city_arrays.CityArrays` (``ca``), except the lowest-level tests
+(:func:`any_blocked`, :func:`point_strictly_inside`, :func:`free_fraction_bisect`), which take
+the arrays themselves; so do the kernels behind the vectorized functions.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numba
 import numpy as np
 import shapely
 
 from pursuit_env.city import City
+from pursuit_env.city_arrays import CityArrays
 
 __all__ = [
     "EPS",
@@ -46,6 +51,7 @@ __all__ = [
     "in_box",
     "point_free",
     "points_status",
+    "segment_blocked",
     "segment_free",
 ]
 
@@ -208,10 +214,17 @@ def any_blocked(
 
 
 # -- point and segment tests on a city's bundled arrays ---------------------------------------
-# ``ca`` is the city's :class:`~pursuit_env.city_arrays.CityArrays` (typed ``Any`` here, since
-# pursuit_env.city_arrays imports this module); ``bounds`` = float64 (x0, y0, x1, y1).
+# ``ca`` is the city's :class:`~pursuit_env.city_arrays.CityArrays`; ``bounds`` = float64
+# (x0, y0, x1, y1).
+@numba.njit(cache=True, inline="always")
+def segment_blocked(ax: float, ay: float, bx: float, by: float, ca: CityArrays) -> bool:
+    """:func:`any_blocked` on ``ca``: does the segment a-b have a point strictly inside a
+    building?"""
+    return any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)
+
+
 @numba.njit(cache=True)
-def segment_free(ax: float, ay: float, bx: float, by: float, ca: Any) -> bool:
+def segment_free(ax: float, ay: float, bx: float, by: float, ca: CityArrays) -> bool:
     """Exact: the segment a-b has no point strictly inside a building (:func:`any_blocked`
     on ``ca``'s arrays, negated)."""
     return not any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)
@@ -224,7 +237,7 @@ def in_box(x: float, y: float, bounds: np.ndarray) -> bool:
 
 
 @numba.njit(cache=True)
-def point_free(x: float, y: float, bounds: np.ndarray, ca: Any) -> bool:
+def point_free(x: float, y: float, bounds: np.ndarray, ca: CityArrays) -> bool:
     """Inside the closed bounds and not strictly inside a building."""
     if not in_box(x, y, bounds):
         return False
@@ -237,7 +250,7 @@ def point_free(x: float, y: float, bounds: np.ndarray, ca: Any) -> bool:
 
 
 @numba.njit(cache=True)
-def points_status(pts: np.ndarray, bounds: np.ndarray, ca: Any) -> np.ndarray:
+def points_status(pts: np.ndarray, bounds: np.ndarray, ca: CityArrays) -> np.ndarray:
     """Per point: 0 free, 1 outside the bounds, 2 strictly inside a building."""
     out = np.zeros(pts.shape[0], dtype=np.int8)
     for i in range(pts.shape[0]):
@@ -270,14 +283,11 @@ def visible_pair(
     ty: float,
     cos_half_fov: float,
     range2: float,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
-    touches: np.ndarray,
+    ca: CityArrays,
 ) -> bool:
     """The visibility rule for one observer at (ox, oy) gazing at ``gaze`` and one target
-    (``touches``: scratch of length ``len(edges) + 2``); :func:`visible_kernel` and the env's
-    step call it."""
+    (through the buildings of ``ca``, whose scratch it uses); :func:`visible_kernel` and the
+    env's step call it."""
     dx = tx - ox
     dy = ty - oy
     d2 = dx * dx + dy * dy
@@ -288,7 +298,7 @@ def visible_pair(
         cosang = (dx * math.cos(gaze) + dy * math.sin(gaze)) / math.sqrt(d2)
         if cosang < cos_half_fov - 1e-12:
             return False
-        if any_blocked(ox, oy, tx, ty, edges, starts, bboxes, touches):
+        if any_blocked(ox, oy, tx, ty, ca.edges, ca.starts, ca.bboxes, ca.touches):
             return False
     return True
 
@@ -306,12 +316,11 @@ def visible_kernel(
 ) -> np.ndarray:
     n = obs.shape[0]
     out = np.zeros(n, dtype=np.bool_)
-    touches = np.empty(edges.shape[0] + 2)
+    ca = CityArrays(edges, starts, bboxes, np.empty(edges.shape[0] + 2))
     for i in range(n):
         out[i] = visible_pair(
-            obs[i, 0], obs[i, 1], gaze[i], tgt[i, 0], tgt[i, 1], cos_half_fov, range2,
-            edges, starts, bboxes, touches,
-        )  # fmt: skip
+            obs[i, 0], obs[i, 1], gaze[i], tgt[i, 0], tgt[i, 1], cos_half_fov, range2, ca
+        )
     return out
 
 

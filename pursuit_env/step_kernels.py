@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from pursuit_env.city_arrays import CityArrays, segment_blocked, with_scratch
+from pursuit_env.city_arrays import CityArrays, with_scratch
 from pursuit_env.config import (
     GOAL_RADIUS,
     P_COS_HALF_FOV,
@@ -40,7 +40,7 @@ from pursuit_env.config import (
     WALL_BACKOFF,
     EnvConfig,
 )
-from pursuit_env.geometry import free_fraction_bisect, sort_prefix, visible_pair
+from pursuit_env.geometry import free_fraction_bisect, segment_blocked, sort_prefix, visible_pair
 from pursuit_env.reset import initial_state_kernel, sample_landmarks
 from pursuit_env.state import (
     ACT_DIM,
@@ -323,9 +323,8 @@ def _gaze_kernel(
 def sees_kernel(pos: np.ndarray, gaze: np.ndarray, p: np.ndarray, ca: CityArrays) -> bool:
     """geometry.visible for the chaser (row 0) looking at the runner (row 1)."""
     return visible_pair(
-        pos[0, 0], pos[0, 1], gaze[0], pos[1, 0], pos[1, 1], p[P_COS_HALF_FOV], p[P_RANGE2],
-        ca.edges, ca.starts, ca.bboxes, ca.touches,
-    )  # fmt: skip
+        pos[0, 0], pos[0, 1], gaze[0], pos[1, 0], pos[1, 1], p[P_COS_HALF_FOV], p[P_RANGE2], ca
+    )
 
 
 @numba.njit(cache=True)

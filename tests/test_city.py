@@ -273,7 +273,8 @@ def test_city_constructor_validates():
 
 # -- the kernels' bundle of arrays (pursuit_env.city_arrays) -------------------------------------
 def test_city_arrays_bundle_the_kernel_arrays_with_their_own_scratch(square_city):
-    from pursuit_env.city_arrays import city_arrays, segment_blocked, with_scratch
+    from pursuit_env.city_arrays import city_arrays, with_scratch
+    from pursuit_env.geometry import segment_blocked
 
     ca = city_arrays(square_city)
     assert ca.edges is square_city.edges and ca.starts is square_city.building_edge_start
