@@ -5,7 +5,7 @@ the demo's players."""
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -24,7 +24,15 @@ from pursuit_env.state import (
     OBS_Y,
 )
 
-__all__ = ["GreedyAgent", "RandomAgent", "normalize_role", "greedy_action", "greedy_batch"]
+__all__ = [
+    "GreedyAgent",
+    "GreedyMemory",
+    "RandomAgent",
+    "normalize_role",
+    "greedy_action",
+    "greedy_batch",
+    "greedy_memory",
+]
 
 
 def normalize_role(role: str) -> str:
@@ -83,6 +91,22 @@ def greedy_action(
     return vx, vy, min(max(gaze / math.pi, -1.0), 1.0), gaze
 
 
+class GreedyMemory(NamedTuple):
+    """The per-world memory of :func:`greedy_batch`, for ``N`` worlds (a ``NamedTuple``, so
+    numba passes it as one value): ``has_last`` bool ``(N,)`` (a previous position is known),
+    ``last`` float64 ``(N, 2)`` (that position), ``last_gaze`` float64 ``(N,)`` (the previous
+    gaze angle).  The kernel updates the arrays in place."""
+
+    has_last: np.ndarray
+    last: np.ndarray
+    last_gaze: np.ndarray
+
+
+def greedy_memory(n: int) -> GreedyMemory:
+    """A fresh :class:`GreedyMemory` of ``n`` worlds (nothing remembered, gaze 0)."""
+    return GreedyMemory(np.zeros(n, dtype=np.bool_), np.zeros((n, 2)), np.zeros(n))
+
+
 @numba.njit(cache=True)
 def greedy_batch(
     obs: np.ndarray,
@@ -92,13 +116,12 @@ def greedy_batch(
     cx: float,
     cy: float,
     fov: float,
-    has_last: np.ndarray,
-    last: np.ndarray,
-    last_gaze: np.ndarray,
+    memory: GreedyMemory,
     out: np.ndarray,
 ) -> None:
     """:func:`greedy_action` for every world ``k`` with ``rows[k]``: reads the observations
-    ``obs (N, 14)``, updates the memories, writes float32 actions into ``out (N, 3)``."""
+    ``obs (N, 14)``, updates ``memory``, writes float32 actions into ``out (N, 3)``."""
+    has_last, last, last_gaze = memory.has_last, memory.last, memory.last_gaze
     for k in range(obs.shape[0]):
         if not rows[k]:
             continue

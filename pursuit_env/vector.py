@@ -67,7 +67,7 @@ from pursuit_env.errors import (
 )
 from pursuit_env.opponents import DEFAULT_OPPONENT, resolve_opponent
 from pursuit_env.reset import landmark_options
-from pursuit_env.scripted import greedy_batch, normalize_role
+from pursuit_env.scripted import greedy_batch, greedy_memory, normalize_role
 from pursuit_env.state import ACT_DIM, action_space, observation_space, state_rows
 from pursuit_env.step_kernels import (
     BATCH_RESET,
@@ -450,9 +450,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         x0, y0, x1, y1 = cfg.resolved_city.bounds
         self._centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))  # as resolve_opponent's GreedyAgent
         self._fov = math.radians(45.0)  # GreedyAgent's default sweep
-        self._has_last = np.zeros(n, dtype=np.bool_)
-        self._last = np.zeros((n, 2))
-        self._last_gaze = np.zeros(n)
+        self._greedy = greedy_memory(n)  # the scripted opponent's per-world memory
         self._rand_acts = np.zeros((n, cfg.max_cycles, ACT_DIM))
         self._opp_info: list[dict[str, Any]] = [{} for _ in range(n)]
 
@@ -480,8 +478,8 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
             elif self._kind == "agents":
                 self._agents[i].reset(opp_seed)
         if self._kind == "scripted":
-            self._has_last[rows] = False
-            self._last_gaze[rows] = 0.0
+            self._greedy.has_last[rows] = False
+            self._greedy.last_gaze[rows] = 0.0
         return u
 
     def _opponent_actions(self, rows: np.ndarray) -> np.ndarray:
@@ -493,8 +491,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
             out = np.zeros((n, ACT_DIM), dtype=np.float32)
             greedy_batch(
                 np.ascontiguousarray(w.obs[:, self._oi]), rows, self.role == "chaser",
-                self.config.speed, self._centre[0], self._centre[1], self._fov,
-                self._has_last, self._last, self._last_gaze, out,
+                self.config.speed, self._centre[0], self._centre[1], self._fov, self._greedy, out,
             )  # fmt: skip
             return out.astype(np.float64)
         out64 = np.zeros((n, ACT_DIM))
