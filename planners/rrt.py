@@ -76,6 +76,7 @@ rebuilds its backend lazily.
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import os
 from collections.abc import Sequence
@@ -88,7 +89,7 @@ from planners.compile_notice import announce_compile
 from planners.errors import AgentConfigError, PlannerError
 from planners.paths.batch import pad_paths, raw_batch, sample_batch, sample_padded
 from pursuit_env.city import City, load_city
-from pursuit_env.city_arrays import city_arrays
+from pursuit_env.city_arrays import CityArrays, city_arrays
 from pursuit_env.config import DEFAULT_SPEED
 from pursuit_env.geometry import points_status
 
@@ -229,6 +230,123 @@ class RawPlans:
         return np.array([float(np.hypot(*np.diff(p, axis=0).T).sum()) for p in self.paths])
 
 
+# -- endpoints: validation, broadcasting, the planning error -------------------------------------
+def _points(city: City, value: PointsLike, name: str) -> np.ndarray:
+    """Landmark name(s) or coordinates -> float64 (n, 2); validated finite."""
+    if isinstance(value, str):
+        arr = city.landmark(value)[None, :]
+    elif (
+        isinstance(value, (list, tuple))
+        and len(value) > 0
+        and all(isinstance(v, str) for v in value)
+    ):
+        arr = np.array([city.landmark(v) for v in value], dtype=np.float64)
+    else:
+        try:
+            arr = np.array(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(
+                f"{name} must be a landmark name or (x, y) coordinates: {exc}"
+            ) from None
+        if arr.ndim == 1:
+            arr = arr[None, :]
+        if arr.ndim != 2 or arr.shape[1] != 2:
+            raise ValueError(f"{name} must have shape (2,) or (N, 2), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
+        raise ValueError(f"{name}[{bad}] = {tuple(arr[bad])} contains NaN or inf")
+    return arr
+
+
+def _check_free(
+    city: City, bounds: np.ndarray, index: CityArrays, pts: np.ndarray, name: str
+) -> None:
+    """ValueError naming the first point of ``pts`` outside ``bounds`` or inside a building."""
+    status = points_status(np.ascontiguousarray(pts), bounds, index)
+    if status.any():
+        k = int(np.flatnonzero(status)[0])
+        where = f"outside the bounds {city.bounds}" if status[k] == 1 else "inside a building"
+        raise ValueError(
+            f"{name}[{k}] = ({pts[k, 0]}, {pts[k, 1]}) is {where} of city {city.name!r}"
+        )
+
+
+def _pairs(
+    city: City,
+    bounds: np.ndarray,
+    index: CityArrays,
+    starts: PointsLike,
+    goals: PointsLike,
+    rng: RngLike,
+) -> tuple[np.ndarray, np.ndarray, np.random.Generator]:
+    """Validated, broadcast (N, 2) start and goal arrays and the Generator."""
+    a = _points(city, starts, "start")
+    b = _points(city, goals, "goal")
+    if len(a) != len(b):
+        if len(a) == 1:
+            a = np.repeat(a, len(b), axis=0)
+        elif len(b) == 1:
+            b = np.repeat(b, len(a), axis=0)
+        else:
+            raise ValueError(f"starts and goals do not broadcast: {len(a)} starts, {len(b)} goals")
+    _check_free(city, bounds, index, a, "start")
+    _check_free(city, bounds, index, b, "goal")
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    return np.ascontiguousarray(a), np.ascontiguousarray(b), gen
+
+
+def _planning_error(
+    city: City, config: RRTConfig, start: np.ndarray, goal: np.ndarray
+) -> PlanningError:
+    return PlanningError(
+        f"RRT found no path from ({start[0]}, {start[1]}) to ({goal[0]}, {goal[1]}) in "
+        f"city {city.name!r} within max_iterations={config.max_iterations} "
+        "iterations"
+    )
+
+
+# -- the OMPL backend's lifecycle ----------------------------------------------------------------
+class _LazyOmpl:
+    """A sampler's OMPL backend (:class:`planners.ompl_backend.OmplBackend`): built, and
+    ``ompl`` imported, on first use; dropped by :meth:`release`; never pickled."""
+
+    def __init__(self, city: City, config: RRTConfig) -> None:
+        self.city = city
+        self.config = config
+        self.backend: OmplBackend | None = None
+
+    def get(self) -> OmplBackend:
+        if self.backend is None:
+            from planners.ompl_backend import OmplBackend
+
+            bad_plan = functools.partial(_planning_error, self.city, self.config)
+            self.backend = OmplBackend(self.city, self.config, bad_plan)
+        return self.backend
+
+    def release(self) -> None:
+        if self.backend is not None:
+            self.backend.release()
+            self.backend = None
+
+    def sample(
+        self,
+        counts: PathSampler,
+        a: np.ndarray,
+        b: np.ndarray,
+        n_steps: int | None,
+        gen: np.random.Generator,
+    ) -> Any:
+        """The OMPL backend's ``sample_batch``; adds the paths it rejected and its irregular
+        steps to ``counts``'s tallies (also when it raises)."""
+        backend = self.get()
+        rejected, irregular = backend.rejected_paths, backend.irregular_steps
+        try:
+            return backend.sample_batch(a, b, n_steps, gen)
+        finally:
+            counts.rejected_paths += backend.rejected_paths - rejected
+            counts.irregular_steps += backend.irregular_steps - irregular
+
+
 # -- public sampler ------------------------------------------------------------------------------
 class PathSampler:
     """Random collision-free paths at constant speed on a city map (see the module docstring).
@@ -266,7 +384,7 @@ class PathSampler:
         self.backend: Backend = backend
         self.irregular_steps = 0
         self.rejected_paths = 0
-        self._ompl: OmplBackend | None = None
+        self._ompl = _LazyOmpl(self.city, self.config)
         self._init_scratch()
 
     def _init_scratch(self) -> None:
@@ -305,7 +423,7 @@ class PathSampler:
         self.backend = state["backend"]
         self.irregular_steps = state["irregular_steps"]
         self.rejected_paths = state["rejected_paths"]
-        self._ompl = None
+        self._ompl = _LazyOmpl(self.city, self.config)
         self._init_scratch()
 
     def __repr__(self) -> str:
@@ -318,82 +436,6 @@ class PathSampler:
         if self.backend == "compiled":
             return announce_compile()
         return contextlib.nullcontext()
-
-    def _ompl_backend(self) -> OmplBackend:
-        if self._ompl is None:
-            from planners.ompl_backend import OmplBackend
-
-            self._ompl = OmplBackend(self.city, self.config, self._planning_error)
-        return self._ompl
-
-    def _release_ompl(self) -> None:
-        if self._ompl is not None:
-            self._ompl.release()
-            self._ompl = None
-
-    def _planning_error(self, start: np.ndarray, goal: np.ndarray) -> PlanningError:
-        return PlanningError(
-            f"RRT found no path from ({start[0]}, {start[1]}) to ({goal[0]}, {goal[1]}) in "
-            f"city {self.city.name!r} within max_iterations={self.config.max_iterations} "
-            "iterations"
-        )
-
-    # -- inputs ---------------------------------------------------------------------------------
-    def _points(self, value: PointsLike, name: str) -> np.ndarray:
-        """Landmark name(s) or coordinates -> float64 (n, 2); validated finite."""
-        if isinstance(value, str):
-            arr = self.city.landmark(value)[None, :]
-        elif (
-            isinstance(value, (list, tuple))
-            and len(value) > 0
-            and all(isinstance(v, str) for v in value)
-        ):
-            arr = np.array([self.city.landmark(v) for v in value], dtype=np.float64)
-        else:
-            try:
-                arr = np.array(value, dtype=np.float64)
-            except (TypeError, ValueError) as exc:
-                raise ValueError(
-                    f"{name} must be a landmark name or (x, y) coordinates: {exc}"
-                ) from None
-            if arr.ndim == 1:
-                arr = arr[None, :]
-            if arr.ndim != 2 or arr.shape[1] != 2:
-                raise ValueError(f"{name} must have shape (2,) or (N, 2), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            bad = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
-            raise ValueError(f"{name}[{bad}] = {tuple(arr[bad])} contains NaN or inf")
-        return arr
-
-    def _check_free(self, pts: np.ndarray, name: str) -> None:
-        city = self.city
-        status = points_status(np.ascontiguousarray(pts), self._bounds, self._index)
-        if status.any():
-            k = int(np.flatnonzero(status)[0])
-            where = f"outside the bounds {city.bounds}" if status[k] == 1 else "inside a building"
-            raise ValueError(
-                f"{name}[{k}] = ({pts[k, 0]}, {pts[k, 1]}) is {where} of city {city.name!r}"
-            )
-
-    def _pairs(
-        self, starts: PointsLike, goals: PointsLike, rng: RngLike
-    ) -> tuple[np.ndarray, np.ndarray, np.random.Generator]:
-        """Validated, broadcast (N, 2) start and goal arrays and the Generator."""
-        a = self._points(starts, "start")
-        b = self._points(goals, "goal")
-        if len(a) != len(b):
-            if len(a) == 1:
-                a = np.repeat(a, len(b), axis=0)
-            elif len(b) == 1:
-                b = np.repeat(b, len(a), axis=0)
-            else:
-                raise ValueError(
-                    f"starts and goals do not broadcast: {len(a)} starts, {len(b)} goals"
-                )
-        self._check_free(a, "start")
-        self._check_free(b, "goal")
-        gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-        return np.ascontiguousarray(a), np.ascontiguousarray(b), gen
 
     # -- sampling -------------------------------------------------------------------------------
     def sample(
@@ -443,12 +485,12 @@ class PathSampler:
                 raise ValueError(f"n_steps must be >= 1, got {n_steps}")
             n_steps = int(n_steps)
         with self._compile_notice():
-            a, b, gen = self._pairs(starts, goals, rng)
+            a, b, gen = _pairs(self.city, self._bounds, self._index, starts, goals, rng)
             n = len(a)
             if n == 0:
                 return [] if n_steps is None else np.empty((0, n_steps, 2))
             if self.backend == "ompl":
-                return self._sample_ompl(a, b, n_steps, gen)
+                return self._ompl.sample(self, a, b, n_steps, gen)
             seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
             if n_steps is not None:
                 padded, rejected, irregular, failed = sample_padded(
@@ -457,7 +499,7 @@ class PathSampler:
                 self.rejected_paths += rejected
                 self.irregular_steps += irregular
                 if failed >= 0:
-                    raise self._planning_error(a[failed], b[failed])
+                    raise _planning_error(self.city, self.config, a[failed], b[failed])
                 return padded
             flat, offsets, rejected, irregular, failed = sample_batch(
                 a, b, seed, self._params, self._iparams, *self._arrays
@@ -465,21 +507,10 @@ class PathSampler:
         self.rejected_paths += rejected
         self.irregular_steps += irregular
         if failed >= 0:
-            raise self._planning_error(a[failed], b[failed])
+            raise _planning_error(self.city, self.config, a[failed], b[failed])
         if n_steps is not None:
             return pad_paths(flat, offsets, n_steps)
         return [flat[offsets[k] : offsets[k + 1]].copy() for k in range(n)]
-
-    def _sample_ompl(
-        self, a: np.ndarray, b: np.ndarray, n_steps: int | None, gen: np.random.Generator
-    ) -> Any:
-        backend = self._ompl_backend()
-        rejected, irregular = backend.rejected_paths, backend.irregular_steps
-        try:
-            return backend.sample_batch(a, b, n_steps, gen)
-        finally:
-            self.rejected_paths += backend.rejected_paths - rejected
-            self.irregular_steps += backend.irregular_steps - irregular
 
     def plan_raw(self, starts: PointsLike, goals: PointsLike, rng: RngLike = None) -> RawPlans:
         """Step 1 alone: raw RRT paths (start to exactly the goal) and their iterations.
@@ -490,17 +521,17 @@ class PathSampler:
         ``plan_raw(...).paths[k]`` is the first raw RRT path behind that walk.
         """
         with self._compile_notice():
-            a, b, gen = self._pairs(starts, goals, rng)
+            a, b, gen = _pairs(self.city, self._bounds, self._index, starts, goals, rng)
             if len(a) == 0:
                 return RawPlans([], np.zeros(0, dtype=np.int64))
             if self.backend == "ompl":
-                paths, iterations = self._ompl_backend().plan_raw(a, b, gen)
+                paths, iterations = self._ompl.get().plan_raw(a, b, gen)
                 return RawPlans(paths, iterations)
             seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
             flat, offsets, iterations, failed = raw_batch(
                 a, b, seed, self._params, self._iparams, *self._arrays
             )
         if failed >= 0:
-            raise self._planning_error(a[failed], b[failed])
+            raise _planning_error(self.city, self.config, a[failed], b[failed])
         paths = [flat[offsets[k] : offsets[k + 1]].copy() for k in range(len(a))]
         return RawPlans(paths, iterations)

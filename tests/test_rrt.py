@@ -258,7 +258,7 @@ def test_pickle_round_trip_keeps_no_backend_state(sampler: PathSampler) -> None:
     assert b"ompl_backend" not in blob and b"Ompl" not in blob and b"numba" not in blob
     clone = pickle.loads(blob)
     assert clone.config == sampler.config and clone.backend == sampler.backend
-    assert clone._ompl is None
+    assert clone._ompl.backend is None  # rebuilt on first use
     np.testing.assert_array_equal(clone.sample("B", "J", 25, 4), before)
 
 
