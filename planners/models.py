@@ -58,6 +58,9 @@ __all__ = [
     "RunnerSamples",
     "motion_gaze",
     "LandmarkPathBank",
+    "RunnerEndpoints",
+    "runner_endpoints",
+    "uniform_landmarks",
 ]
 
 
@@ -235,6 +238,53 @@ class LandmarkPathBank:
         return self.paths[start_idx, goal_idx, pick]
 
 
+def uniform_landmarks(city: City, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` landmark indices of ``city``, i.i.d. uniform (one ``rng.integers`` draw)."""
+    return rng.integers(0, len(city.landmark_names), size=n)
+
+
+class RunnerEndpoints(NamedTuple):
+    """Where ``n`` naive runners start and go: ``starts``, ``goals`` ``(n, 2)``; their landmark
+    indices ``start_idx`` (-1 for a known start that is no landmark) and ``goal_idx`` (None
+    for a known goal)."""
+
+    starts: np.ndarray
+    goals: np.ndarray
+    start_idx: np.ndarray
+    goal_idx: np.ndarray | None
+
+
+def runner_endpoints(
+    city: City, sit: Situation, n: int, rng: np.random.Generator, distinct_goal: bool
+) -> RunnerEndpoints:
+    """The level-0 runner's prior over its start and goal (the module docstring): the known
+    ``sit.runner_start`` / ``sit.runner_goal`` where given, else Uniform(landmarks), the goal
+    among the landmarks other than the start when ``distinct_goal``.  Draws the starts, then
+    the goals, from ``rng``."""
+    n_lm = len(city.landmark_names)
+    if sit.runner_start is None:
+        start_idx = uniform_landmarks(city, n, rng)
+        starts = city.landmark_xy[start_idx]
+    else:
+        starts = np.broadcast_to(np.asarray(sit.runner_start, dtype=np.float64), (n, 2))
+        d = np.hypot(*(city.landmark_xy - starts[0]).T)
+        start_idx = np.full(n, int(np.argmin(d)) if d.min() < 1e-9 else -1)
+    goal_idx: np.ndarray | None
+    if sit.runner_goal is not None:
+        goal_idx = None
+    elif distinct_goal:
+        # uniform over the landmarks other than the start
+        goal_idx = rng.integers(0, n_lm - 1, size=n)
+        goal_idx = np.where((start_idx >= 0) & (goal_idx >= start_idx), goal_idx + 1, goal_idx)
+    else:
+        goal_idx = uniform_landmarks(city, n, rng)
+    if goal_idx is None:
+        goals = np.broadcast_to(np.asarray(sit.runner_goal, dtype=np.float64), (n, 2))
+    else:
+        goals = city.landmark_xy[goal_idx]
+    return RunnerEndpoints(starts, goals, start_idx, goal_idx)
+
+
 class PlanningModel:
     """The nested models over one city, with one path sampler, one config and the game's
     horizon ``T`` (the env's ``max_cycles``).
@@ -285,9 +335,6 @@ class PlanningModel:
         vis = visible(self.city, c, gaze, r, cfg.fov_deg, cfg.view_range)
         return vis.sum(axis=-1)
 
-    def _uniform_landmarks(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        return rng.integers(0, len(self.city.landmark_names), size=n)
-
     def _plan(
         self, starts: np.ndarray, goals: np.ndarray, n_steps: int, rng: np.random.Generator
     ) -> np.ndarray:
@@ -319,7 +366,7 @@ class PlanningModel:
         """Level 0 chaser: goal ~ Uniform(landmarks), RRT plan from its current position."""
         T = self.horizon
         if sit.chaser_goal is None:
-            goals = self.city.landmark_xy[self._uniform_landmarks(n, rng)]
+            goals = self.city.landmark_xy[uniform_landmarks(self.city, n, rng)]
         else:
             goals = np.broadcast_to(np.asarray(sit.chaser_goal, dtype=np.float64), (n, 2))
         starts = np.broadcast_to(sit.chaser_position, (n, 2))
@@ -330,31 +377,11 @@ class PlanningModel:
     def naive_runner(self, sit: Situation, n: int, rng: np.random.Generator) -> RunnerSamples:
         """Level 0 runner: start, goal ~ Uniform(landmarks), one RRT path over the episode."""
         T = self.horizon
-        n_lm = len(self.city.landmark_names)
-        if sit.runner_start is None:
-            start_idx = self._uniform_landmarks(n, rng)
-            starts = self.city.landmark_xy[start_idx]
+        ends = runner_endpoints(self.city, sit, n, rng, self.config.distinct_runner_goal)
+        if self.bank is not None and ends.goal_idx is not None and np.all(ends.start_idx >= 0):
+            paths = self.bank.draw(ends.start_idx, ends.goal_idx, rng)
         else:
-            starts = np.broadcast_to(np.asarray(sit.runner_start, dtype=np.float64), (n, 2))
-            d = np.hypot(*(self.city.landmark_xy - starts[0]).T)
-            start_idx = np.full(n, int(np.argmin(d)) if d.min() < 1e-9 else -1)
-        goal_idx: np.ndarray | None
-        if sit.runner_goal is not None:
-            goal_idx = None
-        elif self.config.distinct_runner_goal:
-            # uniform over the landmarks other than the start
-            goal_idx = rng.integers(0, n_lm - 1, size=n)
-            goal_idx = np.where((start_idx >= 0) & (goal_idx >= start_idx), goal_idx + 1, goal_idx)
-        else:
-            goal_idx = self._uniform_landmarks(n, rng)
-        if goal_idx is None:
-            goals = np.broadcast_to(np.asarray(sit.runner_goal, dtype=np.float64), (n, 2))
-        else:
-            goals = self.city.landmark_xy[goal_idx]
-        if self.bank is not None and goal_idx is not None and np.all(start_idx >= 0):
-            paths = self.bank.draw(start_idx, goal_idx, rng)
-        else:
-            paths = self._plan(starts, goals, T + 1, rng)
+            paths = self._plan(ends.starts, ends.goals, T + 1, rng)
         return RunnerSamples(paths, np.zeros(n))
 
     # -- any level ---------------------------------------------------------------------------
