@@ -72,6 +72,139 @@ def _check_render_size(render_size: Any) -> int:
     return size
 
 
+def _space_of(spaces_by_agent: Mapping[str, spaces.Box], agent: str) -> spaces.Box:
+    """``spaces_by_agent[agent]``; UnknownAgentError for a name that is no agent's."""
+    try:
+        return spaces_by_agent[agent]
+    except (KeyError, TypeError):  # TypeError: an unhashable name
+        raise UnknownAgentError(
+            f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}"
+        ) from None
+
+
+def _episode_rng(seed: Any, env: PursuitParallelEnv) -> tuple[np.random.Generator, int | None]:
+    """The Generator (and its seed) a reset draws from: a fresh one from ``seed`` (checked:
+    typed errors, numpy integers accepted), else with ``seed=None`` the env's own."""
+    seed = check_seed(seed)
+    if seed is not None:
+        return seeding.np_random(seed)
+    return env.np_random, env._np_random_seed
+
+
+def _agent_infos(
+    world: WorldState, chaser_sees: bool, runner_sees: bool, goal_index: Mapping[str, int]
+) -> dict[str, dict[str, Any]]:
+    """The infos of both agents (the env's docstring, "Infos"): fresh dicts for ``world``, the
+    runner's goal indexed by ``goal_index`` (landmark name -> index)."""
+    pos = world.positions
+    gc, gr = world.gaze.tolist()
+    return {
+        CHASER: {
+            "position": pos[0].copy(),
+            "gaze": gc,
+            "step": world.t,
+            "detected": world.detected,
+            "observed_other": chaser_sees,
+            "goal_index": NO_GOAL,
+            "at_goal": False,
+        },
+        RUNNER: {
+            "position": pos[1].copy(),
+            "gaze": gr,
+            "step": world.t,
+            "detected": world.detected,
+            "observed_other": runner_sees,
+            "goal_index": goal_index[world.goal_name],
+            "at_goal": world.at_goal,
+        },
+    }
+
+
+def _render_wanted(mode: str | None, render_mode: str | None) -> bool:
+    """Check a ``render(mode)`` call on an env built with ``render_mode``: ConfigError for
+    another mode; False, with Gymnasium's warning, when the env renders nothing."""
+    if mode is not None and mode != render_mode:
+        raise ConfigError(
+            f"render({mode!r}) on an env built with render_mode={render_mode!r}; "
+            "the render mode is fixed at construction"
+        )
+    if render_mode is None:
+        logger.warn(
+            "render() called with render_mode=None; pass render_mode='rgb_array' or 'human'"
+        )
+        return False
+    return True
+
+
+class _Screen:
+    """The env's rendering glue: the agents' trails and the overlays of the episode, and the
+    window of ``"human"`` mode (off-screen when headless), opened on first use and never
+    pickled."""
+
+    def __init__(self, offscreen: bool) -> None:
+        self.offscreen = offscreen
+        self.trails: tuple[list[tuple[float, float]], list[tuple[float, float]]] = ([], [])
+        self.overlays: dict[str, Overlay] = {}
+        self.window: render.HumanWindow | render.OffscreenWindow | None = None
+
+    def start(self, world: WorldState) -> None:
+        """A new episode: trails from ``world``'s positions, no overlays."""
+        (cx, cy), (rx, ry) = world.positions.tolist()
+        self.trails = ([(cx, cy)], [(rx, ry)])
+        self.overlays = {}
+
+    def record(self, world: WorldState) -> None:
+        """Extend the trails by ``world``'s positions."""
+        (cx, cy), (rx, ry) = world.positions.tolist()
+        self.trails[0].append((cx, cy))
+        self.trails[1].append((rx, ry))
+
+    def set_overlay(self, key: str, overlay: Overlay | None) -> None:
+        if not isinstance(key, str):
+            raise TypeError(f"overlay key must be a str, got {key!r}")
+        if overlay is None:
+            self.overlays.pop(key, None)
+        elif isinstance(overlay, Overlay):
+            self.overlays[key] = overlay
+        else:
+            raise TypeError(
+                f"overlay must be a pursuit_env.render.Overlay or None, got {overlay!r}"
+            )
+
+    def frame_args(
+        self, city: City, world: WorldState, cfg: EnvConfig, size: int
+    ) -> dict[str, Any]:
+        """The arguments of :func:`render.draw_frame` for ``world``'s frame."""
+        status = "\nDETECTED" if world.detected else ("\nrunner at goal" if world.at_goal else "")
+        return {
+            "city": city,
+            "state": world,
+            "fov_deg": cfg.fov_deg,
+            "view_range": cfg.view_range,
+            "trails": (np.array(self.trails[0]), np.array(self.trails[1])),
+            "overlays": self.overlays,
+            "size": size,
+            "caption": f"t = {world.t}/{cfg.max_cycles}{status}",
+        }
+
+    def open(self, fps: int) -> render.HumanWindow | render.OffscreenWindow:
+        """The window of ``"human"`` mode, opened now if it is not yet."""
+        if self.window is None:
+            window = render.OffscreenWindow if self.offscreen else render.HumanWindow
+            self.window = window(fps=fps)
+        return self.window
+
+    def close(self) -> None:
+        if self.window is not None:
+            self.window.close()
+            self.window = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["window"] = None  # matplotlib figures do not pickle
+        return state
+
+
 class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
     r"""A chaser hunts a runner through a city; it sees only inside an occluded view cone.
 
@@ -270,7 +403,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         self.render_mode = render_mode
         self.render_size = _check_render_size(render_size)
         # headless "human" mode draws off-screen (and warns once per process)
-        self._offscreen = render_mode == "human" and not render.check_human_display()
+        self._screen = _Screen(render_mode == "human" and not render.check_human_display())
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self.agent_name_mapping = {a: i for i, a in enumerate(AGENTS)}
@@ -280,9 +413,6 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         self._np_random: np.random.Generator | None = None
         self._np_random_seed: int | None = None
         self._world: WorldState | None = None
-        self._trails: tuple[list[tuple[float, float]], list[tuple[float, float]]] = ([], [])
-        self._overlays: dict[str, Overlay] = {}
-        self._window: render.HumanWindow | render.OffscreenWindow | None = None
 
     # -- spaces and attributes ---------------------------------------------------------------
     def _build_spaces(self) -> None:
@@ -328,41 +458,24 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         return self._world
 
     def observation_space(self, agent: str) -> spaces.Box:
-        try:
-            return self.observation_spaces[agent]
-        except (KeyError, TypeError):  # TypeError: an unhashable name
-            raise UnknownAgentError(
-                f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}"
-            ) from None
+        return _space_of(self.observation_spaces, agent)
 
     def action_space(self, agent: str) -> spaces.Box:
-        try:
-            return self.action_spaces[agent]
-        except (KeyError, TypeError):  # TypeError: an unhashable name
-            raise UnknownAgentError(
-                f"unknown agent {agent!r}; agents are {', '.join(AGENTS)}"
-            ) from None
+        return _space_of(self.action_spaces, agent)
 
     # -- reset / step ------------------------------------------------------------------------
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        rng_seed: int | None
-        seed = check_seed(seed)  # typed errors; numpy integers accepted
-        if seed is not None:
-            rng, rng_seed = seeding.np_random(seed)
-        else:
-            rng, rng_seed = self.np_random, self._np_random_seed
+        rng, rng_seed = _episode_rng(seed, self)  # may reject the seed
         world = sample_initial_state(self.config, rng, options)  # may reject options
         self._np_random, self._np_random_seed = rng, rng_seed
         self._world = world
         self.agents = list(AGENTS)
-        (cx, cy), (rx, ry) = world.positions.tolist()
-        self._trails = ([(cx, cy)], [(rx, ry)])
-        self._overlays = {}
+        self._screen.start(world)
         runner_sees = self.config.runner_observes_chaser
         obs_c, obs_r = observations(world, False, runner_sees)
-        infos = self._infos(world, False, runner_sees)
+        infos = _agent_infos(world, False, runner_sees, self._goal_index)
         if self.render_mode == "human":
             self._show()
         return {CHASER: obs_c, RUNNER: obs_r}, infos
@@ -387,10 +500,8 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         out, obs_c, obs_r = transition_with_observations(self.config, world, acts)
         new = out.state
         self._world = new
-        (cx, cy), (rx, ry) = new.positions.tolist()
-        self._trails[0].append((cx, cy))
-        self._trails[1].append((rx, ry))
-        infos = self._infos(new, out.chaser_sees_runner, out.runner_sees_chaser)
+        self._screen.record(new)
+        infos = _agent_infos(new, out.chaser_sees_runner, out.runner_sees_chaser, self._goal_index)
         term, trunc = out.terminated, out.truncated
         if term or trunc:
             self.agents = []
@@ -404,69 +515,22 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
             infos,
         )
 
-    def _infos(
-        self, world: WorldState, chaser_sees: bool, runner_sees: bool
-    ) -> dict[str, dict[str, Any]]:
-        pos = world.positions
-        gc, gr = world.gaze.tolist()
-        return {
-            CHASER: {
-                "position": pos[0].copy(),
-                "gaze": gc,
-                "step": world.t,
-                "detected": world.detected,
-                "observed_other": chaser_sees,
-                "goal_index": NO_GOAL,
-                "at_goal": False,
-            },
-            RUNNER: {
-                "position": pos[1].copy(),
-                "gaze": gr,
-                "step": world.t,
-                "detected": world.detected,
-                "observed_other": runner_sees,
-                "goal_index": self._goal_index[world.goal_name],
-                "at_goal": world.at_goal,
-            },
-        }
-
     def state(self) -> np.ndarray:
         return state_vector(self.world)
 
     # -- rendering ---------------------------------------------------------------------------
     def set_overlay(self, key: str, overlay: Overlay | None) -> None:
         """Draw ``overlay`` on top of every frame until replaced, removed (None) or reset."""
-        if not isinstance(key, str):
-            raise TypeError(f"overlay key must be a str, got {key!r}")
-        if overlay is None:
-            self._overlays.pop(key, None)
-        elif isinstance(overlay, Overlay):
-            self._overlays[key] = overlay
-        else:
-            raise TypeError(
-                f"overlay must be a pursuit_env.render.Overlay or None, got {overlay!r}"
-            )
+        self._screen.set_overlay(key, overlay)
 
     @property
     def overlays(self) -> dict[str, Overlay]:
         """A copy of the current overlays by key."""
-        return dict(self._overlays)
+        return dict(self._screen.overlays)
 
     def _frame_args(self) -> dict[str, Any]:
         """The arguments of :func:`render.draw_frame` for the current frame."""
-        world = self.world
-        cfg = self.config
-        status = "\nDETECTED" if world.detected else ("\nrunner at goal" if world.at_goal else "")
-        return {
-            "city": self.city,
-            "state": world,
-            "fov_deg": cfg.fov_deg,
-            "view_range": cfg.view_range,
-            "trails": (np.array(self._trails[0]), np.array(self._trails[1])),
-            "overlays": self._overlays,
-            "size": self.render_size,
-            "caption": f"t = {world.t}/{cfg.max_cycles}{status}",
-        }
+        return self._screen.frame_args(self.city, self.world, self.config, self.render_size)
 
     def _frame(self) -> np.ndarray:
         return render.draw_frame(**self._frame_args())
@@ -479,25 +543,14 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         return render.frame_layout(**self._frame_args())
 
     def _show(self) -> None:
-        if self._window is None:
-            window = render.OffscreenWindow if self._offscreen else render.HumanWindow
-            self._window = window(fps=self.metadata["render_fps"])
-        self._window.show(self._frame())
+        self._screen.open(self.metadata["render_fps"]).show(self._frame())
 
     def render(self, mode: str | None = None) -> np.ndarray | None:
         """Render with the env's ``render_mode``.  ``mode`` is accepted for wrappers that pass
         one (RLlib's ``ParallelPettingZooEnv`` calls ``render(self.render_mode)``); a mode
         other than the env's ``render_mode`` is an error, since the mode is fixed at
         construction (Gymnasium's rule)."""
-        if mode is not None and mode != self.render_mode:
-            raise ConfigError(
-                f"render({mode!r}) on an env built with render_mode={self.render_mode!r}; "
-                "the render mode is fixed at construction"
-            )
-        if self.render_mode is None:
-            logger.warn(
-                "render() called with render_mode=None; pass render_mode='rgb_array' or 'human'"
-            )
+        if not _render_wanted(mode, self.render_mode):
             return None
         if self._world is None:
             raise StepOrderError("render() called before reset(); call reset() first")
@@ -507,15 +560,7 @@ class PursuitParallelEnv(ParallelEnv):  # type: ignore[misc]
         return None
 
     def close(self) -> None:
-        if self._window is not None:
-            self._window.close()
-            self._window = None
-
-    # -- pickling ----------------------------------------------------------------------------
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_window"] = None  # matplotlib figures do not pickle
-        return state
+        self._screen.close()
 
     def __str__(self) -> str:
         return "pursuit_v0"

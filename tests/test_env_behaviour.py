@@ -512,7 +512,7 @@ def test_human_mode_without_a_display_draws_offscreen(monkeypatch):
         env = pursuit_v0.parallel_env(render_mode="human")
     env.reset(seed=0)
     assert env.render() is None
-    assert isinstance(env._window, render.OffscreenWindow)
+    assert isinstance(env._screen.window, render.OffscreenWindow)
 
 
 # -- scripted agents and scripts -------------------------------------------------------------

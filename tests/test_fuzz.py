@@ -515,7 +515,7 @@ class ParallelForm:
             raw.max_cycles,
             None if world is None else tuple(world),
             None if world is None else raw.state(),
-            [list(trail) for trail in raw._trails],
+            [list(trail) for trail in raw._screen.trails],
             # np_random is made from OS entropy on first use: made now or later is the same
             rng_state(raw.np_random),
         )

@@ -66,7 +66,7 @@ def test_parallel_env_human_mode_draws_offscreen(headless):
         env.step(acts)
         ref.step(acts)
     assert env.render() is None
-    window = env._window
+    window = env._screen.window
     assert isinstance(window, render.OffscreenWindow)
     assert window.frames_shown == 1 + 3 + 1  # reset, steps, render()
     # off-screen, the frame is the one rgb_array mode returns
@@ -74,7 +74,7 @@ def test_parallel_env_human_mode_draws_offscreen(headless):
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     np.testing.assert_array_equal(frame, ref.render())
     env.close()
-    assert env._window is None
+    assert env._screen.window is None
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -87,7 +87,7 @@ def test_gym_make_human_mode(env_id, headless):
         *_, term, trunc, _ = env.step(env.action_space.sample())
         done = term or trunc
     assert env.render() is None
-    window = env.unwrapped.parallel_env._window
+    window = env.unwrapped.parallel_env._screen.window
     assert isinstance(window, render.OffscreenWindow) and window.frames_shown >= 3
     env.close()
 
@@ -134,7 +134,7 @@ def test_with_a_display_human_mode_is_unchanged(monkeypatch):
         env = pursuit_v0.parallel_env(render_mode="human")
     env.reset(seed=0)
     assert env.render() is None
-    assert isinstance(env._window, Window) and len(shown) == 2
+    assert isinstance(env._screen.window, Window) and len(shown) == 2
 
 
 def test_require_display_is_still_an_error(headless):
