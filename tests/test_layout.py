@@ -4,6 +4,7 @@ pursuit_env or planners imports one that imports it back (imports inside functio
 
 from __future__ import annotations
 
+import ast
 import re
 from pathlib import Path
 
@@ -191,3 +192,141 @@ def test_the_readme_layout_table_names_every_module():
     assert named - have - {"helpers.py", "conftest.py"} == set(), (
         "the table names modules that do not exist"
     )
+
+
+# -- size limits: compiled kernels take bundles, a class is one concern -------------------------
+MAX_KERNEL_PARAMS = 10  # a kernel with more takes bundles (CityArrays, a batch-state NamedTuple)
+MAX_CLASS_LINES = 200  # a class over this is several classes
+_JIT = ("njit", "jit")
+
+
+def _package_files(*packages: str) -> list[Path]:
+    return [p for pkg in packages for p in sorted((ROOT / pkg).rglob("*.py"))]
+
+
+def _label(path: Path) -> str:
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
+def _compiled_functions(tree: ast.Module) -> list[ast.FunctionDef | ast.AsyncFunctionDef]:
+    """The functions of a module that numba compiles: decorated with ``njit`` or ``jit`` in any
+    form (``@njit``, ``@numba.njit``, ``@nb.jit(...)``, ``@fast`` after ``from numba import
+    njit as fast``; nested functions included) or passed to one (``numba.njit(f)``,
+    ``numba.njit(cache=True)(f)``)."""
+    bare = set(_JIT)  # the plain names bound to numba's jit decorators
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "numba":
+            bare |= {a.asname or a.name for a in node.names if a.name in _JIT}
+
+    def is_jit(expr: ast.expr) -> bool:
+        target = expr.func if isinstance(expr, ast.Call) else expr  # @njit(cache=True)
+        if isinstance(target, ast.Attribute):  # @numba.njit, @nb.jit
+            return target.attr in _JIT
+        return isinstance(target, ast.Name) and target.id in bare
+
+    wrapped = {  # numba.njit(f), numba.njit(cache=True)(f): f
+        arg.id
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Call) and is_jit(node.func)
+        for arg in node.args
+        if isinstance(arg, ast.Name)
+    }
+    return [
+        node
+        for node in ast.walk(tree)
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+        and (any(is_jit(d) for d in node.decorator_list) or node.name in wrapped)
+    ]
+
+
+def _parameter_count(f: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    a = f.args
+    starred = (a.vararg is not None) + (a.kwarg is not None)
+    return len(a.posonlyargs) + len(a.args) + len(a.kwonlyargs) + starred
+
+
+def oversized_kernels(paths: list[Path], limit: int = MAX_KERNEL_PARAMS) -> list[str]:
+    """``file:line name: N parameters`` for every numba-compiled function in ``paths`` that
+    takes more than ``limit`` parameters (``*args`` and ``**kwargs`` count one each)."""
+    return [
+        f"{_label(path)}:{f.lineno} {f.name}: {_parameter_count(f)} parameters"
+        for path in paths
+        for f in _compiled_functions(ast.parse(path.read_text(), str(path)))
+        if _parameter_count(f) > limit
+    ]
+
+
+def oversized_classes(paths: list[Path], limit: int = MAX_CLASS_LINES) -> list[str]:
+    """``file:line name: N lines`` for every class in ``paths`` (nested ones included) that
+    spans more than ``limit`` lines, from its first decorator to its last line."""
+    hits = []
+    for path in paths:
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ClassDef):
+                first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
+                span = (node.end_lineno or node.lineno) - first + 1
+                if span > limit:
+                    hits.append(f"{_label(path)}:{first} {node.name}: {span} lines")
+    return hits
+
+
+def test_compiled_kernels_take_at_most_10_parameters() -> None:
+    """A numba kernel of pursuit_env or planners (subpackages included) takes at most 10
+    parameters: arrays travel in bundles (``CityArrays``, one batch-state NamedTuple)."""
+    hits = oversized_kernels(_package_files(*PACKAGES))
+    assert hits == [], f"compiled kernels over {MAX_KERNEL_PARAMS} parameters: " + "; ".join(hits)
+
+
+def test_no_class_of_planners_spans_over_200_lines() -> None:
+    """A class of planners (subpackages included) spans at most 200 lines."""
+    hits = oversized_classes(_package_files("planners"))
+    assert hits == [], f"classes over {MAX_CLASS_LINES} lines: " + "; ".join(hits)
+
+
+def test_the_size_checks_name_each_violation(tmp_path: Path) -> None:
+    """The checks above find an 11-parameter kernel in every decorator form and a class of
+    201 lines, name them, and pass a 10-parameter kernel, a plain function and a class of 200
+    lines; the kernel checks see the real kernels (no vacuous pass)."""
+    eleven = ", ".join(f"a{i}" for i in range(11))
+    ten = ", ".join(f"a{i}" for i in range(10))
+    nine_and_stars = ", ".join(f"a{i}" for i in range(9)) + ", *rest, **kw"
+
+    def kernel(decorator: str, name: str, params: str) -> str:
+        return f"{decorator}\ndef {name}({params}):\n    return 0\n\n\n"
+
+    def cls(name: str, lines: int) -> str:  # "class X:" and lines - 1 body lines
+        return f"class {name}:\n" + "".join(f"    x{i} = {i}\n" for i in range(lines - 1)) + "\n\n"
+
+    src = tmp_path / "synthetic.py"
+    src.write_text(
+        "import numba\nimport numba as nb\nfrom numba import jit as fast\nfrom numba import njit\n"
+        "\n\n"
+        + kernel("@numba.njit(cache=True)", "k_called", eleven)
+        + kernel("@njit", "k_bare", eleven)
+        + kernel("@nb.jit(nopython=True)", "k_module_alias", nine_and_stars)
+        + kernel("@fast(cache=True)", "k_name_alias", eleven)
+        + kernel("", "k_wrapped", eleven)
+        + "k_compiled = numba.njit(cache=True)(k_wrapped)\n\n\n"
+        + f"def outer():\n    @numba.jit\n    def k_nested({eleven}):\n        return 0\n\n"
+        + "    return k_nested\n\n\n"
+        + kernel("@numba.njit(cache=True)", "ok_ten", ten)
+        + kernel("", "ok_plain", eleven)
+        + cls("Big", 201)
+        + cls("Fits", 200)
+    )
+    kernels = oversized_kernels([src])
+    named = [hit.split()[1] for hit in kernels]
+    assert named == [
+        "k_called:",
+        "k_bare:",
+        "k_module_alias:",
+        "k_name_alias:",
+        "k_wrapped:",
+        "k_nested:",
+    ], kernels
+    assert kernels[0].startswith(f"{src}:") and kernels[0].endswith(" k_called: 11 parameters")
+    (big,) = oversized_classes([src])
+    assert big.startswith(f"{src}:") and big.endswith(" Big: 201 lines")
+    assert oversized_classes([src], limit=201) == []
+    # the checks see the project's kernels: lower the limit and the largest ones show up
+    assert len(oversized_kernels(_package_files(*PACKAGES), limit=8)) >= 5
