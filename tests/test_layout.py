@@ -1,6 +1,7 @@
 """Project-wide rules checked on the source: scripts and tests import the installed package,
 never a path hack; every script ends in the shared one-line error handler; no module of
-pursuit_env or planners imports one that imports it back (imports inside functions included)."""
+pursuit_env or planners imports one that imports it back (imports inside functions included);
+no compiled kernel takes over 10 parameters and no class of planners spans over 200 lines."""
 
 from __future__ import annotations
 
