@@ -626,7 +626,7 @@ def bench_vector(
     seconds: float,
     seed: int,
     sizes: tuple[int, ...] = (1, 64, 1024),
-    role_sizes: tuple[int, ...] = (1024,),
+    role_sizes: tuple[int, ...] = (1, 64, 1024),
     **env_kwargs: Any,
 ) -> dict[str, Any]:
     """Env steps/s of ``vector_env(N)`` (both agents, random actions) for each ``N`` in
