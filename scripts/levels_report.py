@@ -7,7 +7,12 @@ paper's claims (i)-(iii) and a heat map with the numbers in its cells (what is c
     python scripts/levels_report.py results/levels-core --chasers naive smart smartest \\
         --runners naive smarter
 
-writes ``matrix.md``, ``matrix.json`` and ``matrix.png`` into the folder, and the strength per
+Several folders (tournaments of the same protocol and seed, e.g. the core table and the cells
+added later) are read together, paired by restart (a restart's start and goal depend only on
+the run's seed and the restart's index); ``--into`` names the output folder (default: the
+first one).  A cell that two folders both hold with different outcomes is refused.
+
+writes ``matrix.md``, ``matrix.json`` and ``matrix.png`` into the output folder, and the strength per
 CPU-second (each level's rate beside its wall time per step) as ``cost.md`` and
 ``rate_vs_cost.png``.  The order of
 ``--chasers`` / ``--runners`` is the order of the levels (neighbours are compared); a level-3
@@ -18,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from planners.experiments.cli import ScriptError, add_debug_flag, run_cli
 from planners.experiments.levels import (
@@ -34,20 +40,44 @@ from planners.experiments.levels import (
 from planners.experiments.storage import atomic_write_json, atomic_write_text
 
 
+def merged_rows(folders: list[Path]) -> list[dict[str, Any]]:
+    """The rows of every folder's ``episodes.jsonl``; a (chaser, runner, restart, gaze) that two
+    folders hold with different outcomes is an error (the same outcome is kept once)."""
+    seen: dict[tuple[str, str, int, str], bool] = {}
+    rows: list[dict[str, Any]] = []
+    for folder in folders:
+        log = folder / "episodes.jsonl"
+        if not log.is_file():
+            raise ScriptError(f"no episodes.jsonl in {folder}")
+        for r in read_rows(log):
+            key = (str(r["chaser"]), str(r["runner"]), int(r["restart"]), str(r.get("gaze")))
+            if key in seen:
+                if seen[key] != bool(r["detected"]):
+                    raise ScriptError(f"{folder}: episode {key} differs from an earlier folder's")
+                continue
+            seen[key] = bool(r["detected"])
+            rows.append(r)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("out", type=Path, help="a tournament output directory")
+    p.add_argument("folders", type=Path, nargs="+", help="tournament output directories")
+    p.add_argument("--into", type=Path, default=None, help="output folder (default: the first)")
     p.add_argument("--chasers", nargs="+", default=["naive", "smart", "smartest"])
     p.add_argument("--runners", nargs="+", default=["naive", "smarter"])
     p.add_argument("--gaze", default="belief", help="the gaze rule's rows to read")
     add_debug_flag(p)
     args = p.parse_args(argv)
-    rows = read_rows(args.out / "episodes.jsonl")
+    rows = merged_rows(args.folders)
+    args.out = args.into if args.into is not None else args.folders[0]
+    args.out.mkdir(parents=True, exist_ok=True)
     matrix = levels_matrix(rows, args.chasers, args.runners, args.gaze)
     if not matrix:
-        raise ScriptError(f"no episodes of those chasers and runners in {args.out}")
+        where = ", ".join(str(f) for f in args.folders)
+        raise ScriptError(f"no episodes of those chasers and runners in {where}")
     md = matrix_markdown(matrix, args.chasers, args.runners)
     costs = strength_per_cost(rows, args.chasers, args.runners, args.gaze)
     atomic_write_text(args.out / "cost.md", cost_markdown(costs, args.chasers, args.runners))

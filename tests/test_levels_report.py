@@ -181,3 +181,34 @@ def test_strength_per_cost_rates_and_time_per_step_by_hand(tmp_path: Path) -> No
     assert got[("runner", "naive")]["s_per_step"] == pytest.approx(0.1)
     png = plot_rate_vs_cost(list(got.values()), tmp_path / "c.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_script_reads_several_folders_paired_and_refuses_conflicts(tmp_path: Path) -> None:
+    """The core table and cells added later, in two folders, make one matrix; a cell that both
+    hold with different outcomes is refused in one line."""
+    core = rows_of({("smart", "naive"): [True] * 6, ("smart", "smarter"): [False] * 6})
+    deep = rows_of({("3", "naive"): [True] * 6, ("smart", "naive"): [True] * 6})  # same cell twice
+    a, b, into = tmp_path / "core", tmp_path / "deep", tmp_path / "matrix"
+    for folder, rows in ((a, core), (b, deep)):
+        folder.mkdir()
+        (folder / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    script = str(ROOT / "scripts" / "levels_report.py")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    done = subprocess.run(
+        [sys.executable, script, str(a), str(b), "--chasers", "smart", "3", "--into", str(into)],
+        env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    cells = {
+        (c["chaser"], c["runner"]): c
+        for c in json.loads((into / "matrix.json").read_text())["cells"]
+    }
+    assert cells[("3", "naive")]["n"] == 6 and cells[("smart", "naive")]["n"] == 6
+    assert not (a / "matrix.json").exists()  # written --into, not into the inputs
+    (b / "episodes.jsonl").write_text(
+        "".join(json.dumps(r) + "\n" for r in rows_of({("smart", "naive"): [False] * 6}))
+    )
+    bad = subprocess.run([sys.executable, script, str(a), str(b)], env=env, capture_output=True,
+                         text=True, timeout=300)  # fmt: skip
+    assert bad.returncode == 2 and bad.stderr.strip().startswith("error: ")
+    assert "differs from an earlier folder" in bad.stderr
