@@ -24,6 +24,7 @@ the arrays themselves; so do the kernels behind the vectorized functions.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -48,11 +49,14 @@ __all__ = [
     "free_fraction_bisect",
     "sort_prefix",
     # compiled kernels on a city's CityArrays (numba; points_status is callable from Python)
+    "Nearby",
     "in_box",
+    "nearby_buildings",
     "point_free",
     "points_status",
     "segment_blocked",
     "segment_free",
+    "segment_free_near",
 ]
 
 EPS = 1e-12  # relative tolerance of the orientation (cross product) tests
@@ -228,6 +232,53 @@ def segment_free(ax: float, ay: float, bx: float, by: float, ca: CityArrays) -> 
     """Exact: the segment a-b has no point strictly inside a building (:func:`any_blocked`
     on ``ca``'s arrays, negated)."""
     return not any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)
+
+
+class Nearby(NamedTuple):
+    """The buildings of ``ca`` near one point, for many segment tests from it: their indices
+    ``sel[:n]`` (in the city's order), as :func:`nearby_buildings` fills them."""
+
+    ca: CityArrays
+    sel: np.ndarray
+    n: int
+
+
+@numba.njit(cache=True)
+def nearby_buildings(x: float, y: float, r: float, ca: CityArrays, sel: np.ndarray) -> Nearby:
+    """The buildings whose bounding box meets the closed square of half-side ``r`` around
+    (x, y), written into ``sel`` (length >= the number of buildings), as a :class:`Nearby`.
+
+    Contract: for every segment whose both ends lie in that square (as computed in floating
+    point), :func:`segment_free_near` on the result gives the boolean of :func:`segment_free`,
+    bit for bit: a building left out has a box that :func:`any_blocked`'s own box test skips
+    for such a segment, and the buildings kept are tested in the same order by the same test.
+    """
+    lox, hix, loy, hiy = x - r, x + r, y - r, y + r
+    bboxes = ca.bboxes
+    n = 0
+    for k in range(bboxes.shape[0]):
+        if bboxes[k, 0] >= hix or bboxes[k, 2] <= lox or bboxes[k, 1] >= hiy or bboxes[k, 3] <= loy:
+            continue
+        sel[n] = k
+        n += 1
+    return Nearby(ca, sel, n)
+
+
+@numba.njit(cache=True)
+def segment_free_near(ax: float, ay: float, bx: float, by: float, near: Nearby) -> bool:
+    """:func:`segment_free` over the buildings of ``near`` only: the same boolean for any
+    segment inside the square ``near`` was made for (:func:`nearby_buildings`)."""
+    ca, sel = near.ca, near.sel
+    edges, starts, bboxes, touches = ca.edges, ca.starts, ca.bboxes, ca.touches
+    lox, hix = min(ax, bx), max(ax, bx)
+    loy, hiy = min(ay, by), max(ay, by)
+    for q in range(near.n):
+        k = sel[q]
+        if bboxes[k, 0] >= hix or bboxes[k, 2] <= lox or bboxes[k, 1] >= hiy or bboxes[k, 3] <= loy:
+            continue
+        if _segment_blocked_by(ax, ay, bx, by, edges, starts[k], starts[k + 1], touches):
+            return False
+    return True
 
 
 @numba.njit(cache=True)

@@ -1,7 +1,8 @@
 """The compiled backend's whole-batch pipeline: steps 1-4 of :mod:`planners.rrt` for N
 start/goal pairs in one call (:func:`sample_batch`; :func:`sample_padded` spreads the plans over
-numba's threads), step 1 alone (:func:`raw_batch`), steps 2-3 and 4 alone for the benchmark's
-stage breakdown (:func:`smooth_batch`, :func:`walk_batch`), and :func:`pad_paths`.
+threads, each running :func:`sample_rows` with the GIL released), step 1 alone
+(:func:`raw_batch`), steps 2-3 and 4 alone for the benchmark's stage breakdown
+(:func:`smooth_batch`, :func:`walk_batch`), and :func:`pad_paths`.
 
 The batch kernels take ``params`` = float64 (range, goal_bias, goal_tolerance, speed,
 shortcut_range_ratio, smooth_fraction) and ``iparams`` = int64 (max_iterations, shortcut,
@@ -12,7 +13,10 @@ a batch draws its random numbers from stream k of the batch's seed (:mod:`planne
 
 from __future__ import annotations
 
-from typing import Any
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -28,6 +32,7 @@ __all__ = [
     "raw_batch",
     "sample_batch",
     "sample_padded",
+    "sample_rows",
     "smooth_batch",
     "walk_batch",
 ]
@@ -151,7 +156,65 @@ def sample_batch(
     return flat[: offsets[n]], offsets, rejected, irregular, -1
 
 
-@numba.njit(cache=True, parallel=True)
+class PaddedPlans(NamedTuple):
+    """The output of :func:`sample_rows`, one row per plan: ``paths`` ``(N, n_steps, 2)``, and
+    per plan the ``rejected`` plans (int64), the ``irregular`` steps (int64) and whether a path
+    was ``found`` (bool)."""
+
+    paths: np.ndarray
+    rejected: np.ndarray
+    irregular: np.ndarray
+    found: np.ndarray
+
+
+@numba.njit(cache=True, nogil=True)
+def sample_rows(
+    a: np.ndarray,
+    b: np.ndarray,
+    seed: Any,
+    lo: int,
+    hi: int,
+    params: np.ndarray,
+    iparams: np.ndarray,
+    bounds: np.ndarray,
+    ca: CityArrays,
+    out: PaddedPlans,
+) -> None:
+    """Plans ``lo`` to ``hi - 1`` of :func:`sample_padded` into rows ``lo:hi`` of ``out``
+    (with scratch of its own, the GIL released: several threads may fill disjoint rows of one
+    ``out`` at once).  Plan k draws from stream k of ``seed``, as in :func:`sample_batch`."""
+    n_steps = out.paths.shape[1]
+    state = np.empty(4, dtype=np.uint64)
+    own = with_scratch(ca)  # the segment test's scratch, one per call (thread-safe)
+    for k in range(lo, hi):
+        seed_stream(state, seed, k)
+        w, r, i, ok = _one_path(
+            a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, own, state,
+        )  # fmt: skip
+        out.rejected[k] = r
+        out.irregular[k] = i
+        out.found[k] = ok
+        if ok:
+            m = min(w.shape[0], n_steps)
+            for t in range(m):
+                out.paths[k, t, 0], out.paths[k, t, 1] = w[t, 0], w[t, 1]
+            for t in range(m, n_steps):
+                last = w.shape[0] - 1
+                out.paths[k, t, 0], out.paths[k, t, 1] = w[last, 0], w[last, 1]
+
+
+_BLOCK = 8  # plans a thread takes at a time (the plans' costs vary a lot: small blocks balance)
+_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid, pool): a forked child makes its own
+
+
+def _thread_pool() -> ThreadPoolExecutor:
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid():
+        size = max(1, int(numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+        _POOL = (os.getpid(), ThreadPoolExecutor(size, thread_name_prefix="pursuit-plans"))
+    return _POOL[1]
+
+
 def sample_padded(
     a: np.ndarray,
     b: np.ndarray,
@@ -163,42 +226,46 @@ def sample_padded(
     ca: CityArrays,
 ) -> tuple[np.ndarray, int, int, int]:
     """:func:`sample_batch` followed by :func:`pad_paths` to ``n_steps`` rows, with the plans
-    spread over numba's threads (``prange``).
+    spread over ``numba.get_num_threads()`` threads (blocks of plans, each in one compiled
+    call with the GIL released, :func:`sample_rows`).
 
-    Plan k draws from stream k of ``seed`` and writes only row k, so the result is the same,
-    bit for bit, for any number of threads, and equal to
-    ``pad_paths(*sample_batch(...)[:2], n_steps)``.  Returns (paths ``(N, n_steps, 2)``,
-    rejected plans, irregular steps, index of the first pair without a path or -1); the
-    counts cover the pairs up to and including that one, as :func:`sample_batch`'s.
+    Threads rather than numba's ``prange``: the same parallelism, without the ``parallel=True``
+    compile of the whole pipeline (the largest share of a cold start).  Plan k draws from
+    stream k of ``seed`` and writes only row k, so the result is the same, bit for bit, for any
+    number of threads, and equal to ``pad_paths(*sample_batch(...)[:2], n_steps)``.  Returns
+    (paths ``(N, n_steps, 2)``, rejected plans, irregular steps, index of the first pair without
+    a path or -1); the counts cover the pairs up to and including that one, as
+    :func:`sample_batch`'s.
     """
     n = a.shape[0]
-    out = np.empty((n, n_steps, 2))
-    rej = np.zeros(n, dtype=np.int64)
-    irr = np.zeros(n, dtype=np.int64)
-    found = np.zeros(n, dtype=np.bool_)
-    for k in numba.prange(n):
-        state = np.empty(4, dtype=np.uint64)
-        own = with_scratch(ca)  # the segment test's scratch, one per plan (thread-safe)
-        seed_stream(state, seed, k)
-        w, r, i, ok = _one_path(
-            a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, own, state,
-        )  # fmt: skip
-        rej[k] = r
-        irr[k] = i
-        found[k] = ok
-        if ok:
-            m = min(w.shape[0], n_steps)
-            for t in range(m):
-                out[k, t, 0], out[k, t, 1] = w[t, 0], w[t, 1]
-            for t in range(m, n_steps):
-                out[k, t, 0], out[k, t, 1] = w[w.shape[0] - 1, 0], w[w.shape[0] - 1, 1]
-    failed = -1
-    for k in range(n):
-        if not found[k]:
-            failed = k
-            break
+    out = PaddedPlans(
+        np.empty((n, n_steps, 2)),
+        np.zeros(n, dtype=np.int64),
+        np.zeros(n, dtype=np.int64),
+        np.zeros(n, dtype=np.bool_),
+    )
+    threads = min(numba.get_num_threads(), -(-n // _BLOCK))
+    if threads <= 1:
+        sample_rows(a, b, seed, 0, n, params, iparams, bounds, ca, out)
+    else:
+        blocks = iter(range(0, n, _BLOCK))
+        lock = threading.Lock()
+
+        def work() -> None:
+            while True:
+                with lock:
+                    lo = next(blocks, -1)
+                if lo < 0:
+                    return
+                hi = min(lo + _BLOCK, n)
+                sample_rows(a, b, seed, lo, hi, params, iparams, bounds, ca, out)
+
+        for fut in [_thread_pool().submit(work) for _ in range(threads)]:
+            fut.result()
+    missing = np.flatnonzero(~out.found)
+    failed = int(missing[0]) if missing.size else -1
     last = n if failed < 0 else failed + 1
-    return out, int(rej[:last].sum()), int(irr[:last].sum()), failed
+    return out.paths, int(out.rejected[:last].sum()), int(out.irregular[:last].sum()), failed
 
 
 @numba.njit(cache=True)

@@ -14,13 +14,23 @@ import numpy as np
 
 from planners.paths.polyline import cumulative, locate, point_at
 from pursuit_env.city_arrays import CityArrays
-from pursuit_env.geometry import in_box, segment_free
+from pursuit_env.geometry import (
+    Nearby,
+    in_box,
+    nearby_buildings,
+    segment_free,
+    segment_free_near,
+)
 
 __all__ = ["MAX_REPLANS", "escape_move", "walk_on_path", "walk_path"]
 
 _N_DIRECTIONS = 72  # scan resolution of the corner search (5 degrees)
 _MAX_CANDIDATES = 8  # alternative moves kept per position
 MAX_REPLANS = 10  # RRT paths rejected as not walkable before the fallback walk
+# The direction scans test chords of length speed from one point: against the buildings near
+# it only (the same booleans, pursuit_env.geometry.nearby_buildings), in a square a little
+# larger than speed so that rounding never leaves a chord's end outside it.
+_NEAR_MARGIN = 1.001
 
 
 @numba.njit(cache=True)
@@ -80,9 +90,9 @@ def _chord_ok(
     px: float,
     py: float,
     bounds: np.ndarray,
-    ca: CityArrays,
+    near: Nearby,
 ) -> bool:
-    return in_box(px, py, bounds) and segment_free(x, y, px, py, ca)
+    return in_box(px, py, bounds) and segment_free_near(x, y, px, py, near)
 
 
 @numba.njit(cache=True)
@@ -93,7 +103,7 @@ def _bisect_free(
     free: float,
     speed: float,
     bounds: np.ndarray,
-    ca: CityArrays,
+    near: Nearby,
 ) -> float:
     """Direction between ``blocked`` and ``free`` (angles) closest to the blocked one whose
     chord of length speed is free (20 bisection steps, each checked exactly)."""
@@ -106,7 +116,7 @@ def _bisect_free(
             x + speed * math.cos(mid),
             y + speed * math.sin(mid),
             bounds,
-            ca,
+            near,
         ):
             hi = mid
         else:
@@ -121,7 +131,7 @@ def _nearest_free_direction(
     theta0: float,
     speed: float,
     bounds: np.ndarray,
-    ca: CityArrays,
+    near: Nearby,
 ) -> tuple[bool, float]:
     """The free chord direction closest to theta0 (blocked), scanning 5-degree steps to either
     side alternately and refining the first free one by bisection."""
@@ -135,9 +145,9 @@ def _nearest_free_direction(
                 x + speed * math.cos(ang),
                 y + speed * math.sin(ang),
                 bounds,
-                ca,
+                near,
             ):
-                return True, _bisect_free(x, y, ang - sgn * step, ang, speed, bounds, ca)
+                return True, _bisect_free(x, y, ang - sgn * step, ang, speed, bounds, near)
     return False, theta0
 
 
@@ -159,7 +169,7 @@ def _alternatives(
     cum: np.ndarray,
     speed: float,
     bounds: np.ndarray,
-    ca: CityArrays,
+    near: Nearby,
     cand: np.ndarray,
 ) -> int:
     """Free chords of length speed from ``at``'s (x, y) that make progress along the path.
@@ -183,7 +193,7 @@ def _alternatives(
             x + speed * math.cos(ang),
             y + speed * math.sin(ang),
             bounds,
-            ca,
+            near,
         )
     n_all = 0
     tmp = np.empty((3 * nd, 3))
@@ -211,7 +221,7 @@ def _alternatives(
                 angs[n_ang] = a_free
                 n_ang += 1
                 continue
-            angs[n_ang] = _bisect_free(x, y, a_free + outward * step, a_free, speed, bounds, ca)
+            angs[n_ang] = _bisect_free(x, y, a_free + outward * step, a_free, speed, bounds, near)
             n_ang += 1
         if run1 - run0 >= 2:
             angs[n_ang] = theta0 + ((first + (run0 + run1) // 2) % nd) * step
@@ -257,6 +267,7 @@ def walk_path(
     nxt = np.zeros(depth_cap + 2, dtype=np.int64)
     ncand = np.zeros(depth_cap + 2, dtype=np.int64)
     cand = np.empty((depth_cap + 2, _MAX_CANDIDATES, 3))
+    sel = np.empty(ca.bboxes.shape[0], dtype=np.int64)
     pos[0, 0], pos[0, 1] = pts[0, 0], pts[0, 1]
     arc[0] = 0.0
     depth = 0
@@ -293,7 +304,8 @@ def walk_path(
                     continue
             if phase[depth] == 1:  # the free chord closest in direction
                 phase[depth] = 2
-                ok, ang = _nearest_free_direction(x, y, theta0, speed, bounds, ca)
+                near = nearby_buildings(x, y, _NEAR_MARGIN * speed, ca, sel)
+                ok, ang = _nearest_free_direction(x, y, theta0, speed, bounds, near)
                 if ok:
                     px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
                     s, dist = _nearest_in_window(pts, cum, s_cur, s_hi, px, py)
@@ -311,7 +323,7 @@ def walk_path(
                     cum,
                     speed,
                     bounds,
-                    ca,
+                    nearby_buildings(x, y, _NEAR_MARGIN * speed, ca, sel),
                     cand[depth],
                 )
                 nxt[depth] = 0
@@ -342,10 +354,13 @@ def escape_move(
     to the goal (gx, gy); (False, x, y) when there is none."""
     best = math.inf
     bx, by = x, y
+    near = nearby_buildings(
+        x, y, _NEAR_MARGIN * speed, ca, np.empty(ca.bboxes.shape[0], dtype=np.int64)
+    )
     for d in range(_N_DIRECTIONS):
         ang = d * 2.0 * math.pi / _N_DIRECTIONS
         px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
-        if _chord_ok(x, y, px, py, bounds, ca):
+        if _chord_ok(x, y, px, py, bounds, near):
             dist = math.hypot(gx - px, gy - py)
             if dist < best:
                 best, bx, by = dist, px, py
