@@ -8,11 +8,15 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
 import shapely
 
+from pursuit_env import City
 from pursuit_env import geometry as geo
+from pursuit_env.city import load_city
+from pursuit_env.city_arrays import city_arrays
 
 
 def vis(city, p, gaze, q, fov=45.0, rng=math.inf) -> bool:
@@ -198,3 +202,64 @@ def test_isovist_respects_view_range(square_city):
     poly = geo.isovist(square_city, np.array([0.1, 0.2]), 0.0, 45.0, view_range=0.2)
     assert poly.bounds[2] <= 0.1 + 0.2 + 1e-9
     assert poly.contains(shapely.Point(0.25, 0.2))
+
+
+# -- the nearby-buildings shortcut of the walk's direction scans ------------------------------
+@numba.njit
+def _near_vs_full(origins: np.ndarray, ends: np.ndarray, r: float, ca) -> tuple[int, int, int]:
+    """(disagreements, blocked chords, buildings left out in all) over chords origins -> ends."""
+    sel = np.empty(ca.bboxes.shape[0], dtype=np.int64)
+    bad = 0
+    n_blocked = 0
+    left_out = 0
+    for i in range(origins.shape[0]):
+        x, y = origins[i, 0], origins[i, 1]
+        near = geo.nearby_buildings(x, y, r, ca, sel)
+        left_out += ca.bboxes.shape[0] - near.n
+        full = geo.segment_free(x, y, ends[i, 0], ends[i, 1], ca)
+        n_blocked += not full
+        bad += geo.segment_free_near(x, y, ends[i, 0], ends[i, 1], near) != full
+    return bad, n_blocked, left_out
+
+
+def _holed_city() -> City:
+    ring = shapely.Polygon(
+        [(0.2, 0.2), (0.8, 0.2), (0.8, 0.8), (0.2, 0.8)],
+        holes=[[(0.4, 0.4), (0.6, 0.4), (0.6, 0.6), (0.4, 0.6)]],
+    )
+    return City(
+        name="holed",
+        buildings=(ring, shapely.box(0.05, 0.05, 0.1, 0.9)),
+        landmarks={"A": (0.15, 0.1), "B": (0.9, 0.9), "C": (0.5, 0.5)},
+    )
+
+
+@pytest.mark.parametrize("name", ["bremen", "two", "holed"])
+def test_nearby_buildings_give_the_segment_test_s_booleans(name, two_city):
+    """``segment_free_near`` over ``nearby_buildings(x, y, r)`` equals ``segment_free`` for
+    1.2e5 chords of length <= r from (x, y): random origins, origins on building vertices and
+    edges, chords aimed at vertices (grazing, touching, along walls)."""
+    city = {"bremen": load_city("bremen"), "two": two_city, "holed": _holed_city()}[name]
+    ca = city_arrays(city)
+    rng = np.random.default_rng(7)
+    r = 0.0583
+    e = city.edges
+    n = 40_000
+    t = rng.uniform(0, 1, n)[:, None]
+    on_edges = e[rng.integers(0, len(e), n), :2] * (1 - t) + e[rng.integers(0, len(e), n), 2:] * t
+    verts = e[rng.integers(0, len(e), n), :2]
+    x0, y0, x1, y1 = city.bounds
+    free_pts = rng.uniform([x0, y0], [x1, y1], (n, 2))
+    origins = np.concatenate([free_pts, on_edges, verts])
+    ang = rng.uniform(0, 2 * np.pi, 3 * n)
+    length = r * np.where(rng.uniform(size=3 * n) < 0.5, 1.0, rng.uniform(size=3 * n))
+    ends = origins + length[:, None] * np.c_[np.cos(ang), np.sin(ang)]
+    # a third of the chords aimed at a vertex within reach instead (touching and grazing)
+    aim = e[rng.integers(0, len(e), 3 * n), :2]
+    close = np.hypot(*(aim - origins).T) <= r
+    pick = close & (rng.uniform(size=3 * n) < 0.5)
+    ends[pick] = aim[pick]
+    bad, n_blocked, left_out = _near_vs_full(origins, ends, r, ca)
+    assert bad == 0
+    assert 0 < n_blocked < len(origins)  # both answers occur
+    assert left_out > 0  # the shortcut leaves buildings out
