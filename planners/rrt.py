@@ -49,10 +49,10 @@ Pipeline of one sample
 Backends
 --------
 ``PathSampler(city, config, backend="compiled")`` (the default) runs steps 1-4 for a whole batch
-in one compiled call (:mod:`planners.paths.batch`), its plans spread over numba's threads
-(``prange``; as many as ``numba.get_num_threads()``, set by ``NUMBA_NUM_THREADS`` or
-:func:`share_threads`) whenever ``n_steps`` is given; the paths do not depend on the thread
-count, since plan k draws only from its own random stream.  Its RRT is a numba implementation of OMPL's
+in one compiled call (:mod:`planners.paths.batch`), its plans spread over threads running
+compiled blocks with the GIL released (as many as ``numba.get_num_threads()``, set by
+``NUMBA_NUM_THREADS`` or :func:`share_threads`) whenever ``n_steps`` is given; the paths do not
+depend on the thread count, since plan k draws only from its own random stream.  Its RRT is a numba implementation of OMPL's
 ``geometric::RRT::solve`` that follows it step by step (goal bias, uniform samples, exact
 nearest node, extension by at most ``range``, one motion check per iteration, goal test on added
 nodes, parent chain as the solution; see :mod:`planners.paths.rrt_kernel`).  ``backend="ompl"``
@@ -195,10 +195,10 @@ class RRTConfig:
 
 
 def share_threads(processes: int) -> int:
-    """Give the compiled sampler's thread pool (numba's ``prange`` over the plans of a batch)
-    this process's share of the cores, ``cpu_count // processes`` (at least 1), so that
-    ``processes`` worker processes do not oversubscribe them.  Results do not depend on it.
-    Returns the thread count set."""
+    """Give the compiled sampler's threads (``numba.get_num_threads()``) this process's share
+    of the cores, ``cpu_count // processes`` (at least 1), so that ``processes`` worker
+    processes do not oversubscribe them.  Results do not depend on it.  Returns the thread
+    count set."""
     import numba
 
     most = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]

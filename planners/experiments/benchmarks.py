@@ -224,7 +224,7 @@ class Target:
 
 TARGETS: dict[str, Target] = {
     # the env's own target, then the planning-speed issue's: "one core" = one process, one numba
-    # thread; "two cores" = one process, two numba threads (the plans of a batch in prange)
+    # thread; "two cores" = one process, two numba threads (the plans of a batch on two threads)
     "env_steps_per_s": Target(
         "env", "parallel env steps/s, random actions, no rendering", ">=", 10_000, "steps/s"
     ),

@@ -229,8 +229,8 @@ def sample_padded(
     spread over ``numba.get_num_threads()`` threads (blocks of plans, each in one compiled
     call with the GIL released, :func:`sample_rows`).
 
-    Threads rather than numba's ``prange``: the same parallelism, without the ``parallel=True``
-    compile of the whole pipeline (the largest share of a cold start).  Plan k draws from
+    Threads rather than numba's ``prange``: the same parallelism, without a ``parallel=True``
+    compile of the whole pipeline.  Plan k draws from
     stream k of ``seed`` and writes only row k, so the result is the same, bit for bit, for any
     number of threads, and equal to ``pad_paths(*sample_batch(...)[:2], n_steps)``.  Returns
     (paths ``(N, n_steps, 2)``, rejected plans, irregular steps, index of the first pair without
