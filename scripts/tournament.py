@@ -22,7 +22,12 @@ from planners.experiments.cli import (
     planner_options,
     run_cli,
 )
-from planners.experiments.tournament import TournamentConfig, run_tournament, summary_markdown
+from planners.experiments.tournament import (
+    GAZE_RULES,
+    TournamentConfig,
+    run_tournament,
+    summary_markdown,
+)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -58,9 +63,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument(
         "--gaze",
         nargs="+",
-        choices=["belief", "oracle"],
+        choices=list(GAZE_RULES),
         default=None,
-        help="gaze rules to score (default: belief for general, both for paper)",
+        help="gaze rules: belief (the cone with the most belief mass), mean (the belief's "
+        "weighted-mean direction; needs --direct), oracle (the ground-truth gaze) (default: "
+        "belief for general, belief and oracle for paper)",
     )
     p.add_argument(
         "--runner-path-seeds",
@@ -73,6 +80,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         type=float,
         default=None,
         help="env cone in degrees (default: 45 general, 40 paper)",
+    )
+    p.add_argument(
+        "--model-fov",
+        type=float,
+        default=None,
+        help="the planners' models' cone in degrees (default: 45, both protocols)",
+    )
+    p.add_argument(
+        "--model-view-range",
+        type=float,
+        default=0.4,
+        help="the planners' models' view range; inf: unlimited (default: 0.4)",
     )
     p.add_argument("--city", default="bremen", help="bundled city name or GeoJSON path")
     p.add_argument("--seed", type=int, default=0, help="seed of the whole run")
@@ -122,6 +141,8 @@ def config_of(args: argparse.Namespace) -> TournamentConfig:
         direct=args.direct,
         path_bank=args.path_bank,
         planner=planner_options(args),
+        model_view_range=args.model_view_range,
+        model_fov=args.model_fov,
     )
 
 

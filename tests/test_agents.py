@@ -490,3 +490,17 @@ def test_every_config_field_is_a_documented_option() -> None:
     for name, (home, _) in AGENT_OPTIONS.items():
         expected = "ModelConfig" if name in model else "AgentConfig" if name in own else "EnvConfig"
         assert home == expected, name
+
+
+def test_mean_gaze_is_the_weighted_mean_direction() -> None:
+    """Hand-computable: unit vectors to the samples, weighted; None where they cancel."""
+    from planners.agent.chaser import mean_gaze
+
+    at = np.array([0.5, 0.5])
+    east_north = at + np.array([[0.2, 0.0], [0.0, 0.1]])  # distances differ: directions count
+    assert mean_gaze(at, east_north, np.log([1.0, 1.0])) == pytest.approx(np.pi / 4)
+    assert mean_gaze(at, east_north, np.log([3.0, 1.0])) == pytest.approx(np.arctan2(1, 3))
+    assert mean_gaze(at, east_north, np.array([0.0, -np.inf])) == pytest.approx(0.0)
+    opposite = at + np.array([[0.1, 0.0], [-0.3, 0.0]])
+    assert mean_gaze(at, opposite, np.zeros(2)) is None
+    assert mean_gaze(at, np.array([at, at]), np.zeros(2)) is None  # no direction at all

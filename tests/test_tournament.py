@@ -281,3 +281,55 @@ def test_ray_backend_gives_the_local_results(tmp_path: Path) -> None:
 def test_help() -> None:
     res = run_script("tournament.py", "--help")
     assert res.returncode == 0 and "--debug" in res.stdout and "--protocol" in res.stdout
+
+
+def test_the_ablation_options_reach_the_agents_and_the_rows(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The gaze rule 'mean', the models' view range and cone: in every row, and the mean
+    rule is what the acting chaser uses (only in its own episodes)."""
+    import planners.agent.chaser as chaser_part
+
+    calls = {"mean": 0, "belief": 0}
+    for name in calls:
+        real = getattr(chaser_part, f"{name}_gaze")
+
+        def spy(*a: Any, _real: Any = real, _name: str = name, **k: Any) -> Any:
+            calls[_name] += 1
+            return _real(*a, **k)
+
+        monkeypatch.setattr(chaser_part, f"{name}_gaze", spy)
+    out = tmp_path / "arms"
+    run(
+        out,
+        restarts=1,
+        chasers=("smart",),
+        runners=("naive",),
+        gaze=("mean",),
+        direct=True,
+        model_view_range=float("inf"),
+        model_fov=40.0,
+    )
+    (row,) = rows(out)
+    assert (row["gaze"], row["model_view_range"], row["model_fov"]) == ("mean", float("inf"), 40.0)
+    assert calls["mean"] > 0 and calls["belief"] == 0
+    with pytest.raises(ValueError, match="needs direct episodes"):
+        TournamentConfig(out=tmp_path / "x", gaze=("mean",))
+    with pytest.raises(ValueError, match="model_view_range"):
+        TournamentConfig(out=tmp_path / "x", model_view_range=0.0)
+    with pytest.raises(ValueError, match="model_fov"):
+        TournamentConfig(out=tmp_path / "x", model_fov=400.0)
+
+
+def test_runs_at_the_default_model_options_keep_the_old_format(tmp_path: Path) -> None:
+    """model_view_range / model_fov at their defaults are in neither config.json nor the rows
+    (the format of the runs made before them, which resume); other values are, and a resume
+    with another value is refused."""
+    out = tmp_path / "old"
+    run(out, restarts=1, chasers=("naive",), runners=("naive",))
+    cfg = json.loads((out / "config.json").read_text())
+    assert not {"model_view_range", "model_fov"} & (set(cfg) | set(rows(out)[0]))
+    run(out, restarts=2, chasers=("naive",), runners=("naive",))
+    assert len(rows(out)) == 2
+    with pytest.raises(RunConfigError, match=r"model_view_range: 0.4 -> 1.0"):
+        run(out, restarts=2, chasers=("naive",), runners=("naive",), model_view_range=1.0)

@@ -5,8 +5,9 @@ core over its own moves every step, and a gaze at its belief about the runner.
 (:meth:`planners.models.PlanningModel.chaser`, drawn by the
 :class:`~planners.agent.evaluator.ChaserEvaluator`), ``K`` ancestors resampled by weight; the
 move is the next position of the first one.  With ``gaze="belief"`` it looks where the most
-belief mass is in sight (:func:`belief_gaze`), else (or when no runner sample can be seen)
-along its move.
+belief mass is in sight (:func:`belief_gaze`), with ``gaze="mean"`` along the weighted-mean
+direction of its belief (:func:`mean_gaze`), else (or when neither gives a direction) along its
+move.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from planners.models import ChaserSamples, PlanningModel, Situation
 from pursuit_env.city import City
 from pursuit_env.geometry import visible
 
-__all__ = ["ReasoningChaser", "belief_gaze"]
+__all__ = ["ReasoningChaser", "belief_gaze", "mean_gaze"]
 
 
 def belief_gaze(
@@ -52,6 +53,24 @@ def belief_gaze(
         if score.max() > 0:
             return float(cand[int(np.argmax(score))])
     return None
+
+
+def mean_gaze(position: np.ndarray, targets: np.ndarray, log_w: np.ndarray) -> float | None:
+    """The weighted-mean direction of the belief: the angle of ``sum_i w_i u_i``, with ``u_i``
+    the unit vector from ``position`` to sample ``i`` (samples at ``position`` count for no
+    direction); ``None`` when that sum has no direction (no weight, or directions that cancel
+    to within 1e-12)."""
+    w = normalized_weights(log_w)
+    d = targets - position
+    norm = np.hypot(d[:, 0], d[:, 1])
+    away = norm > 0.0
+    if not away.any():
+        return None
+    u = d[away] / norm[away, None]
+    s = w[away] @ u
+    if float(np.hypot(s[0], s[1])) <= 1e-12:
+        return None
+    return float(math.atan2(s[1], s[0]))
 
 
 class ReasoningChaser:
@@ -95,6 +114,8 @@ class ReasoningChaser:
         if cfg.gaze == "belief" and np.isfinite(r_logw).any():
             mc = cfg.model
             gaze = belief_gaze(self.city, target, belief, r_logw, mc.fov_deg, mc.view_range)
+        elif cfg.gaze == "mean" and np.isfinite(r_logw).any():
+            gaze = mean_gaze(target, belief, r_logw)
         if gaze is None:
             move = target - mem.own[-1]
             gaze = float(math.atan2(move[1], move[0])) if np.hypot(*move) > 1e-12 else mem.gaze

@@ -92,7 +92,7 @@ class AgentConfig:
     M: int = 1
     n_candidates: int = 64
     runner_start: str | None = None
-    gaze: Literal["belief", "motion"] = "belief"
+    gaze: Literal["belief", "mean", "motion"] = "belief"
     replan_every: int | None = None
     workers: int = 1
     n_chunks: int = 8
@@ -110,7 +110,7 @@ class AgentConfig:
         for name in ("K", "L", "M", "n_candidates", "workers", "n_chunks"):
             check_int(_OWN, name, getattr(self, name))
         check_int(_OWN, "bank_seed", self.bank_seed, low=0)
-        check_choice(_OWN, "gaze", self.gaze, ("belief", "motion"))
+        check_choice(_OWN, "gaze", self.gaze, ("belief", "mean", "motion"))
         check_choice(_OWN, "rrt_backend", self.rrt_backend, ("compiled", "ompl"))
         if self.replan_every is not None:
             check_int(_OWN, "replan_every", self.replan_every)
@@ -148,7 +148,11 @@ AGENT_OPTIONS: dict[str, tuple[str, str]] = {
     ),
     "n_candidates": ("AgentConfig", "paths a level >= 1 runner weighs per (re)plan (our choice)"),
     "runner_start": ("AgentConfig", "a known runner start landmark for the chaser's model"),
-    "gaze": ("AgentConfig", "the acting chaser's gaze: 'belief' (max belief mass) or 'motion'"),
+    "gaze": (
+        "AgentConfig",
+        "the acting chaser's gaze: 'belief' (max belief mass), 'mean' (weighted-mean direction) "
+        "or 'motion'",
+    ),
     "replan_every": (
         "AgentConfig",
         "level >= 1 runner: re-plan every N steps; None = plan once (the paper's code)",

@@ -71,6 +71,8 @@ __all__ = [
     "PAPER",
     "CONFIG_KEYS",
     "ROW_OPTIONS",
+    "GAZE_RULES",
+    "ADDED_KEY_DEFAULTS",
     "TOURNAMENT_KINDS",
     "TournamentConfig",
     "AgentSpec",
@@ -220,12 +222,27 @@ CONFIG_KEYS = (
     "alpha",
     "M",
     "inner_M",
+    "model_view_range",
+    "model_fov",
 )
 """The keys of a run's ``config.json`` and of its summary's ``args``, in their order: the
 config's own fields and its planner options, flat (the format of every results folder)."""
 
-ROW_OPTIONS = ("K", "L", "T", "M", "inner_M", "alpha", "rrt_backend")
-"""The run's options that every episode row repeats, in the rows' order."""
+ROW_OPTIONS = (
+    "K", "L", "T", "M", "inner_M", "alpha", "rrt_backend", "model_view_range", "model_fov",
+)  # fmt: skip
+"""The run's options that every episode row repeats, in the rows' order; the keys of
+:data:`ADDED_KEY_DEFAULTS` only when not at their default (as in ``config.json``)."""
+
+GAZE_RULES = ("belief", "mean", "oracle")
+"""The tournament's gaze rules: the acting chaser looks where its belief has the most mass in
+sight (``belief``) or along the weighted-mean direction of its belief (``mean``), or the env
+gives it the ground-truth gaze at the runner (``oracle``, the original code's)."""
+
+ADDED_KEY_DEFAULTS = {"model_view_range": 0.4, "model_fov": DEFAULT_FOV_DEG}
+"""Config keys added since the first runs, with the value older runs used: a run's
+``config.json`` and rows hold them only when they differ from it, so the folders of runs at the
+defaults keep one format, and older runs resume."""
 
 
 @dataclass(frozen=True)
@@ -256,6 +273,8 @@ class TournamentConfig:
     direct: bool = False
     path_bank: int | None = None
     planner: PlannerOptions = field(default_factory=PlannerOptions)
+    model_view_range: float = 0.4  # the planners' models: view range (inf: unlimited)
+    model_fov: float = 0.0  # the planners' models: cone in degrees (0 or None: 45)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -268,14 +287,20 @@ class TournamentConfig:
             set_(self, "fov", PAPER["fov_deg"] if paper else DEFAULT_FOV_DEG)
         if not self.gaze:
             set_(self, "gaze", ("oracle", "belief") if paper else ("belief",))
+        if not self.model_fov:
+            set_(self, "model_fov", ADDED_KEY_DEFAULTS["model_fov"])
         for name in ("chasers", "runners", "gaze"):
             set_(self, name, tuple(getattr(self, name)))
         if not self.chasers or not self.runners:
             raise ExperimentConfigError("give at least one chaser and one runner")
-        bad_gaze = sorted(set(self.gaze) - {"belief", "oracle"})
+        bad_gaze = sorted(set(self.gaze) - set(GAZE_RULES))
         if bad_gaze:
             raise ExperimentConfigError(
-                f"gaze must be 'belief' and/or 'oracle', got {list(self.gaze)}"
+                f"gaze must be among {', '.join(GAZE_RULES)}, got {list(self.gaze)}"
+            )
+        if "mean" in self.gaze and not self.direct:
+            raise ExperimentConfigError(
+                "gaze 'mean' changes how the chaser acts: it needs direct episodes (--direct)"
             )
         if not isinstance(self.planner, PlannerOptions):
             raise ExperimentConfigError(
@@ -286,9 +311,13 @@ class TournamentConfig:
         check_one_of("backend", self.backend, ("local", "ray"))
         if self.path_bank is not None:
             check_count("path_bank", self.path_bank)
-        check_number("fov", self.fov)
-        if not 0.0 < self.fov <= 360.0:
-            raise OptionError("fov", "in (0, 360] degrees", self.fov)
+        for name in ("fov", "model_fov"):
+            check_number(name, getattr(self, name))
+            if not 0.0 < getattr(self, name) <= 360.0:
+                raise OptionError(name, "in (0, 360] degrees", getattr(self, name))
+        vr = self.model_view_range
+        if isinstance(vr, bool) or not isinstance(vr, (int, float)) or not vr > 0.0:
+            raise OptionError("model_view_range", "a number > 0 (inf: unlimited)", vr)
         self.agents()  # every spec parses
 
     def agents(self) -> tuple[list[AgentSpec], list[AgentSpec]]:
@@ -304,6 +333,9 @@ class TournamentConfig:
         options = self.planner.as_dict()
         d = {k: options[k] if k in options else getattr(self, k) for k in CONFIG_KEYS}
         d["out"] = str(self.out)
+        for k, default in ADDED_KEY_DEFAULTS.items():
+            if d[k] == default:
+                del d[k]
         return d
 
 
@@ -373,7 +405,9 @@ def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[s
     config = args.as_dict()
     started = log_file.exists() and log_file.stat().st_size > 0
     started = started or any((out / "rollouts").glob("*.npz"))
-    check_run_config(out, config, ignore=RUN_KEYS_FREE, started=started)
+    check_run_config(
+        out, config, ignore=RUN_KEYS_FREE, started=started, defaults=ADDED_KEY_DEFAULTS
+    )
     (out / "rollouts").mkdir(parents=True, exist_ok=True)
     write_run_config(out, config)
     chasers, runners = args.agents()
@@ -400,7 +434,7 @@ def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[s
 
 def _base_opts(args: TournamentConfig) -> dict[str, Any]:
     """Planner options shared by both roles."""
-    return {"max_cycles": args.T}
+    return {"max_cycles": args.T, "view_range": args.model_view_range, "fov_deg": args.model_fov}
 
 
 def _chaser_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
@@ -471,7 +505,7 @@ def episode_row(
         **options,
         "detected": step is not None,
         "detection_step": step,
-        **{k: config[k] for k in ROW_OPTIONS},
+        **{k: config[k] for k in ROW_OPTIONS if k in config},
         "runtime_s": runtime_s,
         "mode": mode,
         "commit": project_commit(),
@@ -600,6 +634,9 @@ def run_direct(
         ek = dict(env_kwargs, chaser_gaze="oracle" if gaze == "oracle" else "action")
         for restart, path, opts, c_seed, _ in _episode_list(args):
             for c in chasers:
+                c_opts = _chaser_opts(args, base, c)
+                if gaze == "mean" and c.plans:
+                    c_opts["gaze"] = "mean"
                 for r in runners:
                     scen = f"{c.name} chaser vs {r.name} runner"
                     if (scen, restart, path, gaze) in log:
@@ -609,7 +646,7 @@ def run_direct(
                         r.spec,
                         c_seed,
                         opts,
-                        _chaser_opts(args, base, c),
+                        c_opts,
                         _runner_opts(args, base, r),
                         ek,
                     )
