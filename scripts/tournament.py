@@ -88,6 +88,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="the planners' models' cone in degrees (default: 45, both protocols)",
     )
     p.add_argument(
+        "--robust-actions",
+        action="store_true",
+        help="the planners choose float32 actions that the env carries out as planned where "
+        "a planned move grazes a corner (makes the scored rollouts exact; default: off)",
+    )
+    p.add_argument(
         "--model-view-range",
         type=float,
         default=0.4,
@@ -143,6 +149,7 @@ def config_of(args: argparse.Namespace) -> TournamentConfig:
         planner=planner_options(args),
         model_view_range=args.model_view_range,
         model_fov=args.model_fov,
+        robust_actions=args.robust_actions,
     )
 
 

@@ -141,19 +141,23 @@ def test_agent_pickles_and_continues_identically() -> None:
 
 @pytest.mark.parametrize("gaze", ["action", "oracle"])
 @pytest.mark.parametrize("runner_level", [0, 1])
-def test_scored_rollouts_match_direct_episodes(gaze: str, runner_level: int) -> None:
+@pytest.mark.parametrize(("backend", "robust"), [("ompl", False), ("compiled", True)])
+def test_scored_rollouts_match_direct_episodes(
+    gaze: str, runner_level: int, backend: str, robust: bool
+) -> None:
     """The tournament's shortcut: one chaser rollout and one runner rollout, scored with the
     env's detection rule, give the direct episode's detection step.
 
     Exact only while the runner follows its plan: a planned move that grazes a building corner
     can be stopped at the corner by the env (the action is float32), and the runner then
     replans with what it saw of the chaser, which a rollout without the chaser cannot
-    reproduce.  The compiled backend's paths hit that case in these seeds (seed 0: stopped at
-    a corner of a building at step 7), the OMPL backend's do not; this test pins the shortcut
-    itself, so it runs with the OMPL backend."""
+    reproduce.  The compiled backend's paths hit that case in these seeds (seed 0, the smarter
+    runner: stopped at a corner at step 7), the OMPL backend's do not.  With
+    ``robust_actions`` (:mod:`planners.agent.moves`) the agents choose float32 actions that the
+    env carries out as planned, and the shortcut is exact on that case too."""
     env_kw = {"max_cycles": 12, "chaser_gaze": gaze}
     city = pursuit_v0.parallel_env(**env_kw).unwrapped.city
-    opts = {"max_cycles": 12, "rrt_backend": "ompl"}
+    opts = {"max_cycles": 12, "rrt_backend": backend, "robust_actions": robust}
     for seed in range(4):
         direct = run_episode(
             pursuit_v0.parallel_env(**env_kw),
@@ -504,3 +508,40 @@ def test_mean_gaze_is_the_weighted_mean_direction() -> None:
     opposite = at + np.array([[0.1, 0.0], [-0.3, 0.0]])
     assert mean_gaze(at, opposite, np.zeros(2)) is None
     assert mean_gaze(at, np.array([at, at]), np.zeros(2)) is None  # no direction at all
+
+
+def test_robust_actions_carry_out_moves_that_graze_a_corner() -> None:
+    """Moves along lines that touch the square building only at its corner (0.4, 0.4): the
+    plain float32 action is stopped by the env in about half of them; the robust one in none,
+    and it ends within a few float32 ulps of the planned position.  Free moves keep their
+    action."""
+    import shapely
+
+    from planners.agent.moves import env_move_end, robust_velocity
+    from pursuit_env import City
+    from pursuit_env.geometry import segments_blocked
+
+    city = City(
+        name="square",
+        buildings=(shapely.box(0.4, 0.4, 0.6, 0.6),),
+        landmarks={"A": (0.1, 0.1), "B": (0.9, 0.9)},
+    )
+    speed = 0.0583
+    rng = np.random.default_rng(0)
+    stopped = 0
+    for _ in range(300):
+        th = rng.uniform(-np.pi / 2 + 0.1, -0.1)  # down-right: the line touches only the corner
+        d = np.array([np.cos(th), np.sin(th)])
+        pos = np.array([0.4, 0.4]) - rng.uniform(0.1, 0.9) * speed * d
+        target = pos + speed * d
+        assert not segments_blocked(city, pos, target)  # the planned move is free
+        v = ((target - pos) / speed).astype(np.float32)
+        plain = env_move_end(pos, v[None], speed, city.bounds)[0]
+        stopped += bool(segments_blocked(city, pos, plain))
+        robust = robust_velocity(city, pos, target, v, speed)
+        end = env_move_end(pos, robust[None], speed, city.bounds)[0]
+        assert not segments_blocked(city, pos, end)
+        assert np.hypot(*(end - target)) < 1e-8
+        if not segments_blocked(city, pos, plain):
+            np.testing.assert_array_equal(robust, v)
+    assert 60 < stopped < 240  # about half: float32 rounding falls on either side

@@ -309,9 +309,11 @@ def test_the_ablation_options_reach_the_agents_and_the_rows(
         direct=True,
         model_view_range=float("inf"),
         model_fov=40.0,
+        robust_actions=True,
     )
     (row,) = rows(out)
     assert (row["gaze"], row["model_view_range"], row["model_fov"]) == ("mean", float("inf"), 40.0)
+    assert row["robust_actions"] is True
     assert calls["mean"] > 0 and calls["belief"] == 0
     with pytest.raises(ValueError, match="needs direct episodes"):
         TournamentConfig(out=tmp_path / "x", gaze=("mean",))

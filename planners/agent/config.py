@@ -98,6 +98,7 @@ class AgentConfig:
     n_chunks: int = 8
     runner_path_bank: int | str | None = None
     bank_seed: int = 0
+    robust_actions: bool = False
 
     def __post_init__(self) -> None:
         for name, kind in (("env", EnvConfig), ("model", ModelConfig)):
@@ -117,6 +118,10 @@ class AgentConfig:
         if self.runner_start is not None and not isinstance(self.runner_start, str):
             raise AgentConfigError(
                 f"{_OWN}.runner_start must be None or a landmark name, got {self.runner_start!r}"
+            )
+        if not isinstance(self.robust_actions, bool):
+            raise AgentConfigError(
+                f"{_OWN}.robust_actions must be a bool, got {self.robust_actions!r}"
             )
         bank = self.runner_path_bank
         if bank is not None and not isinstance(bank, str):
@@ -164,6 +169,11 @@ AGENT_OPTIONS: dict[str, tuple[str, str]] = {
         "opt-in: a bank of this many RRT paths per landmark pair, or an .npz file",
     ),
     "bank_seed": ("AgentConfig", "seed of a built path bank"),
+    "robust_actions": (
+        "AgentConfig",
+        "pick float32 actions that the env carries out as planned where a planned move grazes "
+        "a corner (planners.agent.moves); off by default",
+    ),
     "alpha": ("ModelConfig", "utility scale in exp(+-alpha T_visible); not in the paper, 1"),
     "fov_deg": ("ModelConfig", "view cone inside the models, 45"),
     "view_range": ("ModelConfig", "view range inside the models (the paper's code: 0.4)"),

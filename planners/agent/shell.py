@@ -14,6 +14,7 @@ from planners.agent.chaser import ReasoningChaser
 from planners.agent.config import AgentConfig, Role
 from planners.agent.decision import Decision, DecisionPart
 from planners.agent.memory import Memory
+from planners.agent.moves import robust_velocity
 from planners.agent.naive import NaiveChaser, NaiveRunner
 from planners.agent.overlays import decision_overlays
 from planners.agent.paths import get_path_bank, make_path_sampler
@@ -216,4 +217,7 @@ class PlannerAgent:
             step /= norm
         if self._part.gaze_follows_motion and norm > 1e-12:
             self._mem.gaze = float(math.atan2(step[1], step[0]))
-        return np.array([step[0], step[1], _angle_to_action(self._mem.gaze)], dtype=np.float32)
+        action = np.array([step[0], step[1], _angle_to_action(self._mem.gaze)], dtype=np.float32)
+        if self.config.robust_actions:
+            action[:2] = robust_velocity(self.city, pos, target, action[:2], self.config.speed)
+        return action

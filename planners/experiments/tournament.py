@@ -224,12 +224,14 @@ CONFIG_KEYS = (
     "inner_M",
     "model_view_range",
     "model_fov",
+    "robust_actions",
 )
 """The keys of a run's ``config.json`` and of its summary's ``args``, in their order: the
 config's own fields and its planner options, flat (the format of every results folder)."""
 
 ROW_OPTIONS = (
     "K", "L", "T", "M", "inner_M", "alpha", "rrt_backend", "model_view_range", "model_fov",
+    "robust_actions",
 )  # fmt: skip
 """The run's options that every episode row repeats, in the rows' order; the keys of
 :data:`ADDED_KEY_DEFAULTS` only when not at their default (as in ``config.json``)."""
@@ -239,7 +241,11 @@ GAZE_RULES = ("belief", "mean", "oracle")
 sight (``belief``) or along the weighted-mean direction of its belief (``mean``), or the env
 gives it the ground-truth gaze at the runner (``oracle``, the original code's)."""
 
-ADDED_KEY_DEFAULTS = {"model_view_range": 0.4, "model_fov": DEFAULT_FOV_DEG}
+ADDED_KEY_DEFAULTS = {
+    "model_view_range": 0.4,
+    "model_fov": DEFAULT_FOV_DEG,
+    "robust_actions": False,
+}
 """Config keys added since the first runs, with the value older runs used: a run's
 ``config.json`` and rows hold them only when they differ from it, so the folders of runs at the
 defaults keep one format, and older runs resume."""
@@ -275,6 +281,7 @@ class TournamentConfig:
     planner: PlannerOptions = field(default_factory=PlannerOptions)
     model_view_range: float = 0.4  # the planners' models: view range (inf: unlimited)
     model_fov: float = 0.0  # the planners' models: cone in degrees (0 or None: 45)
+    robust_actions: bool = False  # the planners' float32 actions: carried out as planned
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -315,6 +322,10 @@ class TournamentConfig:
             check_number(name, getattr(self, name))
             if not 0.0 < getattr(self, name) <= 360.0:
                 raise OptionError(name, "in (0, 360] degrees", getattr(self, name))
+        if not isinstance(self.robust_actions, bool):
+            raise ExperimentConfigError(
+                f"robust_actions must be a bool, got {self.robust_actions!r}"
+            )
         vr = self.model_view_range
         if isinstance(vr, bool) or not isinstance(vr, (int, float)) or not vr > 0.0:
             raise OptionError("model_view_range", "a number > 0 (inf: unlimited)", vr)
@@ -434,7 +445,12 @@ def run_tournament(args: TournamentConfig, summary_only: bool = False) -> dict[s
 
 def _base_opts(args: TournamentConfig) -> dict[str, Any]:
     """Planner options shared by both roles."""
-    return {"max_cycles": args.T, "view_range": args.model_view_range, "fov_deg": args.model_fov}
+    return {
+        "max_cycles": args.T,
+        "view_range": args.model_view_range,
+        "fov_deg": args.model_fov,
+        "robust_actions": args.robust_actions,
+    }
 
 
 def _chaser_opts(args: TournamentConfig, base: dict[str, Any], spec: AgentSpec) -> dict[str, Any]:
