@@ -83,14 +83,23 @@ def run_episode(
     env: Any,
     chaser: Policy,
     runner: Policy,
-    seed: int,
+    seed: int | tuple[int, int],
     options: dict[str, Any] | None = None,
     on_step: Callable[[Any, dict[str, Any], dict[str, Any]], bool | None] | None = None,
 ) -> EpisodeResult:
     """Play one episode of a parallel env; ``on_step(env, observations, infos)`` is called after
     reset and after every step (for rendering, overlays, logging); when it returns True the
-    episode stops there (``steps`` counts the steps played)."""
-    env_seed, c_seed, r_seed = episode_seeds(seed)
+    episode stops there (``steps`` counts the steps played).
+
+    ``seed`` is the episode's seed (:func:`episode_seeds` spawns the env's, the chaser's and the
+    runner's from it), or a pair ``(chaser seed, runner seed)`` of two :func:`rollout` seeds:
+    then the env and the chaser are seeded as in the chaser's rollout and the runner as in the
+    runner's, so each agent starts as it did there (the pairing of two rollouts, played)."""
+    if isinstance(seed, tuple):
+        env_seed, c_seed, _ = episode_seeds(seed[0])
+        r_seed = episode_seeds(seed[1])[2]
+    else:
+        env_seed, c_seed, r_seed = episode_seeds(seed)
     t0 = time.perf_counter()
     obs, infos = env.reset(seed=env_seed, options=options)
     chaser.reset(seed=c_seed)

@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from helpers import run_script
 
@@ -335,3 +336,63 @@ def test_runs_at_the_default_model_options_keep_the_old_format(tmp_path: Path) -
     assert len(rows(out)) == 2
     with pytest.raises(RunConfigError, match=r"model_view_range: 0.4 -> 1.0"):
         run(out, restarts=2, chasers=("naive",), runners=("naive",), model_view_range=1.0)
+
+
+def test_scored_rollouts_play_the_pairings_whose_runner_left_its_plan(tmp_path: Path) -> None:
+    """A smarter runner that leaves its plan (stopped at a corner) re-plans from what it saw of
+    the chaser, which stood still in its rollout: the scored shortcut then plays the pairings
+    whose detection it cannot vouch for (none before the re-plan), and every row equals the
+    played pairing of the two rollouts.  Seed 1 was found by search to hold such a runner path
+    (path 3 re-plans at step 10) and a pairing where scoring alone would be wrong."""
+    from planners.experiments.tournament import (
+        _base_opts,
+        _chaser_opts,
+        _episode_list,
+        _runner_opts,
+        direct_unit,
+        runner_replan_step,
+    )
+    from pursuit_env import load_city
+    from pursuit_env.evaluation import Trajectory, first_detection
+
+    cfg = TournamentConfig(
+        out=tmp_path / "s",
+        protocol="paper",
+        chasers=("smart",),
+        runners=("smarter",),
+        restarts=2,
+        runner_path_seeds=4,
+        T=15,
+        planner=PlannerOptions(K=4, L=2, runner_candidates=8),
+        seed=1,
+    )
+    run_tournament(cfg)
+    roll = cfg.out / "rollouts"
+    replan = {j: runner_replan_step(roll / f"runner-smarter-path{j:04d}.npz") for j in range(4)}
+    assert [j for j, t in replan.items() if t is not None] == [3]
+    got = {(r["restart"], r["runner_path"], r["gaze"]): r for r in rows(cfg.out)}
+    (c,), (r,) = cfg.agents()
+    base = _base_opts(cfg)
+    chaser = {i: np.load(roll / f"chaser-smart-restart{i:04d}.npz") for i in range(2)}
+    scoring_alone_wrong = 0
+    for restart, path, opts, c_seed, r_seed in _episode_list(cfg):
+        for gaze in cfg.gaze:
+            row = got[(restart, path, gaze)]
+            assert row["mode"] == ("direct" if path == 3 else "scored-rollouts")
+            if path != 3:
+                continue
+            rule = "oracle" if gaze == "oracle" else "action"
+            ek = {"city": cfg.city, "max_cycles": cfg.T, "fov_deg": cfg.fov, "chaser_gaze": rule}
+            played = direct_unit(
+                c.spec, r.spec, (c_seed, r_seed), opts,
+                _chaser_opts(cfg, base, c), _runner_opts(cfg, base, r), ek,
+            )  # fmt: skip
+            assert row["detection_step"] == played["detection_step"]
+            z = chaser[restart]
+            runner_path = np.load(roll / "runner-smarter-path0003.npz")["positions"]
+            alone = first_detection(
+                load_city(cfg.city), Trajectory(z["positions"], z["gazes"]), runner_path,
+                cfg.fov, float("inf"), rule,
+            )  # fmt: skip
+            scoring_alone_wrong += alone != played["detection_step"]
+    assert scoring_alone_wrong >= 1

@@ -129,6 +129,7 @@ def rollout_unit(
         # candidates, ...): the outermost chaser and runner levels of the decision
         d = getattr(p, "decision", None)
         rec = {"log_z_chaser": math.nan, "log_z_runner": math.nan, "fractional_ess": math.nan}
+        rec["decision_t"] = -1 if d is None else int(d.t)  # the step of the last decision
         if d is not None:
             rec["fractional_ess"] = d.fractional_ess[0]
             rec[f"log_z_{d.role}"] = d.log_z[0]
@@ -153,7 +154,7 @@ def rollout_unit(
     }
     arrays |= {
         k: np.array([s[k] for s in traj.steps])
-        for k in ("log_z_chaser", "log_z_runner", "fractional_ess")
+        for k in ("log_z_chaser", "log_z_runner", "fractional_ess", "decision_t")
     }
     save_npz_atomic(out_file, **arrays)  # a rollout file is either complete or absent
     return {"file": out_file, "runtime_s": traj.runtime_s}
@@ -162,13 +163,13 @@ def rollout_unit(
 def direct_unit(
     chaser: str,
     runner: str,
-    seed: int,
+    seed: int | tuple[int, int],
     options: dict[str, Any],
     chaser_opts: dict[str, Any],
     runner_opts: dict[str, Any],
     env_kwargs: dict[str, Any],
 ) -> dict[str, Any]:
-    """One real env episode."""
+    """One real env episode (``seed``: see :func:`pursuit_env.evaluation.run_episode`)."""
     from pursuit_env import pursuit_v0
     from pursuit_env.evaluation import run_episode
 
@@ -588,8 +589,11 @@ def run_scored(
         z = np.load(f)
         return Trajectory(z["positions"], z["gazes"], runtime_s=float(z["runtime_s"]))
 
+    replans: dict[Path, int | None] = {}
+    redo: dict[tuple[str, int, int | None, str], tuple[Any, ...]] = {}
+
     def score_ready() -> None:
-        for restart, path, opts, c_seed, _ in episodes:
+        for restart, path, opts, c_seed, r_seed in episodes:
             rkey = path if path is not None else restart
             for c in chasers:
                 cf = chaser_files[(c.name, restart)]
@@ -600,9 +604,16 @@ def run_scored(
                     rf = runner_files[(r.name, rkey)]
                     if not rf.exists():
                         continue
+                    if rf not in replans:
+                        replans[rf] = runner_replan_step(rf)
                     for gaze in args.gaze:
                         scen = f"{c.name} chaser vs {r.name} runner"
-                        if (scen, restart, path, gaze) in log:
+                        if (scen, restart, path, gaze) in log or (
+                            scen,
+                            restart,
+                            path,
+                            gaze,
+                        ) in redo:
                             continue
                         ct = ct or load(cf)
                         rt = load(rf)
@@ -614,6 +625,19 @@ def run_scored(
                             math.inf,
                             "oracle" if gaze == "oracle" else "action",
                         )
+                        t_r = replans[rf]
+                        if t_r is not None and (step is None or step > t_r):
+                            # the runner left its plan at t_r and re-planned from what it had
+                            # seen of a chaser that stood still: play this pairing for real
+                            ek = dict(
+                                env_kwargs, chaser_gaze="oracle" if gaze == "oracle" else "action"
+                            )
+                            unit = (
+                                c.spec, r.spec, (c_seed, r_seed), opts,
+                                _chaser_opts(args, base, c), _runner_opts(args, base, r), ek,
+                            )  # fmt: skip
+                            redo[(scen, restart, path, gaze)] = (unit, c, r, opts, c_seed)
+                            continue
                         log.append(
                             episode_row(
                                 args,
@@ -634,6 +658,41 @@ def run_scored(
     score_ready()
     for _ in run_units(rollout_unit, units, args.workers, args.backend, desc="rollouts"):
         score_ready()  # each rollout saved its trajectory file; score what is now complete
+    keys = {id(v[0]): k for k, v in redo.items()}
+    direct = [v[0] for v in redo.values()]
+    for u, res in run_units(direct_unit, direct, args.workers, args.backend, desc="replanned"):
+        scen, restart, path, gaze = keys[id(u)]
+        _, c, r, opts, c_seed = redo[(scen, restart, path, gaze)]
+        log.append(
+            episode_row(
+                args,
+                scen,
+                c,
+                r,
+                restart,
+                path,
+                gaze,
+                c_seed,
+                opts,
+                res["detection_step"],
+                res["runtime_s"],
+                "direct",
+            )  # fmt: skip
+        )
+
+
+def runner_replan_step(rollout_file: Path) -> int | None:
+    """The first step ``t >= 1`` at which the runner of a saved rollout decided again (it left
+    its plan, or re-plans on a schedule), or ``None``.  Up to that step its trajectory is the
+    one of any direct episode with the same seed; after it, the runner's decision used what it
+    had seen of the chaser, which stood still in the rollout.  ``None`` also for rollouts saved
+    before the decision steps were recorded."""
+    z = np.load(rollout_file)
+    if "decision_t" not in z:
+        return None
+    dt = z["decision_t"]
+    later = [t for t in range(1, len(dt)) if dt[t] == t]
+    return later[0] if later else None
 
 
 def run_direct(
