@@ -378,7 +378,7 @@ def test_scored_rollouts_play_the_pairings_whose_runner_left_its_plan(tmp_path: 
     for restart, path, opts, c_seed, r_seed in _episode_list(cfg):
         for gaze in cfg.gaze:
             row = got[(restart, path, gaze)]
-            assert row["mode"] == ("direct" if path == 3 else "scored-rollouts")
+            assert row["mode"] == ("played-pairing" if path == 3 else "scored-rollouts")
             if path != 3:
                 continue
             rule = "oracle" if gaze == "oracle" else "action"

@@ -17,8 +17,13 @@ How an episode is computed.  Before detection the chaser never observes the runn
 runners plan once from the chaser's start, so neither trajectory depends on the other: the
 script rolls each chaser restart and each runner path out once (detection off) and scores every
 pairing with the env's own detection rule (``pursuit_env.evaluation.first_detection``); the
-tests check this against direct env episodes.  ``direct=True`` plays real env episodes instead
-(needed for runners that re-plan, or learned runners that react to the chaser).
+tests check this against direct env episodes.  A runner that leaves its plan (a float32 action
+stopped at a corner) re-plans from what it saw of the chaser, which stood still in its rollout:
+each runner rollout records its decision steps (:func:`runner_replan_step`), and a pairing whose
+runner decided again before its scored detection is played (:func:`pairing_unit`, the two
+rollouts' agents with their seeds; rows ``mode="played-pairing"``), so every row is the
+episode's own outcome.  ``direct=True`` plays real env episodes instead (needed for learned
+runners that react to the chaser).
 
 Output (all in ``out``): ``episodes.jsonl`` (one row per episode, appended as it finishes),
 ``rollouts/*.npz`` (trajectories), ``summary.json`` and ``summary.md`` (detection rates with
@@ -82,6 +87,7 @@ __all__ = [
     "restart_draw",
     "rollout_unit",
     "direct_unit",
+    "pairing_unit",
 ]
 
 PAPER: dict[str, Any] = {
@@ -590,7 +596,8 @@ def run_scored(
         return Trajectory(z["positions"], z["gazes"], runtime_s=float(z["runtime_s"]))
 
     replans: dict[Path, int | None] = {}
-    redo: dict[tuple[str, int, int | None, str], tuple[Any, ...]] = {}
+    # pairings to play: (restart, path, chaser, runner) -> (unit, the gaze rules it scores)
+    redo: dict[tuple[int, int | None, str, str], tuple[tuple[Any, ...], list[str]]] = {}
 
     def score_ready() -> None:
         for restart, path, opts, c_seed, r_seed in episodes:
@@ -606,37 +613,29 @@ def run_scored(
                         continue
                     if rf not in replans:
                         replans[rf] = runner_replan_step(rf)
+                    pair = (restart, path, c.name, r.name)
+                    if pair in redo:
+                        continue
                     for gaze in args.gaze:
                         scen = f"{c.name} chaser vs {r.name} runner"
-                        if (scen, restart, path, gaze) in log or (
-                            scen,
-                            restart,
-                            path,
-                            gaze,
-                        ) in redo:
+                        if (scen, restart, path, gaze) in log:
                             continue
                         ct = ct or load(cf)
                         rt = load(rf)
-                        step = first_detection(
-                            city,
-                            ct,
-                            rt.positions,
-                            args.fov,
-                            math.inf,
-                            "oracle" if gaze == "oracle" else "action",
-                        )
+                        rule = "oracle" if gaze == "oracle" else "action"
+                        step = first_detection(city, ct, rt.positions, args.fov, math.inf, rule)
                         t_r = replans[rf]
                         if t_r is not None and (step is None or step > t_r):
                             # the runner left its plan at t_r and re-planned from what it had
-                            # seen of a chaser that stood still: play this pairing for real
-                            ek = dict(
-                                env_kwargs, chaser_gaze="oracle" if gaze == "oracle" else "action"
-                            )
-                            unit = (
-                                c.spec, r.spec, (c_seed, r_seed), opts,
-                                _chaser_opts(args, base, c), _runner_opts(args, base, r), ek,
-                            )  # fmt: skip
-                            redo[(scen, restart, path, gaze)] = (unit, c, r, opts, c_seed)
+                            # seen of a chaser that stood still: play the pairing for real
+                            if pair not in redo:
+                                unit = (
+                                    c.spec, r.spec, (c_seed, r_seed), opts,
+                                    _chaser_opts(args, base, c), _runner_opts(args, base, r),
+                                    env_kwargs,
+                                )  # fmt: skip
+                                redo[pair] = (unit, [])
+                            redo[pair][1].append(gaze)
                             continue
                         log.append(
                             episode_row(
@@ -652,33 +651,71 @@ def run_scored(
                                 step,
                                 ct.runtime_s + rt.runtime_s,
                                 "scored-rollouts",
-                            )
+                            )  # fmt: skip
                         )
 
     score_ready()
     for _ in run_units(rollout_unit, units, args.workers, args.backend, desc="rollouts"):
         score_ready()  # each rollout saved its trajectory file; score what is now complete
-    keys = {id(v[0]): k for k, v in redo.items()}
-    direct = [v[0] for v in redo.values()]
-    for u, res in run_units(direct_unit, direct, args.workers, args.backend, desc="replanned"):
-        scen, restart, path, gaze = keys[id(u)]
-        _, c, r, opts, c_seed = redo[(scen, restart, path, gaze)]
-        log.append(
-            episode_row(
-                args,
-                scen,
-                c,
-                r,
-                restart,
-                path,
-                gaze,
-                c_seed,
-                opts,
-                res["detection_step"],
-                res["runtime_s"],
-                "direct",
-            )  # fmt: skip
-        )
+    keys = {id(unit): pair for pair, (unit, _) in redo.items()}
+    specs = {s.name: s for s in (*chasers, *runners)}
+    plays = [unit for unit, _ in redo.values()]
+    for u, res in run_units(pairing_unit, plays, args.workers, args.backend, desc="replanned"):
+        restart, path, c_name, r_name = pair = keys[id(u)]
+        c, r = specs[c_name], specs[r_name]
+        opts, c_seed = u[3], u[2][0]
+        ct = Trajectory(res["chaser_positions"], res["chaser_gazes"])
+        for gaze in redo[pair][1]:
+            rule = "oracle" if gaze == "oracle" else "action"
+            step = first_detection(city, ct, res["runner_positions"], args.fov, math.inf, rule)
+            scen = f"{c.name} chaser vs {r.name} runner"
+            log.append(
+                episode_row(
+                    args,
+                    scen,
+                    c,
+                    r,
+                    restart,
+                    path,
+                    gaze,
+                    c_seed,
+                    opts,
+                    step,
+                    res["runtime_s"],
+                    "played-pairing",
+                )  # fmt: skip
+            )
+
+
+def pairing_unit(
+    chaser: str,
+    runner: str,
+    seeds: tuple[int, int],
+    options: dict[str, Any],
+    chaser_opts: dict[str, Any],
+    runner_opts: dict[str, Any],
+    env_kwargs: dict[str, Any],
+) -> dict[str, Any]:
+    """The agents of a chaser rollout and a runner rollout (``seeds``: their rollout seeds)
+    played together, detection off, as the rollouts are: both trajectories, to be scored with
+    the env's detection rule like a pair of rollouts (``runtime_s``: the episode's)."""
+    from pursuit_env import pursuit_v0
+    from pursuit_env.evaluation import run_episode
+
+    city, horizon = env_kwargs["city"], env_kwargs["max_cycles"]
+    c = build_policy(AgentSpec("chaser", chaser), city, chaser_opts, horizon)
+    r = build_policy(AgentSpec("runner", runner), city, runner_opts, horizon)
+    env = pursuit_v0.parallel_env(**env_kwargs, chaser_gaze="action", detection=False)
+    res = run_episode(env, c, r, seeds, options)
+    for p in (c, r):
+        if hasattr(p, "close"):
+            p.close()
+    return {
+        "chaser_positions": res.chaser.positions,
+        "chaser_gazes": res.chaser.gazes,
+        "runner_positions": res.runner.positions,
+        "runtime_s": res.runtime_s,
+    }
 
 
 def runner_replan_step(rollout_file: Path) -> int | None:
