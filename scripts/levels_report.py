@@ -32,6 +32,7 @@ from planners.experiments.levels import (
     levels_matrix,
     matrix_markdown,
     neighbour_tests,
+    pairing_key,
     plot_matrix,
     plot_rate_vs_cost,
     read_rows,
@@ -43,14 +44,14 @@ from planners.experiments.storage import atomic_write_json, atomic_write_text
 def merged_rows(folders: list[Path]) -> list[dict[str, Any]]:
     """The rows of every folder's ``episodes.jsonl``; a (chaser, runner, restart, gaze) that two
     folders hold with different outcomes is an error (the same outcome is kept once)."""
-    seen: dict[tuple[str, str, int, str], bool] = {}
+    seen: dict[tuple[str, str, Any, str], bool] = {}
     rows: list[dict[str, Any]] = []
     for folder in folders:
         log = folder / "episodes.jsonl"
         if not log.is_file():
             raise ScriptError(f"no episodes.jsonl in {folder}")
         for r in read_rows(log):
-            key = (str(r["chaser"]), str(r["runner"]), int(r["restart"]), str(r.get("gaze")))
+            key = (str(r["chaser"]), str(r["runner"]), pairing_key(r), str(r.get("gaze")))
             if key in seen:
                 if seen[key] != bool(r["detected"]):
                     raise ScriptError(f"{folder}: episode {key} differs from an earlier folder's")

@@ -17,13 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from planners.experiments.cli import add_debug_flag, run_cli
+from planners.experiments.per_path import PAPER_TABLE1 as PAPER
 
-PAPER = {
-    "smart chaser vs naive runner": (49, 50),
-    "smart chaser vs smarter runner": (18, 50),
-    "smartest chaser vs naive runner": (49, 50),
-    "smartest chaser vs smarter runner": (28, 50),
-}
 CLAIMS = [
     ("smart chaser vs naive runner", "smart chaser vs smarter runner"),
     ("smart chaser vs smarter runner", "smartest chaser vs smarter runner"),

@@ -212,3 +212,73 @@ def test_script_reads_several_folders_paired_and_refuses_conflicts(tmp_path: Pat
                          text=True, timeout=300)  # fmt: skip
     assert bad.returncode == 2 and bad.stderr.strip().startswith("error: ")
     assert "differs from an earlier folder" in bad.stderr
+
+
+# -- the paper protocol: pairs by restart and runner path; per-path rates ----------------------
+def paper_rows(cells: dict[tuple[str, str], list[list[bool]]], gaze: str = "oracle") -> list[dict]:
+    """Rows of a paper-protocol tournament: ``cells[(chaser, runner)][path][restart]``."""
+    return [
+        {
+            "chaser": c,
+            "runner": r,
+            "scenario": f"{c} chaser vs {r} runner",
+            "restart": i,
+            "runner_path": j,
+            "gaze": gaze,
+            "detected": d,
+        }  # fmt: skip
+        for (c, r), by_path in cells.items()
+        for j, ds in enumerate(by_path)
+        for i, d in enumerate(ds)
+    ]
+
+
+def test_paper_protocol_pairs_by_restart_and_path() -> None:
+    """Two paths x three restarts: six pairings per cell, not three (restarts repeat across
+    paths), and the McNemar test counts the discordant pairings of both paths."""
+    rows = paper_rows(
+        {
+            ("smart", "smarter"): [[True, True, False], [False, False, False]],
+            ("smartest", "smarter"): [[True, True, True], [True, True, False]],
+        }
+    )
+    m = levels_matrix(rows, ("smart", "smartest"), ("smarter",), gaze="oracle")
+    assert m[("smart", "smarter")]["n"] == 6 and m[("smartest", "smarter")]["detected"] == 5
+    (test,) = neighbour_tests(m, ("smart", "smartest"), ("smarter",))
+    assert (test["pairs"], test["a_only"], test["b_only"]) == (6, 0, 3)
+
+
+def test_per_path_table_pools_paths_and_keeps_each_path_s_rate(tmp_path: Path) -> None:
+    from planners.experiments.per_path import per_path_markdown, per_path_table, plot_per_path
+
+    rows = paper_rows({("smart", "naive"): [[True] * 4, [True, False, False, False], [False] * 4]})
+    (e,) = per_path_table(rows)
+    assert (e["detected"], e["n"], e["rate"]) == (5, 12, 5 / 12)
+    assert e["wilson"] == list(wilson_interval(5, 12))
+    assert [p["rate"] for p in e["paths"]] == [1.0, 0.25, 0.0]
+    assert (e["path_rate_min"], e["path_rate_median"], e["path_rate_max"]) == (0.0, 0.25, 1.0)
+    assert "| smart chaser vs naive runner | oracle | 49/50 = 0.98 | 5/12 = 0.42 |" in (
+        per_path_markdown([e])
+    )
+    assert plot_per_path([e], tmp_path / "p.png").stat().st_size > 0
+    with pytest.raises(ValueError, match="runner_path"):
+        per_path_table(rows_of({("smart", "naive"): [True]}))
+
+
+def test_per_path_report_script(tmp_path: Path) -> None:
+    folder = tmp_path / "t"
+    folder.mkdir()
+    rows = paper_rows({("smart", "naive"): [[True, False], [False, False]]})
+    (folder / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "per_path_report.py"), str(folder)],
+        capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert {"per_path.md", "per_path.json", "per_path.png"} <= {p.name for p in folder.iterdir()}
+    assert json.loads((folder / "per_path.json").read_text())["table"][0]["n"] == 4
+    empty = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "per_path_report.py"), str(tmp_path)],
+        capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300,
+    )  # fmt: skip
+    assert empty.returncode == 2 and empty.stderr.startswith("error: no episodes.jsonl")

@@ -3,7 +3,8 @@ detection rates with 95% Wilson intervals, exact McNemar tests between neighbour
 paper's claims read off the matrix, and a heat map with the numbers in its cells.
 
 The matrix is read from the rows of a tournament's ``episodes.jsonl`` (one gaze rule, one
-protocol), paired by restart: a McNemar test compares two cells on the restarts both have.
+protocol), paired by restart (and by runner path in the paper protocol, :func:`pairing_key`): a
+McNemar test compares two cells on the pairings both have.
 Neighbouring levels are consecutive entries of the chaser (or runner) order given, so for
 ``chasers = ("naive", "smart", "smartest", "3")`` the tests are naive-smart, smart-smartest
 and smartest-3, for every runner.
@@ -43,6 +44,7 @@ __all__ = [
     "Cell",
     "read_rows",
     "levels_matrix",
+    "pairing_key",
     "neighbour_tests",
     "claims",
     "matrix_markdown",
@@ -72,13 +74,20 @@ def read_rows(path: str | Path) -> list[dict[str, Any]]:
     return rows
 
 
-def _outcomes(rows: Iterable[dict[str, Any]], gaze: str) -> dict[tuple[str, str], dict[int, bool]]:
-    out: dict[tuple[str, str], dict[int, bool]] = {}
+def pairing_key(row: dict[str, Any]) -> int | tuple[int, int]:
+    """What pairs two cells' episodes: the restart, and in the paper protocol (rows with a
+    ``runner_path``) the restart and the runner path."""
+    path = row.get("runner_path")
+    return int(row["restart"]) if path is None else (int(row["restart"]), int(path))
+
+
+def _outcomes(rows: Iterable[dict[str, Any]], gaze: str) -> dict[tuple[str, str], dict[Any, bool]]:
+    out: dict[tuple[str, str], dict[Any, bool]] = {}
     for r in rows:
         if r.get("gaze", gaze) != gaze:
             continue
         key = (str(r["chaser"]), str(r["runner"]))
-        out.setdefault(key, {})[int(r["restart"])] = bool(r["detected"])
+        out.setdefault(key, {})[pairing_key(r)] = bool(r["detected"])
     return out
 
 
@@ -89,7 +98,7 @@ def levels_matrix(
     gaze: str = "belief",
 ) -> dict[tuple[str, str], Cell]:
     """Per (chaser, runner): ``detected``, ``n``, ``rate``, ``wilson`` (95%) and the per-restart
-    outcomes (``outcomes``: restart -> detected); cells without rows are absent."""
+    outcomes (``outcomes``: :func:`pairing_key` -> detected); cells without rows are absent."""
     seen = _outcomes(rows, gaze)
     out: dict[tuple[str, str], Cell] = {}
     for c in chasers:

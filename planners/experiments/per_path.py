@@ -1,0 +1,134 @@
+"""The paper's scenario over many fixed runner paths: per-path detection rates.
+
+In the paper protocol (:data:`planners.experiments.tournament.PAPER`) the runner follows one
+fixed path per runner type and per ``runner_path_seeds`` seed, and the chaser restarts vary.
+The paper's Table 1 reports one such path; :func:`per_path_table` pools every path (rate and
+95% Wilson interval over all pairings) and gives each path's own rate, so that the paper's
+number reads as one draw of a path-dependent quantity; :func:`plot_per_path` draws them and
+:func:`per_path_markdown` tabulates them.
+
+Rows are those of a paper-protocol tournament's ``episodes.jsonl`` (``runner_path`` set).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from planners.errors import ExperimentConfigError
+from planners.experiments.stats import wilson_interval
+
+__all__ = ["PAPER_TABLE1", "per_path_markdown", "per_path_table", "plot_per_path"]
+
+PAPER_TABLE1: dict[str, tuple[int, int]] = {
+    "smart chaser vs naive runner": (49, 50),
+    "smart chaser vs smarter runner": (18, 50),
+    "smartest chaser vs naive runner": (49, 50),
+    "smartest chaser vs smarter runner": (28, 50),
+}
+"""The paper's Table 1: detections out of 50 chaser restarts, one runner path per scenario."""
+
+
+def per_path_table(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One entry per (scenario, gaze) of the paper protocol's rows, in sorted order:
+    ``detected`` and ``n`` pooled over every path and restart, ``rate``, ``wilson`` (95%),
+    ``paths`` (per path: ``path``, ``detected``, ``n``, ``rate``, in path order) and the
+    quantiles of the per-path rates (``path_rate_min``, ``_q25``, ``_median``, ``_q75``,
+    ``_max``).  Raises :class:`~planners.errors.ExperimentConfigError` for rows without paths."""
+    import numpy as np
+
+    groups: dict[tuple[str, str], dict[int, list[bool]]] = {}
+    for r in rows:
+        if r.get("runner_path") is None:
+            raise ExperimentConfigError(
+                f"row {r.get('scenario')!r} restart {r.get('restart')} has no runner_path: "
+                "per-path rates need a paper-protocol tournament"
+            )
+        key = (str(r["scenario"]), str(r["gaze"]))
+        groups.setdefault(key, {}).setdefault(int(r["runner_path"]), []).append(bool(r["detected"]))
+    out = []
+    for (scenario, gaze), by_path in sorted(groups.items()):
+        paths = [
+            {"path": j, "detected": sum(v), "n": len(v), "rate": sum(v) / len(v)}
+            for j, v in sorted(by_path.items())
+        ]
+        k = sum(int(p["detected"]) for p in paths)
+        n = sum(int(p["n"]) for p in paths)
+        q = np.percentile([p["rate"] for p in paths], [0, 25, 50, 75, 100])
+        entry: dict[str, Any] = {
+            "scenario": scenario,
+            "gaze": gaze,
+            "detected": k,
+            "n": n,
+            "rate": k / n,
+            "wilson": list(wilson_interval(k, n)),
+            "paths": paths,
+        }
+        for name, v in zip(("min", "q25", "median", "q75", "max"), q, strict=True):
+            entry[f"path_rate_{name}"] = float(v)
+        out.append(entry)
+    return out
+
+
+def per_path_markdown(table: Sequence[dict[str, Any]]) -> str:
+    """The pooled rates beside the paper's and the spread of the per-path rates (Markdown)."""
+    lines = [
+        "| scenario | gaze | paper (one path) | pooled | 95% Wilson | paths | per-path rate: "
+        "min / q25 / median / q75 / max |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for e in table:
+        paper = PAPER_TABLE1.get(e["scenario"])
+        ptxt = f"{paper[0]}/{paper[1]} = {paper[0] / paper[1]:.2f}" if paper else "–"
+        lo, hi = e["wilson"]
+        spread = " / ".join(
+            f"{e[f'path_rate_{q}']:.2f}" for q in ("min", "q25", "median", "q75", "max")
+        )
+        lines.append(
+            f"| {e['scenario']} | {e['gaze']} | {ptxt} | {e['detected']}/{e['n']} = "
+            f"{e['rate']:.2f} | [{lo:.2f}, {hi:.2f}] | {len(e['paths'])} | {spread} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot_per_path(table: Sequence[dict[str, Any]], path: str | Path, title: str = "") -> Path:
+    """One column per (scenario, gaze): each path's rate as a dot (spread sideways by a fixed
+    rule, no randomness), the pooled rate with its Wilson interval as a bar, and the paper's
+    one-path rate as a red diamond (matplotlib, Agg); returns the path written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(1.5 * len(table) + 2.0, 4.2))
+    for i, e in enumerate(table):
+        rates = np.array([p["rate"] for p in e["paths"]])
+        order = np.argsort(np.argsort(rates, kind="stable"), kind="stable")
+        dx = 0.28 * ((order % 7) / 6.0 - 0.5)  # a fixed fan: equal rates do not hide each other
+        ax.scatter(i + dx, rates, s=12, color="tab:blue", alpha=0.6, linewidths=0)
+        lo, hi = e["wilson"]
+        ax.errorbar(
+            i, e["rate"], yerr=[[e["rate"] - lo], [hi - e["rate"]]], fmt="_", color="black",
+            markersize=22, capsize=4, lw=1.5,
+        )  # fmt: skip
+        paper = PAPER_TABLE1.get(e["scenario"])
+        if paper:
+            ax.scatter([i + 0.32], [paper[0] / paper[1]], marker="D", color="tab:red", s=28)
+    labels = [e["scenario"].replace(" vs ", " vs\n") + f"\n({e['gaze']})" for e in table]
+    ax.set_xticks(range(len(table)), labels, fontsize=7)
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_ylabel("detection rate")
+    ax.scatter([], [], s=12, color="tab:blue", label="one runner path (its restarts)")
+    ax.errorbar([], [], yerr=[], fmt="_", color="black", label="pooled, 95% Wilson")
+    ax.scatter([], [], marker="D", color="tab:red", s=28, label="paper (one path)")
+    ax.legend(fontsize=7, loc="lower left")
+    if title:
+        ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
