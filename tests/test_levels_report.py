@@ -282,3 +282,46 @@ def test_per_path_report_script(tmp_path: Path) -> None:
         capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300,
     )  # fmt: skip
     assert empty.returncode == 2 and empty.stderr.startswith("error: no episodes.jsonl")
+
+
+# -- the ablation table ---------------------------------------------------------------------
+def test_paired_difference_interval_hand_computed() -> None:
+    from planners.experiments.stats import paired_difference_interval
+
+    # a_only 2, b_only 6 of 20: p12 = 3/22, p21 = 7/22, d = 4/22,
+    # se = sqrt((10/22 - (4/22)^2) / 22) = 0.138415
+    lo, hi = paired_difference_interval(2, 6, 20)
+    assert lo == pytest.approx(4 / 22 - 1.959964 * 0.138415, abs=1e-5)
+    assert hi == pytest.approx(4 / 22 + 1.959964 * 0.138415, abs=1e-5)
+    assert paired_difference_interval(0, 0, 0) == (-1.0, 1.0)
+    assert paired_difference_interval(0, 50, 50)[1] == 1.0  # clipped
+
+
+def test_ablation_table_reads_each_arm_s_claims_on_the_same_restarts(tmp_path: Path) -> None:
+    from planners.experiments.ablation import ablation_markdown, ablation_table
+
+    base = {
+        ("smart", "naive"): [True] * 8 + [False] * 2 + [True] * 5,
+        ("smart", "smarter"): [True] * 2 + [False] * 8 + [False] * 5,
+        ("smartest", "smarter"): [True] * 9 + [False] * 1 + [True] * 5,
+    }
+    table = ablation_table([("default", rows_of(base), "belief")], restarts=10)
+    ((e,),) = [table]
+    one, two = e["claims"]
+    assert e["pairs"] == 10  # restarts 10..14 left out
+    assert (one["a_rate"], one["b_rate"], one["verdict"]) == (0.8, 0.2, "holds")
+    assert (two["a_rate"], two["b_rate"], two["verdict"]) == (0.2, 0.9, "holds")
+    assert one["difference"] == pytest.approx(-0.6)
+    lo, hi = two["difference_95"]
+    assert lo < 0.7 < hi
+    assert "| default | 10 | 0.80 → 0.20 | -0.60 [" in ablation_markdown(table)
+    folder = tmp_path / "arm"
+    folder.mkdir()
+    (folder / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows_of(base)))
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "ablation_report.py"), "--out", str(tmp_path),
+         "--arm", "default", str(folder), "belief", "--restarts", "10"],
+        capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert json.loads((tmp_path / "ablation.json").read_text())["arms"][0]["pairs"] == 10

@@ -37,7 +37,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from planners.experiments.stats import mcnemar_exact, wilson_interval
+from planners.experiments.stats import mcnemar_exact, paired_difference_interval, wilson_interval
 
 __all__ = [
     "ALPHA",
@@ -122,7 +122,15 @@ def _paired(a: Cell, b: Cell) -> dict[str, Any]:
     test = mcnemar_exact([a["outcomes"][i] for i in common], [b["outcomes"][i] for i in common])
     a_rate = sum(a["outcomes"][i] for i in common) / len(common) if common else float("nan")
     b_rate = sum(b["outcomes"][i] for i in common) / len(common) if common else float("nan")
-    return {"pairs": len(common), "a_rate": a_rate, "b_rate": b_rate, **test}
+    interval = paired_difference_interval(test["a_only"], test["b_only"], len(common))
+    return {
+        "pairs": len(common),
+        "a_rate": a_rate,
+        "b_rate": b_rate,
+        "difference": b_rate - a_rate,
+        "difference_95": list(interval),
+        **test,
+    }
 
 
 def neighbour_tests(

@@ -11,6 +11,7 @@ import numpy as np
 __all__ = [
     "wilson_interval",
     "mcnemar_exact",
+    "paired_difference_interval",
     "t_quantile_975",
     "slope",
     "nanmean",
@@ -29,6 +30,22 @@ def wilson_interval(successes: int, n: int, z: float = Z975) -> tuple[float, flo
     centre = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
     return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def paired_difference_interval(
+    a_only: int, b_only: int, n: int, z: float = Z975
+) -> tuple[float, float]:
+    """95% interval of ``rate_b - rate_a`` for ``n`` paired binary outcomes with ``a_only``
+    pairs where only a succeeds and ``b_only`` where only b does: the adjusted Wald interval of
+    Bonett & Price (2012), which adds one to each discordant count and two to ``n``
+    (``(-1, 1)`` when ``n == 0``), clipped to [-1, 1]."""
+    if n == 0:
+        return (-1.0, 1.0)
+    m = n + 2
+    p12, p21 = (a_only + 1) / m, (b_only + 1) / m
+    d = p21 - p12
+    half = z * math.sqrt(max(p12 + p21 - d * d, 0.0) / m)
+    return (max(-1.0, d - half), min(1.0, d + half))
 
 
 def mcnemar_exact(a: Iterable[bool], b: Iterable[bool]) -> dict[str, Any]:
