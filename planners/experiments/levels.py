@@ -52,6 +52,7 @@ __all__ = [
     "strength_per_cost",
     "cost_markdown",
     "plot_rate_vs_cost",
+    "save_figure",
 ]
 
 ALPHA = 0.05  # the level of the claims' verdicts
@@ -292,18 +293,25 @@ def plot_matrix(
     if title:
         ax.set_title(title, fontsize=9)
     fig.colorbar(im, ax=ax, label="detection rate")
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)
 
 
 def _steps(row: dict[str, Any]) -> int:
     if row.get("detected") and row.get("detection_step") is not None:
         return max(int(row["detection_step"]), 1)
     return int(row["T"])
+
+
+def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
+    """Lay ``fig`` out, write it to ``path`` (its folder made), close it; returns the path."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out
 
 
 def strength_per_cost(
@@ -400,9 +408,4 @@ def plot_rate_vs_cost(entries: Sequence[dict[str, Any]], path: str | Path, title
         ax.set_title(f"{role}s", fontsize=9)
     if title:
         fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from planners.errors import ExperimentConfigError
+from planners.experiments.levels import save_figure
 from planners.experiments.stats import wilson_interval
 
 __all__ = ["PAPER_TABLE1", "per_path_markdown", "per_path_table", "plot_per_path"]
@@ -126,9 +127,4 @@ def plot_per_path(table: Sequence[dict[str, Any]], path: str | Path, title: str 
     ax.legend(fontsize=7, loc="lower left")
     if title:
         ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)
