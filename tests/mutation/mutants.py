@@ -240,8 +240,12 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "geo-bbox-xy-swap",
         GEOMETRY,
-        "or bboxes[k, 1] >= hiy or bboxes[k, 3] <= loy:\n            continue\n        if _segment",
-        "or bboxes[k, 1] >= hix or bboxes[k, 3] <= loy:\n            continue\n        if _segment",
+        "or bboxes[k, 1] >= hiy or bboxes[k, 3] <= loy:\n            continue\n        if _segment"
+        "_blocked_by(ax, ay, bx, by, edges, starts[k], starts[k + 1], touches):\n"
+        "            return True",
+        "or bboxes[k, 1] >= hix or bboxes[k, 3] <= loy:\n            continue\n        if _segment"
+        "_blocked_by(ax, ay, bx, by, edges, starts[k], starts[k + 1], touches):\n"
+        "            return True",
         "any_blocked's box pre-filter compares the building's y0 with the segment's x range",
         GEOMETRY_TESTS,
     ),
