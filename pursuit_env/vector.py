@@ -378,6 +378,88 @@ class PursuitVectorEnv:
         pass
 
 
+class _Opponent:
+    """The opponent of a :class:`PursuitRoleVectorEnv` in its ``N`` worlds: ``"scripted"``
+    (the greedy rule, batched and compiled), ``"random"`` (uniform actions drawn per episode)
+    or ``"agents"`` (one agent object per world, acting in Python)."""
+
+    def __init__(
+        self, opponent: Any, options: Mapping[str, Any] | None, role: str, config: EnvConfig, n: int
+    ) -> None:
+        self.config = config
+        self.n = n
+        self.learner_is_chaser = role == "chaser"
+        other_role = "runner" if self.learner_is_chaser else "chaser"
+        self.kind = opponent if opponent in ("scripted", "random") else "agents"
+        self.name = opponent if isinstance(opponent, str) else None
+        self.agents: list[Any] = []
+        if self.kind == "agents":
+            city = config.resolved_city
+            if isinstance(opponent, str) or opponent is None:
+                self.agents = [
+                    resolve_opponent(
+                        opponent, other_role, city, config.speed, config.max_cycles, options
+                    )
+                    for _ in range(n)
+                ]
+            elif callable(opponent) and not hasattr(opponent, "act"):
+                self.agents = [resolve_opponent(opponent(i), other_role, city) for i in range(n)]
+            else:
+                raise TypeError(
+                    "opponent must be 'scripted', 'random', a planner level name or a "
+                    f"factory(i) -> agent (one agent per world), got {opponent!r}"
+                )
+        x0, y0, x1, y1 = config.resolved_city.bounds
+        self.centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))  # as resolve_opponent's GreedyAgent
+        self.fov = math.radians(45.0)  # GreedyAgent's default sweep
+        self.greedy = greedy_memory(n)  # the scripted opponent's per-world memory
+        self.rand_acts = np.zeros((n, config.max_cycles, ACT_DIM))
+
+    def begin_world(self, i: int, seed: int) -> None:
+        """A new episode in world ``i``, the opponent seeded with ``seed``."""
+        if self.kind == "random":
+            space = action_space()
+            draws = np.random.default_rng(seed).uniform(
+                space.low, space.high, size=(self.config.max_cycles, ACT_DIM)
+            )
+            self.rand_acts[i] = draws.astype(space.dtype)
+        elif self.kind == "agents":
+            self.agents[i].reset(seed)
+
+    def begin_rows(self, rows: np.ndarray) -> None:
+        """After :meth:`begin_world` for every world of ``rows``: the batched memory's reset."""
+        if self.kind == "scripted":
+            self.greedy.has_last[rows] = False
+            self.greedy.last_gaze[rows] = 0.0
+
+    def actions(
+        self, t: np.ndarray, obs: np.ndarray, rows: np.ndarray, infos: Any, other: str
+    ) -> np.ndarray:
+        """``(N, 3)`` float64 actions of the worlds in ``rows`` (others zero) at steps ``t``
+        from the opponent's observations ``obs``; ``infos(rows)`` gives the single env's info
+        dicts for agents acting in Python."""
+        if self.kind == "random":
+            return self.rand_acts[np.arange(self.n), np.minimum(t, self.config.max_cycles - 1)]
+        if self.kind == "scripted":
+            out = np.zeros((self.n, ACT_DIM), dtype=np.float32)
+            greedy_batch(
+                np.ascontiguousarray(obs), rows, self.learner_is_chaser, self.config.speed,
+                self.centre[0], self.centre[1], self.fov, self.greedy, out,
+            )  # fmt: skip
+            return out.astype(np.float64)
+        out64 = np.zeros((self.n, ACT_DIM))
+        got = infos(rows)
+        for i in np.flatnonzero(rows).tolist():
+            out64[i] = validate_action(other, self.agents[i].act(obs[i].copy(), got[i]))
+        return out64
+
+    def close(self) -> None:
+        for a in self.agents:
+            close = getattr(a, "close", None)
+            if callable(close):
+                close()
+
+
 class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
     """One role of ``N`` pursuit worlds against a built-in opponent, a Gymnasium ``VectorEnv``.
 
@@ -415,44 +497,11 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        n = self.num_envs
-        cfg = self.config
-        self._np_randoms: list[np.random.Generator | None] = [None] * n
-        self._autoreset = np.zeros(n, dtype=np.bool_)
+        self._np_randoms: list[np.random.Generator | None] = [None] * self.num_envs
+        self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._started = False
-        # the opponent
-        other_role = "runner" if self.role == "chaser" else "chaser"
-        self._kind = opponent if opponent in ("scripted", "random") else "agents"
-        self.opponent_name = opponent if isinstance(opponent, str) else None
-        self._agents: list[Any] = []
-        if self._kind == "agents":
-            if isinstance(opponent, str) or opponent is None:
-                self._agents = [
-                    resolve_opponent(
-                        opponent,
-                        other_role,
-                        cfg.resolved_city,
-                        cfg.speed,
-                        cfg.max_cycles,
-                        opponent_options,
-                    )  # fmt: skip
-                    for _ in range(n)
-                ]
-            elif callable(opponent) and not hasattr(opponent, "act"):
-                self._agents = [
-                    resolve_opponent(opponent(i), other_role, cfg.resolved_city) for i in range(n)
-                ]
-            else:
-                raise TypeError(
-                    "opponent must be 'scripted', 'random', a planner level name or a "
-                    f"factory(i) -> agent (one agent per world), got {opponent!r}"
-                )
-        x0, y0, x1, y1 = cfg.resolved_city.bounds
-        self._centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))  # as resolve_opponent's GreedyAgent
-        self._fov = math.radians(45.0)  # GreedyAgent's default sweep
-        self._greedy = greedy_memory(n)  # the scripted opponent's per-world memory
-        self._rand_acts = np.zeros((n, cfg.max_cycles, ACT_DIM))
-        self._opp_info: list[dict[str, Any]] = [{} for _ in range(n)]
+        self._opp = _Opponent(opponent, opponent_options, self.role, self.config, self.num_envs)
+        self.opponent_name = self._opp.name
 
     @property
     def city(self) -> Any:
@@ -463,43 +512,24 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         """Draw the world and opponent seeds of a new episode for every world in ``rows``;
         returns the worlds' reset uniforms."""
         u = np.zeros((self.num_envs, 3))
-        space = action_space()
         for i in np.flatnonzero(rows):
             g = self._np_randoms[i]
             if g is None:
                 g = self._np_randoms[i] = seeding.np_random()[0]
             env_seed, opp_seed = (int(s) for s in g.integers(0, 2**63 - 1, size=2))
             u[i] = seeding.np_random(env_seed)[0].random(3)
-            if self._kind == "random":
-                draws = np.random.default_rng(opp_seed).uniform(
-                    space.low, space.high, size=(self.config.max_cycles, ACT_DIM)
-                )
-                self._rand_acts[i] = draws.astype(space.dtype)
-            elif self._kind == "agents":
-                self._agents[i].reset(opp_seed)
-        if self._kind == "scripted":
-            self._greedy.has_last[rows] = False
-            self._greedy.last_gaze[rows] = 0.0
+            self._opp.begin_world(int(i), opp_seed)
+        self._opp.begin_rows(rows)
         return u
 
     def _opponent_actions(self, rows: np.ndarray) -> np.ndarray:
-        w = self._w
-        n = self.num_envs
-        if self._kind == "random":
-            return self._rand_acts[np.arange(n), np.minimum(w.t, self.config.max_cycles - 1)]
-        if self._kind == "scripted":
-            out = np.zeros((n, ACT_DIM), dtype=np.float32)
-            greedy_batch(
-                np.ascontiguousarray(w.obs[:, self._oi]), rows, self.role == "chaser",
-                self.config.speed, self._centre[0], self._centre[1], self._fov, self._greedy, out,
-            )  # fmt: skip
-            return out.astype(np.float64)
-        out64 = np.zeros((n, ACT_DIM))
-        infos = self._single_infos(self.other, rows)
-        for i in np.flatnonzero(rows).tolist():
-            a = self._agents[i].act(w.obs[i, self._oi].copy(), infos[i])
-            out64[i] = validate_action(self.other, a)
-        return out64
+        return self._opp.actions(
+            self._w.t,
+            self._w.obs[:, self._oi],
+            rows,
+            lambda r: self._single_infos(self.other, r),
+            self.other,
+        )
 
     def _single_infos(self, agent: str, rows: np.ndarray) -> dict[int, dict[str, Any]]:
         """The single env's info dicts of ``agent`` (for opponents that act in Python)."""
@@ -583,10 +613,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         return self._w.obs[:, self._oi].copy()
 
     def close_extras(self, **kwargs: Any) -> None:
-        for a in self._agents:
-            close = getattr(a, "close", None)
-            if callable(close):
-                close()
+        self._opp.close()
 
 
 _SB3_CLASS: list[type] = []

@@ -964,7 +964,7 @@ class RoleForm(VectorForm):
         w = e._w
         arrays = [w.pos, w.gaze, w.goal, w.goal_index, w.t, w.detected, w.at_goal, w.sees]
         arrays += [w.obs, w.rew, w.term, w.trunc, e._autoreset]
-        arrays += [*e._greedy, e._rand_acts]
+        arrays += [*e._opp.greedy, e._opp.rand_acts]
         return [a.copy() for a in arrays], [rng_state(g) for g in e._np_randoms], e._started
 
     def check_worlds(self) -> None:

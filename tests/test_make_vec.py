@@ -116,7 +116,7 @@ def test_default_opponent_is_that_of_gym_make() -> None:
     batched = gym.make_vec(IDS["chaser"], num_envs=n, vectorization_mode=ENTRY, **kw)
     sync = gym.make_vec(IDS["chaser"], num_envs=n, vectorization_mode="sync", **kw)
     assert batched.opponent_name == "naive"
-    assert type(sync.envs[0].unwrapped.opponent) is type(batched._agents[0])
+    assert type(sync.envs[0].unwrapped.opponent) is type(batched._opp.agents[0])
     actions = _actions(batched.action_space, 2, 7)
     _assert_same_runs(_run(batched, 1, actions), _run(sync, 1, actions))
     batched.close()
