@@ -72,6 +72,7 @@ __all__ = [
     "step_batch",
     "transition_kernel",
     "move_kernel",
+    "unobstructed_end",
     "oracle_gaze_step",
     "sees_kernel",
     "observe_kernel",
@@ -180,6 +181,42 @@ def _entry_fraction(
 
 
 @numba.njit(cache=True)
+def unobstructed_end(
+    ax: float,
+    ay: float,
+    vx: float,
+    vy: float,
+    speed: float,
+    x0: float,
+    y0: float,
+    x1: float,
+    y1: float,
+) -> tuple[float, float, bool]:
+    """``(bx, by, moves)``: where a move from ``(ax, ay)`` by ``speed * (vx, vy)`` (the
+    velocity's norm clipped to 1) ends before any building stops it, cut at the bounds
+    ``(x0, y0, x1, y1)``; ``moves`` is False for a zero move, which ends at ``(ax, ay)``.  The
+    one home of this arithmetic: :func:`move_kernel` and the agents' action checks share it."""
+    norm = math.sqrt(vx * vx + vy * vy)
+    if norm > 1.0:
+        vx, vy = vx / norm, vy / norm
+    dx, dy = speed * vx, speed * vy
+    if dx == 0.0 and dy == 0.0:
+        return ax, ay, False
+    # largest fraction of the move inside the bounds
+    s = 1.0
+    if dx > 0.0:
+        s = min(s, (x1 - ax) / dx)
+    elif dx < 0.0:
+        s = min(s, (x0 - ax) / dx)
+    if dy > 0.0:
+        s = min(s, (y1 - ay) / dy)
+    elif dy < 0.0:
+        s = min(s, (y0 - ay) / dy)
+    s = max(s, 0.0)
+    return min(max(ax + s * dx, x0), x1), min(max(ay + s * dy, y0), y1), True
+
+
+@numba.njit(cache=True)
 def move_kernel(
     out: np.ndarray,
     pos: np.ndarray,
@@ -203,26 +240,9 @@ def move_kernel(
         has_goal = i == 1
         if has_goal and math.hypot(ax - gx, ay - gy) <= GOAL_RADIUS:
             continue  # stays at its goal
-        vx, vy = act[i, 0], act[i, 1]
-        norm = math.sqrt(vx * vx + vy * vy)
-        if norm > 1.0:
-            vx, vy = vx / norm, vy / norm
-        dx, dy = speed * vx, speed * vy
-        if dx == 0.0 and dy == 0.0:
+        bx, by, moves = unobstructed_end(ax, ay, act[i, 0], act[i, 1], speed, x0, y0, x1, y1)
+        if not moves:
             continue
-        # largest fraction of the move inside the bounds
-        s = 1.0
-        if dx > 0.0:
-            s = min(s, (x1 - ax) / dx)
-        elif dx < 0.0:
-            s = min(s, (x0 - ax) / dx)
-        if dy > 0.0:
-            s = min(s, (y1 - ay) / dy)
-        elif dy < 0.0:
-            s = min(s, (y0 - ay) / dy)
-        s = max(s, 0.0)
-        bx = min(max(ax + s * dx, x0), x1)
-        by = min(max(ay + s * dy, y0), y1)
         ex, ey = bx, by
         if segment_blocked(ax, ay, bx, by, ca):
             # stop WALL_BACKOFF short of where the move first enters a building, so that no

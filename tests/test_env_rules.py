@@ -9,6 +9,7 @@ kernel (:func:`pursuit_env.step.move_agents`) and through the public env's ``ste
   one ending a few radii short does not;
 * the chaser's view cone is ``fov_deg / 2`` either side of the gaze, edge included, for the
   env's default (45 degrees) and the paper protocol's cone (40 degrees);
+* a move is its velocity with the norm clipped to 1, times the speed, cut at the bounds;
 * a detection pays the chaser +1 and the runner -1 in every form of the env (parallel, AEC,
   the Gym ids, the vector envs).
 """
@@ -268,3 +269,23 @@ def test_detection_rewards_vector_envs(city) -> None:
         np.testing.assert_array_equal(r, np.full(n, expected))
         assert t.all() and not tr.any()
         renv.close()
+
+
+@pytest.mark.parametrize(
+    ("start", "v", "speed", "end", "moves"),
+    [
+        ((0.5, 0.1), (3.0, 4.0), 0.1, (0.56, 0.18), True),  # norm 5 clipped to 1: 0.1 * (0.6, 0.8)
+        ((0.5, 0.1), (0.3, 0.4), 0.1, (0.53, 0.14), True),  # norm 0.5 kept
+        ((0.95, 0.5), (1.0, 0.0), 0.1, (1.0, 0.5), True),  # cut at the right border x = 1
+        ((0.5, 0.02), (-0.6, -0.8), 0.1, (0.485, 0.0), True),  # cut at y = 0 at a quarter
+        ((0.3, 0.3), (0.0, 0.0), 0.1, (0.3, 0.3), False),  # no move
+    ],
+)
+def test_unobstructed_end_clips_the_norm_and_cuts_at_the_bounds(start, v, speed, end, moves):
+    """The move's arithmetic that the env and the agents' action checks share, by hand on the
+    unit square's bounds."""
+    from pursuit_env.step_kernels import unobstructed_end
+
+    bx, by, m = unobstructed_end(*start, *v, speed, 0.0, 0.0, 1.0, 1.0)
+    assert m is moves
+    assert (bx, by) == pytest.approx(end, abs=1e-12)

@@ -12,12 +12,11 @@ possible; where the planned velocity's own move is free it is returned unchanged
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from pursuit_env.city import City
 from pursuit_env.geometry import segments_blocked
+from pursuit_env.step_kernels import unobstructed_end
 
 __all__ = ["env_move_end", "robust_velocity"]
 
@@ -26,29 +25,13 @@ _ULPS = 4  # float32 steps tried to either side, per component
 
 def env_move_end(pos: np.ndarray, v: np.ndarray, speed: float, bounds: tuple) -> np.ndarray:
     """Where the env's move of an agent at ``pos`` with velocity ``v`` (float32 values, rows
-    of ``(n, 2)``) ends before any building stops it: the norm clipped to 1, the move cut at
-    the bounds; the arithmetic of :func:`pursuit_env.step_kernels.move_kernel`, row by row."""
+    of ``(n, 2)``) ends before any building stops it, row by row: the env's own arithmetic,
+    :func:`pursuit_env.step_kernels.unobstructed_end`."""
     x0, y0, x1, y1 = (float(b) for b in bounds)
-    ax, ay = float(pos[0]), float(pos[1])
+    ax, ay, sp = float(pos[0]), float(pos[1]), float(speed)
     out = np.empty((len(v), 2))
-    for k, (vx32, vy32) in enumerate(v):
-        vx, vy = float(vx32), float(vy32)
-        norm = math.sqrt(vx * vx + vy * vy)
-        if norm > 1.0:
-            vx, vy = vx / norm, vy / norm
-        dx, dy = speed * vx, speed * vy
-        s = 1.0
-        if dx > 0.0:
-            s = min(s, (x1 - ax) / dx)
-        elif dx < 0.0:
-            s = min(s, (x0 - ax) / dx)
-        if dy > 0.0:
-            s = min(s, (y1 - ay) / dy)
-        elif dy < 0.0:
-            s = min(s, (y0 - ay) / dy)
-        s = max(s, 0.0)
-        out[k, 0] = min(max(ax + s * dx, x0), x1)
-        out[k, 1] = min(max(ay + s * dy, y0), y1)
+    for k, (vx, vy) in enumerate(v):
+        out[k, 0], out[k, 1], _ = unobstructed_end(ax, ay, float(vx), float(vy), sp, x0, y0, x1, y1)
     return out
 
 

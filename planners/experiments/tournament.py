@@ -166,6 +166,34 @@ def rollout_unit(
     return {"file": out_file, "runtime_s": traj.runtime_s}
 
 
+def _play(
+    chaser: str,
+    runner: str,
+    seed: int | tuple[int, int],
+    options: dict[str, Any],
+    chaser_opts: dict[str, Any],
+    runner_opts: dict[str, Any],
+    env_kwargs: dict[str, Any],
+) -> Any:
+    """One env episode of the two agents built from their specs and options (``seed``: see
+    :func:`pursuit_env.evaluation.run_episode`); the policies are closed whatever happens."""
+    from pursuit_env import pursuit_v0
+    from pursuit_env.evaluation import run_episode
+
+    city, horizon = env_kwargs["city"], env_kwargs["max_cycles"]
+    policies: list[Any] = []
+    try:
+        c = build_policy(AgentSpec("chaser", chaser), city, chaser_opts, horizon)
+        policies.append(c)
+        r = build_policy(AgentSpec("runner", runner), city, runner_opts, horizon)
+        policies.append(r)
+        return run_episode(pursuit_v0.parallel_env(**env_kwargs), c, r, seed, options)
+    finally:
+        for p in policies:
+            if hasattr(p, "close"):
+                p.close()
+
+
 def direct_unit(
     chaser: str,
     runner: str,
@@ -176,16 +204,7 @@ def direct_unit(
     env_kwargs: dict[str, Any],
 ) -> dict[str, Any]:
     """One real env episode (``seed``: see :func:`pursuit_env.evaluation.run_episode`)."""
-    from pursuit_env import pursuit_v0
-    from pursuit_env.evaluation import run_episode
-
-    city, horizon = env_kwargs["city"], env_kwargs["max_cycles"]
-    c = build_policy(AgentSpec("chaser", chaser), city, chaser_opts, horizon)
-    r = build_policy(AgentSpec("runner", runner), city, runner_opts, horizon)
-    res = run_episode(pursuit_v0.parallel_env(**env_kwargs), c, r, seed, options)
-    for p in (c, r):
-        if hasattr(p, "close"):
-            p.close()
+    res = _play(chaser, runner, seed, options, chaser_opts, runner_opts, env_kwargs)
     return {
         "detected": res.detected,
         "detection_step": res.detection_step,
@@ -500,6 +519,11 @@ def _episode_list(
     ]
 
 
+def scenario_name(chaser: AgentSpec, runner: AgentSpec) -> str:
+    """A pairing's name in the rows and reports, e.g. ``"smart chaser vs naive runner"``."""
+    return f"{chaser.name} chaser vs {runner.name} runner"
+
+
 def episode_row(
     args: TournamentConfig,
     scenario: str,
@@ -591,10 +615,36 @@ def run_scored(
     units.sort(key=lambda u: u[0] != "runner")
     city = load_city(args.city)
 
-    def load(f: Path) -> Trajectory:
-        z = np.load(f)
-        return Trajectory(z["positions"], z["gazes"], runtime_s=float(z["runtime_s"]))
+    trajectories: dict[Path, Trajectory] = {}  # the saved rollouts, each read once
 
+    def load(f: Path) -> Trajectory:
+        if f not in trajectories:
+            z = np.load(f)
+            trajectories[f] = Trajectory(
+                z["positions"], z["gazes"], runtime_s=float(z["runtime_s"])
+            )
+        return trajectories[f]
+
+    def add_row(
+        pair: tuple[int, int | None, str, str],
+        gaze: str,
+        c_seed: int,
+        opts: dict[str, str],
+        chaser: Trajectory,
+        runner_positions: np.ndarray,
+        runtime_s: float,
+        mode: str,
+    ) -> None:
+        restart, path, c_name, r_name = pair
+        rule = "oracle" if gaze == "oracle" else "action"
+        step = first_detection(city, chaser, runner_positions, args.fov, math.inf, rule)
+        c, r = specs[c_name], specs[r_name]
+        scen = scenario_name(c, r)
+        log.append(
+            episode_row(args, scen, c, r, restart, path, gaze, c_seed, opts, step, runtime_s, mode)
+        )
+
+    specs = {s.name: s for s in (*chasers, *runners)}
     replans: dict[Path, int | None] = {}
     # pairings to play: (restart, path, chaser, runner) -> (unit, the gaze rules it scores)
     redo: dict[tuple[int, int | None, str, str], tuple[tuple[Any, ...], list[str]]] = {}
@@ -606,7 +656,6 @@ def run_scored(
                 cf = chaser_files[(c.name, restart)]
                 if not cf.exists():
                     continue
-                ct = None
                 for r in runners:
                     rf = runner_files[(r.name, rkey)]
                     if not rf.exists():
@@ -617,11 +666,9 @@ def run_scored(
                     if pair in redo:
                         continue
                     for gaze in args.gaze:
-                        scen = f"{c.name} chaser vs {r.name} runner"
-                        if (scen, restart, path, gaze) in log:
+                        if (scenario_name(c, r), restart, path, gaze) in log:
                             continue
-                        ct = ct or load(cf)
-                        rt = load(rf)
+                        ct, rt = load(cf), load(rf)
                         rule = "oracle" if gaze == "oracle" else "action"
                         step = first_detection(city, ct, rt.positions, args.fov, math.inf, rule)
                         t_r = replans[rf]
@@ -637,53 +684,30 @@ def run_scored(
                                 redo[pair] = (unit, [])
                             redo[pair][1].append(gaze)
                             continue
-                        log.append(
-                            episode_row(
-                                args,
-                                scen,
-                                c,
-                                r,
-                                restart,
-                                path,
-                                gaze,
-                                c_seed,
-                                opts,
-                                step,
-                                ct.runtime_s + rt.runtime_s,
-                                "scored-rollouts",
-                            )  # fmt: skip
+                        runtime = ct.runtime_s + rt.runtime_s
+                        add_row(
+                            pair, gaze, c_seed, opts, ct, rt.positions, runtime, "scored-rollouts"
                         )
 
     score_ready()
     for _ in run_units(rollout_unit, units, args.workers, args.backend, desc="rollouts"):
         score_ready()  # each rollout saved its trajectory file; score what is now complete
     keys = {id(unit): pair for pair, (unit, _) in redo.items()}
-    specs = {s.name: s for s in (*chasers, *runners)}
     plays = [unit for unit, _ in redo.values()]
     for u, res in run_units(pairing_unit, plays, args.workers, args.backend, desc="replanned"):
-        restart, path, c_name, r_name = pair = keys[id(u)]
-        c, r = specs[c_name], specs[r_name]
-        opts, c_seed = u[3], u[2][0]
+        pair = keys[id(u)]
         ct = Trajectory(res["chaser_positions"], res["chaser_gazes"])
         for gaze in redo[pair][1]:
-            rule = "oracle" if gaze == "oracle" else "action"
-            step = first_detection(city, ct, res["runner_positions"], args.fov, math.inf, rule)
-            scen = f"{c.name} chaser vs {r.name} runner"
-            log.append(
-                episode_row(
-                    args,
-                    scen,
-                    c,
-                    r,
-                    restart,
-                    path,
-                    gaze,
-                    c_seed,
-                    opts,
-                    step,
-                    res["runtime_s"],
-                    "played-pairing",
-                )  # fmt: skip
+            opts, c_seed = u[3], u[2][0]
+            add_row(
+                pair,
+                gaze,
+                c_seed,
+                opts,
+                ct,
+                res["runner_positions"],
+                res["runtime_s"],
+                "played-pairing",
             )
 
 
@@ -699,17 +723,8 @@ def pairing_unit(
     """The agents of a chaser rollout and a runner rollout (``seeds``: their rollout seeds)
     played together, detection off, as the rollouts are: both trajectories, to be scored with
     the env's detection rule like a pair of rollouts (``runtime_s``: the episode's)."""
-    from pursuit_env import pursuit_v0
-    from pursuit_env.evaluation import run_episode
-
-    city, horizon = env_kwargs["city"], env_kwargs["max_cycles"]
-    c = build_policy(AgentSpec("chaser", chaser), city, chaser_opts, horizon)
-    r = build_policy(AgentSpec("runner", runner), city, runner_opts, horizon)
-    env = pursuit_v0.parallel_env(**env_kwargs, chaser_gaze="action", detection=False)
-    res = run_episode(env, c, r, seeds, options)
-    for p in (c, r):
-        if hasattr(p, "close"):
-            p.close()
+    ek = dict(env_kwargs, chaser_gaze="action", detection=False)
+    res = _play(chaser, runner, seeds, options, chaser_opts, runner_opts, ek)
     return {
         "chaser_positions": res.chaser.positions,
         "chaser_gazes": res.chaser.gazes,
@@ -750,7 +765,7 @@ def run_direct(
                 if gaze == "mean" and c.plans:
                     c_opts["gaze"] = "mean"
                 for r in runners:
-                    scen = f"{c.name} chaser vs {r.name} runner"
+                    scen = scenario_name(c, r)
                     if (scen, restart, path, gaze) in log:
                         continue
                     u = (

@@ -129,8 +129,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "core-bounds-no-upper-clip",
         STEP_KERNELS,
-        "bx = min(max(ax + s * dx, x0), x1)",
-        "bx = max(ax + s * dx, x0)",
+        "return min(max(ax + s * dx, x0), x1),",
+        "return max(ax + s * dx, x0),",
         "the end of a move cut at the bounds is not clipped to x1 (rounding past the border)",
         ENV_TESTS,
     ),
