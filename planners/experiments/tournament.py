@@ -575,42 +575,24 @@ def run_scored(
     units: list[tuple[Any, ...]] = []
     chaser_files: dict[tuple[str, int], Path] = {}
     runner_files: dict[tuple[str, int], Path] = {}
+
+    def want(
+        files: dict[tuple[str, int], Path], who: AgentSpec, key: int, f: Path, *unit: Any
+    ) -> None:
+        """Name the rollout file of ``who`` at ``key`` and queue its unit if it is missing."""
+        if (who.name, key) not in files:
+            files[(who.name, key)] = f
+            if not npz_complete(f):
+                units.append((who.role, who.spec, str(key), *unit, env_kwargs, str(f)))
+
     for restart, path, opts, c_seed, r_seed in episodes:
         for c in chasers:
             f = roll / f"chaser-{c.name}-restart{restart:04d}.npz"
-            if (c.name, restart) not in chaser_files:
-                chaser_files[(c.name, restart)] = f
-                if not npz_complete(f):
-                    units.append(
-                        (
-                            "chaser",
-                            c.spec,
-                            str(restart),
-                            c_seed,
-                            opts,
-                            _chaser_opts(args, base, c),
-                            env_kwargs,
-                            str(f),
-                        )
-                    )
+            want(chaser_files, c, restart, f, c_seed, opts, _chaser_opts(args, base, c))
         rkey = path if path is not None else restart
         for r in runners:
             f = roll / f"runner-{r.name}-{'path' if path is not None else 'restart'}{rkey:04d}.npz"
-            if (r.name, rkey) not in runner_files:
-                runner_files[(r.name, rkey)] = f
-                if not npz_complete(f):
-                    units.append(
-                        (
-                            "runner",
-                            r.spec,
-                            str(rkey),
-                            r_seed,
-                            opts,
-                            _runner_opts(args, base, r),
-                            env_kwargs,
-                            str(f),
-                        )
-                    )
+            want(runner_files, r, rkey, f, r_seed, opts, _runner_opts(args, base, r))
     # runners first (cheap), then chasers; rows are scored as soon as both sides exist
     units.sort(key=lambda u: u[0] != "runner")
     city = load_city(args.city)
