@@ -496,8 +496,9 @@ def step_batch(
         sees, det, rc, rr, term, trunc, ag = _step_world(
             s, k, act[k], p, own, new_pos, new_gaze, cand
         )
-        s.pos[k, :, :] = new_pos
-        s.gaze[k, :] = new_gaze
+        for i in range(2):  # element by element: an array assignment costs seconds to compile
+            s.pos[k, i, 0], s.pos[k, i, 1] = new_pos[i, 0], new_pos[i, 1]
+            s.gaze[k, i] = new_gaze[i]
         s.t[k] += 1
         s.detected[k] = det
         s.at_goal[k] = ag

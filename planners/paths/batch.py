@@ -21,6 +21,7 @@ from typing import Any, NamedTuple
 import numba
 import numpy as np
 
+from planners.paths.polyline import copy_rows
 from planners.paths.rng import seed_stream, uniform01
 from planners.paths.rrt_kernel import RRTParams, plan_path
 from planners.paths.simplify import smooth_path
@@ -100,7 +101,7 @@ def _one_path(
         if rest.shape[0] > 0:
             out = np.empty((rest.shape[0] + 1, 2))
             out[0, 0], out[0, 1] = sx, sy
-            out[1:] = rest
+            copy_rows(out, 1, rest, 0, rest.shape[0])
             return out, rejected, 0, True
     w, irregular = walk_on_path(poly, params[3], ca)
     return w, rejected, irregular, True
@@ -112,9 +113,9 @@ def _append(flat: np.ndarray, used: int, path: np.ndarray) -> np.ndarray:
     need = used + path.shape[0]
     if need > flat.shape[0]:
         grown = np.empty((max(2 * flat.shape[0], need), 2))
-        grown[:used] = flat[:used]
+        copy_rows(grown, 0, flat, 0, used)
         flat = grown
-    flat[used:need] = path
+    copy_rows(flat, used, path, 0, path.shape[0])
     return flat
 
 

@@ -13,7 +13,17 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["cumulative", "locate", "point_at"]
+__all__ = ["copy_rows", "cumulative", "locate", "point_at"]
+
+
+@numba.njit(cache=True)
+def copy_rows(dst: np.ndarray, at: int, src: np.ndarray, lo: int, n: int) -> None:
+    """``dst[at : at + n] = src[lo : lo + n]`` for 2-D arrays, element by element.  The kernels
+    copy rows with this, never by array assignment: numba compiles an array assignment with a
+    shape check whose error path alone costs seconds of compile time on a cold start."""
+    for i in range(n):
+        for j in range(src.shape[1]):
+            dst[at + i, j] = src[lo + i, j]
 
 
 @numba.njit(cache=True)

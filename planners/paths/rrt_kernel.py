@@ -36,6 +36,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from planners.paths.polyline import copy_rows
 from planners.paths.rng import uniform01
 from pursuit_env.city_arrays import CityArrays
 from pursuit_env.geometry import segment_free
@@ -207,14 +208,14 @@ def rrt_query(
         if n == cap:
             cap *= 2
             grown = np.empty((cap, 2))
-            grown[:n] = nodes[:n]
+            copy_rows(grown, 0, nodes, 0, n)
             nodes = grown
             grown_p = np.empty(cap, dtype=np.int64)
-            grown_p[:n] = parent[:n]
-            parent = grown_p
             grown_n = np.empty(cap, dtype=np.int64)
-            grown_n[:n] = nxt[:n]
-            nxt = grown_n
+            for i in range(n):
+                grown_p[i] = parent[i]
+                grown_n[i] = nxt[i]
+            parent, nxt = grown_p, grown_n
         nodes[n, 0], nodes[n, 1] = x, y
         parent[n] = k
         if head.shape[0] > 0:
@@ -255,7 +256,7 @@ def attach_goal(
     for k in range(n - 1, -1, -1):
         if segment_free(raw[k, 0], raw[k, 1], gx, gy, ca):
             out = np.empty((k + 2, 2))
-            out[: k + 1] = raw[: k + 1]
+            copy_rows(out, 0, raw, 0, k + 1)
             out[k + 1, 0] = gx
             out[k + 1, 1] = gy
             return out

@@ -11,7 +11,7 @@ import math
 import numba
 import numpy as np
 
-from planners.paths.polyline import locate
+from planners.paths.polyline import copy_rows, locate
 from pursuit_env.city_arrays import CityArrays
 from pursuit_env.geometry import segment_free
 
@@ -106,9 +106,8 @@ def _partial_shortcut(
         # new path: pts[:i1+1], a, b, pts[i2+1:] (a / b dropped where they coincide with a
         # vertex): at least one vertex out, at most two in, so m grows by at most 1 per attempt
         n = 0
-        for k in range(i1 + 1):
-            tmp[n] = pts[k]
-            n += 1
+        copy_rows(tmp, 0, pts, 0, i1 + 1)
+        n = i1 + 1
         if ax != tmp[n - 1, 0] or ay != tmp[n - 1, 1]:
             tmp[n, 0] = ax
             tmp[n, 1] = ay
@@ -119,10 +118,9 @@ def _partial_shortcut(
             n += 1
         for k in range(i2 + 1, m):
             if pts[k, 0] != tmp[n - 1, 0] or pts[k, 1] != tmp[n - 1, 1]:
-                tmp[n] = pts[k]
+                tmp[n, 0], tmp[n, 1] = pts[k, 0], pts[k, 1]
                 n += 1
-        for k in range(n):
-            pts[k] = tmp[k]
+        copy_rows(pts, 0, tmp, 0, n)
         m = n
     return m
 
@@ -138,7 +136,7 @@ def _cut_corners(
     if m < 3:
         return pts.copy()
     out = np.empty((2 * m, 2))
-    out[0] = pts[0]
+    out[0, 0], out[0, 1] = pts[0, 0], pts[0, 1]
     n = 1
     for i in range(1, m - 1):
         vx, vy = pts[i, 0], pts[i, 1]
@@ -162,7 +160,7 @@ def _cut_corners(
         if not done:
             out[n, 0], out[n, 1] = vx, vy
             n += 1
-    out[n] = pts[m - 1]
+    out[n, 0], out[n, 1] = pts[m - 1, 0], pts[m - 1, 1]
     return out[: n + 1].copy()
 
 
@@ -180,7 +178,7 @@ def smooth_path(
     m = raw.shape[0]
     attempts = m
     pts = np.empty((m + 2 * attempts + 2, 2))
-    pts[:m] = raw
+    copy_rows(pts, 0, raw, 0, m)
     if shortcut:
         m = _reduce_vertices(pts, m, u[: 2 * attempts], attempts, range_ratio, ca)
         m = _partial_shortcut(pts, m, u[2 * attempts :], attempts, range_ratio, ca)

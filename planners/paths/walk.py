@@ -235,7 +235,8 @@ def _alternatives(
     order = np.argsort(-tmp[:n_all, 0])
     n = min(n_all, cand.shape[0])
     for q in range(n):
-        cand[q] = tmp[order[q]]
+        for j in range(3):
+            cand[q, j] = tmp[order[q], j]
     return n
 
 
@@ -377,7 +378,7 @@ def walk_on_path(pts: np.ndarray, speed: float, ca: CityArrays) -> tuple[np.ndar
     cum = cumulative(pts)
     gx, gy = pts[m - 1, 0], pts[m - 1, 1]
     out = np.empty((int(cum[m - 1] / speed) + m + 2, 2))
-    out[0] = pts[0]
+    out[0, 0], out[0, 1] = pts[0, 0], pts[0, 1]
     n = 1
     x, y, s = pts[0, 0], pts[0, 1], 0.0
     irregular = 0
