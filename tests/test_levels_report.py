@@ -276,12 +276,91 @@ def test_per_path_report_script(tmp_path: Path) -> None:
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert {"per_path.md", "per_path.json", "per_path.png"} <= {p.name for p in folder.iterdir()}
-    assert json.loads((folder / "per_path.json").read_text())["table"][0]["n"] == 4
+    report = json.loads((folder / "per_path.json").read_text())
+    assert report["table"][0]["n"] == 4 and report["crossed"] == []  # one scenario: no pair
     empty = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "per_path_report.py"), str(tmp_path)],
         capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300,
     )  # fmt: skip
     assert empty.returncode == 2 and empty.stderr.startswith("error: no episodes.jsonl")
+
+
+def test_crossed_bootstrap_difference_by_hand_and_bad_input() -> None:
+    import numpy as np
+
+    from planners.experiments.stats import crossed_bootstrap_difference
+
+    rng = np.random.default_rng(0)
+    res = crossed_bootstrap_difference(np.zeros((3, 4)), np.ones((3, 4)), 200, rng)
+    assert res["difference"] == 1.0 and res["interval"] == [1.0, 1.0]  # every replicate: 1
+    # b - a differs by row only: rows (+1, 0): a replicate's difference is the share of its
+    # row draws that hit row 0, k / 2 with k ~ Bin(2, 1/2), so the interval is [0, 1]
+    a = np.zeros((2, 5))
+    b = np.array([[1.0] * 5, [0.0] * 5])
+    res = crossed_bootstrap_difference(a, b, 2000, np.random.default_rng(1))
+    assert res["difference"] == 0.5 and res["interval"] == [0.0, 1.0]
+    same = [crossed_bootstrap_difference(a, b, 50, np.random.default_rng(7)) for _ in range(2)]
+    assert same[0] == same[1]  # one seed, one answer
+    with pytest.raises(ValueError, match="2-D"):
+        crossed_bootstrap_difference(np.zeros(3), np.zeros(3), 10, rng)
+    with pytest.raises(ValueError, match="n_boot"):
+        crossed_bootstrap_difference(a, b, 0, rng)
+
+
+def test_crossed_bootstrap_covers_a_null_difference_where_cells_share_their_draws() -> None:
+    """Seeded: 200 grids of 20 restarts x 20 paths whose outcomes share a strong restart effect
+    and path effect (as the paper protocol's do), two scenarios of the same law.  The two-way
+    interval must cover the true difference 0 in at least 95% - 3 sd = 0.904 of them (sd of a
+    binomial share over 200: 0.0154); an interval that took the 400 cells for independent
+    pairs (Bonett-Price over the cells) covers it far less often here, which is why the
+    crossed one exists."""
+    import numpy as np
+
+    from planners.experiments.stats import crossed_bootstrap_difference, paired_difference_interval
+
+    rng = np.random.default_rng(2026)
+    n_sim, n = 200, 20
+    covered = naive_covered = 0
+    for _ in range(n_sim):
+        grids = []
+        for _scenario in range(2):
+            u = rng.normal(0.0, 1.5, size=(n, 1))  # restart effect
+            v = rng.normal(0.0, 1.5, size=(1, n))  # path effect
+            grids.append(rng.random((n, n)) < 1.0 / (1.0 + np.exp(-(u + v))))
+        a, b = grids
+        lo, hi = crossed_bootstrap_difference(a, b, 400, rng)["interval"]
+        covered += lo <= 0.0 <= hi
+        nlo, nhi = paired_difference_interval(int((a & ~b).sum()), int((b & ~a).sum()), n * n)
+        naive_covered += nlo <= 0.0 <= nhi
+    assert covered / n_sim >= 0.904, covered
+    assert naive_covered < covered, (naive_covered, covered)
+
+
+def test_crossed_comparisons_verdicts_and_the_report_table(tmp_path: Path) -> None:
+    import numpy as np
+
+    from planners.experiments.per_path import crossed_comparisons, crossed_markdown
+
+    # smart detects the naive runner always and the smarter one never, on 3 paths x 4 restarts:
+    # claim (i) holds with every replicate at -1
+    rows = paper_rows(
+        {
+            ("smart", "naive"): [[True] * 4] * 3,
+            ("smart", "smarter"): [[False] * 4] * 3,
+            ("smartest", "smarter"): [[False] * 4] * 3,
+        }
+    )
+    out = crossed_comparisons(rows, 100, np.random.default_rng(0))
+    by_claim = {c["claim"][:4]: c for c in out if c["claim"]}
+    assert by_claim["(i) "]["verdict"] == "holds"
+    assert by_claim["(i) "]["difference"] == -1.0 and by_claim["(i) "]["interval"] == [-1.0, -1.0]
+    assert (by_claim["(i) "]["restarts"], by_claim["(i) "]["paths"]) == (4, 3)
+    assert by_claim["(ii)"]["verdict"] == "not shown"  # equal grids: an interval of [0, 0]
+    assert len(out) == 2  # the smartest chaser vs the naive runner has no rows
+    md = crossed_markdown(out)
+    assert "4 x 3" in md and "**holds**" in md and "**not shown**" in md
+    with pytest.raises(ValueError, match="runner_path"):
+        crossed_comparisons(rows_of({("smart", "naive"): [True]}), 10, np.random.default_rng(0))
 
 
 # -- the ablation table ---------------------------------------------------------------------

@@ -7,6 +7,12 @@ The paper's Table 1 reports one such path; :func:`per_path_table` pools every pa
 number reads as one draw of a path-dependent quantity; :func:`plot_per_path` draws them and
 :func:`per_path_markdown` tabulates them.
 
+Every chaser restart meets every runner path, so the pairings form a crossed grid (restarts x
+paths) whose cells are not independent: :func:`crossed_comparisons` compares two scenarios on
+their grids with a two-way bootstrap over restarts and paths
+(:func:`~planners.experiments.stats.crossed_bootstrap_difference`), beside McNemar's test over
+the cells, which treats them as independent pairs.
+
 Rows are those of a paper-protocol tournament's ``episodes.jsonl`` (``runner_path`` set).
 """
 
@@ -18,9 +24,16 @@ from typing import Any
 
 from planners.errors import ExperimentConfigError
 from planners.experiments.levels import save_figure
-from planners.experiments.stats import wilson_interval
+from planners.experiments.stats import crossed_bootstrap_difference, wilson_interval
 
-__all__ = ["PAPER_TABLE1", "per_path_markdown", "per_path_table", "plot_per_path"]
+__all__ = [
+    "PAPER_TABLE1",
+    "crossed_comparisons",
+    "crossed_markdown",
+    "per_path_markdown",
+    "per_path_table",
+    "plot_per_path",
+]
 
 PAPER_TABLE1: dict[str, tuple[int, int]] = {
     "smart chaser vs naive runner": (49, 50),
@@ -128,3 +141,99 @@ def plot_per_path(table: Sequence[dict[str, Any]], path: str | Path, title: str 
     if title:
         ax.set_title(title, fontsize=9)
     return save_figure(fig, path)
+
+
+# (A, B, claim or "", True where the claim says B's rate is higher): the paper's claims (i)
+# and (ii) and the other two neighbour comparisons of its 2 x 2 matrix
+COMPARISONS: tuple[tuple[str, str, str, bool], ...] = (
+    (
+        "smart chaser vs naive runner",
+        "smart chaser vs smarter runner",
+        "(i) the smart chaser detects the smarter runner less often than the naive one",
+        False,
+    ),
+    (
+        "smart chaser vs smarter runner",
+        "smartest chaser vs smarter runner",
+        "(ii) the smartest chaser detects the smarter runner more often than the smart one",
+        True,
+    ),
+    ("smart chaser vs naive runner", "smartest chaser vs naive runner", "", True),
+    ("smartest chaser vs naive runner", "smartest chaser vs smarter runner", "", False),
+)
+
+
+def crossed_comparisons(
+    rows: Iterable[dict[str, Any]], n_boot: int, rng: Any
+) -> list[dict[str, Any]]:
+    """Per gaze rule and per pair of :data:`COMPARISONS` whose scenarios both have rows: the
+    two rates, ``difference`` (B - A) with its 95% two-way bootstrap ``interval`` over the
+    restarts x paths grid (``n_boot`` replicates from ``rng``), the grid's shape, and a
+    ``verdict`` for the claims: ``holds`` (the interval excludes 0 on the claimed side),
+    ``opposite`` (on the other side) or ``not shown``.  The grid is the restarts and paths
+    that both scenarios have in full; raises
+    :class:`~planners.errors.ExperimentConfigError` when that grid is empty."""
+    import numpy as np
+
+    cells: dict[tuple[str, str], dict[tuple[int, int], bool]] = {}
+    for r in rows:
+        if r.get("runner_path") is None:
+            raise ExperimentConfigError(
+                f"row {r.get('scenario')!r} restart {r.get('restart')} has no runner_path: "
+                "a crossed grid needs a paper-protocol tournament"
+            )
+        key = (str(r["scenario"]), str(r["gaze"]))
+        cells.setdefault(key, {})[(int(r["restart"]), int(r["runner_path"]))] = bool(r["detected"])
+    out = []
+    for gaze in sorted({g for _, g in cells}):
+        for a_name, b_name, claim, b_higher in COMPARISONS:
+            ca, cb = cells.get((a_name, gaze)), cells.get((b_name, gaze))
+            if ca is None or cb is None:
+                continue
+            both = set(ca) & set(cb)
+            restarts = sorted({i for i, _ in both})
+            paths = sorted({j for _, j in both})
+            restarts = [i for i in restarts if all((i, j) in both for j in paths)]
+            if not restarts:
+                raise ExperimentConfigError(f"{a_name!r} and {b_name!r} share no full grid")
+            ga = np.array([[ca[(i, j)] for j in paths] for i in restarts], dtype=float)
+            gb = np.array([[cb[(i, j)] for j in paths] for i in restarts], dtype=float)
+            res = crossed_bootstrap_difference(ga, gb, n_boot, rng)
+            lo, hi = res["interval"]
+            verdict = "not shown"
+            if (lo > 0.0 and b_higher) or (hi < 0.0 and not b_higher):
+                verdict = "holds"
+            elif (hi < 0.0 and b_higher) or (lo > 0.0 and not b_higher):
+                verdict = "opposite"
+            out.append(
+                {
+                    "gaze": gaze,
+                    "a": a_name,
+                    "b": b_name,
+                    "claim": claim,
+                    "restarts": len(restarts),
+                    "paths": len(paths),
+                    "a_rate": float(ga.mean()),
+                    "b_rate": float(gb.mean()),
+                    **res,
+                    "verdict": verdict if claim else "",
+                }
+            )
+    return out
+
+
+def crossed_markdown(comparisons: Sequence[dict[str, Any]]) -> str:
+    """The comparisons of :func:`crossed_comparisons` as a Markdown table."""
+    lines = [
+        "| gaze | A | B | grid | rate A | rate B | B - A | 95% two-way bootstrap | claim |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in comparisons:
+        lo, hi = c["interval"]
+        claim = f"{c['claim']}: **{c['verdict']}**" if c["claim"] else ""
+        lines.append(
+            f"| {c['gaze']} | {c['a']} | {c['b']} | {c['restarts']} x {c['paths']} | "
+            f"{c['a_rate']:.2f} | {c['b_rate']:.2f} | {c['difference']:+.3f} | "
+            f"[{lo:+.3f}, {hi:+.3f}] | {claim} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -12,6 +12,7 @@ __all__ = [
     "wilson_interval",
     "mcnemar_exact",
     "paired_difference_interval",
+    "crossed_bootstrap_difference",
     "t_quantile_975",
     "slope",
     "nanmean",
@@ -46,6 +47,33 @@ def paired_difference_interval(
     d = p21 - p12
     half = z * math.sqrt(max(p12 + p21 - d * d, 0.0) / m)
     return (max(-1.0, d - half), min(1.0, d + half))
+
+
+def crossed_bootstrap_difference(
+    a: Any, b: Any, n_boot: int, rng: np.random.Generator, level: float = 0.95
+) -> dict[str, Any]:
+    """``mean(b) - mean(a)`` for outcomes on a crossed grid (``a[i, j]``, ``b[i, j]``: rows =
+    one factor, e.g. chaser restarts, columns = the other, e.g. runner paths; the two grids are
+    paired cell by cell) and its percentile interval from a two-way bootstrap: each replicate
+    draws the rows and the columns with replacement, independently, the same draw for both
+    grids.  The cells of such a grid share their row's and their column's draws, so they are
+    not independent pairs; a test that treats them so (McNemar's over the cells) is too
+    confident.  The two-way bootstrap keeps both sources of variation (it is conservative:
+    its variance counts the cell noise more than once).  Returns ``difference``,
+    ``interval`` ``[lo, hi]`` at ``level`` and ``n_boot``."""
+    x = np.asarray(b, dtype=np.float64) - np.asarray(a, dtype=np.float64)
+    if x.ndim != 2 or x.size == 0 or np.shape(a) != np.shape(b):
+        raise ValueError(
+            f"a and b must be equal non-empty 2-D grids, got {np.shape(a)}, {np.shape(b)}"
+        )
+    if n_boot < 1 or not 0.0 < level < 1.0:
+        raise ValueError(f"need n_boot >= 1 and 0 < level < 1, got {n_boot}, {level}")
+    n_r, n_c = x.shape
+    w_r = rng.multinomial(n_r, np.full(n_r, 1.0 / n_r), size=n_boot)  # row draw counts
+    w_c = rng.multinomial(n_c, np.full(n_c, 1.0 / n_c), size=n_boot)
+    reps = np.einsum("br,rc,bc->b", w_r, x, w_c) / (n_r * n_c)
+    lo, hi = np.quantile(reps, [(1.0 - level) / 2.0, (1.0 + level) / 2.0])
+    return {"difference": float(x.mean()), "interval": [float(lo), float(hi)], "n_boot": n_boot}
 
 
 def mcnemar_exact(a: Iterable[bool], b: Iterable[bool]) -> dict[str, Any]:
