@@ -237,3 +237,16 @@ def test_checked_names_the_flag_of_an_option_error() -> None:
         checked(p, args, bad)
     with pytest.raises(TypeError):  # anything but a ValueError is a bug: it propagates
         checked(p, args, lambda: int(None))  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in SCRIPTS.glob("*.py")))
+def test_argparse_s_own_errors_are_one_line_in_every_script(
+    name: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An unknown flag (or a missing required one, which argparse reports first): one line
+    ``error: ...`` and exit status 2, not a usage line and ``prog: error: ...``."""
+    script = _script(name)
+    assert run_cli(script.main, ["--no-such-flag"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("error: "), err
+    assert "--no-such-flag" in err[0] or "required" in err[0], err

@@ -1,7 +1,7 @@
 """What every script's ``main`` shares: one-line errors, ``--debug``, exit status 2.
 
-A script builds its ``argparse`` parser, calls :func:`add_debug_flag` on it, and ends with
-``raise SystemExit(run_cli(main))``.  The project's own errors (a bad city, option, landmark or
+A script builds its ``argparse`` parser, calls :func:`add_debug_flag` on it (which also makes
+argparse's own errors one line), and ends with ``raise SystemExit(run_cli(main))``.  The project's own errors (a bad city, option, landmark or
 argument, a planning failure, a locked output folder, a missing optional extra: every
 :class:`~pursuit_env.errors.PursuitEnvError`, :class:`~planners.errors.PlannerError` and
 :class:`ScriptError`) and ``OSError`` (a missing or unwritable file) are printed as one line
@@ -72,8 +72,16 @@ EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
 
 
 def add_debug_flag(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add ``--debug`` (show the traceback of an error) to ``parser``."""
+    """Add ``--debug`` (show the traceback of an error) to ``parser``, and make argparse's own
+    errors (an unknown flag, a value of the wrong type, a missing argument) one line
+    ``error: ...`` with exit status 2, like the project's, instead of a usage line and
+    ``prog: error: ...`` (``--help`` still shows the usage)."""
     parser.add_argument("--debug", action="store_true", help="on an error, show the full traceback")
+
+    def error(message: str) -> NoReturn:
+        fail(parser, message)
+
+    parser.error = error  # type: ignore[method-assign]
     return parser
 
 
