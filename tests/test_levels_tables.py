@@ -19,23 +19,29 @@ pytestmark = pytest.mark.slow
 TINY = {"--restarts": "2", "-K": "3", "-L": "2", "--runner-path-seeds": "2"}
 
 
-def documented_tournaments() -> list[list[str]]:
-    """The arguments of every ``python scripts/tournament.py`` command of the levels
-    experiment's section of results/README.md (after the script's name)."""
+def documented(script: str) -> list[list[str]]:
+    """The arguments of every ``python scripts/<script>`` command of the levels experiment's
+    section of results/README.md (after the script's name)."""
     text = (ROOT / "results" / "README.md").read_text(encoding="utf-8")
     section = text[text.index("## The levels experiment") : text.index("## Detection rates")]
     out = []
-    at = section.find("python scripts/tournament.py")
+    at = section.find(f"python scripts/{script}")
     while at >= 0:
         command = section[at:].replace("\\\n", " ").split("\n", 1)[0]  # continuations joined
         out.append(shlex.split(command)[2:])
-        at = section.find("python scripts/tournament.py", at + 1)
+        at = section.find(f"python scripts/{script}", at + 1)
     return out
 
 
+def documented_tournaments() -> list[list[str]]:
+    return documented("tournament.py")
+
+
 def tiny(argv: list[str], out: Path) -> list[str]:
-    """``argv`` with its budget flags at :data:`TINY`, T = 4 and ``--out`` in ``out``."""
-    args = list(argv)
+    """``argv`` with its budget flags at :data:`TINY`, T = 4, ``--out`` in ``out`` and any
+    learned agent ``ppo:results/NAME/model.zip`` read from ``out / NAME`` (where the tiny
+    training of :func:`tiny_training` put it)."""
+    args = [a.replace("ppo:results/", f"ppo:{out}/") for a in argv]
     for flag, value in TINY.items():
         if flag in args:
             args[args.index(flag) + 1] = value
@@ -44,18 +50,35 @@ def tiny(argv: list[str], out: Path) -> list[str]:
     return [*args, "-T", "4"]
 
 
+def tiny_training(argv: list[str], out: Path) -> list[str]:
+    """A documented ``train_ppo.py`` command at a tiny budget, its ``--out`` in ``out``."""
+    args = list(argv)
+    args[args.index("--timesteps") + 1] = "64"
+    at = args.index("--out")
+    args[at + 1] = str(out / Path(args[at + 1]).name)
+    budget = ["--n-envs", "1", "--vec", "dummy", "--n-steps", "32", "--batch-size", "32"]
+    return [*args, *budget, "--eval-freq", "0", "--final-eval-episodes", "0", "-T", "4"]
+
+
 def test_the_documented_commands_cover_every_table() -> None:
     outs = {a[a.index("--out") + 1] for a in documented_tournaments()}
     assert {
         "results/levels-core",
         "results/levels-deep-chasers",
         "results/levels-deep-runner",
+        "results/levels-ppo-chaser",
+        "results/levels-ppo-runner",
         "results/levels-paper-paths",
         "results/levels-ablation-gaze",
     } <= outs
+    trained = {a[a.index("--out") + 1] for a in documented("train_ppo.py")}
+    assert trained == {"results/ppo-levels-chaser", "results/ppo-levels-runner"}
 
 
 def test_every_table_runs_small_and_its_reports_read_it(tmp_path: Path) -> None:
+    for argv in documented("train_ppo.py"):  # table 3's learned agents, before its tournaments
+        done = run_script("train_ppo.py", *tiny_training(argv, tmp_path), timeout=900)
+        assert done.returncode == 0, (argv, done.stderr[-2000:])
     for argv in documented_tournaments():
         done = run_script("tournament.py", *tiny(argv, tmp_path), timeout=900)
         assert done.returncode == 0, (argv, done.stderr[-2000:])
