@@ -56,7 +56,7 @@ def _reduce_vertices(
         if segment_free(pts[p1, 0], pts[p1, 1], pts[p2, 0], pts[p2, 1], ca):
             shift = p2 - p1 - 1
             for k in range(p2, m):
-                pts[k - shift] = pts[k]
+                pts[k - shift, 0], pts[k - shift, 1] = pts[k, 0], pts[k, 1]
             m -= shift
     return m
 
