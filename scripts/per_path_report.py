@@ -48,12 +48,13 @@ def main(argv: list[str] | None = None) -> int:
     if not log.is_file():
         raise ScriptError(f"no episodes.jsonl in {args.folder}")
     rows = read_rows(log)
-    table = per_path_table(rows)
+    rng = np.random.default_rng(args.seed)
+    table = per_path_table(rows, args.n_boot, rng)
     if not table:
         raise ScriptError(f"no episodes in {log}")
     out = args.into if args.into is not None else args.folder
     out.mkdir(parents=True, exist_ok=True)
-    crossed = crossed_comparisons(rows, args.n_boot, np.random.default_rng(args.seed))
+    crossed = crossed_comparisons(rows, args.n_boot, rng)
     md = per_path_markdown(table) + "\n" + crossed_markdown(crossed)
     atomic_write_text(out / "per_path.md", md)
     atomic_write_json(

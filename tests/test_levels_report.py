@@ -261,6 +261,15 @@ def test_per_path_table_pools_paths_and_keeps_each_path_s_rate(tmp_path: Path) -
         per_path_markdown([e])
     )
     assert plot_per_path([e], tmp_path / "p.png").stat().st_size > 0
+    assert "crossed" not in e and "two-way" not in per_path_markdown([e])
+    # with the bootstrap: the three paths' rates (1, 1/4, 0) are so far apart that a
+    # replicate's rate, over its draw of paths and restarts, spreads over most of [0, 1]
+    import numpy as np
+
+    (b,) = per_path_table(rows, 2000, np.random.default_rng(0))
+    lo, hi = b["crossed"]
+    assert 0.0 <= lo < 5 / 12 < hi <= 1.0 and hi - lo > 0.5  # far wider than Wilson's
+    assert "two-way bootstrap" in per_path_markdown([b])
     with pytest.raises(ValueError, match="runner_path"):
         per_path_table(rows_of({("smart", "naive"): [True]}))
 

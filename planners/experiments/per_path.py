@@ -18,6 +18,7 @@ Rows are those of a paper-protocol tournament's ``episodes.jsonl`` (``runner_pat
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -44,15 +45,21 @@ PAPER_TABLE1: dict[str, tuple[int, int]] = {
 """The paper's Table 1: detections out of 50 chaser restarts, one runner path per scenario."""
 
 
-def per_path_table(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+def per_path_table(
+    rows: Iterable[dict[str, Any]], n_boot: int = 0, rng: Any = None
+) -> list[dict[str, Any]]:
     """One entry per (scenario, gaze) of the paper protocol's rows, in sorted order:
-    ``detected`` and ``n`` pooled over every path and restart, ``rate``, ``wilson`` (95%),
-    ``paths`` (per path: ``path``, ``detected``, ``n``, ``rate``, in path order) and the
-    quantiles of the per-path rates (``path_rate_min``, ``_q25``, ``_median``, ``_q75``,
-    ``_max``).  Raises :class:`~planners.errors.ExperimentConfigError` for rows without paths."""
+    ``detected`` and ``n`` pooled over every path and restart, ``rate``, ``wilson`` (95%; it
+    takes the pairings for independent), ``paths`` (per path: ``path``, ``detected``, ``n``,
+    ``rate``, in path order) and the quantiles of the per-path rates (``path_rate_min``,
+    ``_q25``, ``_median``, ``_q75``, ``_max``).  With ``n_boot > 0`` also ``crossed``: the
+    rate's 95% two-way bootstrap interval over the restarts x paths grid (``n_boot``
+    replicates from the generator ``rng``; the restarts that have every path).  Raises
+    :class:`~planners.errors.ExperimentConfigError` for rows without paths."""
     import numpy as np
 
     groups: dict[tuple[str, str], dict[int, list[bool]]] = {}
+    grids: dict[tuple[str, str], dict[tuple[int, int], bool]] = {}
     for r in rows:
         if r.get("runner_path") is None:
             raise ExperimentConfigError(
@@ -61,6 +68,7 @@ def per_path_table(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
             )
         key = (str(r["scenario"]), str(r["gaze"]))
         groups.setdefault(key, {}).setdefault(int(r["runner_path"]), []).append(bool(r["detected"]))
+        grids.setdefault(key, {})[(int(r["restart"]), int(r["runner_path"]))] = bool(r["detected"])
     out = []
     for (scenario, gaze), by_path in sorted(groups.items()):
         paths = [
@@ -81,16 +89,35 @@ def per_path_table(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
         }
         for name, v in zip(("min", "q25", "median", "q75", "max"), q, strict=True):
             entry[f"path_rate_{name}"] = float(v)
+        if n_boot > 0:
+            g = _grid(grids[(scenario, gaze)])
+            res = crossed_bootstrap_difference(np.zeros_like(g), g, n_boot, rng)
+            entry["crossed"] = res["interval"]
         out.append(entry)
     return out
 
 
+def _grid(cells: dict[tuple[int, int], bool]) -> Any:
+    """The restarts x paths grid of one scenario's outcomes: every path, and the restarts
+    that have them all (float 0/1)."""
+    import numpy as np
+
+    paths = sorted({j for _, j in cells})
+    restarts = [i for i in sorted({i for i, _ in cells}) if all((i, j) in cells for j in paths)]
+    if not restarts:
+        raise ExperimentConfigError("no restart has every runner path: no crossed grid")
+    return np.array([[cells[(i, j)] for j in paths] for i in restarts], dtype=float)
+
+
 def per_path_markdown(table: Sequence[dict[str, Any]]) -> str:
-    """The pooled rates beside the paper's and the spread of the per-path rates (Markdown)."""
+    """The pooled rates beside the paper's and the spread of the per-path rates (Markdown);
+    the two-way bootstrap interval too where the table has it."""
+    crossed = any("crossed" in e for e in table)
     lines = [
-        "| scenario | gaze | paper (one path) | pooled | 95% Wilson | paths | per-path rate: "
-        "min / q25 / median / q75 / max |",
-        "|---|---|---|---|---|---|---|",
+        "| scenario | gaze | paper (one path) | pooled | 95% Wilson |"
+        + (" 95% two-way bootstrap |" if crossed else "")
+        + " paths | per-path rate: min / q25 / median / q75 / max |",
+        "|---|---|---|---|---|---|---|" + ("---|" if crossed else ""),
     ]
     for e in table:
         paper = PAPER_TABLE1.get(e["scenario"])
@@ -99,9 +126,13 @@ def per_path_markdown(table: Sequence[dict[str, Any]]) -> str:
         spread = " / ".join(
             f"{e[f'path_rate_{q}']:.2f}" for q in ("min", "q25", "median", "q75", "max")
         )
+        boot = ""
+        if crossed:
+            blo, bhi = e.get("crossed", (math.nan, math.nan))
+            boot = f" [{blo:.2f}, {bhi:.2f}] |"
         lines.append(
             f"| {e['scenario']} | {e['gaze']} | {ptxt} | {e['detected']}/{e['n']} = "
-            f"{e['rate']:.2f} | [{lo:.2f}, {hi:.2f}] | {len(e['paths'])} | {spread} |"
+            f"{e['rate']:.2f} | [{lo:.2f}, {hi:.2f}] |{boot} {len(e['paths'])} | {spread} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -173,7 +204,6 @@ def crossed_comparisons(
     ``opposite`` (on the other side) or ``not shown``.  The grid is the restarts and paths
     that both scenarios have in full; raises
     :class:`~planners.errors.ExperimentConfigError` when that grid is empty."""
-    import numpy as np
 
     cells: dict[tuple[str, str], dict[tuple[int, int], bool]] = {}
     for r in rows:
@@ -191,13 +221,9 @@ def crossed_comparisons(
             if ca is None or cb is None:
                 continue
             both = set(ca) & set(cb)
-            restarts = sorted({i for i, _ in both})
-            paths = sorted({j for _, j in both})
-            restarts = [i for i in restarts if all((i, j) in both for j in paths)]
-            if not restarts:
-                raise ExperimentConfigError(f"{a_name!r} and {b_name!r} share no full grid")
-            ga = np.array([[ca[(i, j)] for j in paths] for i in restarts], dtype=float)
-            gb = np.array([[cb[(i, j)] for j in paths] for i in restarts], dtype=float)
+            ga = _grid({k: ca[k] for k in both})
+            gb = _grid({k: cb[k] for k in both})
+            restarts, paths = ga.shape
             res = crossed_bootstrap_difference(ga, gb, n_boot, rng)
             lo, hi = res["interval"]
             verdict = "not shown"
@@ -211,8 +237,8 @@ def crossed_comparisons(
                     "a": a_name,
                     "b": b_name,
                     "claim": claim,
-                    "restarts": len(restarts),
-                    "paths": len(paths),
+                    "restarts": restarts,
+                    "paths": paths,
                     "a_rate": float(ga.mean()),
                     "b_rate": float(gb.mean()),
                     **res,
