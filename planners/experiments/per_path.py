@@ -58,19 +58,12 @@ def per_path_table(
     :class:`~planners.errors.ExperimentConfigError` for rows without paths."""
     import numpy as np
 
-    groups: dict[tuple[str, str], dict[int, list[bool]]] = {}
-    grids: dict[tuple[str, str], dict[tuple[int, int], bool]] = {}
-    for r in rows:
-        if r.get("runner_path") is None:
-            raise ExperimentConfigError(
-                f"row {r.get('scenario')!r} restart {r.get('restart')} has no runner_path: "
-                "per-path rates need a paper-protocol tournament"
-            )
-        key = (str(r["scenario"]), str(r["gaze"]))
-        groups.setdefault(key, {}).setdefault(int(r["runner_path"]), []).append(bool(r["detected"]))
-        grids.setdefault(key, {})[(int(r["restart"]), int(r["runner_path"]))] = bool(r["detected"])
+    grids = _cells(rows)
     out = []
-    for (scenario, gaze), by_path in sorted(groups.items()):
+    for (scenario, gaze), cells in sorted(grids.items()):
+        by_path: dict[int, list[bool]] = {}
+        for (_, j), d in cells.items():
+            by_path.setdefault(j, []).append(d)
         paths = [
             {"path": j, "detected": sum(v), "n": len(v), "rate": sum(v) / len(v)}
             for j, v in sorted(by_path.items())
@@ -95,6 +88,21 @@ def per_path_table(
             entry["crossed"] = res["interval"]
         out.append(entry)
     return out
+
+
+def _cells(rows: Iterable[dict[str, Any]]) -> dict[tuple[str, str], dict[tuple[int, int], bool]]:
+    """Each (scenario, gaze)'s outcomes by (restart, path).  Raises
+    :class:`~planners.errors.ExperimentConfigError` for a row without a path."""
+    cells: dict[tuple[str, str], dict[tuple[int, int], bool]] = {}
+    for r in rows:
+        if r.get("runner_path") is None:
+            raise ExperimentConfigError(
+                f"row {r.get('scenario')!r} restart {r.get('restart')} has no runner_path: "
+                "per-path rates need a paper-protocol tournament"
+            )
+        key = (str(r["scenario"]), str(r["gaze"]))
+        cells.setdefault(key, {})[(int(r["restart"]), int(r["runner_path"]))] = bool(r["detected"])
+    return cells
 
 
 def _grid(cells: dict[tuple[int, int], bool]) -> Any:
@@ -205,15 +213,7 @@ def crossed_comparisons(
     that both scenarios have in full; raises
     :class:`~planners.errors.ExperimentConfigError` when that grid is empty."""
 
-    cells: dict[tuple[str, str], dict[tuple[int, int], bool]] = {}
-    for r in rows:
-        if r.get("runner_path") is None:
-            raise ExperimentConfigError(
-                f"row {r.get('scenario')!r} restart {r.get('restart')} has no runner_path: "
-                "a crossed grid needs a paper-protocol tournament"
-            )
-        key = (str(r["scenario"]), str(r["gaze"]))
-        cells.setdefault(key, {})[(int(r["restart"]), int(r["runner_path"]))] = bool(r["detected"])
+    cells = _cells(rows)
     out = []
     for gaze in sorted({g for _, g in cells}):
         for a_name, b_name, claim, b_higher in COMPARISONS:
