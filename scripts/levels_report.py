@@ -79,7 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     if not matrix:
         where = ", ".join(str(f) for f in args.folders)
         raise ScriptError(f"no episodes of those chasers and runners in {where}")
-    md = matrix_markdown(matrix, args.chasers, args.runners)
+    crossed = any(r.get("runner_path") is not None for r in rows)
+    md = matrix_markdown(matrix, args.chasers, args.runners, crossed)
     costs = strength_per_cost(rows, args.chasers, args.runners, args.gaze)
     atomic_write_text(args.out / "cost.md", cost_markdown(costs, args.chasers, args.runners))
     plot_rate_vs_cost(costs, args.out / "rate_vs_cost.png", title=f"{args.gaze} gaze")

@@ -246,6 +246,11 @@ def test_paper_protocol_pairs_by_restart_and_path() -> None:
     assert m[("smart", "smarter")]["n"] == 6 and m[("smartest", "smarter")]["detected"] == 5
     (test,) = neighbour_tests(m, ("smart", "smartest"), ("smarter",))
     assert (test["pairs"], test["a_only"], test["b_only"]) == (6, 0, 3)
+    from planners.experiments.levels import CROSSED_CAVEAT, matrix_markdown
+
+    chasers, runners = ("smart", "smartest"), ("smarter",)
+    assert CROSSED_CAVEAT in matrix_markdown(m, chasers, runners, crossed=True)
+    assert CROSSED_CAVEAT not in matrix_markdown(m, chasers, runners)
 
 
 def test_per_path_table_pools_paths_and_keeps_each_path_s_rate(tmp_path: Path) -> None:

@@ -41,6 +41,7 @@ from planners.experiments.stats import mcnemar_exact, paired_difference_interval
 
 __all__ = [
     "ALPHA",
+    "CROSSED_CAVEAT",
     "Cell",
     "read_rows",
     "levels_matrix",
@@ -214,11 +215,23 @@ def _name(role: str, spec: str) -> str:
     return AgentSpec(role, spec).name
 
 
+CROSSED_CAVEAT = (
+    "Paper protocol: every chaser restart meets every runner path, so the pairings form a "
+    "crossed restarts x paths grid, not independent pairs. The Wilson intervals and McNemar "
+    "p-values above take them for independent and are too narrow and too small; "
+    "`scripts/per_path_report.py` gives the two-way bootstrap over restarts and paths."
+)
+
+
 def matrix_markdown(
-    matrix: dict[tuple[str, str], Cell], chasers: Sequence[str], runners: Sequence[str]
+    matrix: dict[tuple[str, str], Cell],
+    chasers: Sequence[str],
+    runners: Sequence[str],
+    crossed: bool = False,
 ) -> str:
     """The matrix (rate, k/n and Wilson interval per cell), the neighbour tests and the claims,
-    as Markdown."""
+    as Markdown; ``crossed`` (rows of the paper protocol, paired by restart and path) adds
+    :data:`CROSSED_CAVEAT`."""
     lines = ["| chaser \\ runner | " + " | ".join(_name("runner", r) for r in runners) + " |"]
     lines.append("|---" * (len(runners) + 1) + "|")
     for c in chasers:
@@ -249,6 +262,8 @@ def matrix_markdown(
                 f"| {cl['claim']} | {cl['verdict']} | {cl['a_rate']:.2f} → {cl['b_rate']:.2f} "
                 f"({cl['pairs']} pairs) | {cl['p_value']:.3g} |"
             )
+    if crossed:
+        lines += ["", CROSSED_CAVEAT]
     return "\n".join(lines) + "\n"
 
 
