@@ -147,8 +147,9 @@ def per_path_markdown(table: Sequence[dict[str, Any]]) -> str:
 
 def plot_per_path(table: Sequence[dict[str, Any]], path: str | Path, title: str = "") -> Path:
     """One column per (scenario, gaze): each path's rate as a dot (spread sideways by a fixed
-    rule, no randomness), the pooled rate with its Wilson interval as a bar, and the paper's
-    one-path rate as a red diamond (matplotlib, Agg); returns the path written."""
+    rule, no randomness), the pooled rate with its interval as a bar (the two-way bootstrap's
+    where the table has it, else Wilson's), and the paper's one-path rate as a red diamond
+    (matplotlib, Agg); returns the path written."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -161,7 +162,7 @@ def plot_per_path(table: Sequence[dict[str, Any]], path: str | Path, title: str 
         order = np.argsort(np.argsort(rates, kind="stable"), kind="stable")
         dx = 0.28 * ((order % 7) / 6.0 - 0.5)  # a fixed fan: equal rates do not hide each other
         ax.scatter(i + dx, rates, s=12, color="tab:blue", alpha=0.6, linewidths=0)
-        lo, hi = e["wilson"]
+        lo, hi = e.get("crossed", e["wilson"])
         ax.errorbar(
             i, e["rate"], yerr=[[e["rate"] - lo], [hi - e["rate"]]], fmt="_", color="black",
             markersize=22, capsize=4, lw=1.5,
@@ -174,7 +175,8 @@ def plot_per_path(table: Sequence[dict[str, Any]], path: str | Path, title: str 
     ax.set_ylim(-0.03, 1.03)
     ax.set_ylabel("detection rate")
     ax.scatter([], [], s=12, color="tab:blue", label="one runner path (its restarts)")
-    ax.errorbar([], [], yerr=[], fmt="_", color="black", label="pooled, 95% Wilson")
+    bar = "two-way bootstrap" if all("crossed" in e for e in table) else "Wilson"
+    ax.errorbar([], [], yerr=[], fmt="_", color="black", label=f"pooled, 95% {bar}")
     ax.scatter([], [], marker="D", color="tab:red", s=28, label="paper (one path)")
     ax.legend(fontsize=7, loc="lower left")
     if title:
