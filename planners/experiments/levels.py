@@ -41,6 +41,8 @@ from planners.experiments.stats import mcnemar_exact, paired_difference_interval
 
 __all__ = [
     "ALPHA",
+    "CLAIM_I",
+    "CLAIM_II",
     "CROSSED_CAVEAT",
     "Cell",
     "read_rows",
@@ -169,6 +171,10 @@ def _verdict(a: Cell | None, b: Cell | None, claim: str, b_higher: bool) -> dict
     return {"claim": claim, "verdict": verdict, **t}
 
 
+CLAIM_I = "(i) the smart chaser detects the smarter runner less often than the naive one"
+CLAIM_II = "(ii) the smartest chaser detects the smarter runner more often than the smart one"
+
+
 def claims(matrix: dict[tuple[str, str], Cell]) -> list[dict[str, Any]]:
     """The verdicts of claims (i)-(iii) (module docstring) on ``matrix``."""
     m = matrix.get
@@ -176,13 +182,13 @@ def claims(matrix: dict[tuple[str, str], Cell]) -> list[dict[str, Any]]:
         _verdict(
             m(("smart", "naive")),
             m(("smart", "smarter")),
-            "(i) the smart chaser detects the smarter runner less often than the naive one",
+            CLAIM_I,
             b_higher=False,
         ),
         _verdict(
             m(("smart", "smarter")),
             m(("smartest", "smarter")),
-            "(ii) the smartest chaser detects the smarter runner more often than the smart one",
+            CLAIM_II,
             b_higher=True,
         ),
     ]

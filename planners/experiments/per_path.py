@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from planners.errors import ExperimentConfigError
-from planners.experiments.levels import save_figure
+from planners.experiments.levels import CLAIM_I, CLAIM_II, save_figure
 from planners.experiments.stats import crossed_bootstrap_difference, wilson_interval
 
 __all__ = [
@@ -190,13 +190,13 @@ COMPARISONS: tuple[tuple[str, str, str, bool], ...] = (
     (
         "smart chaser vs naive runner",
         "smart chaser vs smarter runner",
-        "(i) the smart chaser detects the smarter runner less often than the naive one",
+        CLAIM_I,
         False,
     ),
     (
         "smart chaser vs smarter runner",
         "smartest chaser vs smarter runner",
-        "(ii) the smartest chaser detects the smarter runner more often than the smart one",
+        CLAIM_II,
         True,
     ),
     ("smart chaser vs naive runner", "smartest chaser vs naive runner", "", True),

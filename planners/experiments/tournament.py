@@ -607,19 +607,21 @@ def run_scored(
             )
         return trajectories[f]
 
+    def detection(chaser: Trajectory, runner_positions: np.ndarray, gaze: str) -> int | None:
+        """The env's first detection step of the two trajectories under ``gaze``'s rule."""
+        rule = "oracle" if gaze == "oracle" else "action"
+        return first_detection(city, chaser, runner_positions, args.fov, math.inf, rule)
+
     def add_row(
         pair: tuple[int, int | None, str, str],
         gaze: str,
         c_seed: int,
         opts: dict[str, str],
-        chaser: Trajectory,
-        runner_positions: np.ndarray,
+        step: int | None,
         runtime_s: float,
         mode: str,
     ) -> None:
         restart, path, c_name, r_name = pair
-        rule = "oracle" if gaze == "oracle" else "action"
-        step = first_detection(city, chaser, runner_positions, args.fov, math.inf, rule)
         c, r = specs[c_name], specs[r_name]
         scen = scenario_name(c, r)
         log.append(
@@ -651,8 +653,7 @@ def run_scored(
                         if (scenario_name(c, r), restart, path, gaze) in log:
                             continue
                         ct, rt = load(cf), load(rf)
-                        rule = "oracle" if gaze == "oracle" else "action"
-                        step = first_detection(city, ct, rt.positions, args.fov, math.inf, rule)
+                        step = detection(ct, rt.positions, gaze)
                         t_r = replans[rf]
                         if t_r is not None and (step is None or step > t_r):
                             # the runner left its plan at t_r and re-planned from what it had
@@ -667,9 +668,7 @@ def run_scored(
                             redo[pair][1].append(gaze)
                             continue
                         runtime = ct.runtime_s + rt.runtime_s
-                        add_row(
-                            pair, gaze, c_seed, opts, ct, rt.positions, runtime, "scored-rollouts"
-                        )
+                        add_row(pair, gaze, c_seed, opts, step, runtime, "scored-rollouts")
 
     score_ready()
     for _ in run_units(rollout_unit, units, args.workers, args.backend, desc="rollouts"):
@@ -679,18 +678,10 @@ def run_scored(
     for u, res in run_units(pairing_unit, plays, args.workers, args.backend, desc="replanned"):
         pair = keys[id(u)]
         ct = Trajectory(res["chaser_positions"], res["chaser_gazes"])
+        opts, c_seed = u[3], u[2][0]
         for gaze in redo[pair][1]:
-            opts, c_seed = u[3], u[2][0]
-            add_row(
-                pair,
-                gaze,
-                c_seed,
-                opts,
-                ct,
-                res["runner_positions"],
-                res["runtime_s"],
-                "played-pairing",
-            )
+            step = detection(ct, res["runner_positions"], gaze)
+            add_row(pair, gaze, c_seed, opts, step, res["runtime_s"], "played-pairing")
 
 
 def pairing_unit(
