@@ -32,6 +32,7 @@ import shapely
 
 from pursuit_env.city import City
 from pursuit_env.city_arrays import CityArrays
+from pursuit_env.kernel_cache import LEAF
 
 __all__ = [
     "EPS",
@@ -72,7 +73,7 @@ def _cross(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> 
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def sort_prefix(a: np.ndarray, n: int) -> None:
     """Sort ``a[:n]`` ascending in place (insertion sort: the scratch arrays of the segment
     tests hold a handful of values; no allocation, and no quicksort to compile).  For values
@@ -86,7 +87,7 @@ def sort_prefix(a: np.ndarray, n: int) -> None:
         a[j + 1] = v
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def point_strictly_inside(px: float, py: float, edges: np.ndarray, e0: int, e1: int) -> bool:
     """Even-odd ray casting over edges[e0:e1]; points on the boundary are not inside."""
     inside = False
@@ -108,7 +109,7 @@ def point_strictly_inside(px: float, py: float, edges: np.ndarray, e0: int, e1: 
     return inside
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _segment_blocked_by(
     ax: float,
     ay: float,
@@ -196,7 +197,7 @@ def _segment_blocked_by(
     return False
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def any_blocked(
     ax: float,
     ay: float,
@@ -227,7 +228,7 @@ def segment_blocked(ax: float, ay: float, bx: float, by: float, ca: CityArrays) 
     return any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def segment_free(ax: float, ay: float, bx: float, by: float, ca: CityArrays) -> bool:
     """Exact: the segment a-b has no point strictly inside a building (:func:`any_blocked`
     on ``ca``'s arrays, negated)."""
@@ -264,7 +265,7 @@ def nearby_buildings(x: float, y: float, r: float, ca: CityArrays, sel: np.ndarr
     return Nearby(ca, sel, n)
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def segment_free_near(ax: float, ay: float, bx: float, by: float, near: Nearby) -> bool:
     """:func:`segment_free` over the buildings of ``near`` only: the same boolean for any
     segment inside the square ``near`` was made for (:func:`nearby_buildings`)."""
@@ -281,13 +282,13 @@ def segment_free_near(ax: float, ay: float, bx: float, by: float, near: Nearby) 
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def in_box(x: float, y: float, bounds: np.ndarray) -> bool:
     """(x, y) is inside the closed box ``bounds``."""
     return bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3]
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def point_free(x: float, y: float, bounds: np.ndarray, ca: CityArrays) -> bool:
     """Inside the closed bounds and not strictly inside a building."""
     if not in_box(x, y, bounds):
@@ -325,7 +326,7 @@ def _blocked_kernel(
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def visible_pair(
     ox: float,
     oy: float,
@@ -400,7 +401,7 @@ def _ray_kernel(
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def free_fraction_bisect(
     ax: float,
     ay: float,

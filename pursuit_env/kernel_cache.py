@@ -24,9 +24,25 @@ from typing import Any
 import numba
 import numba.core.event
 
-__all__ = ["COMPILE_LOG_ENV", "kernel_cache_dir", "record_compile_times", "use_kernel_cache"]
+__all__ = [
+    "COMPILE_LOG_ENV",
+    "LEAF",
+    "kernel_cache_dir",
+    "record_compile_times",
+    "use_kernel_cache",
+]
 
 COMPILE_LOG_ENV = "PURSUIT_COMPILE_LOG"  # a JSON path: record every kernel's compile time there
+
+# The options of a *leaf kernel*: ``@numba.njit(**LEAF)``.  A leaf allocates nothing and returns
+# no array (nor a tuple holding one): it reads and writes arrays its caller owns and returns
+# scalars.  It is compiled without numba's reference counting (``_nrt=False``): every call of a
+# kernel with array arguments otherwise increments and decrements each array's count (atomic
+# operations) on entry and exit: pure overhead for a kernel that keeps no reference.  The
+# arithmetic is the same, so the results are the same bit for bit.  numba refuses to compile
+# a leaf that allocates; returning an array from one would hand its caller a reference that was
+# never counted, so a leaf's return annotation names scalars only (tests/test_layout.py checks).
+LEAF: dict[str, Any] = {"cache": True, "_nrt": False}
 
 
 def kernel_cache_dir(*package_dirs: str | os.PathLike[str]) -> Path:

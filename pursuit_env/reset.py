@@ -19,6 +19,7 @@ import numpy as np
 from pursuit_env.city import City
 from pursuit_env.config import GOAL_RADIUS, P_CX, P_CY, EnvConfig
 from pursuit_env.errors import InvalidOptionError
+from pursuit_env.kernel_cache import LEAF
 from pursuit_env.state import WorldState, freeze
 
 __all__ = ["landmark_options", "sample_initial_state", "sample_landmarks", "initial_state_kernel"]
@@ -54,14 +55,14 @@ def landmark_options(city: City, options: Mapping[str, Any] | None) -> np.ndarra
 
 
 # -- the compiled reset ----------------------------------------------------------------------
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _heading(fx: float, fy: float, tx: float, ty: float) -> float:
     """Angle from (fx, fy) toward (tx, ty); 0 (+x) when the points coincide."""
     dx, dy = tx - fx, ty - fy
     return math.atan2(dy, dx) if (dx != 0.0 or dy != 0.0) else 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _rand_landmark(u: float, n: int, exclude: int) -> int:
     """Map a uniform ``u`` in [0, 1) to a landmark index in ``range(n)`` other than
     ``exclude`` (uniformly; ``exclude = -1``: any)."""
@@ -71,7 +72,7 @@ def _rand_landmark(u: float, n: int, exclude: int) -> int:
     return k + 1 if k >= exclude else k
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def sample_landmarks(u: np.ndarray, fixed: np.ndarray, n: int) -> tuple[int, int, int]:
     """(chaser start, runner start, runner goal) from three uniforms and the fixed indices
     (-1: draw); see :func:`sample_initial_state`."""
@@ -85,7 +86,7 @@ def sample_landmarks(u: np.ndarray, fixed: np.ndarray, n: int) -> tuple[int, int
     return ic, ir, ig
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def initial_state_kernel(
     pos: np.ndarray,
     gaze: np.ndarray,

@@ -14,6 +14,7 @@ from gymnasium import spaces
 from pursuit_env import state
 from pursuit_env.config import CHASER, DEFAULT_SPEED, RUNNER
 from pursuit_env.errors import ConfigError
+from pursuit_env.kernel_cache import LEAF
 from pursuit_env.state import (
     OBS_GOAL_X,
     OBS_GOAL_Y,
@@ -43,7 +44,7 @@ def normalize_role(role: str) -> str:
     return names[role]
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _velocity_toward(
     px: float, py: float, tx: float, ty: float, speed: float
 ) -> tuple[float, float]:
@@ -55,7 +56,7 @@ def _velocity_toward(
     return dx, dy
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def greedy_action(
     obs: np.ndarray,
     runner: bool,
@@ -107,7 +108,7 @@ def greedy_memory(n: int) -> GreedyMemory:
     return GreedyMemory(np.zeros(n, dtype=np.bool_), np.zeros((n, 2)), np.zeros(n))
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def greedy_batch(
     obs: np.ndarray,
     rows: np.ndarray,

@@ -41,6 +41,7 @@ from pursuit_env.config import (
     EnvConfig,
 )
 from pursuit_env.geometry import free_fraction_bisect, segment_blocked, sort_prefix, visible_pair
+from pursuit_env.kernel_cache import LEAF
 from pursuit_env.reset import initial_state_kernel, sample_landmarks
 from pursuit_env.state import (
     ACT_DIM,
@@ -134,7 +135,7 @@ def step_params(config: EnvConfig) -> StepParams:
 
 
 # -- the stages ------------------------------------------------------------------------------
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _entry_fraction(
     ax: float, ay: float, bx: float, by: float, ca: CityArrays, cand: np.ndarray
 ) -> float:
@@ -180,7 +181,7 @@ def _entry_fraction(
     return -1.0
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def unobstructed_end(
     ax: float,
     ay: float,
@@ -216,7 +217,7 @@ def unobstructed_end(
     return min(max(ax + s * dx, x0), x1), min(max(ay + s * dy, y0), y1), True
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def move_kernel(
     out: np.ndarray,
     pos: np.ndarray,
@@ -282,7 +283,7 @@ def move_kernel(
         out[i, 1] = ey
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def oracle_gaze_step(
     cx0: float,
     cy0: float,
@@ -306,7 +307,7 @@ def oracle_gaze_step(
     return previous
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _gaze_kernel(
     out: np.ndarray,
     old_pos: np.ndarray,
@@ -339,7 +340,7 @@ def _gaze_kernel(
         out[1] = old_gaze[1]
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def sees_kernel(pos: np.ndarray, gaze: np.ndarray, p: np.ndarray, ca: CityArrays) -> bool:
     """geometry.visible for the chaser (row 0) looking at the runner (row 1)."""
     return visible_pair(
@@ -347,7 +348,7 @@ def sees_kernel(pos: np.ndarray, gaze: np.ndarray, p: np.ndarray, ca: CityArrays
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def observe_kernel(
     out: np.ndarray,
     pos: np.ndarray,
@@ -388,7 +389,7 @@ def observe_kernel(
         out[1, OBS_OTHER_GAZE_COS], out[1, OBS_OTHER_GAZE_SIN] = cc, sc
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _detect_kernel(chaser_sees: bool, detection: bool) -> bool:
     """Detection is the chaser seeing the runner at the end of a step (never, with
     ``detection=False``: then sightings neither end the episode nor reach the chaser's
@@ -396,7 +397,7 @@ def _detect_kernel(chaser_sees: bool, detection: bool) -> bool:
     return chaser_sees and detection
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _rewards_kernel(detected: bool, reached_goal: bool, goal_reward: float) -> tuple[float, float]:
     """``(chaser, runner)``: ``(+1, -1)`` on detection, else ``(0, 0)``; the runner gets
     ``goal_reward`` extra on the step it first reaches its goal."""
@@ -406,7 +407,7 @@ def _rewards_kernel(detected: bool, reached_goal: bool, goal_reward: float) -> t
     return rc, rr
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def done_kernel(t: int, detected: bool, max_cycles: int) -> tuple[bool, bool]:
     """``(terminated, truncated)`` after step ``t``: terminated on detection, else truncated
     at ``t >= max_cycles`` (never both)."""
@@ -414,7 +415,7 @@ def done_kernel(t: int, detected: bool, max_cycles: int) -> tuple[bool, bool]:
 
 
 # -- one world, N worlds ---------------------------------------------------------------------
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _step_world(
     s: BatchState,
     k: int,

@@ -299,6 +299,57 @@ def test_compiled_kernels_take_at_most_10_parameters() -> None:
     assert hits == [], f"compiled kernels over {MAX_KERNEL_PARAMS} parameters: " + "; ".join(hits)
 
 
+_SCALAR_RETURNS = {"bool", "int", "float", "None", "Any", "tuple"}
+
+
+def _is_leaf(decorator: ast.expr) -> bool:
+    """``@numba.njit(**LEAF)`` (pursuit_env.kernel_cache.LEAF: no reference counting)."""
+    return isinstance(decorator, ast.Call) and any(
+        k.arg is None and isinstance(k.value, ast.Name) and k.value.id == "LEAF"
+        for k in decorator.keywords
+    )
+
+
+def leaf_kernels_returning_arrays(paths: list[Path]) -> list[str]:
+    """``file:line name: annotation`` for every leaf kernel in ``paths`` whose return
+    annotation is missing or names anything but scalars (a leaf has no reference counting, so
+    an array it returned would reach its caller uncounted)."""
+    hits = []
+    for path in paths:
+        for f in _compiled_functions(ast.parse(path.read_text(), str(path))):
+            if not any(_is_leaf(d) for d in f.decorator_list):
+                continue
+            ann = ast.unparse(f.returns) if f.returns is not None else ""
+            words = set(re.findall(r"[A-Za-z_][A-Za-z_0-9.]*", ann))
+            if not ann or not words <= _SCALAR_RETURNS:
+                hits.append(f"{_label(path)}:{f.lineno} {f.name}: -> {ann or '(none)'}")
+    return hits
+
+
+def test_leaf_kernels_return_scalars_only() -> None:
+    """Every ``@numba.njit(**LEAF)`` kernel of pursuit_env or planners is annotated to return
+    scalars (bool, int, float, None, Any for numba's integers, or tuples of them)."""
+    paths = _package_files(*PACKAGES)
+    assert any("(**LEAF)" in p.read_text() for p in paths)  # the check has kernels to check
+    assert leaf_kernels_returning_arrays(paths) == []
+
+
+def test_leaf_check_flags_array_returns(tmp_path: Path) -> None:
+    """The leaf check itself: array, NamedTuple and missing return annotations are flagged,
+    scalar ones and non-leaf kernels are not."""
+    src = tmp_path / "mod.py"
+    src.write_text(
+        "import numba\nimport numpy as np\nLEAF = {}\n\n"
+        "@numba.njit(**LEAF)\ndef ok(a: np.ndarray) -> tuple[float, bool]:\n    return 0.0, True\n\n"
+        "@numba.njit(**LEAF)\ndef arr(a: np.ndarray) -> np.ndarray:\n    return a\n\n"
+        "@numba.njit(**LEAF)\ndef nt(a: np.ndarray) -> Nearby:\n    return a\n\n"
+        "@numba.njit(**LEAF)\ndef bare(a):\n    return a\n\n"
+        "@numba.njit(cache=True)\ndef normal(a: np.ndarray) -> np.ndarray:\n    return a\n"
+    )
+    hits = leaf_kernels_returning_arrays([src])
+    assert [h.split()[1] for h in hits] == ["arr:", "nt:", "bare:"]
+
+
 def test_no_class_of_planners_spans_over_200_lines() -> None:
     """A class of planners (subpackages included) spans at most 200 lines."""
     hits = oversized_classes(_package_files("planners"))

@@ -13,10 +13,12 @@ import math
 import numba
 import numpy as np
 
+from pursuit_env.kernel_cache import LEAF
+
 __all__ = ["copy_rows", "cumulative", "locate", "point_at"]
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def copy_rows(dst: np.ndarray, at: int, src: np.ndarray, lo: int, n: int) -> None:
     """``dst[at : at + n] = src[lo : lo + n]`` for 2-D arrays, element by element.  The kernels
     copy rows with this, never by array assignment: numba compiles an array assignment with a
@@ -36,7 +38,7 @@ def cumulative(pts: np.ndarray) -> np.ndarray:
     return cum
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def locate(cum: np.ndarray, m: int, s: float) -> int:
     """Index i of the edge pts[i] -> pts[i + 1] holding arc length s (cum = cumulative lengths)."""
     lo, hi = 0, m - 2
@@ -49,7 +51,7 @@ def locate(cum: np.ndarray, m: int, s: float) -> int:
     return lo
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def point_at(pts: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
     """The point of the polyline at arc length s (on the edge :func:`locate` finds)."""
     m = pts.shape[0]

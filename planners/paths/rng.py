@@ -13,6 +13,8 @@ from typing import Any
 import numba
 import numpy as np
 
+from pursuit_env.kernel_cache import LEAF
+
 __all__ = ["next_u64", "seed_stream", "uniform01"]
 
 
@@ -21,7 +23,7 @@ def _rotl(x: Any, k: int) -> Any:
     return (x << np.uint64(k)) | (x >> np.uint64(64 - k))
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _splitmix64(x: Any) -> tuple[Any, Any]:
     x = x + np.uint64(0x9E3779B97F4A7C15)
     z = x
@@ -30,7 +32,7 @@ def _splitmix64(x: Any) -> tuple[Any, Any]:
     return x, z ^ (z >> np.uint64(31))
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def seed_stream(state: np.ndarray, seed: Any, stream: Any) -> None:
     """Fill the xoshiro256** state ``uint64[4]`` from (seed, stream) with SplitMix64."""
     _, mixed = _splitmix64(np.uint64(stream))
@@ -40,7 +42,7 @@ def seed_stream(state: np.ndarray, seed: Any, stream: Any) -> None:
         state[i] = z
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def next_u64(s: np.ndarray) -> Any:
     """Next output of xoshiro256** (Blackman & Vigna), advancing the state ``s`` in place."""
     result = _rotl(s[1] * np.uint64(5), 7) * np.uint64(9)
@@ -54,7 +56,7 @@ def next_u64(s: np.ndarray) -> Any:
     return result
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def uniform01(s: np.ndarray) -> float:
     """A double uniform in [0, 1): the top 53 bits of :func:`next_u64`."""
     return float(next_u64(s) >> np.uint64(11)) * (1.0 / 9007199254740992.0)

@@ -40,6 +40,7 @@ from planners.paths.polyline import copy_rows
 from planners.paths.rng import uniform01
 from pursuit_env.city_arrays import CityArrays
 from pursuit_env.geometry import segment_free
+from pursuit_env.kernel_cache import LEAF
 
 __all__ = ["RRTParams", "attach_goal", "plan_path", "rrt_query"]
 
@@ -68,13 +69,13 @@ class _Grid(NamedTuple):
     gh: int
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _cell(x: float, lo: float, size: float, n: int) -> int:
     c = int((x - lo) / size)
     return 0 if c < 0 else (n - 1 if c >= n else c)
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _grid_nearest(
     rx: float,
     ry: float,

@@ -14,18 +14,19 @@ import numpy as np
 from planners.paths.polyline import copy_rows, locate
 from pursuit_env.city_arrays import CityArrays
 from pursuit_env.geometry import segment_free
+from pursuit_env.kernel_cache import LEAF
 
 __all__ = ["smooth_path"]
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _uniform_int(u: float, lo: int, hi: int) -> int:
     """Map a uniform in [0, 1) to an int in [lo, hi]."""
     k = lo + int(u * (hi - lo + 1))
     return hi if k > hi else k
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _reduce_vertices(
     pts: np.ndarray,
     m: int,

@@ -21,6 +21,7 @@ from pursuit_env.geometry import (
     segment_free,
     segment_free_near,
 )
+from pursuit_env.kernel_cache import LEAF
 
 __all__ = ["MAX_REPLANS", "escape_move", "walk_on_path", "walk_path"]
 
@@ -33,7 +34,7 @@ MAX_REPLANS = 10  # RRT paths rejected as not walkable before the fallback walk
 _NEAR_MARGIN = 1.001
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _nearest_in_window(
     pts: np.ndarray, cum: np.ndarray, s0: float, s1: float, x: float, y: float
 ) -> tuple[float, float]:
@@ -57,7 +58,7 @@ def _nearest_in_window(
     return best_s, best
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _circle_exit(
     pts: np.ndarray, cum: np.ndarray, s0: float, x: float, y: float, r: float
 ) -> float:
@@ -83,7 +84,7 @@ def _circle_exit(
     return -1.0
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _chord_ok(
     x: float,
     y: float,
@@ -95,7 +96,7 @@ def _chord_ok(
     return in_box(px, py, bounds) and segment_free_near(x, y, px, py, near)
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _bisect_free(
     x: float,
     y: float,
@@ -124,7 +125,7 @@ def _bisect_free(
     return hi
 
 
-@numba.njit(cache=True)
+@numba.njit(**LEAF)
 def _nearest_free_direction(
     x: float,
     y: float,
