@@ -1,0 +1,154 @@
+"""Profiling the compiled kernels with Linux ``perf`` (``scripts/profile_kernels.py``).
+
+``perf record`` samples machine addresses; code that numba compiled at run time has no symbols,
+so ``perf report`` shows it as bare ``[JIT]`` addresses.  ``perf`` names such code from a
+*perf map*, ``/tmp/perf-<pid>.map``: one line ``<start hex> <size hex> <name>`` per function.
+:func:`write_perf_map` writes that map for every function numba compiled in this process.
+
+numba keeps the LLVM module, and so the addresses, only of the functions it compiled in this
+process, not of those it loaded from its on-disk cache: a profile starts from an empty kernel
+cache (the script points ``$NUMBA_CACHE_DIR`` at a fresh folder before the kernels load).
+Sizes are the distance to the next function's start, so a size may include padding.
+
+:func:`profile_window` records only while a workload runs (``perf record -p <pid>``, started
+after the compile and stopped when the workload returns), so the compile's own samples are not
+in the profile.  Nothing here is used by tests to measure speed.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import re
+import shutil
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from planners.errors import ExperimentConfigError
+
+__all__ = [
+    "compiled_functions",
+    "demangle",
+    "perf_report",
+    "profile_window",
+    "write_perf_map",
+]
+
+_MAX_SIZE = 1 << 20  # a gap larger than this is not one function: write a nominal size
+_NOMINAL_SIZE = 0x2000
+
+
+def compiled_functions() -> list[tuple[int, int, str]]:
+    """``(address, size, symbol)`` of every function numba compiled in this process, sorted by
+    address (the defined functions of each compiled library's LLVM module)."""
+    from numba.core.dispatcher import Dispatcher
+    from numba.core.registry import cpu_target
+
+    engine = cpu_target.target_context.codegen()._engine._ee
+    addresses: dict[int, str] = {}
+    for obj in gc.get_objects():
+        try:
+            if not isinstance(obj, Dispatcher):
+                continue
+        except ReferenceError:  # a weak proxy whose object is gone
+            continue
+        for cres in obj.overloads.values():
+            module = getattr(getattr(cres, "library", None), "_final_module", None)
+            if module is None:  # loaded from the on-disk cache: no module
+                continue
+            for fn in module.functions:
+                if not fn.is_declaration:
+                    address = engine.get_function_address(fn.name)
+                    if address:
+                        addresses[address] = fn.name
+    items = sorted(addresses.items())
+    out = []
+    for i, (address, name) in enumerate(items):
+        gap = items[i + 1][0] - address if i + 1 < len(items) else _NOMINAL_SIZE
+        out.append((address, gap if 0 < gap < _MAX_SIZE else _NOMINAL_SIZE, name))
+    return out
+
+
+def write_perf_map(path: str | os.PathLike[str] | None = None) -> Path:
+    """Write the perf map of :func:`compiled_functions` (default ``/tmp/perf-<pid>.map``, where
+    ``perf report`` looks for it); returns its path."""
+    target = Path(path) if path is not None else Path(f"/tmp/perf-{os.getpid()}.map")
+    lines = [f"{a:x} {s:x} {n}\n" for a, s, n in compiled_functions()]
+    target.write_text("".join(lines))
+    return target
+
+
+def demangle(symbol: str) -> str:
+    """A numba symbol as a dotted Python name: ``_ZN11pursuit_env8geometry12segment_freeB3v29...``
+    -> ``pursuit_env.geometry.segment_free`` (its length-prefixed parts, up to the
+    specialization's suffix); other symbols unchanged."""
+    prefix = "cfunc." if symbol.startswith("cfunc.") else ""
+    body = symbol.removeprefix("cfunc.")
+    if not body.startswith("_ZN"):
+        return symbol
+    s, i, parts = body[3:], 0, []
+    while i < len(s) and s[i].isdigit():
+        j = i
+        while j < len(s) and s[j].isdigit():
+            j += 1
+        n = int(s[i:j])
+        parts.append(s[j : j + n])
+        i = j + n
+    name = ".".join(p.replace("_3clocals_3e", "<locals>") for p in parts)
+    return prefix + name if name else symbol
+
+
+def _perf() -> str:
+    perf = shutil.which("perf")
+    if perf is None:
+        raise ExperimentConfigError("perf not found on PATH (Linux perf is needed to profile)")
+    return perf
+
+
+def profile_window(
+    workload: Callable[[], Any], data: str | os.PathLike[str], frequency: int = 999
+) -> float:
+    """Run ``workload()`` while ``perf record`` samples this process at ``frequency`` Hz into
+    ``data``; returns the workload's wall seconds.  Call it after the compile (a warm-up) and
+    after :func:`write_perf_map`."""
+    if frequency < 1:
+        raise ExperimentConfigError(f"frequency must be >= 1 Hz, got {frequency}")
+    cmd = [_perf(), "record", "-q", "-F", str(frequency), "-p", str(os.getpid()), "-o", str(data)]
+    rec = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    time.sleep(0.5)  # perf attaches
+    if rec.poll() is not None:
+        err = rec.stderr.read().decode(errors="replace").strip() if rec.stderr else ""
+        raise ExperimentConfigError(f"perf record failed: {err.splitlines()[-1] if err else '?'}")
+    t0 = time.perf_counter()
+    try:
+        workload()
+    finally:
+        took = time.perf_counter() - t0
+        rec.send_signal(signal.SIGINT)
+        rec.wait(timeout=60)
+    return took
+
+
+def perf_report(data: str | os.PathLike[str], top: int = 25) -> list[tuple[float, str]]:
+    """The ``top`` symbols of ``data`` by share of its samples, ``(percent, name)``: numba's
+    names demangled (:func:`demangle`), unnamed JIT addresses as ``[JIT]``, others as
+    ``name (library)``."""
+    cmd = [_perf(), "report", "-i", str(data), "--no-children", "--sort", "dso,symbol"]
+    cmd += ["--stdio", "--field-separator=|"]
+    text = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    rows = []
+    for line in text.splitlines():
+        fields = [f.strip() for f in line.split("|")]
+        if line.startswith("#") or len(fields) < 3 or not fields[0].endswith("%"):
+            continue
+        dso, symbol = fields[1], re.sub(r"^\[[.k]\]\s*", "", fields[2])
+        if dso.startswith("[JIT]"):
+            name = "[JIT]" if symbol.startswith("0x") else demangle(symbol)
+        else:
+            name = f"{symbol} ({dso})"
+        rows.append((float(fields[0].rstrip("%")), name))
+    return rows[:top]

@@ -1,0 +1,121 @@
+#!/usr/bin/env python
+"""Profile the compiled planning kernels with Linux ``perf``: which compiled function holds the
+time of a plan or a decision (:mod:`planners.experiments.profiling`).
+
+The kernels are compiled afresh into a temporary cache (numba gives the addresses of what it
+compiled in this process only), a perf map names them, and ``perf record`` samples this
+process only while the workload runs, after the compile.  Prints the top symbols as JSON.
+Usage::
+
+    python scripts/profile_kernels.py --workload plans --plans 3000 --repeat 10
+    python scripts/profile_kernels.py --workload smart --decisions 200 --data /tmp/smart.data
+
+``perf report -i <data>`` then reads the same recording (while the map file still exists).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+if __name__ == "__main__":  # run as a script (not imported): before any kernel module loads,
+    # a fresh kernel cache, so that every kernel compiles in this process
+    os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="pursuit-profile-")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+from typing import Any  # noqa: E402
+
+from planners.experiments.cli import add_debug_flag, run_cli  # noqa: E402
+from planners.experiments.profiling import perf_report, profile_window, write_perf_map  # noqa: E402
+
+
+def _plans_workload(n_plans: int, repeat: int, seed: int) -> tuple[Any, Any, int]:
+    import numba
+    import numpy as np
+
+    from planners.experiments.rrt_benchmark import landmark_pairs
+    from planners.rrt import PathSampler
+    from pursuit_env.city import load_city
+
+    numba.set_num_threads(1)
+    town = load_city("bremen")
+    pairs = landmark_pairs(n_plans, np.random.default_rng(seed), len(town.landmark_names))
+    starts, goals = town.landmark_xy[pairs[:, 0]], town.landmark_xy[pairs[:, 1]]
+    sampler = PathSampler(town)
+    rng = np.random.default_rng(seed)
+
+    def warm() -> None:
+        sampler.sample_many(starts[:4], goals[:4], 28, rng)
+
+    def work() -> None:
+        for _ in range(repeat):
+            sampler.sample_many(starts, goals, 28, rng)
+
+    return warm, work, n_plans * repeat
+
+
+def _smart_workload(decisions: int, seed: int) -> tuple[Any, Any, int]:
+    import numba
+
+    from planners import make_agent
+    from pursuit_env import pursuit_v0
+
+    numba.set_num_threads(1)
+    agent = make_agent("chaser", "smart", K=16, L=4, max_cycles=28, workers=1)
+    env = pursuit_v0.parallel_env(max_cycles=28)
+    obs, infos = env.reset(seed=seed)
+
+    def warm() -> None:
+        agent.reset(seed=seed)
+        agent.act(obs["chaser_0"], infos["chaser_0"])
+
+    def work() -> None:
+        for k in range(decisions):
+            agent.reset(seed=seed + 1 + k)
+            agent.act(obs["chaser_0"], infos["chaser_0"])
+
+    return warm, work, decisions
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--workload", choices=("plans", "smart"), default="plans")
+    p.add_argument("--plans", type=int, default=3000, help="plans: landmark pairs per batch")
+    p.add_argument("--repeat", type=int, default=10, help="plans: batches (default 10)")
+    p.add_argument("--decisions", type=int, default=200, help="smart: decisions at (16, 4)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--frequency", type=int, default=999, help="perf's sampling rate, Hz")
+    p.add_argument("--top", type=int, default=25, help="symbols to print")
+    p.add_argument("--data", default=None, help="perf.data path (default: a temporary file)")
+    add_debug_flag(p)
+    args = p.parse_args(argv)
+    for name in ("plans", "repeat", "decisions", "top"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name} must be >= 1, got {getattr(args, name)}")
+    if args.workload == "plans":
+        warm, work, units = _plans_workload(args.plans, args.repeat, args.seed)
+    else:
+        warm, work, units = _smart_workload(args.decisions, args.seed)
+    print("compiling the kernels afresh (about a minute)...", file=sys.stderr)
+    warm()
+    perf_map = write_perf_map()
+    data = args.data or os.path.join(tempfile.mkdtemp(prefix="pursuit-perf-"), "perf.data")
+    seconds = profile_window(work, data, args.frequency)
+    result = {
+        "workload": args.workload,
+        "units": units,
+        "us_per_unit": seconds / units * 1e6,
+        "perf_data": data,
+        "perf_map": str(perf_map),
+        "top": [{"percent": pct, "symbol": name} for pct, name in perf_report(data, args.top)],
+    }
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(run_cli(main))

@@ -1,0 +1,110 @@
+"""planners.experiments.profiling: the perf map of numba's compiled functions, the demangler,
+perf's absence as a clear error, and (slow, where perf can record) scripts/profile_kernels.py
+end to end.  Nothing here measures speed."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+from helpers import ROOT, SCRIPTS
+
+from planners.errors import ExperimentConfigError
+from planners.experiments import profiling
+from planners.experiments.profiling import (
+    compiled_functions,
+    demangle,
+    perf_report,
+    profile_window,
+    write_perf_map,
+)
+
+
+def test_demangle_reads_numbas_length_prefixed_names() -> None:
+    mangled = "_ZN11pursuit_env8geometry12segment_freeB3v29B38c8tJTIeFIjxEdddd"
+    assert demangle(mangled) == "pursuit_env.geometry.segment_free"
+    assert demangle("cfunc." + mangled) == "cfunc.pursuit_env.geometry.segment_free"
+    local = "_ZN5numba7cpython8builtins6ol_min12_3clocals_3e4implB3v28B54c8"
+    assert demangle(local) == "numba.cpython.builtins.ol_min.<locals>.impl"
+    assert demangle("malloc") == "malloc"  # not numba's: unchanged
+    assert demangle("_ZNfoo") == "_ZNfoo"  # no parts: unchanged
+
+
+def _fresh_kernel():  # noqa: ANN202
+    """A kernel compiled in this process (no cache), so that its module is kept."""
+
+    @numba.njit(cache=False)
+    def profiling_probe_kernel(x: np.ndarray) -> float:
+        return float(x.sum() * 2.0)
+
+    assert profiling_probe_kernel(np.arange(3.0)) == 6.0
+    return profiling_probe_kernel
+
+
+def test_the_perf_map_lists_freshly_compiled_functions(tmp_path: Path) -> None:
+    kernel = _fresh_kernel()  # kept alive: the map lists live dispatchers
+    rows = compiled_functions()
+    assert any("profiling_probe_kernel" in name for _, _, name in rows)
+    addresses = [a for a, _, _ in rows]
+    assert addresses == sorted(addresses) and len(set(addresses)) == len(addresses)
+    assert all(size > 0 for _, size, _ in rows)
+    path = write_perf_map(tmp_path / "perf-1.map")
+    lines = path.read_text().splitlines()
+    assert len(lines) == len(rows)
+    start, size, name = lines[0].split(" ", 2)
+    assert int(start, 16) == rows[0][0] and int(size, 16) == rows[0][1] and name == rows[0][2]
+    assert kernel(np.ones(2)) == 4.0
+
+
+def test_without_perf_the_error_says_so(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setattr(profiling.shutil, "which", lambda name: None)
+    with pytest.raises(ExperimentConfigError, match="perf not found"):
+        profile_window(lambda: None, tmp_path / "perf.data")
+    with pytest.raises(ExperimentConfigError, match="perf not found"):
+        perf_report(tmp_path / "perf.data")
+
+
+def test_a_sampling_rate_below_one_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ExperimentConfigError, match="frequency"):
+        profile_window(lambda: None, tmp_path / "perf.data", frequency=0)
+
+
+def _perf_can_record() -> bool:
+    perf = shutil.which("perf")
+    if perf is None:
+        return False
+    probe = subprocess.run(
+        [perf, "record", "-q", "-o", os.devnull, "--", "true"], capture_output=True, timeout=60
+    )
+    return probe.returncode == 0
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(sys.platform != "linux", reason="Linux perf")
+def test_profile_kernels_script_names_the_compiled_kernels(tmp_path: Path) -> None:
+    """The script compiles afresh, records the workload only, and names numba's functions."""
+    if not _perf_can_record():
+        pytest.skip("perf cannot record here")
+    data = tmp_path / "plans.data"
+    out = subprocess.run(
+        [sys.executable, str(SCRIPTS / "profile_kernels.py"), "--plans", "300", "--repeat", "3"]
+        + ["--data", str(data), "--top", "40"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=900,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    result = json.loads(out.stdout)
+    assert result["workload"] == "plans" and result["units"] == 900
+    assert data.exists() and result["us_per_unit"] > 0
+    names = [row["symbol"] for row in result["top"]]
+    assert any(n.startswith("pursuit_env.geometry.") for n in names), names
+    assert any(n.startswith("planners.paths.") for n in names), names
