@@ -552,3 +552,27 @@ def test_rrt_kernel_without_goal_bias_still_reaches_the_goal_but_not_straight(
         assert np.hypot(*np.diff(path, axis=0).T).max() <= step * (1 + 1e-12)
         assert off_line(path, start, goal).max() > step
         assert it > k
+
+
+# -- the nearest-node grid (planners.paths.rrt_kernel._grid_nearest) ----------------------------
+def test_grid_nearest_node_is_the_scans_answer() -> None:
+    """The grid's nearest node (rings of cells around the query) is the first minimum of a
+    sequential pass, ties included: lattice points with many equal distances, queries inside
+    and outside the nodes' cells, grids of 1 to 400 cells."""
+    from planners.paths.rrt_kernel import _cell, _Grid, _grid_nearest
+
+    rng = np.random.default_rng(7)
+    for size, n in ((1.0, 40), (0.25, 90), (0.05, 300)):
+        gw = gh = max(1, int(np.ceil(1.0 / size)))
+        side = max(1.0 / gw, 1.0 / gh)
+        grid = _Grid(0.0, 0.0, side, gw, gh)
+        pts = rng.integers(0, 21, size=(n, 2)).astype(np.float64) * 0.05
+        head = np.full(gw * gh, -1, dtype=np.int64)
+        nxt = np.empty(n, dtype=np.int64)
+        for i in range(n):
+            c = _cell(pts[i, 1], 0.0, side, gh) * gw + _cell(pts[i, 0], 0.0, side, gw)
+            nxt[i], head[c] = head[c], i
+        for rx, ry in rng.integers(0, 21, size=(60, 2)) * 0.05:
+            d2 = (pts[:, 0] - rx) * (pts[:, 0] - rx) + (pts[:, 1] - ry) * (pts[:, 1] - ry)
+            got = _grid_nearest(float(rx), float(ry), pts, head, nxt, grid)
+            assert got == int(np.argmin(d2)), (size, n, rx, ry)
