@@ -4,7 +4,8 @@ time of a plan or a decision (:mod:`planners.experiments.profiling`).
 
 The kernels are compiled afresh into a temporary cache (numba gives the addresses of what it
 compiled in this process only), a perf map names them, and ``perf record`` samples this
-process only while the workload runs, after the compile.  Prints the top symbols as JSON.
+process only while the workload runs, after the compile.  Prints each library's share of the
+samples (numba's compiled code is ``[JIT]``) and the top symbols as JSON.
 Usage::
 
     python scripts/profile_kernels.py --workload plans --plans 3000 --repeat 10
@@ -28,7 +29,12 @@ import sys  # noqa: E402
 from typing import Any  # noqa: E402
 
 from planners.experiments.cli import add_debug_flag, run_cli  # noqa: E402
-from planners.experiments.profiling import perf_report, profile_window, write_perf_map  # noqa: E402
+from planners.experiments.profiling import (  # noqa: E402
+    perf_libraries,
+    perf_report,
+    profile_window,
+    write_perf_map,
+)
 
 
 def _plans_workload(n_plans: int, repeat: int, seed: int) -> tuple[Any, Any, int]:
@@ -111,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         "us_per_unit": seconds / units * 1e6,
         "perf_data": data,
         "perf_map": str(perf_map),
+        "by_library": [{"percent": pct, "library": name} for pct, name in perf_libraries(data)],
         "top": [{"percent": pct, "symbol": name} for pct, name in perf_report(data, args.top)],
     }
     print(json.dumps(result, indent=2))

@@ -21,6 +21,7 @@ from planners.experiments import profiling
 from planners.experiments.profiling import (
     compiled_functions,
     demangle,
+    perf_libraries,
     perf_report,
     profile_window,
     write_perf_map,
@@ -69,6 +70,8 @@ def test_without_perf_the_error_says_so(monkeypatch: pytest.MonkeyPatch, tmp_pat
         profile_window(lambda: None, tmp_path / "perf.data")
     with pytest.raises(ExperimentConfigError, match="perf not found"):
         perf_report(tmp_path / "perf.data")
+    with pytest.raises(ExperimentConfigError, match="perf not found"):
+        perf_libraries(tmp_path / "perf.data")
 
 
 def test_a_sampling_rate_below_one_is_refused(tmp_path: Path) -> None:
@@ -105,6 +108,8 @@ def test_profile_kernels_script_names_the_compiled_kernels(tmp_path: Path) -> No
     result = json.loads(out.stdout)
     assert result["workload"] == "plans" and result["units"] == 900
     assert data.exists() and result["us_per_unit"] > 0
+    libraries = {row["library"]: row["percent"] for row in result["by_library"]}
+    assert "[JIT]" in libraries and 0 < sum(libraries.values()) <= 100.5
     names = [row["symbol"] for row in result["top"]]
     assert any(n.startswith("pursuit_env.geometry.") for n in names), names
     assert any(n.startswith("planners.paths.") for n in names), names

@@ -33,6 +33,7 @@ from planners.errors import ExperimentConfigError
 __all__ = [
     "compiled_functions",
     "demangle",
+    "perf_libraries",
     "perf_report",
     "profile_window",
     "write_perf_map",
@@ -133,17 +134,37 @@ def profile_window(
     return took
 
 
-def perf_report(data: str | os.PathLike[str], top: int = 25) -> list[tuple[float, str]]:
-    """The ``top`` symbols of ``data`` by share of its samples, ``(percent, name)``: numba's
-    names demangled (:func:`demangle`), unnamed JIT addresses as ``[JIT]``, others as
-    ``name (library)``."""
-    cmd = [_perf(), "report", "-i", str(data), "--no-children", "--sort", "dso,symbol"]
+def _report_rows(data: str | os.PathLike[str], sort: str) -> list[list[str]]:
+    """The sample rows of ``perf report --sort <sort>`` on ``data``: [percent, field, ...]."""
+    cmd = [_perf(), "report", "-i", str(data), "--no-children", "--sort", sort]
     cmd += ["--stdio", "--field-separator=|"]
     text = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
     rows = []
     for line in text.splitlines():
         fields = [f.strip() for f in line.split("|")]
-        if line.startswith("#") or len(fields) < 3 or not fields[0].endswith("%"):
+        if not line.startswith("#") and len(fields) >= 2 and fields[0].endswith("%"):
+            rows.append(fields)
+    return rows
+
+
+def perf_libraries(data: str | os.PathLike[str]) -> list[tuple[float, str]]:
+    """Each library's share of the samples of ``data``, ``(percent, library)``, largest first;
+    numba's compiled code is ``[JIT]`` (the Python interpreter, numpy and libm beside it say how
+    much of a workload is not compiled)."""
+    out: dict[str, float] = {}
+    for fields in _report_rows(data, "dso"):
+        name = "[JIT]" if fields[1].startswith("[JIT]") else fields[1]
+        out[name] = out.get(name, 0.0) + float(fields[0].rstrip("%"))
+    return sorted(((pct, name) for name, pct in out.items()), reverse=True)
+
+
+def perf_report(data: str | os.PathLike[str], top: int = 25) -> list[tuple[float, str]]:
+    """The ``top`` symbols of ``data`` by share of its samples, ``(percent, name)``: numba's
+    names demangled (:func:`demangle`), unnamed JIT addresses as ``[JIT]``, others as
+    ``name (library)``."""
+    rows = []
+    for fields in _report_rows(data, "dso,symbol"):
+        if len(fields) < 3:
             continue
         dso, symbol = fields[1], re.sub(r"^\[[.k]\]\s*", "", fields[2])
         if dso.startswith("[JIT]"):
