@@ -26,63 +26,16 @@ if __name__ == "__main__":  # run as a script (not imported): before any kernel 
 import argparse  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
-from typing import Any  # noqa: E402
 
 from planners.experiments.cli import add_debug_flag, run_cli  # noqa: E402
 from planners.experiments.profiling import (  # noqa: E402
     perf_libraries,
     perf_report,
+    plans_workload,
     profile_window,
+    smart_workload,
     write_perf_map,
 )
-
-
-def _plans_workload(n_plans: int, repeat: int, seed: int) -> tuple[Any, Any, int]:
-    import numba
-    import numpy as np
-
-    from planners.experiments.rrt_benchmark import landmark_pairs
-    from planners.rrt import PathSampler
-    from pursuit_env.city import load_city
-
-    numba.set_num_threads(1)
-    town = load_city("bremen")
-    pairs = landmark_pairs(n_plans, np.random.default_rng(seed), len(town.landmark_names))
-    starts, goals = town.landmark_xy[pairs[:, 0]], town.landmark_xy[pairs[:, 1]]
-    sampler = PathSampler(town)
-    rng = np.random.default_rng(seed)
-
-    def warm() -> None:
-        sampler.sample_many(starts[:4], goals[:4], 28, rng)
-
-    def work() -> None:
-        for _ in range(repeat):
-            sampler.sample_many(starts, goals, 28, rng)
-
-    return warm, work, n_plans * repeat
-
-
-def _smart_workload(decisions: int, seed: int) -> tuple[Any, Any, int]:
-    import numba
-
-    from planners import make_agent
-    from pursuit_env import pursuit_v0
-
-    numba.set_num_threads(1)
-    agent = make_agent("chaser", "smart", K=16, L=4, max_cycles=28, workers=1)
-    env = pursuit_v0.parallel_env(max_cycles=28)
-    obs, infos = env.reset(seed=seed)
-
-    def warm() -> None:
-        agent.reset(seed=seed)
-        agent.act(obs["chaser_0"], infos["chaser_0"])
-
-    def work() -> None:
-        for k in range(decisions):
-            agent.reset(seed=seed + 1 + k)
-            agent.act(obs["chaser_0"], infos["chaser_0"])
-
-    return warm, work, decisions
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,18 +56,18 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, name) < 1:
             p.error(f"--{name} must be >= 1, got {getattr(args, name)}")
     if args.workload == "plans":
-        warm, work, units = _plans_workload(args.plans, args.repeat, args.seed)
+        load = plans_workload(args.plans, args.repeat, args.seed)
     else:
-        warm, work, units = _smart_workload(args.decisions, args.seed)
+        load = smart_workload(args.decisions, args.seed)
     print("compiling the kernels afresh (about a minute)...", file=sys.stderr)
-    warm()
+    load.warm()
     perf_map = write_perf_map()
     data = args.data or os.path.join(tempfile.mkdtemp(prefix="pursuit-perf-"), "perf.data")
-    seconds = profile_window(work, data, args.frequency)
+    seconds = profile_window(load.work, data, args.frequency)
     result = {
         "workload": args.workload,
-        "units": units,
-        "us_per_unit": seconds / units * 1e6,
+        "units": load.units,
+        "us_per_unit": seconds / load.units * 1e6,
         "perf_data": data,
         "perf_map": str(perf_map),
         "by_library": [{"percent": pct, "library": name} for pct, name in perf_libraries(data)],

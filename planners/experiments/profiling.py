@@ -26,16 +26,20 @@ import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from planners.errors import ExperimentConfigError
+from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 __all__ = [
+    "Workload",
     "compiled_functions",
     "demangle",
     "perf_libraries",
     "perf_report",
+    "plans_workload",
     "profile_window",
+    "smart_workload",
     "write_perf_map",
 ]
 
@@ -173,3 +177,75 @@ def perf_report(data: str | os.PathLike[str], top: int = 25) -> list[tuple[float
             name = f"{symbol} ({dso})"
         rows.append((float(fields[0].rstrip("%")), name))
     return rows[:top]
+
+
+# -- the workloads of scripts/profile_kernels.py ----------------------------------------------
+class Workload(NamedTuple):
+    """A workload to profile: ``warm()`` compiles (call it before :func:`write_perf_map`),
+    ``work()`` is what :func:`profile_window` records, ``units`` how many plans or decisions
+    ``work()`` makes."""
+
+    warm: Callable[[], Any]
+    work: Callable[[], Any]
+    units: int
+
+
+def plans_workload(n_plans: int, repeat: int, seed: int) -> Workload:
+    """``repeat`` batched ``sample_many`` calls of ``n_plans`` plans between random Bremen
+    landmark pairs (the RRT benchmark's pairs), one numba thread."""
+    import numba
+    import numpy as np
+
+    from planners.experiments.rrt_benchmark import landmark_pairs
+    from planners.rrt import PathSampler
+    from pursuit_env.city import load_city
+
+    numba.set_num_threads(1)
+    town = load_city("bremen")
+    pairs = landmark_pairs(n_plans, np.random.default_rng(seed), len(town.landmark_names))
+    starts, goals = town.landmark_xy[pairs[:, 0]], town.landmark_xy[pairs[:, 1]]
+    sampler = PathSampler(town)
+    rng = np.random.default_rng(seed)
+
+    def warm() -> None:
+        sampler.sample_many(starts[:4], goals[:4], DEFAULT_MAX_CYCLES, rng)
+
+    def work() -> None:
+        for _ in range(repeat):
+            sampler.sample_many(starts, goals, DEFAULT_MAX_CYCLES, rng)
+
+    return Workload(warm, work, n_plans * repeat)
+
+
+def smart_workload(decisions: int, seed: int) -> Workload:
+    """``decisions`` first decisions of a smart chaser at the Gym opponents' RL budget
+    (:data:`planners.opponents.RL_BUDGET`'s K and L), each after a reset with its own seed,
+    one worker and one numba thread."""
+    import numba
+
+    from planners import make_agent
+    from planners.opponents import RL_BUDGET
+    from pursuit_env import pursuit_v0
+
+    numba.set_num_threads(1)
+    agent = make_agent(
+        "chaser",
+        "smart",
+        K=RL_BUDGET["K"],
+        L=RL_BUDGET["L"],
+        max_cycles=DEFAULT_MAX_CYCLES,
+        workers=1,
+    )
+    env = pursuit_v0.parallel_env(max_cycles=DEFAULT_MAX_CYCLES)
+    obs, infos = env.reset(seed=seed)
+
+    def warm() -> None:
+        agent.reset(seed=seed)
+        agent.act(obs["chaser_0"], infos["chaser_0"])
+
+    def work() -> None:
+        for k in range(decisions):
+            agent.reset(seed=seed + 1 + k)
+            agent.act(obs["chaser_0"], infos["chaser_0"])
+
+    return Workload(warm, work, decisions)
