@@ -41,6 +41,8 @@ from typing import Any, NamedTuple, overload
 import numpy as np
 import numpy.typing as npt
 
+from planners.streams import ChunkedGenerator, Rng
+
 __all__ = [
     "FloatArray",
     "IntArray",
@@ -69,8 +71,9 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 """An index array (ancestor indices returned by resamplers)."""
 
-Sampler = Callable[[int, np.random.Generator], tuple[Any, npt.ArrayLike]]
-"""``sampler(n, rng) -> (samples, log_weights)``: draw ``n`` weighted samples.
+Sampler = Callable[[int, Rng], tuple[Any, npt.ArrayLike]]
+"""``sampler(n, rng) -> (samples, log_weights)``: draw ``n`` weighted samples (``rng`` a
+``Generator``, or a :class:`~planners.streams.ChunkedGenerator` for a sampler that supports one).
 
 ``samples`` is any particle collection accepted by :func:`take` and ``log_weights`` a 1-D array
 of length ``n`` with ``log p(x, data) - log q(x)`` for each sample.
@@ -173,9 +176,13 @@ def _check_n(n: object, name: str = "n") -> int:
     return int(n)
 
 
-def _check_rng(rng: object) -> None:
-    """Insist on an explicit ``Generator`` so no code path falls back to global random state."""
-    if not isinstance(rng, np.random.Generator):
+def _check_rng(rng: object, chunked: bool = False) -> None:
+    """Insist on an explicit ``Generator`` (or, where ``chunked``, a
+    :class:`~planners.streams.ChunkedGenerator`) so no code path falls back to global random
+    state."""
+    if not isinstance(rng, np.random.Generator) and not (
+        chunked and isinstance(rng, ChunkedGenerator)
+    ):
         raise TypeError(
             f"rng must be a numpy.random.Generator (e.g. np.random.default_rng(seed)), "
             f"got {type(rng).__name__}"
@@ -572,7 +579,7 @@ class ImportanceResult(NamedTuple):
     ess: float
 
 
-def importance_sample(sampler: Sampler, n: int, rng: np.random.Generator) -> ImportanceResult:
+def importance_sample(sampler: Sampler, n: int, rng: Rng) -> ImportanceResult:
     """Draw ``n`` weighted samples and estimate the log normalising constant.
 
     With samples ``x_i ~ q`` and log weights ``log p(x_i, data) - log q(x_i)``,
@@ -589,8 +596,9 @@ def importance_sample(sampler: Sampler, n: int, rng: np.random.Generator) -> Imp
         ``sampler(n, rng) -> (samples, log_weights)``.
     n : int
         Number of samples (>= 1).
-    rng : numpy.random.Generator
-        Passed to ``sampler``.
+    rng : numpy.random.Generator or planners.streams.ChunkedGenerator
+        Passed to ``sampler`` (a chunked generator draws ``n`` samples as its chunks would, one
+        sampler call per chunk, when the sampler keeps :mod:`planners.streams`' contract).
 
     Returns
     -------
@@ -624,7 +632,7 @@ def importance_sample(sampler: Sampler, n: int, rng: np.random.Generator) -> Imp
     >>> bool(abs(result.log_z - np.log(1 / np.sqrt(3))) < 0.05)
     True
     """
-    _check_rng(rng)
+    _check_rng(rng, chunked=True)
     n = _check_n(n)
     samples, raw = sampler(n, rng)
     log_w, m = _check_log_weights(raw, "log weights returned by the sampler")

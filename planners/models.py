@@ -45,6 +45,7 @@ import numpy as np
 
 from planners.errors import AgentConfigError, check_bool, check_choice, check_int, check_real
 from planners.inference import Sampler, importance_sample, log_mean_exp
+from planners.streams import Rng
 from pursuit_env.city import City
 from pursuit_env.config import DEFAULT_FOV_DEG
 from pursuit_env.geometry import visible
@@ -68,7 +69,7 @@ class PathSamplerLike(Protocol):
     """What the models need from a path sampler (``planners.rrt.PathSampler`` provides it)."""
 
     def sample_many(
-        self, starts: np.ndarray, goals: np.ndarray, n_steps: int, rng: np.random.Generator
+        self, starts: np.ndarray, goals: np.ndarray, n_steps: int, rng: Rng
     ) -> np.ndarray: ...
 
 
@@ -231,14 +232,12 @@ class LandmarkPathBank:
     def save(self, path: str) -> None:
         np.savez_compressed(path, paths=self.paths)
 
-    def draw(
-        self, start_idx: np.ndarray, goal_idx: np.ndarray, rng: np.random.Generator
-    ) -> np.ndarray:
+    def draw(self, start_idx: np.ndarray, goal_idx: np.ndarray, rng: Rng) -> np.ndarray:
         pick = rng.integers(0, self.paths.shape[2], size=len(start_idx))
         return self.paths[start_idx, goal_idx, pick]
 
 
-def uniform_landmarks(city: City, n: int, rng: np.random.Generator) -> np.ndarray:
+def uniform_landmarks(city: City, n: int, rng: Rng) -> np.ndarray:
     """``n`` landmark indices of ``city``, i.i.d. uniform (one ``rng.integers`` draw)."""
     return rng.integers(0, len(city.landmark_names), size=n)
 
@@ -255,7 +254,7 @@ class RunnerEndpoints(NamedTuple):
 
 
 def runner_endpoints(
-    city: City, sit: Situation, n: int, rng: np.random.Generator, distinct_goal: bool
+    city: City, sit: Situation, n: int, rng: Rng, distinct_goal: bool
 ) -> RunnerEndpoints:
     """The level-0 runner's prior over its start and goal (the module docstring): the known
     ``sit.runner_start`` / ``sit.runner_goal`` where given, else Uniform(landmarks), the goal
@@ -335,9 +334,7 @@ class PlanningModel:
         vis = visible(self.city, c, gaze, r, cfg.fov_deg, cfg.view_range)
         return vis.sum(axis=-1)
 
-    def _plan(
-        self, starts: np.ndarray, goals: np.ndarray, n_steps: int, rng: np.random.Generator
-    ) -> np.ndarray:
+    def _plan(self, starts: np.ndarray, goals: np.ndarray, n_steps: int, rng: Rng) -> np.ndarray:
         return self.sampler.sample_many(starts, goals, n_steps, rng)
 
     # -- the samplers ------------------------------------------------------------------------
@@ -345,7 +342,7 @@ class PlanningModel:
         """The level-``level`` runner model as a sampler ``(n, rng) -> (RunnerSamples, log_w)``
         (``M`` imagined chasers per sample, default ``config.inner_M``)."""
 
-        def sample(n: int, rng: np.random.Generator) -> tuple[RunnerSamples, np.ndarray]:
+        def sample(n: int, rng: Rng) -> tuple[RunnerSamples, np.ndarray]:
             out = self.runner(sit, level, n, rng, M=M)
             return out, out.log_weights
 
@@ -355,14 +352,14 @@ class PlanningModel:
         """The level-``level`` chaser model as a sampler ``(n, rng) -> (ChaserSamples, log_w)``
         (``L`` runner samples per plan)."""
 
-        def sample(n: int, rng: np.random.Generator) -> tuple[ChaserSamples, np.ndarray]:
+        def sample(n: int, rng: Rng) -> tuple[ChaserSamples, np.ndarray]:
             out = self.chaser(sit, level, n, L, rng)
             return out, out.log_weights
 
         return sample
 
     # -- level 0 -----------------------------------------------------------------------------
-    def naive_chaser(self, sit: Situation, n: int, rng: np.random.Generator) -> ChaserSamples:
+    def naive_chaser(self, sit: Situation, n: int, rng: Rng) -> ChaserSamples:
         """Level 0 chaser: goal ~ Uniform(landmarks), RRT plan from its current position."""
         T = self.horizon
         if sit.chaser_goal is None:
@@ -374,7 +371,7 @@ class PlanningModel:
         past = np.broadcast_to(sit.chaser_past[:-1], (n, sit.t, 2))
         return ChaserSamples(np.concatenate([past, plans], axis=1), np.zeros(n))
 
-    def naive_runner(self, sit: Situation, n: int, rng: np.random.Generator) -> RunnerSamples:
+    def naive_runner(self, sit: Situation, n: int, rng: Rng) -> RunnerSamples:
         """Level 0 runner: start, goal ~ Uniform(landmarks), one RRT path over the episode."""
         T = self.horizon
         ends = runner_endpoints(self.city, sit, n, rng, self.config.distinct_runner_goal)
@@ -390,7 +387,7 @@ class PlanningModel:
         sit: Situation,
         level: int,
         n: int,
-        rng: np.random.Generator,
+        rng: Rng,
         M: int | None = None,
     ) -> RunnerSamples:
         """``n`` weighted runner samples of reasoning depth ``level``; a level >= 1 sample is
@@ -410,7 +407,7 @@ class PlanningModel:
         runner_paths: np.ndarray,
         chaser_level: int,
         M: int,
-        rng: np.random.Generator,
+        rng: Rng,
     ) -> RunnerSamples:
         """Weigh whole-episode runner paths ``(n, T+1, 2)`` by their risk: draw ``n * M``
         imagined level-``chaser_level`` chasers (through :meth:`chaser_sampler`, ``inner_L``
@@ -443,9 +440,7 @@ class PlanningModel:
         """``-alpha * T_vis^R`` over the whole episode (chaser's past + imagined future)."""
         return -self.config.alpha * self.visible_counts(chaser_paths, runner_paths, 0)
 
-    def chaser(
-        self, sit: Situation, level: int, n: int, L: int, rng: np.random.Generator
-    ) -> ChaserSamples:
+    def chaser(self, sit: Situation, level: int, n: int, L: int, rng: Rng) -> ChaserSamples:
         """``n`` weighted chaser plans of depth ``level``, each scored against ``L`` runners
         drawn through :meth:`runner_sampler` (level ``level - 1``)."""
         if level < 0:

@@ -87,7 +87,8 @@ import numpy as np
 
 from planners.compile_notice import announce_compile
 from planners.errors import AgentConfigError, PlannerError
-from planners.paths.batch import pad_paths, raw_batch, sample_batch, sample_padded
+from planners.paths.batch import RowSeeds, pad_paths, raw_batch, sample_batch, sample_padded
+from planners.streams import ChunkedGenerator
 from pursuit_env.city import City, load_city
 from pursuit_env.city_arrays import CityArrays, city_arrays
 from pursuit_env.config import DEFAULT_SPEED
@@ -110,7 +111,7 @@ BACKENDS: tuple[str, ...] = ("compiled", "ompl")
 
 PointLike = str | Sequence[float] | np.ndarray
 PointsLike = str | Sequence[Any] | np.ndarray
-RngLike = np.random.Generator | int | None
+RngLike = np.random.Generator | ChunkedGenerator | int | None
 
 
 class PlanningError(PlannerError, RuntimeError):
@@ -278,8 +279,9 @@ def _pairs(
     starts: PointsLike,
     goals: PointsLike,
     rng: RngLike,
-) -> tuple[np.ndarray, np.ndarray, np.random.Generator]:
-    """Validated, broadcast (N, 2) start and goal arrays and the Generator."""
+) -> tuple[np.ndarray, np.ndarray, np.random.Generator | ChunkedGenerator]:
+    """Validated, broadcast (N, 2) start and goal arrays and the Generator (a
+    :class:`~planners.streams.ChunkedGenerator` as it is)."""
     a = _points(city, starts, "start")
     b = _points(city, goals, "goal")
     if len(a) != len(b):
@@ -291,8 +293,43 @@ def _pairs(
             raise ValueError(f"starts and goals do not broadcast: {len(a)} starts, {len(b)} goals")
     _check_free(city, bounds, index, a, "start")
     _check_free(city, bounds, index, b, "goal")
-    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    if isinstance(rng, (np.random.Generator, ChunkedGenerator)):
+        gen = rng
+    else:
+        gen = np.random.default_rng(rng)
     return np.ascontiguousarray(a), np.ascontiguousarray(b), gen
+
+
+def _draw_seed(gen: np.random.Generator) -> np.uint64:
+    """A batch's seed: one uint64 draw from ``gen`` (plan k then uses stream k)."""
+    return np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
+
+
+def _row_seeds(gen: np.random.Generator | ChunkedGenerator, n: int) -> RowSeeds:
+    """The streams of ``n`` plans: one seed from ``gen``, streams ``0 .. n-1``; for a chunked
+    generator one seed per chunk from its own generator, and streams from 0 in each chunk."""
+    if isinstance(gen, np.random.Generator):
+        return RowSeeds(np.full(n, _draw_seed(gen), dtype=np.uint64), np.arange(n, dtype=np.int64))
+    seeds = np.empty(n, dtype=np.uint64)
+    streams = np.empty(n, dtype=np.int64)
+    for c in gen.chunks(n):
+        seeds[c.start : c.stop] = _draw_seed(c.generator)
+        streams[c.start : c.stop] = np.arange(c.stop - c.start)
+    return RowSeeds(seeds, streams)
+
+
+def _by_chunk(gen: ChunkedGenerator, n: int, sample: Any) -> Any:
+    """``sample(generator, rows)`` for each chunk of ``n`` rows, joined in order (arrays
+    concatenated, lists chained, :class:`RawPlans` joined field by field)."""
+    parts = [sample(c.generator, slice(c.start, c.stop)) for c in gen.chunks(n)]
+    if isinstance(parts[0], RawPlans):
+        return RawPlans(
+            [p for part in parts for p in part.paths],
+            np.concatenate([part.iterations for part in parts]),
+        )
+    if isinstance(parts[0], list):
+        return [p for part in parts for p in part]
+    return np.concatenate(parts)
 
 
 def _planning_error(
@@ -477,6 +514,11 @@ class PathSampler:
         list), broadcast against each other.  Returns a float64 array ``(N, n_steps, 2)``, or,
         with ``n_steps=None``, a list of N arrays ``(n_i, 2)`` each ending at its goal.  Path
         semantics as in :meth:`sample`.
+
+        With a :class:`~planners.streams.ChunkedGenerator` as ``rng``, chunk ``c``'s rows are
+        the paths ``sample_many`` gives for those rows with chunk ``c``'s generator, bit for bit
+        (the compiled backend still plans all rows in one call); a :class:`PlanningError` then
+        names the first row without a path.
         """
         if n_steps is not None:
             if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)):
@@ -489,20 +531,23 @@ class PathSampler:
             n = len(a)
             if n == 0:
                 return [] if n_steps is None else np.empty((0, n_steps, 2))
+            if isinstance(gen, ChunkedGenerator) and (self.backend == "ompl" or n_steps is None):
+                return _by_chunk(gen, n, lambda g, s: self.sample_many(a[s], b[s], n_steps, g))
             if self.backend == "ompl":
+                assert isinstance(gen, np.random.Generator)
                 return self._ompl.sample(self, a, b, n_steps, gen)
-            seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
             if n_steps is not None:
                 padded, rejected, irregular, failed = sample_padded(
-                    a, b, seed, n_steps, self._params, self._iparams, *self._arrays
+                    a, b, _row_seeds(gen, n), n_steps, self._params, self._iparams, *self._arrays
                 )
                 self.rejected_paths += rejected
                 self.irregular_steps += irregular
                 if failed >= 0:
                     raise _planning_error(self.city, self.config, a[failed], b[failed])
                 return padded
+            assert isinstance(gen, np.random.Generator)
             flat, offsets, rejected, irregular, failed = sample_batch(
-                a, b, seed, self._params, self._iparams, *self._arrays
+                a, b, _draw_seed(gen), self._params, self._iparams, *self._arrays
             )
         self.rejected_paths += rejected
         self.irregular_steps += irregular
@@ -524,12 +569,13 @@ class PathSampler:
             a, b, gen = _pairs(self.city, self._bounds, self._index, starts, goals, rng)
             if len(a) == 0:
                 return RawPlans([], np.zeros(0, dtype=np.int64))
+            if isinstance(gen, ChunkedGenerator):
+                return _by_chunk(gen, len(a), lambda g, s: self.plan_raw(a[s], b[s], g))
             if self.backend == "ompl":
                 paths, iterations = self._ompl.get().plan_raw(a, b, gen)
                 return RawPlans(paths, iterations)
-            seed = np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
             flat, offsets, iterations, failed = raw_batch(
-                a, b, seed, self._params, self._iparams, *self._arrays
+                a, b, _draw_seed(gen), self._params, self._iparams, *self._arrays
             )
         if failed >= 0:
             raise _planning_error(self.city, self.config, a[failed], b[failed])

@@ -1,7 +1,8 @@
 """The level >= 1 chaser's particle evaluator: its ``K`` weighted plans drawn in a fixed number
 of chunks (``n_chunks``), each from a child seed spawned deterministically from the agent's
-generator, in this process (``workers=1``) or in a process pool with one planning model per
-worker process (each worker takes its share of the sampler's threads,
+generator, in this process (``workers=1``: all chunks in one model call, through a
+:class:`~planners.streams.ChunkedGenerator`) or in a process pool with one planning model per
+worker process, one chunk per task (each worker takes its share of the sampler's threads,
 :func:`planners.rrt.share_threads`).  The chunks and their seeds do not depend on ``workers``,
 so the particles are the same, bit for bit, for any number of workers."""
 
@@ -18,6 +19,7 @@ from planners.agent.config import AgentConfig
 from planners.agent.paths import make_path_sampler
 from planners.models import ChaserSamples, LandmarkPathBank, PlanningModel, Situation
 from planners.rrt import share_threads
+from planners.streams import ChunkedGenerator
 from pursuit_env.city import City
 
 __all__ = ["ChaserEvaluator"]
@@ -75,23 +77,20 @@ class ChaserEvaluator:
 
     def samples(self, sit: Situation, level: int, rng: np.random.Generator) -> ChaserSamples:
         """``K`` weighted plans in :class:`~planners.models.ChaserSamples`: one draw from
-        ``rng`` (the root seed of the chunks), then the chunks, concatenated in order."""
+        ``rng`` (the root seed of the chunks), then the chunks, concatenated in order (with one
+        worker, one model call over all chunks: the same particles, bit for bit)."""
         cfg = self.config
         sizes = _chunk_sizes(cfg.K, cfg.n_chunks)
         seeds = np.random.SeedSequence(rng.integers(0, 2**63)).spawn(len(sizes))
         if cfg.workers == 1:
-            parts = [
-                self.model.chaser(sit, level, n, cfg.L, np.random.default_rng(s))
-                for n, s in zip(sizes, seeds, strict=True)
-            ]
-        else:
-            pool = self._get_pool()
-            futs = [
-                pool.submit(_chaser_chunk, sit, level, n, cfg.L, s)
-                for n, s in zip(sizes, seeds, strict=True)
-            ]
-            parts = [f.result() for f in futs]
-        return cast(ChaserSamples, _concat(parts))
+            chunked = ChunkedGenerator([np.random.default_rng(s) for s in seeds], sizes)
+            return self.model.chaser(sit, level, cfg.K, cfg.L, chunked)
+        pool = self._get_pool()
+        futs = [
+            pool.submit(_chaser_chunk, sit, level, n, cfg.L, s)
+            for n, s in zip(sizes, seeds, strict=True)
+        ]
+        return cast(ChaserSamples, _concat([f.result() for f in futs]))
 
     def _get_pool(self) -> ProcessPoolExecutor:
         if self._pool is None:

@@ -29,6 +29,7 @@ from planners.paths.walk import MAX_REPLANS, escape_move, walk_on_path, walk_pat
 from pursuit_env.city_arrays import CityArrays, with_scratch
 
 __all__ = [
+    "RowSeeds",
     "pad_paths",
     "raw_batch",
     "sample_batch",
@@ -168,11 +169,21 @@ class PaddedPlans(NamedTuple):
     found: np.ndarray
 
 
+class RowSeeds(NamedTuple):
+    """Per-plan random streams for :func:`sample_padded`: plan k draws from stream
+    ``streams[k]`` (int64) of ``seeds[k]`` (uint64).  One seed with streams ``0 .. N-1`` is a
+    plain batch; the rows of several batches stacked, each with its own seed and streams from 0,
+    plan exactly as those batches would."""
+
+    seeds: np.ndarray
+    streams: np.ndarray
+
+
 @numba.njit(cache=True, nogil=True)
 def sample_rows(
     a: np.ndarray,
     b: np.ndarray,
-    seed: Any,
+    seeds: RowSeeds,
     lo: int,
     hi: int,
     params: np.ndarray,
@@ -183,12 +194,13 @@ def sample_rows(
 ) -> None:
     """Plans ``lo`` to ``hi - 1`` of :func:`sample_padded` into rows ``lo:hi`` of ``out``
     (with scratch of its own, the GIL released: several threads may fill disjoint rows of one
-    ``out`` at once).  Plan k draws from stream k of ``seed``, as in :func:`sample_batch`."""
+    ``out`` at once).  Plan k draws from stream ``seeds.streams[k]`` of ``seeds.seeds[k]``
+    (with one seed and streams ``0 .. N-1``, as in :func:`sample_batch`)."""
     n_steps = out.paths.shape[1]
     state = np.empty(4, dtype=np.uint64)
     own = with_scratch(ca)  # the segment test's scratch, one per call (thread-safe)
     for k in range(lo, hi):
-        seed_stream(state, seed, k)
+        seed_stream(state, seeds.seeds[k], seeds.streams[k])
         w, r, i, ok = _one_path(
             a[k, 0], a[k, 1], b[k, 0], b[k, 1], params, iparams, bounds, own, state,
         )  # fmt: skip
@@ -219,7 +231,7 @@ def _thread_pool() -> ThreadPoolExecutor:
 def sample_padded(
     a: np.ndarray,
     b: np.ndarray,
-    seed: Any,
+    seed: Any | RowSeeds,
     n_steps: int,
     params: np.ndarray,
     iparams: np.ndarray,
@@ -232,13 +244,20 @@ def sample_padded(
 
     Threads rather than numba's ``prange``: the same parallelism, without a ``parallel=True``
     compile of the whole pipeline.  Plan k draws from
-    stream k of ``seed`` and writes only row k, so the result is the same, bit for bit, for any
-    number of threads, and equal to ``pad_paths(*sample_batch(...)[:2], n_steps)``.  Returns
+    stream k of ``seed`` (or, given :class:`RowSeeds`, from its own seed and stream) and writes
+    only row k, so the result is the same, bit for bit, for any number of threads, and equal to
+    ``pad_paths(*sample_batch(...)[:2], n_steps)``.  Returns
     (paths ``(N, n_steps, 2)``, rejected plans, irregular steps, index of the first pair without
     a path or -1); the counts cover the pairs up to and including that one, as
     :func:`sample_batch`'s.
     """
     n = a.shape[0]
+    if isinstance(seed, RowSeeds):
+        rows = seed
+        if rows.seeds.shape != (n,) or rows.streams.shape != (n,):
+            raise ValueError(f"RowSeeds must hold {n} seeds and {n} streams")
+    else:
+        rows = RowSeeds(np.full(n, seed, dtype=np.uint64), np.arange(n, dtype=np.int64))
     out = PaddedPlans(
         np.empty((n, n_steps, 2)),
         np.zeros(n, dtype=np.int64),
@@ -247,7 +266,7 @@ def sample_padded(
     )
     threads = min(numba.get_num_threads(), -(-n // _BLOCK))
     if threads <= 1:
-        sample_rows(a, b, seed, 0, n, params, iparams, bounds, ca, out)
+        sample_rows(a, b, rows, 0, n, params, iparams, bounds, ca, out)
     else:
         blocks = iter(range(0, n, _BLOCK))
         lock = threading.Lock()
@@ -259,7 +278,7 @@ def sample_padded(
                 if lo < 0:
                     return
                 hi = min(lo + _BLOCK, n)
-                sample_rows(a, b, seed, lo, hi, params, iparams, bounds, ca, out)
+                sample_rows(a, b, rows, lo, hi, params, iparams, bounds, ca, out)
 
         for fut in [_thread_pool().submit(work) for _ in range(threads)]:
             fut.result()
