@@ -576,3 +576,76 @@ def test_grid_nearest_node_is_the_scans_answer() -> None:
             d2 = (pts[:, 0] - rx) * (pts[:, 0] - rx) + (pts[:, 1] - ry) * (pts[:, 1] - ry)
             got = _grid_nearest(float(rx), float(ry), pts, head, nxt, grid)
             assert got == int(np.argmin(d2)), (size, n, rx, ry)
+
+
+# -- the compiled RRT against the plain loop ---------------------------------------------------
+def plain_rrt_query(city: City, start, goal, budget: int, rrt: RRTParams, state: np.ndarray):
+    """OMPL's ``RRT::solve`` loop as plainly as it reads (:mod:`planners.paths.rrt_kernel`'s
+    docstring), in Python: every nearest node by a full ``argmin`` (first of equal distances),
+    every motion check made.  The same random numbers as the kernel (``uniform01`` on
+    ``state``) and the same exact segment test."""
+    from planners.paths.rng import uniform01
+    from pursuit_env.geometry import segment_free
+
+    ca = city_arrays(city)
+    lox, loy, hix, hiy = city.bounds
+    nodes, parent = [(float(start[0]), float(start[1]))], [-1]
+    gx, gy = float(goal[0]), float(goal[1])
+    for it in range(1, budget + 1):
+        if uniform01(state) < rrt.goal_bias:
+            rx, ry = gx, gy
+        else:
+            rx = (hix - lox) * uniform01(state) + lox
+            ry = (hiy - loy) * uniform01(state) + loy
+        xy = np.array(nodes)
+        dx, dy = xy[:, 0] - rx, xy[:, 1] - ry
+        k = int(np.argmin(dx * dx + dy * dy))
+        nx, ny = nodes[k]
+        d = math.sqrt((nx - rx) * (nx - rx) + (ny - ry) * (ny - ry))
+        if d > rrt.step:
+            t = rrt.step / d
+            x, y = nx + (rx - nx) * t, ny + (ry - ny) * t
+        else:
+            x, y = rx, ry
+        if not segment_free(nx, ny, x, y, ca):
+            continue
+        nodes.append((x, y))
+        parent.append(k)
+        if math.sqrt((x - gx) * (x - gx) + (y - gy) * (y - gy)) <= rrt.tolerance:
+            chain, j = [], len(nodes) - 1
+            while j >= 0:
+                chain.append(nodes[j])
+                j = parent[j]
+            return np.array(chain[::-1]), it
+    return np.empty((0, 2)), budget
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_compiled_rrt_query_is_the_plain_loop(bremen: City, seed: int) -> None:
+    """Bit for bit, path and iteration count, on Bremen between random landmarks (the tree
+    passes the grid's threshold on the long ones), at the default settings: the kernel's nearest
+    node to the goal kept as nodes are added, its skipped repeat motion checks toward the goal
+    and its grid search change nothing."""
+    cfg = RRTConfig()
+    rrt = RRTParams(cfg.range, cfg.goal_bias, cfg.goal_tolerance)
+    rng = np.random.default_rng(seed)
+    xy = bremen.landmark_xy
+    longest = 0
+    for q in range(12):
+        i, j = rng.choice(len(xy), size=2, replace=False)
+        a, b = xy[i], xy[j]
+        want, want_it = plain_rrt_query(bremen, a, b, 20_000, rrt, _stream(seed, q))
+        got, got_it = rrt_query(
+            float(a[0]), float(a[1]), float(b[0]), float(b[1]), 20_000,
+            np.array(bremen.bounds, dtype=np.float64), rrt, city_arrays(bremen), _stream(seed, q),
+        )  # fmt: skip
+        assert got_it == want_it, (seed, q)
+        assert got.tobytes() == want.tobytes(), (seed, q)
+        longest = max(longest, want_it)
+    assert longest > 400  # a long query: a big tree and many repeated goal samples
+
+
+def _stream(seed: int, k: int) -> np.ndarray:
+    state = np.empty(4, dtype=np.uint64)
+    seed_stream(state, np.uint64(seed), k)
+    return state

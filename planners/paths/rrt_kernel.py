@@ -12,12 +12,16 @@ The compiled RRT follows OMPL's ``geometric::RRT::solve`` (``RRT.cpp``) step by 
   we scan all nodes, through a uniform grid of cells of side ``range`` once the tree has
   ``_GRID_FROM`` nodes, and keep the first of equal distances, a tie OMPL may break
   otherwise);
+* for a goal sample the nearest node is the nearest node to the goal, kept up to date as nodes
+  are added (the node a scan would find: only a strictly nearer node replaces it);
 * ``d`` = distance(nearest, sample); when ``d > range`` the new state is
   ``nearest + (sample - nearest) * (range / d)`` (OMPL: ``interpolate(..., maxDistance_ / d)``),
   else the sample itself, also when ``d == 0`` (then a duplicate node, as in OMPL);
 * one motion check nearest -> new state (OMPL: ``si_->checkMotion``, our exact segment test,
   the same one the OMPL backend's motion validator calls); an invalid extension adds nothing
-  and the iteration ends (OMPL the same);
+  and the iteration ends (OMPL the same).  A goal sample whose nearest node's extension toward
+  the goal was already found invalid would check the same segment again: it is not checked
+  again, the answer is known (about a fifth of the motion checks on Bremen);
 * a valid one adds the node with the nearest as its parent; the goal is satisfied when its
   distance to the goal is ``<= goal_tolerance`` (OMPL: ``GoalRegion::isSatisfied``,
   ``distanceGoal(st) <= threshold_`` with ``GoalState::distanceGoal`` = distance to the goal
@@ -171,13 +175,24 @@ def rrt_query(
     grid = _Grid(lox, loy, size, gw, gh)
     head = np.empty(0, dtype=np.int64)
     it = 0
+    # The nearest node to the goal, kept as nodes are added (the same node and tie rule as a
+    # scan: only a strictly nearer node replaces it), and the node whose extension toward the
+    # goal was found blocked: a goal sample that picks it again makes the same motion check,
+    # so its answer is known (the iteration still counts).
+    gk = 0
+    gdx, gdy = sx - gx, sy - gy
+    gbest = gdx * gdx + gdy * gdy
+    blocked_k = -1
     while it < budget:
-        if uniform01(state) < goal_bias:
+        to_goal = uniform01(state) < goal_bias
+        if to_goal:
             rx, ry = gx, gy
         else:
             rx = (hix - lox) * uniform01(state) + lox
             ry = (hiy - loy) * uniform01(state) + loy
-        if n < _GRID_FROM:
+        if to_goal:
+            k = gk
+        elif n < _GRID_FROM:
             best = math.inf
             k = 0
             for i in range(n):
@@ -204,7 +219,11 @@ def rrt_query(
         else:
             x, y = rx, ry
         it += 1
+        if to_goal and k == blocked_k:
+            continue
         if not segment_free(nx, ny, x, y, ca):
+            if to_goal:
+                blocked_k = k
             continue
         if n == cap:
             cap *= 2
@@ -223,6 +242,10 @@ def rrt_query(
             c = _cell(y, loy, size, gh) * gw + _cell(x, lox, size, gw)
             nxt[n] = head[c]
             head[c] = n
+        gdx, gdy = x - gx, y - gy
+        if gdx * gdx + gdy * gdy < gbest:
+            gbest = gdx * gdx + gdy * gdy
+            gk = n
         n += 1
         if math.sqrt((x - gx) * (x - gx) + (y - gy) * (y - gy)) <= tolerance:
             length = 0
