@@ -10,6 +10,7 @@ Usage::
 
     python scripts/profile_kernels.py --workload plans --plans 3000 --repeat 10
     python scripts/profile_kernels.py --workload smart --decisions 200 --data /tmp/smart.data
+    python scripts/profile_kernels.py --workload vector --envs 1024 --steps 2000
 
 ``perf report -i <data>`` then reads the same recording (while the map file still exists).
 """
@@ -34,6 +35,7 @@ from planners.experiments.profiling import (  # noqa: E402
     plans_workload,
     profile_window,
     smart_workload,
+    vector_workload,
     write_perf_map,
 )
 
@@ -42,23 +44,27 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("--workload", choices=("plans", "smart"), default="plans")
+    p.add_argument("--workload", choices=("plans", "smart", "vector"), default="plans")
     p.add_argument("--plans", type=int, default=3000, help="plans: landmark pairs per batch")
     p.add_argument("--repeat", type=int, default=10, help="plans: batches (default 10)")
     p.add_argument("--decisions", type=int, default=200, help="smart: decisions at (16, 4)")
+    p.add_argument("--envs", type=int, default=1024, help="vector: worlds per batched step")
+    p.add_argument("--steps", type=int, default=2000, help="vector: batched steps")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frequency", type=int, default=999, help="perf's sampling rate, Hz")
     p.add_argument("--top", type=int, default=25, help="symbols to print")
     p.add_argument("--data", default=None, help="perf.data path (default: a temporary file)")
     add_debug_flag(p)
     args = p.parse_args(argv)
-    for name in ("plans", "repeat", "decisions", "top"):
+    for name in ("plans", "repeat", "decisions", "envs", "steps", "top"):
         if getattr(args, name) < 1:
             p.error(f"--{name} must be >= 1, got {getattr(args, name)}")
     if args.workload == "plans":
         load = plans_workload(args.plans, args.repeat, args.seed)
-    else:
+    elif args.workload == "smart":
         load = smart_workload(args.decisions, args.seed)
+    else:
+        load = vector_workload(args.envs, args.steps, args.seed)
     print("compiling the kernels afresh (about a minute)...", file=sys.stderr)
     load.warm()
     perf_map = write_perf_map()

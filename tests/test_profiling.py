@@ -113,3 +113,24 @@ def test_profile_kernels_script_names_the_compiled_kernels(tmp_path: Path) -> No
     names = [row["symbol"] for row in result["top"]]
     assert any(n.startswith("pursuit_env.geometry.") for n in names), names
     assert any(n.startswith("planners.paths.") for n in names), names
+
+
+def test_the_vector_workload_steps_the_batched_env() -> None:
+    """The batched env's workload steps ``vector_env(n)`` ``steps`` times; its units are env
+    steps."""
+    load = profiling.vector_workload(8, 5, 0)
+    assert load.units == 40
+    load.warm()
+    load.work()
+
+
+@pytest.mark.parametrize("flag", ["--envs", "--steps"])
+def test_profile_kernels_refuses_a_vector_size_below_one(flag: str) -> None:
+    out = subprocess.run(
+        [sys.executable, str(SCRIPTS / "profile_kernels.py"), "--workload", "vector", flag, "0"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
+    assert out.returncode == 2 and f"{flag} must be >= 1" in out.stderr

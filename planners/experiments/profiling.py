@@ -40,6 +40,7 @@ __all__ = [
     "plans_workload",
     "profile_window",
     "smart_workload",
+    "vector_workload",
     "write_perf_map",
 ]
 
@@ -249,3 +250,30 @@ def smart_workload(decisions: int, seed: int) -> Workload:
             agent.act(obs["chaser_0"], infos["chaser_0"])
 
     return Workload(warm, work, decisions)
+
+
+def vector_workload(n_envs: int, steps: int, seed: int) -> Workload:
+    """``steps`` steps of ``pursuit_v0.vector_env(n_envs)`` (the raw multi-agent form, both
+    agents) with random actions from a fixed pool, as the batched benchmark steps it; units are
+    env steps (``n_envs`` per call)."""
+    import numpy as np
+
+    from pursuit_env import pursuit_v0
+    from pursuit_env.config import AGENTS
+
+    venv = pursuit_v0.vector_env(n_envs)
+    venv.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    pool = [
+        {a: rng.uniform(-1.0, 1.0, size=(n_envs, 3)).astype(np.float32) for a in AGENTS}
+        for _ in range(max(4, 4096 // n_envs))
+    ]
+
+    def warm() -> None:
+        venv.step(pool[0])
+
+    def work() -> None:
+        for k in range(steps):
+            venv.step(pool[k % len(pool)])
+
+    return Workload(warm, work, n_envs * steps)
