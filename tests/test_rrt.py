@@ -576,4 +576,3 @@ def test_grid_nearest_node_is_the_scans_answer() -> None:
             d2 = (pts[:, 0] - rx) * (pts[:, 0] - rx) + (pts[:, 1] - ry) * (pts[:, 1] - ry)
             got = _grid_nearest(float(rx), float(ry), pts, head, nxt, grid)
             assert got == int(np.argmin(d2)), (size, n, rx, ry)
-
