@@ -42,6 +42,11 @@ GEOMETRY_TESTS = (
 )
 INFERENCE_TESTS = ("tests/test_inference.py", "tests/test_models.py", KILLS)
 RRT_TESTS = ("tests/test_rrt.py", KILLS)
+# the compiled RRT against a line-by-line transcription of OMPL's loop, bit for bit
+RRT_LOOP_TESTS = (
+    "tests/test_rrt_equivalence.py::test_compiled_rrt_is_the_ompl_loop_step_by_step",
+    *RRT_TESTS,
+)
 MODEL_TESTS = ("tests/test_models.py", KILLS)
 
 MUTANTS: tuple[Mutant, ...] = (
@@ -358,10 +363,26 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-goal-bias-flipped",
         RRT_KERNEL,
-        "if uniform01(state) < goal_bias:",
-        "if uniform01(state) > goal_bias:",
+        "to_goal = uniform01(state) < goal_bias",
+        "to_goal = uniform01(state) > goal_bias",
         "the RRT samples the goal with probability 1 - goal_bias",
         RRT_TESTS,
+    ),
+    Mutant(
+        "pk-goal-memo-any-blocked",
+        RRT_KERNEL,
+        "            if to_goal:\n                blocked_k = k\n",
+        "            if True:\n                blocked_k = k\n",
+        "a goal sample skips the motion check of a node whose extension in any direction was blocked",
+        RRT_LOOP_TESTS,
+    ),
+    Mutant(
+        "pk-goal-nearest-stale",
+        RRT_KERNEL,
+        "        if gdx * gdx + gdy * gdy < gbest:",
+        "        if gdx * gdx + gdy * gdy < gbest and n < 64:",
+        "the nearest node to the goal stops being updated once the tree has 64 nodes",
+        RRT_LOOP_TESTS,
     ),
     Mutant(
         "pk-step-cap-doubled",
