@@ -107,6 +107,27 @@ def test_claim_ii_opposite_and_claim_iii_for_deeper_levels() -> None:
     )
 
 
+def test_claim_iii_names_the_levels_not_their_tokens() -> None:
+    """The level-2 runner and the level-3 chaser are named as the matrix names them (the
+    runner's ``smartest``, the chaser's ``level-3``), never by the command-line tokens."""
+    rows = rows_of(
+        {
+            ("smartest", "2"): [False] * 10,
+            ("3", "2"): [True] * 10,
+            ("3", "smarter"): [True] * 10,
+        }
+    )
+    names = [c["claim"] for c in claims(levels_matrix(rows, ("smartest", "3"), ("smarter", "2")))]
+    assert (
+        "(iii) a level-3 chaser detects the smartest runner more often than the smartest" in names
+    )
+    assert (
+        "(iii) a level-2 runner is detected by the level-3 chaser less often than the smarter"
+        in names
+    )
+    assert not any(" 2 runner" in n or " 3 chaser" in n for n in names)
+
+
 def test_markdown_plot_and_script_end_to_end(tmp_path: Path) -> None:
     rows = rows_of(
         {

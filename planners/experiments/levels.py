@@ -198,7 +198,8 @@ def claims(matrix: dict[tuple[str, str], Cell]) -> list[dict[str, Any]]:
             _verdict(
                 m(("smartest", r)),
                 m(("3", r)),
-                f"(iii) a level-3 chaser detects the {r} runner more often than the smartest",
+                f"(iii) a level-3 chaser detects the {_name('runner', r)} runner more often than "
+                "the smartest",
                 b_higher=True,
             )
         )
@@ -208,7 +209,8 @@ def claims(matrix: dict[tuple[str, str], Cell]) -> list[dict[str, Any]]:
             _verdict(
                 m((c, "smarter")),
                 m((c, "2")),
-                f"(iii) a level-2 runner is detected by the {c} chaser less often than the smarter",
+                f"(iii) a level-2 runner is detected by the {_name('chaser', c)} chaser less often "
+                "than the smarter",
                 b_higher=False,
             )
         )
