@@ -305,11 +305,12 @@ def _draw_seed(gen: np.random.Generator) -> np.uint64:
     return np.uint64(gen.integers(0, 2**64, dtype=np.uint64))
 
 
-def _row_seeds(gen: np.random.Generator | ChunkedGenerator, n: int) -> RowSeeds:
-    """The streams of ``n`` plans: one seed from ``gen``, streams ``0 .. n-1``; for a chunked
-    generator one seed per chunk from its own generator, and streams from 0 in each chunk."""
+def _batch_seeds(gen: np.random.Generator | ChunkedGenerator, n: int) -> np.uint64 | RowSeeds:
+    """The streams of ``n`` plans for :func:`sample_padded`: one seed from ``gen`` (plan k
+    then uses stream k); for a chunked generator one seed per chunk from its own generator,
+    and streams from 0 in each chunk."""
     if isinstance(gen, np.random.Generator):
-        return RowSeeds(np.full(n, _draw_seed(gen), dtype=np.uint64), np.arange(n, dtype=np.int64))
+        return _draw_seed(gen)
     seeds = np.empty(n, dtype=np.uint64)
     streams = np.empty(n, dtype=np.int64)
     for c in gen.chunks(n):
@@ -538,7 +539,7 @@ class PathSampler:
                 return self._ompl.sample(self, a, b, n_steps, gen)
             if n_steps is not None:
                 padded, rejected, irregular, failed = sample_padded(
-                    a, b, _row_seeds(gen, n), n_steps, self._params, self._iparams, *self._arrays
+                    a, b, _batch_seeds(gen, n), n_steps, self._params, self._iparams, *self._arrays
                 )
                 self.rejected_paths += rejected
                 self.irregular_steps += irregular

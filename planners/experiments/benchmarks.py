@@ -46,6 +46,7 @@ __all__ = [
     "bench_gym_opponents",
     "bench_vector",
     "bench_vector_section",
+    "random_joint_actions",
 ]
 
 
@@ -599,6 +600,18 @@ def bench_gym_opponents(
 
 
 # -- the batched env ---------------------------------------------------------------------
+def random_joint_actions(n: int, rng: np.random.Generator) -> list[dict[str, np.ndarray]]:
+    """A pool of random joint actions for ``vector_env(n)``: ``max(4, 4096 // n)`` dicts of
+    float32 ``(n, 3)`` arrays, uniform in [-1, 1] (about 4,096 worlds' worth), drawn from
+    ``rng``."""
+    from pursuit_env.config import AGENTS
+
+    return [
+        {a: rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32) for a in AGENTS}
+        for _ in range(max(4, 4096 // n))
+    ]
+
+
 def _rate(step: Any, n: int, pool: list[Any], seconds: float) -> dict[str, Any]:
     for i in range(20):  # warm-up: compile / load the kernels
         step(pool[i % len(pool)])
@@ -659,11 +672,7 @@ def bench_vector(
     for n in sizes:
         venv = pursuit_v0.vector_env(n, **env_kwargs)
         venv.reset(seed=seed)
-        m = max(4, 4096 // n)  # pool of joint actions, ~4096 worlds' worth
-        pool = [
-            {a: rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32) for a in AGENTS}
-            for _ in range(m)
-        ]
+        pool = random_joint_actions(n, rng)
         row = _rate(venv.step, n, pool, seconds)
         row["form"] = "multi-agent (dict of (N, 14) arrays), random actions"
         runs.append(row)

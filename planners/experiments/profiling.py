@@ -258,16 +258,12 @@ def vector_workload(n_envs: int, steps: int, seed: int) -> Workload:
     env steps (``n_envs`` per call)."""
     import numpy as np
 
+    from planners.experiments.benchmarks import random_joint_actions
     from pursuit_env import pursuit_v0
-    from pursuit_env.config import AGENTS
 
     venv = pursuit_v0.vector_env(n_envs)
     venv.reset(seed=seed)
-    rng = np.random.default_rng(seed)
-    pool = [
-        {a: rng.uniform(-1.0, 1.0, size=(n_envs, 3)).astype(np.float32) for a in AGENTS}
-        for _ in range(max(4, 4096 // n_envs))
-    ]
+    pool = random_joint_actions(n_envs, np.random.default_rng(seed))
 
     def warm() -> None:
         venv.step(pool[0])

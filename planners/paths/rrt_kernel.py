@@ -243,11 +243,12 @@ def rrt_query(
             nxt[n] = head[c]
             head[c] = n
         gdx, gdy = x - gx, y - gy
-        if gdx * gdx + gdy * gdy < gbest:
-            gbest = gdx * gdx + gdy * gdy
+        d2_goal = gdx * gdx + gdy * gdy
+        if d2_goal < gbest:
+            gbest = d2_goal
             gk = n
         n += 1
-        if math.sqrt((x - gx) * (x - gx) + (y - gy) * (y - gy)) <= tolerance:
+        if math.sqrt(d2_goal) <= tolerance:
             length = 0
             j = n - 1
             while j >= 0:

@@ -379,8 +379,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-goal-nearest-stale",
         RRT_KERNEL,
-        "        if gdx * gdx + gdy * gdy < gbest:",
-        "        if gdx * gdx + gdy * gdy < gbest and n < 64:",
+        "        if d2_goal < gbest:",
+        "        if d2_goal < gbest and n < 64:",
         "the nearest node to the goal stops being updated once the tree has 64 nodes",
         RRT_LOOP_TESTS,
     ),
@@ -403,8 +403,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-tolerance-squared",
         RRT_KERNEL,
-        "if math.sqrt((x - gx) * (x - gx) + (y - gy) * (y - gy)) <= tolerance:",
-        "if (x - gx) * (x - gx) + (y - gy) * (y - gy) <= tolerance:",
+        "if math.sqrt(d2_goal) <= tolerance:",
+        "if d2_goal <= tolerance:",
         "goal test compares the squared distance with the tolerance",
         RRT_TESTS,
     ),
