@@ -31,7 +31,8 @@ import numpy as np
 import shapely
 
 from pursuit_env.city import City
-from pursuit_env.city_arrays import CityArrays
+from pursuit_env.city_arrays import CityArrays, city_arrays
+from pursuit_env.clearance import BLOCKED, grid_verdict
 from pursuit_env.kernel_cache import LEAF
 
 __all__ = [
@@ -221,18 +222,22 @@ def any_blocked(
 # -- point and segment tests on a city's bundled arrays ---------------------------------------
 # ``ca`` is the city's :class:`~pursuit_env.city_arrays.CityArrays`; ``bounds`` = float64
 # (x0, y0, x1, y1).
-@numba.njit(cache=True, inline="always")
+@numba.njit(**LEAF)
 def segment_blocked(ax: float, ay: float, bx: float, by: float, ca: CityArrays) -> bool:
     """:func:`any_blocked` on ``ca``: does the segment a-b have a point strictly inside a
-    building?"""
+    building?  The clearance grid answers first where it can (the same boolean,
+    :mod:`pursuit_env.clearance`)."""
+    verdict = grid_verdict(ax, ay, bx, by, ca.clear, ca.frame)
+    if verdict >= 0:
+        return verdict == BLOCKED
     return any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)
 
 
 @numba.njit(**LEAF)
 def segment_free(ax: float, ay: float, bx: float, by: float, ca: CityArrays) -> bool:
-    """Exact: the segment a-b has no point strictly inside a building (:func:`any_blocked`
-    on ``ca``'s arrays, negated)."""
-    return not any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)
+    """Exact: the segment a-b has no point strictly inside a building (:func:`segment_blocked`
+    negated)."""
+    return not segment_blocked(ax, ay, bx, by, ca)
 
 
 class Nearby(NamedTuple):
@@ -268,7 +273,9 @@ def nearby_buildings(x: float, y: float, r: float, ca: CityArrays, sel: np.ndarr
 @numba.njit(**LEAF)
 def segment_free_near(ax: float, ay: float, bx: float, by: float, near: Nearby) -> bool:
     """:func:`segment_free` over the buildings of ``near`` only: the same boolean for any
-    segment inside the square ``near`` was made for (:func:`nearby_buildings`)."""
+    segment inside the square ``near`` was made for (:func:`nearby_buildings`).  It does not
+    consult the clearance grid: its chords start beside a wall, where the grid rarely answers,
+    and the look-ups made the walk slower (results/README.md)."""
     ca, sel = near.ca, near.sel
     edges, starts, bboxes, touches = ca.edges, ca.starts, ca.bboxes, ca.touches
     lox, hix = min(ax, bx), max(ax, bx)
@@ -315,14 +322,11 @@ def points_status(pts: np.ndarray, bounds: np.ndarray, ca: CityArrays) -> np.nda
 
 
 @numba.njit(cache=True)
-def _blocked_kernel(
-    a: np.ndarray, b: np.ndarray, edges: np.ndarray, starts: np.ndarray, bboxes: np.ndarray
-) -> np.ndarray:
+def _blocked_kernel(a: np.ndarray, b: np.ndarray, ca: CityArrays) -> np.ndarray:
     n = a.shape[0]
     out = np.zeros(n, dtype=np.bool_)
-    touches = np.empty(edges.shape[0] + 2)
     for i in range(n):
-        out[i] = any_blocked(a[i, 0], a[i, 1], b[i, 0], b[i, 1], edges, starts, bboxes, touches)
+        out[i] = segment_blocked(a[i, 0], a[i, 1], b[i, 0], b[i, 1], ca)
     return out
 
 
@@ -350,7 +354,7 @@ def visible_pair(
         cosang = (dx * math.cos(gaze) + dy * math.sin(gaze)) / math.sqrt(d2)
         if cosang < cos_half_fov - 1e-12:
             return False
-        if any_blocked(ox, oy, tx, ty, ca.edges, ca.starts, ca.bboxes, ca.touches):
+        if segment_blocked(ox, oy, tx, ty, ca):
             return False
     return True
 
@@ -362,13 +366,10 @@ def visible_kernel(
     tgt: np.ndarray,
     cos_half_fov: float,
     range2: float,
-    edges: np.ndarray,
-    starts: np.ndarray,
-    bboxes: np.ndarray,
+    ca: CityArrays,
 ) -> np.ndarray:
     n = obs.shape[0]
     out = np.zeros(n, dtype=np.bool_)
-    ca = CityArrays(edges, starts, bboxes, np.empty(edges.shape[0] + 2))
     for i in range(n):
         out[i] = visible_pair(
             obs[i, 0], obs[i, 1], gaze[i], tgt[i, 0], tgt[i, 1], cos_half_fov, range2, ca
@@ -466,9 +467,7 @@ def segments_blocked(city: City, starts: np.ndarray, ends: np.ndarray) -> np.nda
     out = _blocked_kernel(
         np.ascontiguousarray(a.reshape(-1, 2)),
         np.ascontiguousarray(b.reshape(-1, 2)),
-        city.edges,
-        city.building_edge_start,
-        city.building_bboxes,
+        city_arrays(city),
     )
     return out.reshape(shape)
 
@@ -562,9 +561,7 @@ def visible(
         np.require(q, requirements=("C", "W")),
         cos_half,
         range2,
-        city.edges,
-        city.building_edge_start,
-        city.building_bboxes,
+        city_arrays(city),
     )
     return out.reshape(shape)
 

@@ -47,6 +47,7 @@ from planners.errors import ExperimentConfigError
 from planners.paths.batch import raw_batch, sample_padded, smooth_batch, walk_batch
 from planners.rrt import BACKENDS, PathSampler
 from pursuit_env.city import load_city
+from pursuit_env.city_arrays import clearance_of
 from pursuit_env.geometry import points_status
 
 __all__ = [
@@ -158,23 +159,27 @@ def bench_backend(
     }
 
 
-def _segment_ns(city: Any, length: float, n: int, seed: int) -> float:
+def _segment_ns(city: Any, length: float, n: int, seed: int, indexed: bool = True) -> float:
     """ns per exact segment test (``geometry.segments_blocked``'s kernel) on ``n`` segments of
-    ``length`` from uniform free points in random directions (one thread)."""
+    ``length`` from uniform free points in random directions (one thread); with the city's
+    clearance grid, or (``indexed=False``) the scan of every building box alone."""
     from pursuit_env.city_arrays import city_arrays
+    from pursuit_env.clearance import empty_clearance
     from pursuit_env.geometry import _blocked_kernel
 
     rng = np.random.default_rng(seed)
     x0, y0, x1, y1 = city.bounds
     pts = np.column_stack([rng.uniform(x0, x1, 3 * n), rng.uniform(y0, y1, 3 * n)])
-    arrays = (city.edges, city.building_edge_start, city.building_bboxes)
-    free = points_status(pts, np.array(city.bounds, dtype=np.float64), city_arrays(city)) == 0
+    ca = city_arrays(city)
+    free = points_status(pts, np.array(city.bounds, dtype=np.float64), ca) == 0
+    if not indexed:
+        ca = ca._replace(**dict(zip(("clear", "frame"), empty_clearance(), strict=True)))
     a = np.ascontiguousarray(pts[free][:n])
     ang = rng.uniform(0.0, 2.0 * np.pi, len(a))
     b = np.ascontiguousarray(a + length * np.column_stack([np.cos(ang), np.sin(ang)]))
-    _blocked_kernel(a[:4], b[:4], *arrays)
+    _blocked_kernel(a[:4], b[:4], ca)
     t0 = time.process_time()
-    _blocked_kernel(a, b, *arrays)
+    _blocked_kernel(a, b, ca)
     return (time.process_time() - t0) / len(a) * 1e9
 
 
@@ -231,7 +236,10 @@ def bench_stages(
         "segment_test_ns": {
             "length_0.05": _segment_ns(sampler.city, 0.05, 200_000, seed),
             "length_0.3": _segment_ns(sampler.city, 0.3, 200_000, seed),
+            "length_0.05_scan_only": _segment_ns(sampler.city, 0.05, 200_000, seed, False),
+            "length_0.3_scan_only": _segment_ns(sampler.city, 0.3, 200_000, seed, False),
         },
+        "clearance_grid_bytes": int(sum(a.nbytes for a in clearance_of(sampler.city))),
     }
 
 

@@ -22,6 +22,7 @@ RRT_KERNEL = "planners/paths/rrt_kernel.py"
 SIMPLIFY = "planners/paths/simplify.py"
 WALK = "planners/paths/walk.py"
 MODELS = "planners/models.py"
+CLEARANCE = "pursuit_env/clearance.py"
 
 # the relevant tests per module, fast and pinpointed first (pytest stops at the first failure);
 # tests/test_mutation_kills.py holds the tests written for the survivors of the first run
@@ -48,8 +49,42 @@ RRT_LOOP_TESTS = (
     *RRT_TESTS,
 )
 MODEL_TESTS = ("tests/test_models.py", KILLS)
+CLEARANCE_TESTS = ("tests/test_clearance.py", *GEOMETRY_TESTS)
 
 MUTANTS: tuple[Mutant, ...] = (
+    # -- the clearance grid: pursuit_env/clearance.py ------------------------------------------
+    Mutant(
+        "geo-grid-no-half-diagonal",
+        CLEARANCE,
+        "reach = 0.5 * math.sqrt(2.0) * (side + 2.0 * rel) + rel",
+        "reach = rel",
+        "a cell's bound is its centre's distance, not less the half-diagonal",
+        CLEARANCE_TESTS,
+    ),
+    Mutant(
+        "geo-grid-zero-is-blocked",
+        CLEARANCE,
+        "    if va < 0.0 or vb < 0.0:\n        return 1",
+        "    if va <= 0.0 or vb < 0.0:\n        return 1",
+        "a segment from a cell without a bound counts as blocked",
+        CLEARANCE_TESTS,
+    ),
+    Mutant(
+        "geo-grid-one-disc",
+        CLEARANCE,
+        "    s = va + vb\n",
+        "    s = 2.0 * va\n",
+        "the free test uses the start's disc twice",
+        CLEARANCE_TESTS,
+    ),
+    Mutant(
+        "geo-grid-parity-any-edge",
+        CLEARANCE,
+        "                if parity:\n                    inside = True",
+        "                if not parity:\n                    inside = True",
+        "a cell far from every edge is inside when it is outside some building",
+        CLEARANCE_TESTS,
+    ),
     # -- the env's rules: pursuit_env/step_kernels.py, config.py, reset.py -----------------
     Mutant(
         "core-wall-backoff-fraction",

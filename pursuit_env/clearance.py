@@ -1,0 +1,180 @@
+"""A city's signed clearance grid: the spatial index that lets the exact segment test answer
+most segments with two look-ups (:func:`clearance_grid`, :func:`clearance_at`,
+:func:`grid_verdict`).
+
+The grid covers the city's bounds with square cells.  A cell's value ``v`` is a lower bound on
+the distance from every point of the cell to every building edge, with a sign:
+
+* ``v > 0``: the cell is free (no point of it lies strictly inside a building), and no edge
+  comes nearer than ``v`` to any point of it;
+* ``v < 0``: the cell lies strictly inside a building, at least ``-v`` from every edge;
+* ``v == 0``: no bound (the cell meets an edge or comes within the margin of one); also the
+  value of every point outside the grid.
+
+Two facts about a segment ``a b`` of length ``l`` follow, with ``va``, ``vb`` its ends' values:
+
+* ``va < 0`` or ``vb < 0``: an end lies strictly inside a building, so the segment is
+  **blocked**;
+* ``va >= 0``, ``vb >= 0`` and ``va + vb > l``: the discs of radius ``va`` around ``a`` and
+  ``vb`` around ``b`` cover the segment, meet no edge and contain a free end, so every point
+  of the segment is free: the segment is **free**.
+
+Otherwise the exact test decides.  A value is the distance from the cell's centre to the nearest edge, less
+the half-diagonal of the cell grown by a relative pad (so that a point the index arithmetic puts
+in a cell lies in the grown cell) and less a relative margin, rounded toward zero to float32.  The pad and the
+margin (``1e-9`` times the coordinates' magnitude) are far above the segment test's tolerances
+(``1e-12``), so the grid's answers are the exact test's booleans, bit for bit; the tests compare
+them on random, grazing, touching and collinear segments.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from pursuit_env.kernel_cache import LEAF
+
+__all__ = [
+    "CELLS",
+    "FRAME_SIZE",
+    "BLOCKED",
+    "FREE",
+    "UNKNOWN",
+    "clearance_at",
+    "clearance_grid",
+    "empty_clearance",
+    "grid_verdict",
+]
+
+CELLS = 256  # cells along the longer side of the bounds (measured: results/README.md)
+_REL = 1e-9  # relative pad of the cells and margin of the values (>> the segment test's EPS)
+FRAME_SIZE = 5  # frame: (x0, y0, 1 / cell side, columns, rows)
+
+FREE = 0  # grid_verdict's answers
+BLOCKED = 1
+UNKNOWN = -1
+
+
+def clearance_grid(
+    edges: np.ndarray,
+    starts: np.ndarray,
+    bounds: tuple[float, float, float, float],
+    cells: int = CELLS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The signed clearance grid of the buildings whose edges are ``edges`` (E, 4), building
+    ``k`` owning ``edges[starts[k]:starts[k + 1]]`` (all its rings), over ``bounds`` (this
+    module's docstring): ``(values, frame)``, values float32 ``(rows, columns)``, frame float64
+    ``(x0, y0, 1 / side, columns, rows)``, both read-only.
+
+    ``cells`` is the number of cells along the longer side of the bounds.  The caller
+    (:func:`pursuit_env.city_arrays.city_arrays`) has checked that the bounds are finite and of
+    positive area and the edges finite.
+    """
+    if cells < 1:
+        raise ValueError(f"cells must be >= 1, got {cells}")
+    x0, y0, x1, y1 = (float(v) for v in bounds)
+    side = max(x1 - x0, y1 - y0) / cells
+    nx = max(1, math.ceil((x1 - x0) / side))
+    ny = max(1, math.ceil((y1 - y0) / side))
+    scale = 1.0 + max(abs(x0), abs(y0), abs(x1), abs(y1))
+    if edges.shape[0]:
+        scale = max(scale, 1.0 + float(np.abs(edges).max()))
+    values = _grid_values(edges, starts, x0, y0, side, nx, ny, _REL * scale)
+    out = values.astype(np.float32)
+    # round toward zero: a float32 value never promises more clearance than the float64 one
+    wider = np.abs(out.astype(np.float64)) > np.abs(values)
+    out[wider] = np.nextafter(out[wider], np.float32(0.0))
+    frame = np.array([x0, y0, 1.0 / side, nx, ny], dtype=np.float64)
+    out.setflags(write=False)
+    frame.setflags(write=False)
+    return out, frame
+
+
+@numba.njit(cache=True)
+def _grid_values(
+    edges: np.ndarray,
+    starts: np.ndarray,
+    x0: float,
+    y0: float,
+    side: float,
+    nx: int,
+    ny: int,
+    rel: float,
+) -> np.ndarray:
+    """Each cell's signed bound: the distance from its centre to the nearest edge, less the
+    half-diagonal of the cell grown by ``rel`` on every side, less the margin ``rel``; 0 where
+    that is not above ``rel``.  The sign is the centre's: a centre that far from every edge is
+    inside a building exactly when the ray-casting parity of some building says so."""
+    out = np.zeros((ny, nx))
+    reach = 0.5 * math.sqrt(2.0) * (side + 2.0 * rel) + rel
+    n_b = starts.shape[0] - 1
+    for j in range(ny):
+        cy = y0 + (j + 0.5) * side
+        for i in range(nx):
+            cx = x0 + (i + 0.5) * side
+            best = math.inf
+            for e in range(edges.shape[0]):
+                ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+                dx, dy = bx - ax, by - ay
+                den = dx * dx + dy * dy
+                t = 0.0 if den == 0.0 else ((cx - ax) * dx + (cy - ay) * dy) / den
+                t = min(max(t, 0.0), 1.0)
+                ex, ey = ax + t * dx - cx, ay + t * dy - cy
+                best = min(best, math.sqrt(ex * ex + ey * ey))
+            v = best - reach
+            if v <= rel:
+                continue  # 0: no bound
+            inside = False
+            for k in range(n_b):
+                parity = False
+                for e in range(starts[k], starts[k + 1]):
+                    ay, by = edges[e, 1], edges[e, 3]
+                    if (ay > cy) != (by > cy):
+                        ax, bx = edges[e, 0], edges[e, 2]
+                        if cx < ax + (cy - ay) * (bx - ax) / (by - ay):
+                            parity = not parity
+                if parity:
+                    inside = True
+                    break
+            out[j, i] = -v if inside else v
+    return out
+
+
+def empty_clearance() -> tuple[np.ndarray, np.ndarray]:
+    """A grid of no cells: every look-up gives 0, so the exact test decides every segment."""
+    values = np.zeros((0, 0), dtype=np.float32)
+    frame = np.zeros(FRAME_SIZE, dtype=np.float64)
+    values.setflags(write=False)
+    frame.setflags(write=False)
+    return values, frame
+
+
+@numba.njit(**LEAF)
+def clearance_at(x: float, y: float, values: np.ndarray, frame: np.ndarray) -> float:
+    """The grid value of the cell holding (x, y); 0.0 outside the grid (and for NaN)."""
+    u = (x - frame[0]) * frame[2]
+    v = (y - frame[1]) * frame[2]
+    if 0.0 <= u < frame[3] and 0.0 <= v < frame[4]:
+        return float(values[int(v), int(u)])
+    return 0.0
+
+
+@numba.njit(**LEAF)
+def grid_verdict(
+    ax: float, ay: float, bx: float, by: float, values: np.ndarray, frame: np.ndarray
+) -> int:
+    """``BLOCKED`` (1), ``FREE`` (0) or ``UNKNOWN`` (-1) for the segment a-b from its ends'
+    grid values (this module's docstring); the exact test's boolean wherever it is not
+    ``UNKNOWN``."""
+    va = clearance_at(ax, ay, values, frame)
+    vb = clearance_at(bx, by, values, frame)
+    if va < 0.0 or vb < 0.0:
+        return 1
+    s = va + vb
+    if s > 0.0:
+        dx, dy = bx - ax, by - ay
+        if dx * dx + dy * dy < s * s:
+            return 0
+    return -1
