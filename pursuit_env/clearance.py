@@ -92,7 +92,6 @@ def clearance_grid(
     return out, frame
 
 
-@numba.njit(cache=True)
 def _grid_values(
     edges: np.ndarray,
     starts: np.ndarray,
@@ -106,40 +105,36 @@ def _grid_values(
     """Each cell's signed bound: the distance from its centre to the nearest edge, less the
     half-diagonal of the cell grown by ``rel`` on every side, less the margin ``rel``; 0 where
     that is not above ``rel``.  The sign is the centre's: a centre that far from every edge is
-    inside a building exactly when the ray-casting parity of some building says so."""
-    out = np.zeros((ny, nx))
+    inside a building exactly when the ray-casting parity of some building says so.  Vectorized
+    with numpy over all cells, one edge at a time (no kernel to compile on a first run)."""
     reach = 0.5 * math.sqrt(2.0) * (side + 2.0 * rel) + rel
-    n_b = starts.shape[0] - 1
-    for j in range(ny):
-        cy = y0 + (j + 0.5) * side
-        for i in range(nx):
-            cx = x0 + (i + 0.5) * side
-            best = math.inf
-            for e in range(edges.shape[0]):
-                ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
-                dx, dy = bx - ax, by - ay
-                den = dx * dx + dy * dy
-                t = 0.0 if den == 0.0 else ((cx - ax) * dx + (cy - ay) * dy) / den
-                t = min(max(t, 0.0), 1.0)
-                ex, ey = ax + t * dx - cx, ay + t * dy - cy
-                best = min(best, math.sqrt(ex * ex + ey * ey))
-            v = best - reach
-            if v <= rel:
-                continue  # 0: no bound
-            inside = False
-            for k in range(n_b):
-                parity = False
-                for e in range(starts[k], starts[k + 1]):
-                    ay, by = edges[e, 1], edges[e, 3]
-                    if (ay > cy) != (by > cy):
-                        ax, bx = edges[e, 0], edges[e, 2]
-                        if cx < ax + (cy - ay) * (bx - ax) / (by - ay):
-                            parity = not parity
-                if parity:
-                    inside = True
-                    break
-            out[j, i] = -v if inside else v
-    return out
+    cx = (x0 + (np.arange(nx) + 0.5) * side)[None, :]
+    cy = (y0 + (np.arange(ny) + 0.5) * side)[:, None]
+    d2 = np.full((ny, nx), math.inf)
+    inside = np.zeros((ny, nx), dtype=bool)
+    for k in range(starts.shape[0] - 1):
+        parity = np.zeros((ny, nx), dtype=bool)
+        for ax, ay, bx, by in edges[starts[k] : starts[k + 1]]:
+            dx, dy = bx - ax, by - ay
+            den = dx * dx + dy * dy
+            ex, ey = cx - ax, cy - ay  # (1, nx) and (ny, 1)
+            if den == 0.0:
+                np.minimum(d2, ex * ex + ey * ey, out=d2)
+            else:
+                t = (ex * (dx / den) + ey * (dy / den)).clip(0.0, 1.0)
+                px = ex - t * dx
+                py = ey - t * dy
+                px *= px
+                py *= py
+                px += py
+                np.minimum(d2, px, out=d2)
+            cross = (ay > cy) != (by > cy)  # (ny, 1): the rows whose level the edge spans
+            if cross.any():
+                xint = ax + (cy - ay) * dx / np.where(cross, by - ay, 1.0)
+                parity ^= cross & (cx < xint)
+        inside |= parity
+    v = np.sqrt(d2) - reach
+    return np.where(v > rel, np.where(inside, -v, v), 0.0)
 
 
 def empty_clearance() -> tuple[np.ndarray, np.ndarray]:

@@ -78,11 +78,11 @@ MUTANTS: tuple[Mutant, ...] = (
         CLEARANCE_TESTS,
     ),
     Mutant(
-        "geo-grid-parity-any-edge",
+        "geo-grid-inside-positive",
         CLEARANCE,
-        "                if parity:\n                    inside = True",
-        "                if not parity:\n                    inside = True",
-        "a cell far from every edge is inside when it is outside some building",
+        "np.where(inside, -v, v)",
+        "np.where(inside, v, v)",
+        "a cell inside a building gets a positive (free) value",
         CLEARANCE_TESTS,
     ),
     # -- the env's rules: pursuit_env/step_kernels.py, config.py, reset.py -----------------
