@@ -12,7 +12,16 @@ from pathlib import Path
 
 from shapely.geometry import Polygon
 
-__all__ = ["ROOT", "SCRIPTS", "SQUARE", "SMALL", "TINY_LANDMARKS", "FakeWindow", "run_script"]
+__all__ = [
+    "ROOT",
+    "SCRIPTS",
+    "SQUARE",
+    "SMALL",
+    "TINY_LANDMARKS",
+    "FakeWindow",
+    "holed_city",
+    "run_script",
+]
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / "scripts"
@@ -20,6 +29,22 @@ SCRIPTS = ROOT / "scripts"
 SQUARE = Polygon([(0.4, 0.4), (0.6, 0.4), (0.6, 0.6), (0.4, 0.6)])  # the central building
 SMALL = Polygon([(0.1, 0.7), (0.2, 0.7), (0.2, 0.8), (0.1, 0.8)])  # a second, small one
 TINY_LANDMARKS = {"W": (0.1, 0.5), "E": (0.9, 0.5), "S": (0.5, 0.1), "N": (0.5, 0.9)}
+
+
+def holed_city():
+    """A hand-made city with a courtyard: a square ring [0.2, 0.8]^2 around the hole
+    [0.4, 0.6]^2, and a thin slab [0.05, 0.1] x [0.05, 0.9]."""
+    from pursuit_env.city import City
+
+    ring = Polygon(
+        [(0.2, 0.2), (0.8, 0.2), (0.8, 0.8), (0.2, 0.8)],
+        holes=[[(0.4, 0.4), (0.6, 0.4), (0.6, 0.6), (0.4, 0.6)]],
+    )
+    return City(
+        name="holed",
+        buildings=(ring, Polygon([(0.05, 0.05), (0.1, 0.05), (0.1, 0.9), (0.05, 0.9)])),
+        landmarks={"A": (0.15, 0.1), "B": (0.9, 0.9), "C": (0.5, 0.5)},
+    )
 
 
 class FakeWindow:

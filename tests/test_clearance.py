@@ -11,7 +11,7 @@ import numba
 import numpy as np
 import pytest
 import shapely
-from helpers import SQUARE
+from helpers import SQUARE, holed_city
 
 from pursuit_env.city import City, load_city
 from pursuit_env.city_arrays import city_arrays, clearance_of
@@ -25,18 +25,6 @@ from pursuit_env.clearance import (
     grid_verdict,
 )
 from pursuit_env.geometry import _blocked_kernel
-
-
-def _holed_city() -> City:
-    ring = shapely.Polygon(
-        [(0.2, 0.2), (0.8, 0.2), (0.8, 0.8), (0.2, 0.8)],
-        holes=[[(0.4, 0.4), (0.6, 0.4), (0.6, 0.6), (0.4, 0.6)]],
-    )
-    return City(
-        name="holed",
-        buildings=(ring, shapely.box(0.05, 0.05, 0.1, 0.9)),
-        landmarks={"A": (0.15, 0.1), "B": (0.9, 0.9), "C": (0.5, 0.5)},
-    )
 
 
 def _far_city() -> City:
@@ -55,7 +43,7 @@ def _far_city() -> City:
 
 
 def _city(name: str, two_city: City) -> City:
-    make = {"bremen": lambda: load_city("bremen"), "holed": _holed_city, "far": _far_city}
+    make = {"bremen": lambda: load_city("bremen"), "holed": holed_city, "far": _far_city}
     return two_city if name == "two" else make[name]()
 
 

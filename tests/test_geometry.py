@@ -12,8 +12,8 @@ import numba
 import numpy as np
 import pytest
 import shapely
+from helpers import holed_city
 
-from pursuit_env import City
 from pursuit_env import geometry as geo
 from pursuit_env.city import load_city
 from pursuit_env.city_arrays import city_arrays
@@ -222,24 +222,12 @@ def _near_vs_full(origins: np.ndarray, ends: np.ndarray, r: float, ca) -> tuple[
     return bad, n_blocked, left_out
 
 
-def _holed_city() -> City:
-    ring = shapely.Polygon(
-        [(0.2, 0.2), (0.8, 0.2), (0.8, 0.8), (0.2, 0.8)],
-        holes=[[(0.4, 0.4), (0.6, 0.4), (0.6, 0.6), (0.4, 0.6)]],
-    )
-    return City(
-        name="holed",
-        buildings=(ring, shapely.box(0.05, 0.05, 0.1, 0.9)),
-        landmarks={"A": (0.15, 0.1), "B": (0.9, 0.9), "C": (0.5, 0.5)},
-    )
-
-
 @pytest.mark.parametrize("name", ["bremen", "two", "holed"])
 def test_nearby_buildings_give_the_segment_test_s_booleans(name, two_city):
     """``segment_free_near`` over ``nearby_buildings(x, y, r)`` equals ``segment_free`` for
     1.2e5 chords of length <= r from (x, y): random origins, origins on building vertices and
     edges, chords aimed at vertices (grazing, touching, along walls)."""
-    city = {"bremen": load_city("bremen"), "two": two_city, "holed": _holed_city()}[name]
+    city = {"bremen": load_city("bremen"), "two": two_city, "holed": holed_city()}[name]
     ca = city_arrays(city)
     rng = np.random.default_rng(7)
     r = 0.0583
