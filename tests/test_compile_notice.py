@@ -148,6 +148,9 @@ def test_real_numba_compiles_after_the_first_announce_compile(
     import numba
     from numba.core import event
 
+    earlier = compile_notice._notice  # a listener an earlier test of this process registered
+    if earlier is not None:
+        event.unregister("numba:compile", earlier)
     monkeypatch.setattr(compile_notice, "_listening", True)  # as before the first sample call
     monkeypatch.setattr(compile_notice, "_notice", None)
     err = io.StringIO()
@@ -169,3 +172,5 @@ def test_real_numba_compiles_after_the_first_announce_compile(
         bar.close()
         if compile_notice._notice is not None:
             event.unregister("numba:compile", compile_notice._notice)
+        if earlier is not None:
+            event.register("numba:compile", earlier)
