@@ -15,6 +15,11 @@ Definitions (all exact up to a relative tolerance ``EPS`` on orientation tests):
   cone's edge counts as inside; ``q == p`` counts as visible) and the segment ``p q`` is not
   blocked.
 
+The segment test on a city's bundled arrays (:func:`segment_blocked`, :func:`segment_free`, and
+through them the line of sight) asks the city's clearance grid first
+(:mod:`pursuit_env.clearance`), which answers most segments from their ends alone, with the same
+booleans as the scan of the buildings; :func:`any_blocked` is that scan.
+
 The compiled kernels for other compiled code take a city's arrays bundled, as one
 :class:`~pursuit_env.city_arrays.CityArrays` (``ca``), except the lowest-level tests
 (:func:`any_blocked`, :func:`point_strictly_inside`, :func:`free_fraction_bisect`), which take
