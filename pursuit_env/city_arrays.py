@@ -21,9 +21,9 @@ import numba
 import numpy as np
 
 from pursuit_env.city import City, CityError
-from pursuit_env.clearance import clearance_grid
+from pursuit_env.clearance import clearance_grid, empty_clearance
 
-__all__ = ["CityArrays", "city_arrays", "clearance_of", "with_scratch"]
+__all__ = ["CityArrays", "city_arrays", "clearance_of", "scan_only", "with_scratch"]
 
 
 class CityArrays(NamedTuple):
@@ -73,6 +73,13 @@ def city_arrays(city: City) -> CityArrays:
         clear,
         frame,
     )
+
+
+def scan_only(ca: CityArrays) -> CityArrays:
+    """``ca`` without its clearance grid: every segment test scans the buildings (the brute
+    force the grid's answers must equal; benchmarks and tests compare the two)."""
+    clear, frame = empty_clearance()
+    return ca._replace(clear=clear, frame=frame)
 
 
 def _check(city: City) -> None:

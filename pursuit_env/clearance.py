@@ -19,12 +19,13 @@ Two facts about a segment ``a b`` of length ``l`` follow, with ``va``, ``vb`` it
   ``vb`` around ``b`` cover the segment, meet no edge and contain a free end, so every point
   of the segment is free: the segment is **free**.
 
-Otherwise the exact test decides.  A value is the distance from the cell's centre to the nearest edge, less
-the half-diagonal of the cell grown by a relative pad (so that a point the index arithmetic puts
-in a cell lies in the grown cell) and less a relative margin, rounded toward zero to float32.  The pad and the
-margin (``1e-9`` times the coordinates' magnitude) are far above the segment test's tolerances
-(``1e-12``), so the grid's answers are the exact test's booleans, bit for bit; the tests compare
-them on random, grazing, touching and collinear segments.
+Otherwise the exact test decides.  A value is the distance from the cell's centre to the
+nearest edge, less the half-diagonal of the cell grown by a relative pad (so that a point the
+index arithmetic puts in a cell lies in the grown cell) and less a relative margin, rounded
+toward zero to float32.  The pad and the margin (``1e-9`` times the coordinates' magnitude) are
+far above the segment test's tolerances (``1e-12``), so the grid's answers are the exact test's
+booleans, bit for bit; the tests compare them on random, grazing, touching and collinear
+segments.
 """
 
 from __future__ import annotations
@@ -166,10 +167,10 @@ def grid_verdict(
     va = clearance_at(ax, ay, values, frame)
     vb = clearance_at(bx, by, values, frame)
     if va < 0.0 or vb < 0.0:
-        return 1
+        return BLOCKED
     s = va + vb
     if s > 0.0:
         dx, dy = bx - ax, by - ay
         if dx * dx + dy * dy < s * s:
-            return 0
-    return -1
+            return FREE
+    return UNKNOWN

@@ -10,7 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from shapely.geometry import Polygon
+from shapely.geometry import Polygon, box
 
 __all__ = [
     "ROOT",
@@ -42,7 +42,7 @@ def holed_city():
     )
     return City(
         name="holed",
-        buildings=(ring, Polygon([(0.05, 0.05), (0.1, 0.05), (0.1, 0.9), (0.05, 0.9)])),
+        buildings=(ring, box(0.05, 0.05, 0.1, 0.9)),
         landmarks={"A": (0.15, 0.1), "B": (0.9, 0.9), "C": (0.5, 0.5)},
     )
 

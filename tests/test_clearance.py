@@ -14,7 +14,7 @@ import shapely
 from helpers import SQUARE, holed_city
 
 from pursuit_env.city import City, load_city
-from pursuit_env.city_arrays import city_arrays, clearance_of
+from pursuit_env.city_arrays import city_arrays, clearance_of, scan_only
 from pursuit_env.clearance import (
     BLOCKED,
     FREE,
@@ -45,11 +45,6 @@ def _far_city() -> City:
 def _city(name: str, two_city: City) -> City:
     make = {"bremen": lambda: load_city("bremen"), "holed": holed_city, "far": _far_city}
     return two_city if name == "two" else make[name]()
-
-
-def _brute(city: City):
-    clear, frame = empty_clearance()
-    return city_arrays(city)._replace(clear=clear, frame=frame)
 
 
 @numba.njit
@@ -98,7 +93,7 @@ def test_the_grid_gives_the_scan_s_booleans(name, two_city):
     ca = city_arrays(city)
     a, b = _segments(city, np.random.default_rng(3), 20_000)
     with_grid = _blocked_kernel(a, b, ca)
-    scan = _blocked_kernel(a, b, _brute(city))
+    scan = _blocked_kernel(a, b, scan_only(ca))
     assert np.array_equal(with_grid, scan)
     verdict = _verdicts(a, b, ca.clear, ca.frame)
     assert (verdict[verdict != UNKNOWN] == np.where(scan, BLOCKED, FREE)[verdict != UNKNOWN]).all()

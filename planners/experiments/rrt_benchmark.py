@@ -163,8 +163,7 @@ def _segment_ns(city: Any, length: float, n: int, seed: int, indexed: bool = Tru
     """ns per exact segment test (``geometry.segments_blocked``'s kernel) on ``n`` segments of
     ``length`` from uniform free points in random directions (one thread); with the city's
     clearance grid, or (``indexed=False``) the scan of every building box alone."""
-    from pursuit_env.city_arrays import city_arrays
-    from pursuit_env.clearance import empty_clearance
+    from pursuit_env.city_arrays import city_arrays, scan_only
     from pursuit_env.geometry import _blocked_kernel
 
     rng = np.random.default_rng(seed)
@@ -173,7 +172,7 @@ def _segment_ns(city: Any, length: float, n: int, seed: int, indexed: bool = Tru
     ca = city_arrays(city)
     free = points_status(pts, np.array(city.bounds, dtype=np.float64), ca) == 0
     if not indexed:
-        ca = ca._replace(**dict(zip(("clear", "frame"), empty_clearance(), strict=True)))
+        ca = scan_only(ca)
     a = np.ascontiguousarray(pts[free][:n])
     ang = rng.uniform(0.0, 2.0 * np.pi, len(a))
     b = np.ascontiguousarray(a + length * np.column_stack([np.cos(ang), np.sin(ang)]))

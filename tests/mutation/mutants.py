@@ -64,8 +64,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "geo-grid-zero-is-blocked",
         CLEARANCE,
-        "    if va < 0.0 or vb < 0.0:\n        return 1",
-        "    if va <= 0.0 or vb < 0.0:\n        return 1",
+        "    if va < 0.0 or vb < 0.0:\n        return BLOCKED",
+        "    if va <= 0.0 or vb < 0.0:\n        return BLOCKED",
         "a segment from a cell without a bound counts as blocked",
         CLEARANCE_TESTS,
     ),
