@@ -19,7 +19,13 @@ Two facts about a segment ``a b`` of length ``l`` follow, with ``va``, ``vb`` it
   ``vb`` around ``b`` cover the segment, meet no edge and contain a free end, so every point
   of the segment is free: the segment is **free**.
 
-Otherwise the exact test decides.  A value is the distance from the cell's centre to the
+Otherwise the segment is halved, depth first from ``a``, up to ``BISECTIONS`` times: a point
+between the ends whose value is negative makes it blocked, and it is free once the discs of
+its pieces' ends cover every piece (each piece's ``v0 + v1`` above its length; the union of
+the discs is then one connected free region holding the whole segment).  A smallest piece that
+is not covered leaves the segment to the exact test.  The points are ``a + t (b - a)`` for
+dyadic ``t``, computed in floating point: within ~1e-16 of the segment, far inside the margins
+below.  A value is the distance from the cell's centre to the
 nearest edge, less the half-diagonal of the cell grown by a relative pad (so that a point the
 index arithmetic puts in a cell lies in the grown cell) and less a relative margin, rounded
 toward zero to float32.  The pad and the margin (``1e-9`` times the coordinates' magnitude) are
@@ -38,6 +44,7 @@ import numpy as np
 from pursuit_env.kernel_cache import LEAF
 
 __all__ = [
+    "BISECTIONS",
     "CELLS",
     "FRAME_SIZE",
     "BLOCKED",
@@ -52,6 +59,8 @@ __all__ = [
 CELLS = 256  # cells along the longer side of the bounds (measured: results/README.md)
 _REL = 1e-9  # relative pad of the cells and margin of the values (>> the segment test's EPS)
 FRAME_SIZE = 5  # frame: (x0, y0, 1 / cell side, columns, rows)
+BISECTIONS = 3  # grid_verdict halves a segment at most this often (measured: results/README.md)
+_SMALLEST = 0.5**BISECTIONS  # the smallest piece, as a share of the segment (exact in binary)
 
 FREE = 0  # grid_verdict's answers
 BLOCKED = 1
@@ -161,16 +170,68 @@ def clearance_at(x: float, y: float, values: np.ndarray, frame: np.ndarray) -> f
 def grid_verdict(
     ax: float, ay: float, bx: float, by: float, values: np.ndarray, frame: np.ndarray
 ) -> int:
-    """``BLOCKED`` (1), ``FREE`` (0) or ``UNKNOWN`` (-1) for the segment a-b from its ends'
-    grid values (this module's docstring); the exact test's boolean wherever it is not
-    ``UNKNOWN``."""
+    """``BLOCKED`` (1), ``FREE`` (0) or ``UNKNOWN`` (-1) for the segment a-b from the grid
+    values of its ends and, where they do not decide, of points between them (this module's
+    docstring); the exact test's boolean wherever it is not ``UNKNOWN``."""
     va = clearance_at(ax, ay, values, frame)
     vb = clearance_at(bx, by, values, frame)
     if va < 0.0 or vb < 0.0:
         return BLOCKED
+    dx, dy = bx - ax, by - ay
+    l2 = dx * dx + dy * dy
     s = va + vb
-    if s > 0.0:
-        dx, dy = bx - ax, by - ay
-        if dx * dx + dy * dy < s * s:
-            return FREE
-    return UNKNOWN
+    if s > 0.0 and l2 < s * s:
+        return FREE
+    return _bisect(ax, ay, dx, dy, l2, va, vb, values, frame)
+
+
+@numba.njit(**LEAF)
+def _bisect(
+    ax: float,
+    ay: float,
+    dx: float,
+    dy: float,
+    l2: float,
+    va: float,
+    vb: float,
+    values: np.ndarray,
+    frame: np.ndarray,
+) -> int:
+    """The segment a + t (dx, dy), t in [0, 1], whose ends' discs do not cover it: halve it,
+    depth first from a, at most ``BISECTIONS`` times.  A point whose value is negative makes it
+    ``BLOCKED``; it is ``FREE`` once every piece ``[t0, t1]`` is covered by its ends' discs
+    (``v0 + v1 > 0`` and ``(t1 - t0)^2 l2 < (v0 + v1)^2``); a piece of the smallest size that is
+    not covered makes it ``UNKNOWN``.  Pending pieces' right ends (one per level) wait in
+    ``p1..p3`` (positions) and ``w1..w3`` (values)."""
+    t0, v0, t1, v1 = 0.0, va, 1.0, vb
+    n = 0
+    p1 = p2 = p3 = 0.0
+    w1 = w2 = w3 = 0.0
+    while True:
+        s = v0 + v1
+        h = t1 - t0
+        if s > 0.0 and h * h * l2 < s * s:  # the piece is covered: on to the next
+            if n == 0:
+                return FREE
+            t0, v0 = t1, v1
+            if n == 1:
+                t1, v1 = p1, w1
+            elif n == 2:
+                t1, v1 = p2, w2
+            else:
+                t1, v1 = p3, w3
+            n -= 1
+        elif h > _SMALLEST:  # halve it
+            if n == 0:
+                p1, w1 = t1, v1
+            elif n == 1:
+                p2, w2 = t1, v1
+            else:
+                p3, w3 = t1, v1
+            n += 1
+            t1 = 0.5 * (t0 + t1)
+            v1 = clearance_at(ax + t1 * dx, ay + t1 * dy, values, frame)
+            if v1 < 0.0:
+                return BLOCKED
+        else:
+            return UNKNOWN

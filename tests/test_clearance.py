@@ -144,8 +144,17 @@ def test_verdicts_by_hand(square_city):
     clear, frame = clearance_of(square_city)
     assert grid_verdict(0.1, 0.1, 0.2, 0.1, clear, frame) == FREE  # far from the square
     assert grid_verdict(0.1, 0.1, 0.5, 0.5, clear, frame) == BLOCKED  # ends inside it
-    assert grid_verdict(0.3, 0.5, 0.7, 0.5, clear, frame) == UNKNOWN  # through it: the scan
-    assert grid_verdict(0.1, 0.3, 0.9, 0.3, clear, frame) == UNKNOWN  # too long for the discs
+    # through it: the ends' discs do not cover it; its midpoint (0.5, 0.5) lies inside
+    assert grid_verdict(0.3, 0.5, 0.7, 0.5, clear, frame) == BLOCKED
+    # 0.1 below it, 0.8 long: too long for the ends' discs (radius ~0.2 at x = 0.1, 0.9);
+    # eighths of 0.1 whose ends are >= 0.1 - (half-diagonal 0.0028) from the square: free
+    assert grid_verdict(0.1, 0.3, 0.9, 0.3, clear, frame) == FREE
+    # the same 0.003 below it: pieces 0.1 long, values < 0.003 under the square: the scan
+    assert grid_verdict(0.1, 0.397, 0.9, 0.397, clear, frame) == UNKNOWN
+    # along its wall: the points on the wall have no bound
+    assert grid_verdict(0.45, 0.4, 0.55, 0.4, clear, frame) == UNKNOWN
+    # from far away into it: the first point it halves to, (0.4125, 0.5), lies inside
+    assert grid_verdict(0.1, 0.5, 0.725, 0.5, clear, frame) == BLOCKED
     none, frame0 = empty_clearance()
     assert grid_verdict(0.1, 0.1, 0.2, 0.1, none, frame0) == UNKNOWN
 
