@@ -85,6 +85,30 @@ MUTANTS: tuple[Mutant, ...] = (
         "a cell inside a building gets a positive (free) value",
         CLEARANCE_TESTS,
     ),
+    Mutant(
+        "geo-grid-bisect-zero-is-blocked",
+        CLEARANCE,
+        "            if v1 < 0.0:\n                return BLOCKED",
+        "            if v1 <= 0.0:\n                return BLOCKED",
+        "a point between the ends in a cell without a bound counts as blocked",
+        CLEARANCE_TESTS,
+    ),
+    Mutant(
+        "geo-grid-bisect-half-length",
+        CLEARANCE,
+        "if s > 0.0 and h * h * l2 < s * s:",
+        "if s > 0.0 and 0.25 * h * h * l2 < s * s:",
+        "a piece counts as half its length: its ends' discs cover it too early",
+        CLEARANCE_TESTS,
+    ),
+    Mutant(
+        "geo-grid-bisect-drops-pending",
+        CLEARANCE,
+        "            if n == 0:\n                return FREE",
+        "            if n <= 1:\n                return FREE",
+        "the last pending piece is never checked: free once the first half is covered",
+        CLEARANCE_TESTS,
+    ),
     # -- the env's rules: pursuit_env/step_kernels.py, config.py, reset.py -----------------
     Mutant(
         "core-wall-backoff-fraction",
