@@ -61,6 +61,8 @@ _REL = 1e-9  # relative pad of the cells and margin of the values (>> the segmen
 FRAME_SIZE = 5  # frame: (x0, y0, 1 / cell side, columns, rows)
 BISECTIONS = 3  # grid_verdict halves a segment at most this often (measured: results/README.md)
 _SMALLEST = 0.5**BISECTIONS  # the smallest piece, as a share of the segment (exact in binary)
+if not 0 <= BISECTIONS <= 3:  # _bisect keeps one pending piece per level, in three slots
+    raise ValueError(f"BISECTIONS must be 0 to 3, got {BISECTIONS}")
 
 FREE = 0  # grid_verdict's answers
 BLOCKED = 1

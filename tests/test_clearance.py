@@ -151,6 +151,10 @@ def test_verdicts_by_hand(square_city):
     assert grid_verdict(0.1, 0.3, 0.9, 0.3, clear, frame) == FREE
     # the same 0.003 below it: pieces 0.1 long, values < 0.003 under the square: the scan
     assert grid_verdict(0.1, 0.397, 0.9, 0.397, clear, frame) == UNKNOWN
+    # 0.02 below it, 0.24 long: the points under it have the value of their cell (centre
+    # 0.01914 from the wall, less the half-diagonal 0.00276: 0.01638), so only eighths
+    # (0.03 < 2 x 0.01638) are covered: free after three halvings
+    assert grid_verdict(0.38, 0.38, 0.62, 0.38, clear, frame) == FREE
     # along its wall: the points on the wall have no bound
     assert grid_verdict(0.45, 0.4, 0.55, 0.4, clear, frame) == UNKNOWN
     # from far away into it: the first point it halves to, (0.4125, 0.5), lies inside
