@@ -54,6 +54,7 @@ __all__ = [
     "clearance_grid",
     "empty_clearance",
     "grid_verdict",
+    "grid_verdicts",
 ]
 
 CELLS = 256  # cells along the longer side of the bounds (measured: results/README.md)
@@ -237,3 +238,15 @@ def _bisect(
                 return BLOCKED
         else:
             return UNKNOWN
+
+
+@numba.njit(cache=True)
+def grid_verdicts(
+    a: np.ndarray, b: np.ndarray, values: np.ndarray, frame: np.ndarray
+) -> np.ndarray:
+    """:func:`grid_verdict` of the segments ``a[i] -> b[i]`` ((n, 2) float64 each): int64 (n,)
+    of ``FREE``, ``BLOCKED`` and ``UNKNOWN`` (for tests and benchmarks)."""
+    out = np.empty(a.shape[0], dtype=np.int64)
+    for i in range(a.shape[0]):
+        out[i] = grid_verdict(a[i, 0], a[i, 1], b[i, 0], b[i, 1], values, frame)
+    return out

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 import pytest
 import shapely
@@ -23,6 +22,7 @@ from pursuit_env.clearance import (
     clearance_grid,
     empty_clearance,
     grid_verdict,
+    grid_verdicts,
 )
 from pursuit_env.geometry import _blocked_kernel
 
@@ -45,14 +45,6 @@ def _far_city() -> City:
 def _city(name: str, two_city: City) -> City:
     make = {"bremen": lambda: load_city("bremen"), "holed": holed_city, "far": _far_city}
     return two_city if name == "two" else make[name]()
-
-
-@numba.njit
-def _verdicts(a: np.ndarray, b: np.ndarray, clear: np.ndarray, frame: np.ndarray) -> np.ndarray:
-    out = np.empty(a.shape[0], dtype=np.int64)
-    for i in range(a.shape[0]):
-        out[i] = grid_verdict(a[i, 0], a[i, 1], b[i, 0], b[i, 1], clear, frame)
-    return out
 
 
 def _segments(city: City, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -95,7 +87,7 @@ def test_the_grid_gives_the_scan_s_booleans(name, two_city):
     with_grid = _blocked_kernel(a, b, ca)
     scan = _blocked_kernel(a, b, scan_only(ca))
     assert np.array_equal(with_grid, scan)
-    verdict = _verdicts(a, b, ca.clear, ca.frame)
+    verdict = grid_verdicts(a, b, ca.clear, ca.frame)
     assert (verdict[verdict != UNKNOWN] == np.where(scan, BLOCKED, FREE)[verdict != UNKNOWN]).all()
     assert (verdict == FREE).sum() > 100 and (verdict == BLOCKED).sum() > 100
     assert 0 < scan.sum() < len(scan)

@@ -450,6 +450,16 @@ def test_bench_rrt_reports_its_fields(tmp_path: Path) -> None:
             assert np.isfinite(row[key])
         assert row["plans"] == 20
     assert np.isfinite(result["compiled_over_ompl"])
+    stages = result["stages"]
+    for key in ("rrt_us", "simplify_us", "walk_us", "pipeline_us"):
+        assert np.isfinite(stages[key]) and stages[key] > 0
+    assert stages["rrt_motion_checks_per_plan"]["mean"] >= 1
+    for length in ("length_0.05", "length_0.3"):
+        shares = stages["grid_answers"][length]
+        assert sum(shares.values()) == pytest.approx(1.0)
+        assert all(0.0 <= v <= 1.0 for v in shares.values())
+    # the grid answers a fair share of RRT-sized segments itself (Bremen is full of walls)
+    assert stages["grid_answers"]["length_0.05"]["scanned"] < 0.5
     parts = result["breakdown"]
     # the replay runs the very same trees (bench_breakdown raises if its iterations diverge)
     assert parts["iterations_median"] >= 1 and parts["iterations_p95"] >= parts["iterations_median"]

@@ -159,6 +159,20 @@ def bench_backend(
     }
 
 
+def _test_segments(city: Any, length: float, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` segments of ``length`` from uniform free points of ``city`` in random directions."""
+    from pursuit_env.city_arrays import city_arrays
+
+    rng = np.random.default_rng(seed)
+    x0, y0, x1, y1 = city.bounds
+    pts = np.column_stack([rng.uniform(x0, x1, 3 * n), rng.uniform(y0, y1, 3 * n)])
+    free = points_status(pts, np.array(city.bounds, dtype=np.float64), city_arrays(city)) == 0
+    a = np.ascontiguousarray(pts[free][:n])
+    ang = rng.uniform(0.0, 2.0 * np.pi, len(a))
+    b = np.ascontiguousarray(a + length * np.column_stack([np.cos(ang), np.sin(ang)]))
+    return a, b
+
+
 def _segment_ns(city: Any, length: float, n: int, seed: int, indexed: bool = True) -> float:
     """ns per exact segment test (``geometry.segments_blocked``'s kernel) on ``n`` segments of
     ``length`` from uniform free points in random directions (one thread); with the city's
@@ -166,20 +180,29 @@ def _segment_ns(city: Any, length: float, n: int, seed: int, indexed: bool = Tru
     from pursuit_env.city_arrays import city_arrays, scan_only
     from pursuit_env.geometry import _blocked_kernel
 
-    rng = np.random.default_rng(seed)
-    x0, y0, x1, y1 = city.bounds
-    pts = np.column_stack([rng.uniform(x0, x1, 3 * n), rng.uniform(y0, y1, 3 * n)])
+    a, b = _test_segments(city, length, n, seed)
     ca = city_arrays(city)
-    free = points_status(pts, np.array(city.bounds, dtype=np.float64), ca) == 0
     if not indexed:
         ca = scan_only(ca)
-    a = np.ascontiguousarray(pts[free][:n])
-    ang = rng.uniform(0.0, 2.0 * np.pi, len(a))
-    b = np.ascontiguousarray(a + length * np.column_stack([np.cos(ang), np.sin(ang)]))
     _blocked_kernel(a[:4], b[:4], ca)
     t0 = time.process_time()
     _blocked_kernel(a, b, ca)
     return (time.process_time() - t0) / len(a) * 1e9
+
+
+def _grid_answers(city: Any, length: float, n: int, seed: int) -> dict[str, float]:
+    """Shares of the segments of :func:`_segment_ns` that the clearance grid answers free or
+    blocked, and that it leaves to the scan (``pursuit_env.clearance.grid_verdict``)."""
+    from pursuit_env.clearance import BLOCKED, FREE, UNKNOWN, grid_verdicts
+
+    a, b = _test_segments(city, length, n, seed)
+    clear, frame = clearance_of(city)
+    v = grid_verdicts(a, b, clear, frame)
+    return {
+        "free": float((v == FREE).mean()),
+        "blocked": float((v == BLOCKED).mean()),
+        "scanned": float((v == UNKNOWN).mean()),
+    }
 
 
 def bench_stages(
@@ -191,7 +214,8 @@ def bench_stages(
     (:func:`~planners.paths.batch.walk_batch`), each over the same pairs, beside the whole
     pipeline (:func:`~planners.paths.batch.sample_padded`, which also re-plans the rare
     unwalkable paths); the RRT's motion checks per plan and how much of them the slowest 5% of
-    plans make; ns per exact segment test for RRT-sized (0.05) and long (0.3) segments."""
+    plans make; ns per exact segment test for RRT-sized (0.05) and long (0.3) segments, and the
+    shares of them the clearance grid answers."""
     p, ip, arrays = sampler._params, sampler._iparams, sampler._arrays
     seed64 = np.uint64(seed + 11)
     threads = numba.get_num_threads()
@@ -237,6 +261,10 @@ def bench_stages(
             "length_0.3": _segment_ns(sampler.city, 0.3, 200_000, seed),
             "length_0.05_scan_only": _segment_ns(sampler.city, 0.05, 200_000, seed, False),
             "length_0.3_scan_only": _segment_ns(sampler.city, 0.3, 200_000, seed, False),
+        },
+        "grid_answers": {
+            "length_0.05": _grid_answers(sampler.city, 0.05, 200_000, seed),
+            "length_0.3": _grid_answers(sampler.city, 0.3, 200_000, seed),
         },
         "clearance_grid_bytes": int(sum(a.nbytes for a in clearance_of(sampler.city))),
     }
