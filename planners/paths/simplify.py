@@ -76,13 +76,19 @@ def _partial_shortcut(
     apart, when the straight segment between them is free.  Uses ``u[:2 * attempts]``."""
     cum = np.empty(pts.shape[0])
     tmp = np.empty_like(pts)
+    total = 0.0
+    changed = True  # the arc lengths are recomputed only after the path changed
     for a in range(attempts):
         if m < 3:
             break
-        cum[0] = 0.0
-        for i in range(m - 1):
-            cum[i + 1] = cum[i] + math.hypot(pts[i + 1, 0] - pts[i, 0], pts[i + 1, 1] - pts[i, 1])
-        total = cum[m - 1]
+        if changed:
+            cum[0] = 0.0
+            for i in range(m - 1):
+                cum[i + 1] = cum[i] + math.hypot(
+                    pts[i + 1, 0] - pts[i, 0], pts[i + 1, 1] - pts[i, 1]
+                )
+            total = cum[m - 1]
+            changed = False
         if total <= 0.0:
             break
         s1 = u[2 * a] * total
@@ -123,6 +129,7 @@ def _partial_shortcut(
                 n += 1
         copy_rows(pts, 0, tmp, 0, n)
         m = n
+        changed = True
     return m
 
 
