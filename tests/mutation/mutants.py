@@ -515,6 +515,14 @@ MUTANTS: tuple[Mutant, ...] = (
         RRT_TESTS,
     ),
     Mutant(
+        "pk-shortcut-stale-lengths",
+        SIMPLIFY,
+        "        m = n\n        changed = True",
+        "        m = n\n        changed = False",
+        "partialShortcut keeps the arc lengths of the path before its last shortcut",
+        RRT_TESTS,
+    ),
+    Mutant(
         "pk-walk-chord-unchecked",
         WALK,
         "if s_exit >= 0.0 and segment_free(",
