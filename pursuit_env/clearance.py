@@ -1,5 +1,5 @@
 """A city's signed clearance grid: the spatial index that lets the exact segment test answer
-most segments with two look-ups (:func:`clearance_grid`, :func:`clearance_at`,
+most segments with a few look-ups (:func:`clearance_grid`, :func:`clearance_at`,
 :func:`grid_verdict`).
 
 The grid covers the city's bounds with square cells.  A cell's value ``v`` is a lower bound on
@@ -19,19 +19,19 @@ Two facts about a segment ``a b`` of length ``l`` follow, with ``va``, ``vb`` it
   ``vb`` around ``b`` cover the segment, meet no edge and contain a free end, so every point
   of the segment is free: the segment is **free**.
 
-Otherwise the segment is halved, depth first from ``a``, up to ``BISECTIONS`` times: a point
-between the ends whose value is negative makes it blocked, and it is free once the discs of
-its pieces' ends cover every piece (each piece's ``v0 + v1`` above its length; the union of
-the discs is then one connected free region holding the whole segment).  A smallest piece that
-is not covered leaves the segment to the exact test.  The points are ``a + t (b - a)`` for
-dyadic ``t``, computed in floating point: within ~1e-16 of the segment, far inside the margins
-below.  A value is the distance from the cell's centre to the
-nearest edge, less the half-diagonal of the cell grown by a relative pad (so that a point the
-index arithmetic puts in a cell lies in the grown cell) and less a relative margin, rounded
-toward zero to float32.  The pad and the margin (``1e-9`` times the coordinates' magnitude) are
-far above the segment test's tolerances (``1e-12``), so the grid's answers are the exact test's
-booleans, bit for bit; the tests compare them on random, grazing, touching and collinear
-segments.
+Otherwise the segment is halved, depth first from ``a``, up to ``BISECTIONS`` times.  A point
+between the ends whose value is negative makes it blocked.  It is free once the discs of its
+pieces' ends cover every piece (each piece's ``v0 + v1`` above its length): the union of the
+discs is then one connected free region holding the whole segment.  A smallest piece that is
+not covered leaves the segment to the exact test.  The points are ``a + t (b - a)`` for dyadic
+``t``, computed in floating point: within ~1e-16 of the segment, far inside the margins below.
+
+A value is the distance from the cell's centre to the nearest edge, less the half-diagonal of
+the cell grown by a relative pad (so that a point the index arithmetic puts in a cell lies in
+the grown cell) and less a relative margin, rounded toward zero to float32.  The pad and the
+margin (``1e-9`` times the coordinates' magnitude) are far above the segment test's tolerances
+(``1e-12``), so the grid's answers are the exact test's booleans, bit for bit; the tests
+compare them on random, grazing, touching and collinear segments.
 """
 
 from __future__ import annotations
