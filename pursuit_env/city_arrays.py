@@ -4,8 +4,8 @@ Kernels take one :class:`CityArrays` instead of the loose ``edges, starts, bboxe
 (the city's edge list, the first edge of each building, the buildings' bounding boxes and the
 segment test's scratch), with the city's spatial index, its signed clearance grid
 (:mod:`pursuit_env.clearance`, built once per city and process).  It is a ``NamedTuple``, so
-numba passes it as one value and reads its fields at no cost.  Its scratch is per thread: :func:`with_scratch` gives a copy with scratch of
-its own (the city's read-only arrays shared).
+numba passes it as one value and reads its fields at no cost.  Its scratch is per thread:
+:func:`with_scratch` gives a copy with scratch of its own (the city's read-only arrays shared).
 
 The geometry on it (the exact segment test :func:`pursuit_env.geometry.segment_blocked`, the
 point tests) lives in :mod:`pursuit_env.geometry`, which imports this module.

@@ -47,8 +47,9 @@ from planners.errors import ExperimentConfigError
 from planners.paths.batch import raw_batch, sample_padded, smooth_batch, walk_batch
 from planners.rrt import BACKENDS, PathSampler
 from pursuit_env.city import load_city
-from pursuit_env.city_arrays import clearance_of
-from pursuit_env.geometry import points_status
+from pursuit_env.city_arrays import CityArrays, city_arrays, clearance_of, scan_only
+from pursuit_env.clearance import BLOCKED, FREE, UNKNOWN, grid_verdicts
+from pursuit_env.geometry import _blocked_kernel, points_status
 
 __all__ = [
     "bench_backend",
@@ -161,8 +162,6 @@ def bench_backend(
 
 def _test_segments(city: Any, length: float, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """``n`` segments of ``length`` from uniform free points of ``city`` in random directions."""
-    from pursuit_env.city_arrays import city_arrays
-
     rng = np.random.default_rng(seed)
     x0, y0, x1, y1 = city.bounds
     pts = np.column_stack([rng.uniform(x0, x1, 3 * n), rng.uniform(y0, y1, 3 * n)])
@@ -173,36 +172,38 @@ def _test_segments(city: Any, length: float, n: int, seed: int) -> tuple[np.ndar
     return a, b
 
 
-def _segment_ns(city: Any, length: float, n: int, seed: int, indexed: bool = True) -> float:
-    """ns per exact segment test (``geometry.segments_blocked``'s kernel) on ``n`` segments of
-    ``length`` from uniform free points in random directions (one thread); with the city's
-    clearance grid, or (``indexed=False``) the scan of every building box alone."""
-    from pursuit_env.city_arrays import city_arrays, scan_only
-    from pursuit_env.geometry import _blocked_kernel
-
-    a, b = _test_segments(city, length, n, seed)
-    ca = city_arrays(city)
-    if not indexed:
-        ca = scan_only(ca)
+def _segment_ns(a: np.ndarray, b: np.ndarray, ca: CityArrays) -> float:
+    """ns per exact segment test (``geometry.segments_blocked``'s kernel) on the segments
+    ``a[i] -> b[i]``, one thread, with ``ca``'s clearance grid (or none: ``scan_only``)."""
     _blocked_kernel(a[:4], b[:4], ca)
     t0 = time.process_time()
     _blocked_kernel(a, b, ca)
     return (time.process_time() - t0) / len(a) * 1e9
 
 
-def _grid_answers(city: Any, length: float, n: int, seed: int) -> dict[str, float]:
-    """Shares of the segments of :func:`_segment_ns` that the clearance grid answers free or
+def _grid_answers(a: np.ndarray, b: np.ndarray, ca: CityArrays) -> dict[str, float]:
+    """Shares of the segments ``a[i] -> b[i]`` that ``ca``'s clearance grid answers free or
     blocked, and that it leaves to the scan (``pursuit_env.clearance.grid_verdict``)."""
-    from pursuit_env.clearance import BLOCKED, FREE, UNKNOWN, grid_verdicts
-
-    a, b = _test_segments(city, length, n, seed)
-    clear, frame = clearance_of(city)
-    v = grid_verdicts(a, b, clear, frame)
+    v = grid_verdicts(a, b, ca.clear, ca.frame)
     return {
         "free": float((v == FREE).mean()),
         "blocked": float((v == BLOCKED).mean()),
         "scanned": float((v == UNKNOWN).mean()),
     }
+
+
+def _segment_tests(city: Any, n: int, seed: int) -> tuple[dict[str, float], dict[str, Any]]:
+    """(ns per segment test, the grid's shares) for ``n`` RRT-sized (0.05) and ``n`` long (0.3)
+    segments from uniform free points (:func:`_test_segments`, drawn once per length): with
+    the clearance grid, by the scan alone, and what the grid answers."""
+    ca = city_arrays(city)
+    segments = {f"length_{x}": _test_segments(city, x, n, seed) for x in (0.05, 0.3)}
+    ns = {key: _segment_ns(a, b, ca) for key, (a, b) in segments.items()}
+    ns.update(
+        {f"{key}_scan_only": _segment_ns(a, b, scan_only(ca)) for key, (a, b) in segments.items()}
+    )
+    answers = {key: _grid_answers(a, b, ca) for key, (a, b) in segments.items()}
+    return ns, answers
 
 
 def bench_stages(
@@ -240,6 +241,7 @@ def bench_stages(
         numba.set_num_threads(threads)
     it = np.sort(iterations)
     tail = it[int(0.95 * n) :].sum() / it.sum()
+    segment_ns, grid_answers = _segment_tests(sampler.city, 200_000, seed)
     return {
         "plans": n,
         "rrt_us": (t1 - t0) / n * 1e6,
@@ -256,16 +258,8 @@ def bench_stages(
         },
         "raw_vertices_per_plan": float(np.diff(offsets).mean()),
         "smoothed_vertices_per_plan": float(np.diff(smooth_off).mean()),
-        "segment_test_ns": {
-            "length_0.05": _segment_ns(sampler.city, 0.05, 200_000, seed),
-            "length_0.3": _segment_ns(sampler.city, 0.3, 200_000, seed),
-            "length_0.05_scan_only": _segment_ns(sampler.city, 0.05, 200_000, seed, False),
-            "length_0.3_scan_only": _segment_ns(sampler.city, 0.3, 200_000, seed, False),
-        },
-        "grid_answers": {
-            "length_0.05": _grid_answers(sampler.city, 0.05, 200_000, seed),
-            "length_0.3": _grid_answers(sampler.city, 0.3, 200_000, seed),
-        },
+        "segment_test_ns": segment_ns,
+        "grid_answers": grid_answers,
         "clearance_grid_bytes": int(sum(a.nbytes for a in clearance_of(sampler.city))),
     }
 
