@@ -40,7 +40,11 @@ __all__ = [
 ]
 
 
-@numba.njit(cache=True)
+# inline="always" (here, on _one_path, plan_path and smooth_path): numba compiles each kernel
+# into a library holding a copy of every kernel it calls, optimized and turned into machine code
+# again. Glue called once per plan is typed into its caller instead: a first plan compiles less
+# (measured in results/README.md, "Compiling"), and the machine code does the same work.
+@numba.njit(cache=True, inline="always")
 def _walk_some_plan(
     sx: float,
     sy: float,
@@ -76,7 +80,7 @@ def _walk_some_plan(
     return np.empty((0, 2)), poly, rejected, True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _one_path(
     sx: float,
     sy: float,

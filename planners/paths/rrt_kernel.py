@@ -288,7 +288,8 @@ def attach_goal(
     return np.empty((0, 2))
 
 
-@numba.njit(cache=True)
+# inline: typed into its caller, not a library of its own (planners/paths/batch.py)
+@numba.njit(cache=True, inline="always")
 def plan_path(
     sx: float,
     sy: float,

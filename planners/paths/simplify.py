@@ -172,7 +172,8 @@ def _cut_corners(
     return out[: n + 1].copy()
 
 
-@numba.njit(cache=True)
+# inline: typed into its caller, not a library of its own (planners/paths/batch.py)
+@numba.njit(cache=True, inline="always")
 def smooth_path(
     raw: np.ndarray,
     u: np.ndarray,
