@@ -85,6 +85,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from planners.compile_helper import start_helper
 from planners.compile_notice import announce_compile
 from planners.errors import AgentConfigError, PlannerError
 from planners.paths.batch import RowSeeds, pad_paths, raw_batch, sample_batch, sample_padded
@@ -426,6 +427,8 @@ class PathSampler:
         self._init_scratch()
 
     def _init_scratch(self) -> None:
+        if self.backend == "compiled":
+            start_helper()  # on a cold kernel cache (planners.precompile)
         cfg, city = self.config, self.city
         self._bounds = np.array(city.bounds, dtype=np.float64)
         self._params = np.array(

@@ -4,10 +4,16 @@ opponents' registration.  Tests import plain helpers from ``helpers.py``, never 
 
 from __future__ import annotations
 
+import os
+
 import pytest
 from helpers import SMALL, SQUARE, TINY_LANDMARKS, FakeWindow
 
 from pursuit_env import City
+
+# No helper process beside the first plans (planners.precompile): no test depends on its timing,
+# and the scripts the tests run inherit this (tests/test_precompile.py starts helpers itself).
+os.environ.setdefault("PURSUIT_PRECOMPILE", "0")
 
 
 @pytest.fixture(scope="session")

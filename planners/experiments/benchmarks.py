@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.compile_helper import PRECOMPILE_ENV
 from planners.errors import ExperimentConfigError
 from pursuit_env.config import DEFAULT_MAX_CYCLES
 from pursuit_env.kernel_cache import COMPILE_LOG_ENV
@@ -457,16 +458,30 @@ def bench_smart(seed: int, K: int = 16, L: int = 4, decisions: int = 50) -> dict
     }
 
 
+def _wait_for_helper(numba_dir: Path, t0: float, timeout_s: float = 600.0) -> float | None:
+    """Seconds from ``t0`` until no helper process (:mod:`planners.precompile`) holds a lock
+    under ``numba_dir``; None if none was started there."""
+    if not any(numba_dir.glob("*/precompile*")):
+        return None
+    while any(numba_dir.glob("*/precompile-*.lock")) and time.perf_counter() - t0 < timeout_s:
+        time.sleep(0.1)
+    return time.perf_counter() - t0
+
+
 def bench_cold_start() -> dict[str, Any]:
     """Wall time of the README's first command (after the install) with an empty numba cache,
-    and once more with the cache it left (warm); stderr's compile notice is recorded."""
+    and once more with the cache it left (warm); stderr's compile notice is recorded.  The cold
+    run's helper process (:mod:`planners.precompile`, on a second core) is waited for before the
+    warm run: ``cold_helper_s`` is when it finished, from the cold run's start.  The compile
+    times and kernels are the command's own process's."""
     import subprocess
     import tempfile
 
     root = Path.cwd()  # the repository root: the README's command runs from there
     out: dict[str, Any] = {"command": " ".join(["python", *README_FIRST_COMMAND, "--gif ..."])}
     with tempfile.TemporaryDirectory() as tmp:
-        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba")}
+        # as on a fresh machine: a helper process compiles beside the command's own
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba"), PRECOMPILE_ENV: "1"}
         cmd = [sys.executable, *README_FIRST_COMMAND, "--gif", str(Path(tmp) / "demo.gif")]
         for label in ("cold", "warm"):
             log = Path(tmp) / f"compile-{label}.json"
@@ -479,6 +494,9 @@ def bench_cold_start() -> dict[str, Any]:
                 text=True,
             )
             out[f"{label}_s"] = time.perf_counter() - t0
+            if label == "cold":  # its helper (planners.precompile) may still be compiling
+                out["cold_helper_started"] = any(Path(tmp).glob("numba/*/precompile*"))
+                out["cold_helper_s"] = _wait_for_helper(Path(tmp) / "numba", t0)
             out[f"{label}_returncode"] = res.returncode
             out[f"{label}_compile_notice"] = "compiling planner kernels" in res.stderr
             rows = json.loads(log.read_text()) if log.exists() else []
