@@ -117,8 +117,8 @@ def helper_wanted(cache: Path | None = None, cpus: int | None = None) -> bool:
 
 
 def start_helper(cache: Path | None = None) -> subprocess.Popen[bytes] | None:
-    """Start ``python -m planners.precompile --part helper`` (output discarded, in a session of
-    its own) when :func:`helper_wanted` and no live helper holds the lock; at most once per
+    """Start ``python -m planners.precompile --part helper --cache <cache>`` (output discarded,
+    in a session of its own) when :func:`helper_wanted` and no live helper holds the lock; at most once per
     process. Returns the process, or None. The helper runs on after this process ends, until
     its kernels are cached."""
     global _started
@@ -132,7 +132,15 @@ def start_helper(cache: Path | None = None) -> subprocess.Popen[bytes] | None:
     env.pop(COMPILE_LOG_ENV, None)  # the compile log is this process's
     try:
         return subprocess.Popen(
-            [sys.executable, "-m", "planners.precompile", "--part", "helper"],
+            [
+                sys.executable,
+                "-m",
+                "planners.precompile",
+                "--part",
+                "helper",
+                "--cache",
+                str(cache),
+            ],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,

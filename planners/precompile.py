@@ -25,7 +25,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -125,8 +127,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         choices=PARTS,
         help="all (default): everything; helper: what the helper beside a first plan compiles",
     )
+    parser.add_argument(
+        "--cache",
+        type=Path,
+        default=None,
+        help="the kernel cache folder the caller expects (the helper's parent passes its own); "
+        "exit 2 if this process's differs",
+    )
     args = parser.parse_args(argv)
     helper = args.part == "helper"
+    if args.cache is not None and args.cache != cache_dir():
+        if helper:  # a parent with other sources claimed the lock for us: give it back
+            release(args.cache, args.part)
+        print(f"error: this process's kernel cache is {cache_dir()}, not {args.cache}",
+              file=sys.stderr)  # fmt: skip
+        return 2
     names = precompile(args.part, helper=helper)
     if not names:
         print(f"another process is compiling the {args.part} part into {cache_dir()}")

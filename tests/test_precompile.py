@@ -83,7 +83,9 @@ def test_start_helper_starts_one_quiet_helper_per_process(
     _FakePopen.calls = []
     assert isinstance(start_helper(cache), _FakePopen)
     (call,) = _FakePopen.calls
-    assert call["cmd"] == [sys.executable, "-m", "planners.precompile", "--part", "helper"]
+    assert call["cmd"] == [
+        sys.executable, "-m", "planners.precompile", "--part", "helper", "--cache", str(cache)
+    ]  # fmt: skip
     assert call["env"][PRECOMPILE_ENV] == "0"  # the helper starts no helper
     assert call["env"]["NUMBA_CACHE_DIR"] == str(tmp_path)  # the same kernel folder
     assert COMPILE_LOG_ENV not in call["env"]  # the log is the parent's
@@ -96,6 +98,17 @@ def test_start_helper_starts_one_quiet_helper_per_process(
     (cache / "precompile-helper.lock").write_text(str(os.getppid()))
     assert start_helper(cache) is None
     assert len(_FakePopen.calls) == 1
+
+
+def test_a_helper_for_another_kernel_folder_gives_its_lock_back(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from planners.precompile import main
+
+    claim(tmp_path, "helper", os.getppid())  # as a parent would have, for its own folder
+    assert main(["--part", "helper", "--cache", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.startswith("error: this process's kernel cache is ")
+    assert not (tmp_path / "precompile-helper.lock").exists()
 
 
 def test_precompile_rejects_an_unknown_part() -> None:
