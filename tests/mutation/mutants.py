@@ -23,6 +23,8 @@ SIMPLIFY = "planners/paths/simplify.py"
 WALK = "planners/paths/walk.py"
 MODELS = "planners/models.py"
 CLEARANCE = "pursuit_env/clearance.py"
+COMPILE_HELPER = "planners/compile_helper.py"
+PRECOMPILE = "planners/precompile.py"
 
 # the relevant tests per module, fast and pinpointed first (pytest stops at the first failure);
 # tests/test_mutation_kills.py holds the tests written for the survivors of the first run
@@ -50,6 +52,7 @@ RRT_LOOP_TESTS = (
 )
 MODEL_TESTS = ("tests/test_models.py", KILLS)
 CLEARANCE_TESTS = ("tests/test_clearance.py", *GEOMETRY_TESTS)
+PRECOMPILE_TESTS = ("tests/test_precompile.py",)
 
 MUTANTS: tuple[Mutant, ...] = (
     # -- the clearance grid: pursuit_env/clearance.py ------------------------------------------
@@ -626,6 +629,31 @@ MUTANTS: tuple[Mutant, ...] = (
         "vis = visible(self.city, c, gaze, r, cfg.fov_deg)",
         "the models' visibility ignores their view range (unlimited)",
         MODEL_TESTS,
+    ),
+    Mutant(
+        "ch-helper-ignores-its-stamp",
+        COMPILE_HELPER,
+        'return not (_stamp(cache, "helper").exists() or _stamp(cache, "all").exists())',
+        'return not _stamp(cache, "all").exists()',
+        "a helper is started again on a kernel folder that a helper has already filled",
+        PRECOMPILE_TESTS,
+    ),
+    Mutant(
+        "ch-claim-takes-a-live-lock",
+        COMPILE_HELPER,
+        "            if holder > 0 and _alive(holder):\n                return False",
+        "            if holder > 0 and not _alive(holder):\n                return False",
+        "the helper's lock is taken from a live holder (two helpers compile at once)",
+        PRECOMPILE_TESTS,
+    ),
+    Mutant(
+        "pc-helper-read-only-paths",
+        PRECOMPILE,
+        "xy = np.array(city.landmark_xy[:2], dtype=np.float64)",
+        "xy = np.asarray(city.landmark_xy[:2], dtype=np.float64)",
+        "the helper compiles the walk's fallbacks for read-only paths, a specialization no "
+        "plan uses",
+        PRECOMPILE_TESTS,
     ),
 )
 
