@@ -1,8 +1,8 @@
 """Compiling ahead of use: numba kernels of the env and of the compiled planners, written into
 the kernel cache (:mod:`pursuit_env.kernel_cache`) by a command or by a helper process.
 
-A process's first plan compiles about 90 kernels, one after another, on one core. The env's
-step and the planners' visibility test come after it. On a machine with a second core, the
+A process's first plan compiles the kernels of the whole pipeline, one after another, on one
+core. The env's step and the planners' visibility test come after it. On a machine with a second core, the
 first compiled :class:`planners.rrt.PathSampler` of a process starts
 ``python -m planners.precompile --part helper`` beside it
 (:func:`planners.compile_helper.start_helper`), unless the helper part has already run on this

@@ -631,7 +631,7 @@ MUTANTS: tuple[Mutant, ...] = (
         MODEL_TESTS,
     ),
     Mutant(
-        "ch-helper-ignores-its-stamp",
+        "pk-helper-ignores-its-stamp",
         COMPILE_HELPER,
         'return not (_stamp(cache, "helper").exists() or _stamp(cache, "all").exists())',
         'return not _stamp(cache, "all").exists()',
@@ -639,7 +639,7 @@ MUTANTS: tuple[Mutant, ...] = (
         PRECOMPILE_TESTS,
     ),
     Mutant(
-        "ch-claim-takes-a-live-lock",
+        "pk-helper-takes-a-live-lock",
         COMPILE_HELPER,
         "            if holder > 0 and _alive(holder):\n                return False",
         "            if holder > 0 and not _alive(holder):\n                return False",
@@ -647,7 +647,7 @@ MUTANTS: tuple[Mutant, ...] = (
         PRECOMPILE_TESTS,
     ),
     Mutant(
-        "pc-helper-read-only-paths",
+        "pk-helper-read-only-paths",
         PRECOMPILE,
         "xy = np.array(city.landmark_xy[:2], dtype=np.float64)",
         "xy = np.asarray(city.landmark_xy[:2], dtype=np.float64)",
