@@ -100,6 +100,20 @@ def test_start_helper_starts_one_quiet_helper_per_process(
     assert len(_FakePopen.calls) == 1
 
 
+def test_no_helper_and_no_error_where_the_cache_cannot_be_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    blocked = tmp_path / "file"
+    blocked.write_text("")  # a file where the cache's parent folder should be
+    monkeypatch.setenv(PRECOMPILE_ENV, "1")
+    monkeypatch.setattr(compile_helper, "_cpus", lambda: 2)
+    monkeypatch.setattr(compile_helper, "_started", False)
+    monkeypatch.setattr(subprocess, "Popen", _FakePopen)
+    _FakePopen.calls = []
+    assert start_helper(blocked / "kernels-0123") is None
+    assert _FakePopen.calls == []
+
+
 def test_a_helper_for_another_kernel_folder_gives_its_lock_back(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -470,29 +470,30 @@ def _wait_for_helper(numba_dir: Path, t0: float, timeout_s: float = 600.0) -> fl
 
 def bench_cold_start() -> dict[str, Any]:
     """Wall time of the README's first command (after the install) with an empty numba cache,
-    and once more with the cache it left (warm); stderr's compile notice is recorded.  The cold
-    run's helper process (:mod:`planners.precompile`, on a second core) is waited for before the
-    warm run: ``cold_helper_s`` is when it finished, from the cold run's start.  The compile
-    times and kernels are the command's own process's."""
+    once more with the cache it left (warm), and on another empty cache without the helper
+    process (``cold_no_helper``, ``PURSUIT_PRECOMPILE=0``), side by side; stderr's compile
+    notice is recorded.  The cold run's helper (:mod:`planners.precompile`, on a second core)
+    is waited for before the warm run: ``cold_helper_s`` is when it finished, from the cold
+    run's start.  The compile times and kernels are the command's own process's."""
     import subprocess
     import tempfile
 
     root = Path.cwd()  # the repository root: the README's command runs from there
     out: dict[str, Any] = {"command": " ".join(["python", *README_FIRST_COMMAND, "--gif ..."])}
     with tempfile.TemporaryDirectory() as tmp:
-        # as on a fresh machine: a helper process compiles beside the command's own
-        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba"), PRECOMPILE_ENV: "1"}
         cmd = [sys.executable, *README_FIRST_COMMAND, "--gif", str(Path(tmp) / "demo.gif")]
-        for label in ("cold", "warm"):
+        # as on a fresh machine: a helper process compiles beside the command's own
+        runs = (("cold", "numba", "1"), ("warm", "numba", "1"), ("cold_no_helper", "bare", "0"))
+        for label, cache, helper in runs:
             log = Path(tmp) / f"compile-{label}.json"
+            env = {
+                **os.environ,
+                "NUMBA_CACHE_DIR": str(Path(tmp) / cache),
+                PRECOMPILE_ENV: helper,
+                COMPILE_LOG_ENV: str(log),
+            }
             t0 = time.perf_counter()
-            res = subprocess.run(
-                cmd,
-                cwd=root,
-                env={**env, COMPILE_LOG_ENV: str(log)},
-                capture_output=True,
-                text=True,
-            )
+            res = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True)
             out[f"{label}_s"] = time.perf_counter() - t0
             if label == "cold":  # its helper (planners.precompile) may still be compiling
                 out["cold_helper_started"] = any(Path(tmp).glob("numba/*/precompile*"))
@@ -501,9 +502,10 @@ def bench_cold_start() -> dict[str, Any]:
             out[f"{label}_compile_notice"] = "compiling planner kernels" in res.stderr
             rows = json.loads(log.read_text()) if log.exists() else []
             out[f"{label}_compile_s"] = sum(r["exclusive_s"] for r in rows)
+            if label != "warm":
+                out[f"{label}_kernels_compiled"] = len(rows)
             if label == "cold":
                 total = out["cold_s"]
-                out["cold_kernels_compiled"] = len(rows)
                 out["cold_compile_share_by_kernel"] = [
                     {**r, "share_of_cold_start": r["exclusive_s"] / total}
                     for r in sorted(rows, key=lambda r: -r["exclusive_s"])[:20]
