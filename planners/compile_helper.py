@@ -105,9 +105,9 @@ def finish(cache: Path, part: str) -> None:
 
 def helper_wanted(cache: Path | None = None, cpus: int | None = None) -> bool:
     """Whether :func:`start_helper` would start a helper: ``$PURSUIT_PRECOMPILE`` is not
-    ``0``, the system is POSIX, there are at least two cores, and the helper part (or ``all``) has not finished on
-    ``cache`` (default: numba's kernel cache folder). A live helper's lock is checked when it
-    is claimed."""
+    ``0``, the system is POSIX, there are at least two cores, and the helper part (or ``all``)
+    has not finished on ``cache`` (default: numba's kernel cache folder). A live helper's lock
+    is checked when it is claimed."""
     if os.environ.get(PRECOMPILE_ENV, "1") == "0" or os.name != "posix":
         return False  # (the lock's liveness check, os.kill(pid, 0), is POSIX's)
     if (cpus if cpus is not None else _cpus()) < 2:
@@ -118,10 +118,10 @@ def helper_wanted(cache: Path | None = None, cpus: int | None = None) -> bool:
 
 def start_helper(cache: Path | None = None) -> subprocess.Popen[bytes] | None:
     """Start ``python -m planners.precompile --part helper --cache <cache>`` (output discarded,
-    in a session of its own) when :func:`helper_wanted` and no live helper holds the lock; at most once per
-    process. Returns the process, or None (also where the cache folder cannot be written or the
-    process cannot be started: the helper only saves time). The helper runs on after this
-    process ends, until its kernels are cached."""
+    in a session of its own) when :func:`helper_wanted` and no live helper holds the lock, at
+    most once per process. Returns the process, or None (also where the cache folder cannot be
+    written or the process cannot be started: the helper only saves time). The helper runs on
+    after this process ends, until its kernels are cached."""
     global _started
     if _started or not helper_wanted(cache):
         return None
