@@ -2,8 +2,8 @@
 the kernel cache (:mod:`pursuit_env.kernel_cache`) by a command or by a helper process.
 
 A process's first plan compiles the kernels of the whole pipeline, one after another, on one
-core. The env's step and the planners' visibility test come after it. On a machine with a second core, the
-first compiled :class:`planners.rrt.PathSampler` of a process starts
+core. The env's step and the planners' visibility test come after it. On a machine with a
+second core, the first compiled :class:`planners.rrt.PathSampler` of a process starts
 ``python -m planners.precompile --part helper`` beside it
 (:func:`planners.compile_helper.start_helper`), unless the helper part has already run on this
 kernel cache folder, or is running. The helper compiles the groups of :data:`HELPER_GROUPS`:
