@@ -32,12 +32,11 @@ from pathlib import Path
 import numpy as np
 
 from planners.compile_helper import cache_dir, claim, finish, hold, release
-from planners.paths.batch import sample_padded
 from planners.paths.simplify import smooth_path
 from planners.paths.walk import escape_move, walk_on_path
 from planners.rrt import PathSampler
 from pursuit_env import load_city, pursuit_v0
-from pursuit_env.geometry import visible
+from pursuit_env.geometry import isovist, visible
 
 __all__ = ["HELPER_GROUPS", "PARTS", "main", "precompile"]
 
@@ -47,6 +46,7 @@ __all__ = ["HELPER_GROUPS", "PARTS", "main", "precompile"]
 # not among them: a first plan reaches it before a helper could finish it, and both would
 # compile it.
 HELPER_GROUPS = ("smooth", "fallbacks", "env_step", "visible")
+_ALL_ONLY = ("plan", "isovist")  # a whole plan through the sampler, the renderer's rays
 PARTS = ("helper", "all")
 
 
@@ -78,8 +78,11 @@ def _groups() -> dict[str, Callable[[], None]]:
     def vis() -> None:
         visible(city, xy[0], 0.0, xy[1:])
 
-    def plan() -> None:
-        sample_padded(xy[:1], xy[1:], np.uint64(0), 4, params, iparams, bounds, ca)
+    def plan() -> None:  # through the sampler: its endpoint checks too
+        sampler.sample_many(xy[:1], xy[1:], 4, np.random.default_rng(0))
+
+    def isovist_rays() -> None:  # the renderer's view cone
+        isovist(city, xy[0], 0.0)
 
     return {
         "smooth": smooth,
@@ -87,13 +90,14 @@ def _groups() -> dict[str, Callable[[], None]]:
         "env_step": env_step,
         "visible": vis,
         "plan": plan,
+        "isovist": isovist_rays,
     }
 
 
 def precompile(part: str = "all", helper: bool = False) -> list[str]:
     """Compile the kernels of ``part`` into the kernel cache: ``"helper"`` the groups of
-    :data:`HELPER_GROUPS`, ``"all"`` those and a whole plan
-    (:func:`planners.paths.batch.sample_padded`). Writes the part's stamp in the cache folder
+    :data:`HELPER_GROUPS`, ``"all"`` those, a whole plan through
+    :meth:`planners.rrt.PathSampler.sample_many` and the renderer's isovist. Writes the part's stamp in the cache folder
     when done and returns the groups compiled; returns ``[]`` while another live process holds
     the part's lock. ``helper=True``: this process is the helper that a sampler claimed the lock
     for. Raises ``ValueError`` for an unknown part."""
@@ -104,7 +108,7 @@ def precompile(part: str = "all", helper: bool = False) -> list[str]:
         hold(cache, part, os.getpid())
     elif not claim(cache, part, os.getpid()):
         return []
-    names = [*HELPER_GROUPS, "plan"] if part == "all" else list(HELPER_GROUPS)
+    names = [*HELPER_GROUPS, *_ALL_ONLY] if part == "all" else list(HELPER_GROUPS)
     try:
         calls = _groups()
         for name in names:

@@ -125,6 +125,24 @@ def test_a_helper_for_another_kernel_folder_gives_its_lock_back(
     assert not (tmp_path / "precompile-helper.lock").exists()
 
 
+def test_precompile_all_stamps_its_folder_and_yields_to_a_live_holder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """(The kernels go to this session's cache; the stamps and locks to ``tmp_path``.)"""
+    from planners import precompile as pc
+
+    monkeypatch.setattr(pc, "cache_dir", lambda: tmp_path)
+    claim(tmp_path, "all", os.getppid())  # a live process compiles it
+    assert pc.main([]) == 0
+    assert "another process is compiling the all part" in capsys.readouterr().out
+    release(tmp_path, "all")
+    assert pc.precompile("all") == [*pc.HELPER_GROUPS, "plan", "isovist"]
+    assert (tmp_path / "precompiled-all").exists()
+    assert not list(tmp_path.glob("*.lock"))
+    monkeypatch.setenv(PRECOMPILE_ENV, "1")
+    assert not helper_wanted(tmp_path, cpus=2)  # "all" covers the helper's part
+
+
 def test_precompile_rejects_an_unknown_part() -> None:
     from planners.precompile import precompile
 
