@@ -19,6 +19,7 @@ __all__ = [
     "cache_dir",
     "claim",
     "finish",
+    "helper_log",
     "helper_wanted",
     "hold",
     "release",
@@ -103,6 +104,12 @@ def finish(cache: Path, part: str) -> None:
     release(cache, part)
 
 
+def helper_log(log: str | os.PathLike[str]) -> str:
+    """Where the helper writes its compile log when its parent writes one to ``log``
+    (``$PURSUIT_COMPILE_LOG``): ``<log>.helper.json``."""
+    return f"{os.fspath(log)}.helper.json"
+
+
 def helper_wanted(cache: Path | None = None, cpus: int | None = None) -> bool:
     """Whether :func:`start_helper` would start a helper: ``$PURSUIT_PRECOMPILE`` is not
     ``0``, the system is POSIX, there are at least two cores, and the helper part (or ``all``)
@@ -133,7 +140,9 @@ def start_helper(cache: Path | None = None) -> subprocess.Popen[bytes] | None:
     except OSError:  # a cache folder this process cannot write: no helper, numba warns
         return None
     env = {**os.environ, PRECOMPILE_ENV: "0", "NUMBA_CACHE_DIR": str(cache.parent)}
-    env.pop(COMPILE_LOG_ENV, None)  # the compile log is this process's
+    log = env.pop(COMPILE_LOG_ENV, None)  # this process's compile log; the helper's beside it
+    if log:
+        env[COMPILE_LOG_ENV] = helper_log(log)
     try:
         return subprocess.Popen(
             [

@@ -88,7 +88,8 @@ def test_start_helper_starts_one_quiet_helper_per_process(
     ]  # fmt: skip
     assert call["env"][PRECOMPILE_ENV] == "0"  # the helper starts no helper
     assert call["env"]["NUMBA_CACHE_DIR"] == str(tmp_path)  # the same kernel folder
-    assert COMPILE_LOG_ENV not in call["env"]  # the log is the parent's
+    # the parent's compile log is its own; the helper's goes beside it
+    assert call["env"][COMPILE_LOG_ENV] == str(tmp_path / "log.json") + ".helper.json"
     assert call["stdout"] == call["stderr"] == subprocess.DEVNULL
     assert call["start_new_session"]
     assert (cache / "precompile-helper.lock").read_text() == str(os.getpid())

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.compile_helper import PRECOMPILE_ENV
+from planners.compile_helper import PRECOMPILE_ENV, helper_log
 from planners.errors import ExperimentConfigError
 from pursuit_env.config import DEFAULT_MAX_CYCLES
 from pursuit_env.kernel_cache import COMPILE_LOG_ENV
@@ -474,7 +474,8 @@ def bench_cold_start() -> dict[str, Any]:
     process (``cold_no_helper``, ``PURSUIT_PRECOMPILE=0``), side by side; stderr's compile
     notice is recorded.  The cold run's helper (:mod:`planners.precompile`, on a second core)
     is waited for before the warm run: ``cold_helper_s`` is when it finished, from the cold
-    run's start.  The compile times and kernels are the command's own process's."""
+    run's start.  The compile times and kernels are the command's own process's, and the
+    helper's (``cold_helper_compile_s``, ``cold_helper_kernels_compiled``)."""
     import subprocess
     import tempfile
 
@@ -498,6 +499,10 @@ def bench_cold_start() -> dict[str, Any]:
             if label == "cold":  # its helper (planners.precompile) may still be compiling
                 out["cold_helper_started"] = any(Path(tmp).glob("numba/*/precompile*"))
                 out["cold_helper_s"] = _wait_for_helper(Path(tmp) / "numba", t0)
+                helper_file = Path(helper_log(log))
+                rows_h = json.loads(helper_file.read_text()) if helper_file.exists() else []
+                out["cold_helper_compile_s"] = sum(r["exclusive_s"] for r in rows_h)
+                out["cold_helper_kernels_compiled"] = len(rows_h)
             out[f"{label}_returncode"] = res.returncode
             out[f"{label}_compile_notice"] = "compiling planner kernels" in res.stderr
             rows = json.loads(log.read_text()) if log.exists() else []
