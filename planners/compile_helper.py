@@ -18,6 +18,7 @@ __all__ = [
     "PRECOMPILE_ENV",
     "cache_dir",
     "claim",
+    "compile_here",
     "finish",
     "helper_log",
     "helper_wanted",
@@ -27,7 +28,7 @@ __all__ = [
 ]
 
 PRECOMPILE_ENV = "PURSUIT_PRECOMPILE"  # "0": no helper process
-_started = False  # this process has started a helper already
+_started = False  # this process has asked for a helper already (or compiles its kernels itself)
 
 
 def cache_dir() -> Path:
@@ -123,16 +124,26 @@ def helper_wanted(cache: Path | None = None, cpus: int | None = None) -> bool:
     return not (_stamp(cache, "helper").exists() or _stamp(cache, "all").exists())
 
 
+def compile_here() -> None:
+    """This process compiles the kernels itself (:mod:`planners.precompile`): its samplers
+    start no helper."""
+    global _started
+    _started = True
+
+
 def start_helper(cache: Path | None = None) -> subprocess.Popen[bytes] | None:
     """Start ``python -m planners.precompile --part helper --cache <cache>`` (output discarded,
-    in a session of its own) when :func:`helper_wanted` and no live helper holds the lock, at
-    most once per process. Returns the process, or None (also where the cache folder cannot be
-    written or the process cannot be started: the helper only saves time). The helper runs on
-    after this process ends, until its kernels are cached."""
+    in a session of its own) when :func:`helper_wanted` and no live helper holds the lock,
+    asking at most once per process (and never after :func:`compile_here`). Returns the
+    process, or None (also where the cache folder cannot be written or the process cannot be
+    started: the helper only saves time). The helper runs on after this process ends, until
+    its kernels are cached."""
     global _started
-    if _started or not helper_wanted(cache):
+    if _started:
         return None
-    _started = True
+    _started = True  # asked once: a later sampler of this process checks no files again
+    if not helper_wanted(cache):
+        return None
     cache = cache if cache is not None else cache_dir()
     try:
         if not claim(cache, "helper", os.getpid()):

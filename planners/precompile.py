@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.compile_helper import cache_dir, claim, finish, hold, release
+from planners.compile_helper import cache_dir, claim, compile_here, finish, hold, release
 from planners.paths.simplify import smooth_path
 from planners.paths.walk import escape_move, walk_on_path
 from planners.rrt import PathSampler
@@ -109,6 +109,7 @@ def precompile(part: str = "all", helper: bool = False) -> list[str]:
     elif not claim(cache, part, os.getpid()):
         return []
     names = [*HELPER_GROUPS, *_ALL_ONLY] if part == "all" else list(HELPER_GROUPS)
+    compile_here()  # its own sampler must not start a helper that compiles the same kernels
     try:
         calls = _groups()
         for name in names:

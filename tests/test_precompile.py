@@ -94,6 +94,13 @@ def test_start_helper_starts_one_quiet_helper_per_process(
     assert call["start_new_session"]
     assert (cache / "precompile-helper.lock").read_text() == str(os.getpid())
     assert start_helper(cache) is None  # once per process
+    # a process that found no helper wanted asks no more (no files checked again)
+    monkeypatch.setattr(compile_helper, "_started", False)
+    monkeypatch.setenv(PRECOMPILE_ENV, "0")
+    assert start_helper(tmp_path / "other") is None
+    monkeypatch.setenv(PRECOMPILE_ENV, "1")
+    assert start_helper(tmp_path / "other") is None
+    assert not (tmp_path / "other").exists()
     # another process's live helper holds the lock: none is started
     monkeypatch.setattr(compile_helper, "_started", False)
     (cache / "precompile-helper.lock").write_text(str(os.getppid()))
@@ -133,6 +140,13 @@ def test_precompile_all_stamps_its_folder_and_yields_to_a_live_holder(
     from planners import precompile as pc
 
     monkeypatch.setattr(pc, "cache_dir", lambda: tmp_path)
+    # where a helper would be wanted: the sampler precompile builds must not start one
+    monkeypatch.setattr(compile_helper, "cache_dir", lambda: tmp_path / "helper-folder")
+    monkeypatch.setattr(compile_helper, "_started", False)
+    monkeypatch.setattr(compile_helper, "_cpus", lambda: 2)
+    monkeypatch.setenv(PRECOMPILE_ENV, "1")
+    monkeypatch.setattr(subprocess, "Popen", _FakePopen)
+    _FakePopen.calls = []
     claim(tmp_path, "all", os.getppid())  # a live process compiles it
     assert pc.main([]) == 0
     assert "another process is compiling the all part" in capsys.readouterr().out
@@ -140,8 +154,12 @@ def test_precompile_all_stamps_its_folder_and_yields_to_a_live_holder(
     assert pc.precompile("all") == [*pc.HELPER_GROUPS, "plan", "isovist"]
     assert (tmp_path / "precompiled-all").exists()
     assert not list(tmp_path.glob("*.lock"))
-    monkeypatch.setenv(PRECOMPILE_ENV, "1")
     assert not helper_wanted(tmp_path, cpus=2)  # "all" covers the helper's part
+    # it compiled the kernels itself: its sampler started no helper, and none starts now
+    assert _FakePopen.calls == []
+    assert not (tmp_path / "helper-folder").exists()
+    assert start_helper(tmp_path / "kernels-other") is None
+    assert _FakePopen.calls == []
 
 
 def test_precompile_rejects_an_unknown_part() -> None:
