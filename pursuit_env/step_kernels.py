@@ -445,7 +445,7 @@ def _step_world(
     return sees, detected, rc, rr, term, trunc, now_at_goal
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def step_batch(
     mode: np.ndarray,
     u: np.ndarray,
@@ -464,7 +464,8 @@ def step_batch(
     other value leaves it and its outputs untouched.  Outputs (in ``s``): observations, rewards,
     terminated, truncated and chaser-sees-runner (zero for a reset world).  The segment tests
     use scratch of their own (``ca.touches`` is not written).  The single env's step is this
-    kernel with ``N = 1`` (:func:`transition_kernel`).
+    kernel with ``N = 1`` (:func:`transition_kernel`).  It releases the GIL: threads may step
+    disjoint row blocks of one state at once (:func:`pursuit_env.threads.run_blocks`).
     """
     n = s.pos.shape[0]
     own = with_scratch(ca)

@@ -132,6 +132,8 @@ def validate_action_batch(
             f"per env), got {arr.shape}"
         )
     a = arr.astype(np.float64)
+    if a.size and a.min() >= -1.0 and a.max() <= 1.0:  # min/max are NaN if any value is
+        return a
     ok = (a >= -1.0) & (a <= 1.0)  # False for NaN as well
     bad = ~ok.all(axis=1)
     if rows is not None:

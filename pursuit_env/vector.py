@@ -52,6 +52,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
 import gymnasium as gym
+import numba
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
@@ -73,10 +74,12 @@ from pursuit_env.step_kernels import (
     BATCH_RESET,
     BATCH_SKIP,
     BATCH_STEP,
+    BatchState,
     batch_state,
     step_batch,
     step_params,
 )
+from pursuit_env.threads import run_blocks
 from pursuit_env.validation import (
     check_seed,
     validate_action,
@@ -92,6 +95,9 @@ __all__ = [
     "gym_vector_entry_point",
 ]
 
+# Fewer worlds than this per thread cost more in handing blocks to threads (a round trip of
+# the pool) than the threads save; see results/README.md ("The batched env on two threads").
+MIN_WORLDS_PER_THREAD = 256
 _UNIFORM_BLOCK = 16  # resets' uniforms drawn per Generator call (the same stream as one by one)
 
 
@@ -157,7 +163,18 @@ class _Worlds:
         self.no_fix = np.full((n, 3), -1, dtype=np.int64)
 
     def run(self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray) -> None:
-        step_batch(mode, u, fixed, act, self.state, self.params, self.config.arrays)
+        """One compiled step of every world: with more than one of numba's threads and at
+        least ``2 * MIN_WORLDS_PER_THREAD`` worlds, in equal contiguous blocks, one per thread
+        (each world's rows depend on its own rows only, so the result does not depend on the
+        thread count)."""
+        s, params, ca = self.state, self.params, self.config.arrays
+        block = max(MIN_WORLDS_PER_THREAD, -(-self.n // numba.get_num_threads()))
+
+        def work(lo: int, hi: int) -> None:
+            rows = BatchState(*(f[lo:hi] for f in s))
+            step_batch(mode[lo:hi], u[lo:hi], fixed[lo:hi], act[lo:hi], rows, params, ca)
+
+        run_blocks(work, self.n, block)
 
     def states(self) -> np.ndarray:
         """The ``(N, 10)`` float32 states (rows of the single env's ``state()``)."""

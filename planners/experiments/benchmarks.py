@@ -21,6 +21,8 @@ import os
 import platform
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -231,7 +233,11 @@ TARGETS: dict[str, Target] = {
         "env", "parallel env steps/s, random actions, no rendering", ">=", 10_000, "steps/s"
     ),
     "vector_env_steps_per_s_at_1024": Target(
-        "vector", "batched env steps/s at N = 1024, random actions", ">=", 1e6, "env steps/s"
+        "vector",
+        "batched env steps/s at N = 1024, random actions, all threads",
+        ">=",
+        1.5e6,
+        "env steps/s",
     ),
     "vector_1024_over_single": Target(
         "vector", "batched env at N = 1024 over the single env (steps/s)", ">=", 40, "×"
@@ -625,6 +631,22 @@ def bench_gym_opponents(
 
 
 # -- the batched env ---------------------------------------------------------------------
+@contextmanager
+def numba_threads(threads: int | None) -> Iterator[int]:
+    """numba's thread count set to ``threads`` (None: all of ``NUMBA_NUM_THREADS``; at most
+    that) inside the block, which gets the count used; restored after it."""
+    import numba
+
+    before = numba.get_num_threads()
+    most = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    used = most if threads is None else min(threads, most)
+    numba.set_num_threads(used)
+    try:
+        yield used
+    finally:
+        numba.set_num_threads(before)
+
+
 def random_joint_actions(n: int, rng: np.random.Generator) -> list[dict[str, np.ndarray]]:
     """A pool of random joint actions for ``vector_env(n)``: ``max(4, 4096 // n)`` dicts of
     float32 ``(n, 3)`` arrays, uniform in [-1, 1] (about 4,096 worlds' worth), drawn from
@@ -665,18 +687,26 @@ def bench_vector(
     seed: int,
     sizes: tuple[int, ...] = (1, 64, 1024),
     role_sizes: tuple[int, ...] = (1, 64, 1024),
+    thread_counts: tuple[int | None, ...] = (1, None),
     **env_kwargs: Any,
 ) -> dict[str, Any]:
     """Env steps/s of ``vector_env(N)`` (both agents, random actions) for each ``N`` in
     ``sizes``, of the single parallel env through the same harness (``single``), and of the
     chaser role against the batched scripted runner for each ``N`` in ``role_sizes`` (about
-    ``seconds`` each).  Each run reports wall-clock (``env_steps_per_s``) and process CPU time
-    (``env_steps_per_cpu_s``: what one core does, less sensitive to a loaded machine)."""
+    ``seconds`` each), once per numba thread count in ``thread_counts`` (None: all of
+    ``NUMBA_NUM_THREADS``; each row's ``threads``).  Each run reports wall-clock
+    (``env_steps_per_s``) and process CPU time (``env_steps_per_cpu_s``: CPU-seconds of all
+    threads, less sensitive to a loaded machine)."""
     from pursuit_env import pursuit_v0
     from pursuit_env.config import AGENTS
 
     if not seconds > 0:
         raise ExperimentConfigError(f"seconds must be > 0, got {seconds}")
+    bad = [t for t in thread_counts if t is not None and (isinstance(t, bool) or t < 1)]
+    if bad or not thread_counts:
+        raise ExperimentConfigError(
+            f"thread counts must be integers >= 1 or None (all), got {list(thread_counts)}"
+        )
     rng = np.random.default_rng(seed)
     # the single env through the same harness (PettingZoo dict API, reset on episode end)
     env = pursuit_v0.parallel_env(**env_kwargs)
@@ -693,24 +723,36 @@ def bench_vector(
     single = _rate(single_step, 1, pool1, seconds)
     single["form"] = "pursuit_v0.parallel_env (dict API), random actions"
     print(f"single env: {single['env_steps_per_s']:,.0f} env steps/s", flush=True)
-    runs = []
-    for n in sizes:
-        venv = pursuit_v0.vector_env(n, **env_kwargs)
-        venv.reset(seed=seed)
-        pool = random_joint_actions(n, rng)
-        row = _rate(venv.step, n, pool, seconds)
-        row["form"] = "multi-agent (dict of (N, 14) arrays), random actions"
-        runs.append(row)
-        print(f"vector N={n}: {row['env_steps_per_s']:,.0f} env steps/s", flush=True)
-    role_runs = []
-    for n in role_sizes:
-        renv = pursuit_v0.vector_env(n, role="chaser", opponent="scripted", **env_kwargs)
-        renv.reset(seed=seed)
-        pool_r = [rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32) for _ in range(4)]
-        row = _rate(renv.step, n, pool_r, seconds)
-        row["form"] = "Gymnasium VectorEnv, chaser vs batched scripted runner, random actions"
-        role_runs.append(row)
-        print(f"vector chaser-vs-scripted N={n}: {row['env_steps_per_s']:,.0f} env steps/s")
+    runs, role_runs = [], []
+    for threads in thread_counts:
+        with numba_threads(threads) as used:
+            for n in sizes:
+                venv = pursuit_v0.vector_env(n, **env_kwargs)
+                venv.reset(seed=seed)
+                pool = random_joint_actions(n, rng)
+                row = _rate(venv.step, n, pool, seconds)
+                row["form"] = "multi-agent (dict of (N, 14) arrays), random actions"
+                row["threads"] = used
+                runs.append(row)
+                print(
+                    f"vector N={n}, {used} thread(s): {row['env_steps_per_s']:,.0f} env steps/s",
+                    flush=True,
+                )
+            for n in role_sizes:
+                renv = pursuit_v0.vector_env(n, role="chaser", opponent="scripted", **env_kwargs)
+                renv.reset(seed=seed)
+                pool_r = [rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32) for _ in range(4)]
+                row = _rate(renv.step, n, pool_r, seconds)
+                row["form"] = (
+                    "Gymnasium VectorEnv, chaser vs batched scripted runner, random actions"
+                )
+                row["threads"] = used
+                role_runs.append(row)
+                print(
+                    f"vector chaser-vs-scripted N={n}, {used} thread(s): "
+                    f"{row['env_steps_per_s']:,.0f} env steps/s",
+                    flush=True,
+                )
     return {
         "benchmark": "pursuit_v0.vector_env: N worlds per compiled step, no rendering",
         "single": single,
@@ -732,18 +774,23 @@ def bench_vector_section(seconds: float, seed: int) -> dict[str, Any]:
     print(f"vector section, single env: {single['steps_per_s']:,.0f} steps/s", flush=True)
     mpe = bench_mpe(seconds=seconds, seed=seed)
     batched = bench_vector(seconds=seconds, seed=seed)
-    runs = {r["num_envs"]: r for r in batched["runs"]}
+    most = max(r["threads"] for r in batched["runs"])
+    runs = {r["num_envs"]: r for r in batched["runs"] if r["threads"] == most}
+    ones = {r["num_envs"]: r for r in batched["runs"] if r["threads"] == 1}
     out: dict[str, Any] = {"single_env": single, "mpe": mpe, "batched": batched}
     if 1024 in runs:
         top, one = runs[1024], batched["single"]
+        out["threads_at_1024"] = most
         out["env_steps_per_s_at_1024"] = top["env_steps_per_s"]
         out["env_steps_per_cpu_s_at_1024"] = top["env_steps_per_cpu_s"]
+        if 1024 in ones:
+            out["env_steps_per_s_at_1024_one_thread"] = ones[1024]["env_steps_per_s"]
         out["ratio_1024_over_single"] = top["env_steps_per_s"] / one["env_steps_per_s"]
         out["ratio_1024_over_single_cpu"] = top["env_steps_per_cpu_s"] / one["env_steps_per_cpu_s"]
-        out["target_1e6_met"] = TARGETS["vector_env_steps_per_s_at_1024"].met(
+        out["target_steps_met"] = TARGETS["vector_env_steps_per_s_at_1024"].met(
             top["env_steps_per_s"]
         )
-        out["target_40x_met"] = TARGETS["vector_1024_over_single"].met(
+        out["target_ratio_met"] = TARGETS["vector_1024_over_single"].met(
             out["ratio_1024_over_single"]
         )
         if mpe.get("steps_per_s"):

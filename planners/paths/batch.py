@@ -13,9 +13,6 @@ a batch draws its random numbers from stream k of the batch's seed (:mod:`planne
 
 from __future__ import annotations
 
-import os
-import threading
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple
 
 import numba
@@ -27,6 +24,7 @@ from planners.paths.rrt_kernel import RRTParams, plan_path
 from planners.paths.simplify import smooth_path
 from planners.paths.walk import MAX_REPLANS, escape_move, walk_on_path, walk_path
 from pursuit_env.city_arrays import CityArrays, with_scratch
+from pursuit_env.threads import run_blocks
 
 __all__ = [
     "RowSeeds",
@@ -221,15 +219,6 @@ def sample_rows(
 
 
 _BLOCK = 8  # plans a thread takes at a time (the plans' costs vary a lot: small blocks balance)
-_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid, pool): a forked child makes its own
-
-
-def _thread_pool() -> ThreadPoolExecutor:
-    global _POOL
-    if _POOL is None or _POOL[0] != os.getpid():
-        size = max(1, int(numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
-        _POOL = (os.getpid(), ThreadPoolExecutor(size, thread_name_prefix="pursuit-plans"))
-    return _POOL[1]
 
 
 def sample_padded(
@@ -268,24 +257,11 @@ def sample_padded(
         np.zeros(n, dtype=np.int64),
         np.zeros(n, dtype=np.bool_),
     )
-    threads = min(numba.get_num_threads(), -(-n // _BLOCK))
-    if threads <= 1:
-        sample_rows(a, b, rows, 0, n, params, iparams, bounds, ca, out)
-    else:
-        blocks = iter(range(0, n, _BLOCK))
-        lock = threading.Lock()
 
-        def work() -> None:
-            while True:
-                with lock:
-                    lo = next(blocks, -1)
-                if lo < 0:
-                    return
-                hi = min(lo + _BLOCK, n)
-                sample_rows(a, b, rows, lo, hi, params, iparams, bounds, ca, out)
+    def work(lo: int, hi: int) -> None:
+        sample_rows(a, b, rows, lo, hi, params, iparams, bounds, ca, out)
 
-        for fut in [_thread_pool().submit(work) for _ in range(threads)]:
-            fut.result()
+    run_blocks(work, n, _BLOCK)
     missing = np.flatnonzero(~out.found)
     failed = int(missing[0]) if missing.size else -1
     last = n if failed < 0 else failed + 1

@@ -25,6 +25,8 @@ MODELS = "planners/models.py"
 CLEARANCE = "pursuit_env/clearance.py"
 COMPILE_HELPER = "planners/compile_helper.py"
 PRECOMPILE = "planners/precompile.py"
+VECTOR = "pursuit_env/vector.py"
+THREADS = "pursuit_env/threads.py"
 
 # the relevant tests per module, fast and pinpointed first (pytest stops at the first failure);
 # tests/test_mutation_kills.py holds the tests written for the survivors of the first run
@@ -53,6 +55,7 @@ RRT_LOOP_TESTS = (
 MODEL_TESTS = ("tests/test_models.py", KILLS)
 CLEARANCE_TESTS = ("tests/test_clearance.py", *GEOMETRY_TESTS)
 PRECOMPILE_TESTS = ("tests/test_precompile.py",)
+VECTOR_THREAD_TESTS = ("tests/test_vector_threads.py",)
 
 MUTANTS: tuple[Mutant, ...] = (
     # -- the clearance grid: pursuit_env/clearance.py ------------------------------------------
@@ -224,6 +227,23 @@ MUTANTS: tuple[Mutant, ...] = (
         "return k + 1 if k > exclude else k",
         "random landmarks may repeat the excluded one (runner starts on the chaser)",
         ENV_TESTS,
+    ),
+    # -- the batched env's blocks on threads: pursuit_env/vector.py, pursuit_env/threads.py --
+    Mutant(
+        "core-vector-actions-misaligned",
+        VECTOR,
+        "act[lo:hi], rows, params, ca)",
+        "act[0 : hi - lo], rows, params, ca)",
+        "every block of worlds steps with the first block's actions",
+        VECTOR_THREAD_TESTS,
+    ),
+    Mutant(
+        "core-threads-last-row-skipped",
+        THREADS,
+        "work(lo, min(lo + block, n))",
+        "work(lo, min(lo + block, n - 1))",
+        "the last row of a batch split over threads is never stepped",
+        VECTOR_THREAD_TESTS,
     ),
     # -- pursuit_env/geometry.py: segment tests, cone, rays --------------------------------
     Mutant(

@@ -1,0 +1,71 @@
+"""Rows of a batch spread over threads, each block in one compiled call with the GIL released.
+
+:func:`run_blocks` is how the batched env (:mod:`pursuit_env.vector`) and the planners' batch
+of plans (:mod:`planners.paths.batch`) use more than one core: Python threads from one pool per
+process, each calling a ``nogil`` numba kernel on a block of rows, rather than numba's
+``prange`` (the same parallelism, without a ``parallel=True`` compile of the kernel).  The
+number of threads is numba's: ``numba.get_num_threads()`` (``numba.set_num_threads(1)`` or
+``NUMBA_NUM_THREADS=1`` for one).  The kernels write only their own rows, so a batch gives the
+same result, bit for bit, for any number of threads.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor, wait
+
+import numba
+
+__all__ = ["run_blocks", "thread_pool"]
+
+_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid, pool): a forked child makes its own
+
+
+def thread_pool() -> ThreadPoolExecutor:
+    """The process's pool, ``NUMBA_NUM_THREADS`` threads (made on first use, and again in a
+    forked child)."""
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid():
+        size = max(1, int(numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+        _POOL = (os.getpid(), ThreadPoolExecutor(size, thread_name_prefix="pursuit-rows"))
+    return _POOL[1]
+
+
+def run_blocks(work: Callable[[int, int], None], n: int, block: int) -> None:
+    """Call ``work(lo, hi)`` over ``[0, n)`` in blocks of ``block`` rows (the last one shorter)
+    on up to ``numba.get_num_threads()`` threads (the caller's among them), each taking the
+    next block when it is done.
+
+    With one thread (or ``n <= block``) it is the single call ``work(0, n)``, in the caller's
+    thread.  ``work`` must write only rows ``lo:hi`` of its outputs.  The first exception a
+    thread raises is raised here, after every thread has finished (the others go on taking
+    blocks).
+    """
+    if block < 1:
+        raise ValueError(f"block must be >= 1, got {block}")
+    threads = min(numba.get_num_threads(), -(-n // block))
+    if threads <= 1:
+        work(0, n)
+        return
+    blocks = iter(range(0, n, block))
+    lock = threading.Lock()
+
+    def take() -> None:
+        while True:
+            with lock:
+                lo = next(blocks, -1)
+            if lo < 0:
+                return
+            work(lo, min(lo + block, n))
+
+    # the caller's thread takes blocks too: one pool thread fewer to wake, and none to wait for
+    # while there is work left
+    futures = [thread_pool().submit(take) for _ in range(threads - 1)]
+    try:
+        take()
+    finally:
+        wait(futures)
+    for fut in futures:
+        fut.result()

@@ -1,0 +1,140 @@
+"""The batched env on several threads (``pursuit_env.threads.run_blocks``): the worlds' blocks
+cover every world once, errors come back to the caller, and whole runs are the same, bit for
+bit, for any number of threads."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+
+from pursuit_env import pursuit_v0
+from pursuit_env import vector as vec
+from pursuit_env.threads import run_blocks
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _record(n: int, block: int) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    seen = np.zeros(n, dtype=np.int64)
+    calls: list[tuple[int, int]] = []
+    lock = threading.Lock()
+
+    def work(lo: int, hi: int) -> None:
+        with lock:
+            calls.append((lo, hi))
+            seen[lo:hi] += 1
+
+    run_blocks(work, n, block)
+    return seen, calls
+
+
+def test_run_blocks_covers_each_row_once_in_blocks() -> None:
+    for n, block in [(1, 1), (10, 3), (64, 8), (65, 8), (7, 100)]:
+        seen, calls = _record(n, block)
+        assert (seen == 1).all(), (n, block)
+        if numba.get_num_threads() == 1 or n <= block:
+            assert calls == [(0, n)]  # one call in the caller's thread
+        else:
+            assert sorted(calls) == [(lo, min(lo + block, n)) for lo in range(0, n, block)]
+
+
+def test_run_blocks_raises_a_blocks_error_after_the_others_finish() -> None:
+    done: list[int] = []
+
+    def work(lo: int, hi: int) -> None:
+        if lo == 0:
+            raise RuntimeError("block 0 failed")
+        done.append(lo)
+
+    with pytest.raises(RuntimeError, match="block 0 failed"):
+        run_blocks(work, 40, 4)
+    if numba.get_num_threads() > 1:
+        assert len(done) >= 1  # the other threads went on taking blocks
+    with pytest.raises(ValueError, match="block must be >= 1"):
+        run_blocks(work, 4, 0)
+
+
+def _raw_run(n: int, steps: int) -> list[np.ndarray]:
+    venv = pursuit_v0.vector_env(n, max_cycles=12)  # short episodes: autoresets in the run
+    out = list(venv.reset(seed=3)[0].values())
+    rng = np.random.default_rng(4)
+    for _ in range(steps):
+        acts = {a: rng.uniform(-1, 1, (n, 3)) for a in venv.possible_agents}
+        obs, rew, term, trunc, infos = venv.step(acts)
+        out += list(obs.values()) + list(rew.values()) + list(term.values())
+        out += list(trunc.values()) + [infos["runner_0"]["position"]]
+    return out
+
+
+def _role_run(n: int, steps: int) -> list[np.ndarray]:
+    env = pursuit_v0.vector_env(n, role="chaser", opponent="scripted", max_cycles=12)
+    out = [env.reset(seed=5)[0]]
+    rng = np.random.default_rng(6)
+    for _ in range(steps):
+        obs, rew, term, trunc, infos = env.step(rng.uniform(-1, 1, (n, 3)))
+        out += [obs, rew, term, trunc, infos["position"]]
+    return out
+
+
+def _assert_same(one: list[np.ndarray], other: list[np.ndarray]) -> None:
+    assert len(one) == len(other)
+    for x, y in zip(one, other, strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("run", [_raw_run, _role_run])
+def test_one_and_all_threads_give_the_same_runs(run: object) -> None:
+    n = 2 * vec.MIN_WORLDS_PER_THREAD + 37  # two uneven blocks on two threads
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = run(n, 30)  # type: ignore[operator]
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+        every = run(n, 30)  # type: ignore[operator]
+    finally:
+        numba.set_num_threads(before)
+    _assert_same(one, every)
+
+
+def test_blocks_of_few_worlds_give_the_same_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    # with blocks of 8 worlds, a run of 61 worlds is split on every thread count above one
+    reference = _raw_run(61, 20)
+    monkeypatch.setattr(vec, "MIN_WORLDS_PER_THREAD", 8)
+    _assert_same(reference, _raw_run(61, 20))
+
+
+_CHILD = r"""
+import hashlib, numba, numpy as np
+from pursuit_env import pursuit_v0
+n = 1100  # four blocks of 275 worlds on four threads
+for th in range(1, numba.config.NUMBA_NUM_THREADS + 1):
+    numba.set_num_threads(th)
+    venv = pursuit_v0.vector_env(n, max_cycles=10)
+    h = hashlib.sha256(venv.reset(seed=1)[0]["chaser_0"].tobytes())
+    rng = np.random.default_rng(2)
+    for _ in range(25):
+        obs, rew, term, trunc, _ = venv.step(
+            {a: rng.uniform(-1, 1, (n, 3)) for a in venv.possible_agents}
+        )
+        for x in (*obs.values(), *rew.values(), *term.values(), *trunc.values()):
+            h.update(x.tobytes())
+    print(th, h.hexdigest())
+"""
+
+
+def test_one_to_four_threads_give_the_same_runs() -> None:
+    env = dict(os.environ, NUMBA_NUM_THREADS="4", PYTHONPATH=str(ROOT))
+    done = subprocess.run(
+        [sys.executable, "-c", _CHILD], env=env, capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    rows = [line.split() for line in done.stdout.splitlines()]
+    assert [r[0] for r in rows] == ["1", "2", "3", "4"]
+    assert len({r[1] for r in rows}) == 1
