@@ -22,8 +22,9 @@ smart        smart-chaser decision at (16, 4), one core
 cold_start   the README's first command (``scripts/play.py ...``) with an empty numba cache
              (``NUMBA_CACHE_DIR`` -> a fresh folder)
 gym          ms per step of the Gym ids with each named opponent at its default (RL) budget
-vector       batched env (``vector_env``) env steps/s at N = 1, 64, 1024, random actions, one
-             core; the single env and mpe2's simple_tag in the same run
+vector       batched env (``vector_env``) env steps/s at N = 1, 64, 1024, random actions, raw
+             multi-agent form and chaser vs the batched scripted runner, on one numba thread
+             and on all; the single env and mpe2's simple_tag in the same run
 mpe          mpe2's simple_tag (v4, or v3) steps/s beside the env
 ===========  ================================================================================
 
