@@ -67,6 +67,7 @@ from pursuit_env.errors import (
     UnknownAgentError,
 )
 from pursuit_env.opponents import DEFAULT_OPPONENT, resolve_opponent
+from pursuit_env.pcg64 import begin_episodes, state_of
 from pursuit_env.reset import landmark_options
 from pursuit_env.scripted import greedy_batch, greedy_memory, normalize_role
 from pursuit_env.state import ACT_DIM, action_space, observation_space, state_rows
@@ -432,6 +433,12 @@ class _Opponent:
         self.greedy = greedy_memory(n)  # the scripted opponent's per-world memory
         self.rand_acts = np.zeros((n, config.max_cycles, ACT_DIM))
 
+    @property
+    def seeds_used(self) -> bool:
+        """Whether :meth:`begin_world` does anything with its seed (the batched scripted
+        opponent has no randomness)."""
+        return self.kind in ("random", "agents")
+
     def begin_world(self, i: int, seed: int) -> None:
         """A new episode in world ``i``, the opponent seeded with ``seed``."""
         if self.kind == "random":
@@ -514,7 +521,11 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._np_randoms: list[np.random.Generator | None] = [None] * self.num_envs
+        # each world's Generator (SingleAgentEnv's np_random) as PCG64 states, drawn from in
+        # compiled code (pursuit_env.pcg64); a world has none before its first seed or reset
+        self._gens = np.zeros((self.num_envs, 4), dtype=np.uint64)
+        self._has_gen = np.zeros(self.num_envs, dtype=np.bool_)
+        self._opp_seeds = np.zeros(self.num_envs, dtype=np.int64)
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._started = False
         self._opp = _Opponent(opponent, opponent_options, self.role, self.config, self.num_envs)
@@ -526,18 +537,23 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
 
     # -- per-episode seeding (SingleAgentEnv.reset, world by world) --------------------------
     def _begin_episodes(self, rows: np.ndarray) -> np.ndarray:
-        """Draw the world and opponent seeds of a new episode for every world in ``rows``;
-        returns the worlds' reset uniforms."""
+        """Draw the world and opponent seeds of a new episode for every world in ``rows``, as
+        ``SingleAgentEnv.reset`` does (in one compiled call, :func:`pursuit_env.pcg64.
+        begin_episodes`); returns the worlds' reset uniforms."""
+        idx = np.flatnonzero(rows)
+        for i in idx[~self._has_gen[idx]]:  # never seeded: OS entropy, as np_random's default
+            self._set_generator(int(i), seeding.np_random()[0])
         u = np.zeros((self.num_envs, 3))
-        for i in np.flatnonzero(rows):
-            g = self._np_randoms[i]
-            if g is None:
-                g = self._np_randoms[i] = seeding.np_random()[0]
-            env_seed, opp_seed = (int(s) for s in g.integers(0, 2**63 - 1, size=2))
-            u[i] = seeding.np_random(env_seed)[0].random(3)
-            self._opp.begin_world(int(i), opp_seed)
+        begin_episodes(idx, self._gens, u, self._opp_seeds)
+        if self._opp.seeds_used:
+            for i in idx.tolist():
+                self._opp.begin_world(i, int(self._opp_seeds[i]))
         self._opp.begin_rows(rows)
         return u
+
+    def _set_generator(self, i: int, g: np.random.Generator) -> None:
+        self._gens[i] = state_of(g)
+        self._has_gen[i] = True
 
     def _opponent_actions(self, rows: np.ndarray) -> np.ndarray:
         return self._opp.actions(
@@ -582,7 +598,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
         fixed = np.tile(landmark_options(self.city, options), (n, 1))  # may reject
         for i, s in enumerate(_seed_list(seed, n)):
             if s is not None:
-                self._np_randoms[i] = seeding.np_random(s)[0]
+                self._set_generator(i, seeding.np_random(s)[0])
         rows = np.ones(n, dtype=np.bool_)
         u = self._begin_episodes(rows)
         self._w.run(np.full(n, BATCH_RESET, dtype=np.int8), u, fixed, np.zeros((n, 2, 3)))

@@ -964,8 +964,8 @@ class RoleForm(VectorForm):
         w = e._w
         arrays = [w.pos, w.gaze, w.goal, w.goal_index, w.t, w.detected, w.at_goal, w.sees]
         arrays += [w.obs, w.rew, w.term, w.trunc, e._autoreset]
-        arrays += [*e._opp.greedy, e._opp.rand_acts]
-        return [a.copy() for a in arrays], [rng_state(g) for g in e._np_randoms], e._started
+        arrays += [*e._opp.greedy, e._opp.rand_acts, e._gens, e._has_gen]
+        return [a.copy() for a in arrays], e._started
 
     def check_worlds(self) -> None:
         e = self.env

@@ -27,6 +27,7 @@ COMPILE_HELPER = "planners/compile_helper.py"
 PRECOMPILE = "planners/precompile.py"
 VECTOR = "pursuit_env/vector.py"
 THREADS = "pursuit_env/threads.py"
+PCG64 = "pursuit_env/pcg64.py"
 
 # the relevant tests per module, fast and pinpointed first (pytest stops at the first failure);
 # tests/test_mutation_kills.py holds the tests written for the survivors of the first run
@@ -56,6 +57,7 @@ MODEL_TESTS = ("tests/test_models.py", KILLS)
 CLEARANCE_TESTS = ("tests/test_clearance.py", *GEOMETRY_TESTS)
 PRECOMPILE_TESTS = ("tests/test_precompile.py",)
 VECTOR_THREAD_TESTS = ("tests/test_vector_threads.py",)
+PCG64_TESTS = ("tests/test_pcg64.py", "tests/test_vector_env.py")
 
 MUTANTS: tuple[Mutant, ...] = (
     # -- the clearance grid: pursuit_env/clearance.py ------------------------------------------
@@ -236,6 +238,22 @@ MUTANTS: tuple[Mutant, ...] = (
         "act[0 : hi - lo], rows, params, ca)",
         "every block of worlds steps with the first block's actions",
         VECTOR_THREAD_TESTS,
+    ),
+    Mutant(
+        "core-pcg-no-rejection",
+        PCG64,
+        "        while leftover < threshold:",
+        "        while leftover < _U(0):",
+        "Lemire's bounded draws keep the biased values they should reject",
+        PCG64_TESTS,
+    ),
+    Mutant(
+        "core-pcg-stream-bit-lost",
+        PCG64,
+        "g[2] = (out[2] << _U(1)) | (out[3] >> _U(63))",
+        "g[2] = out[2] << _U(1)",
+        "a seeded generator's stream loses the top bit of its low word",
+        PCG64_TESTS,
     ),
     Mutant(
         "core-threads-last-row-skipped",
