@@ -586,3 +586,41 @@ def test_grid_nearest_node_is_the_scans_answer() -> None:
             d2 = (pts[:, 0] - rx) * (pts[:, 0] - rx) + (pts[:, 1] - ry) * (pts[:, 1] - ry)
             got = _grid_nearest(float(rx), float(ry), pts, head, nxt, grid)
             assert got == int(np.argmin(d2)), (size, n, rx, ry)
+
+
+def test_hard_starts_reach_the_escape_and_the_fallback_walk_unchanged() -> None:
+    """Plans between free points within 0.01 of building edges (slots and corners): some plans
+    are rejected as not walkable, the fallback walk along the path's vertices is reached, and
+    the walks are those of the pipeline before ``_one_path`` had one call site of the inlined
+    ``_walk_some_plan`` (the same digest)."""
+    import hashlib
+
+    from planners.paths import batch as kernels
+    from pursuit_env.geometry import points_status
+
+    s = PathSampler("bremen")
+    bounds, ca = s._arrays
+    rng = np.random.default_rng(1)
+    x0, y0, x1, y1 = s.city.bounds
+    edges = s.city.edges
+    cand = []
+    for _ in range(40000):
+        if rng.random() < 0.85:
+            e = edges[rng.integers(len(edges))]
+            t = rng.random()
+            px, py = e[0] + t * (e[2] - e[0]), e[1] + t * (e[3] - e[1])
+            ang, r = rng.uniform(0, 2 * np.pi), rng.uniform(0, 0.01)
+            px, py = px + r * np.cos(ang), py + r * np.sin(ang)
+        else:
+            px, py = rng.uniform(x0, x1), rng.uniform(y0, y1)
+        cand.append((px, py))
+    pts = np.array(cand)
+    pts = pts[points_status(np.ascontiguousarray(pts), bounds, ca) == 0][:6000]
+    a, b = np.ascontiguousarray(pts[:3000]), np.ascontiguousarray(pts[3000:])
+    flat, offsets, rejected, irregular, failed = kernels.sample_batch(
+        a, b, np.uint64(12345), s._params, s._iparams, bounds, ca
+    )
+    assert failed == -1
+    assert (rejected, irregular) == (110, 2)
+    assert hashlib.sha256(flat.tobytes()).hexdigest()[:16] == "3c5b879dc2a2a617"
+    assert hashlib.sha256(offsets.tobytes()).hexdigest()[:16] == "77d36ce30965f133"

@@ -91,22 +91,33 @@ def _one_path(
     state: np.ndarray,
 ) -> tuple[np.ndarray, int, int, bool]:
     """Plan, shortcut, smooth and walk one path (the OMPL backend's ``_one_path``):
-    (walk, rejected plans, irregular steps, found)."""
-    w, poly, rejected, found = _walk_some_plan(sx, sy, gx, gy, params, iparams, bounds, ca, state)
-    if not found or w.shape[0] > 0:
-        return w, rejected, 0, found
-    ok, x, y = escape_move(sx, sy, gx, gy, params[3], bounds, ca)
-    if ok:
-        rest, _, rej2, found = _walk_some_plan(x, y, gx, gy, params, iparams, bounds, ca, state)
-        rejected += rej2
+    (walk, rejected plans, irregular steps, found).
+
+    The walk from the start, then (when no plan from there could be walked) one from the
+    escape move's end, then the fallback walk along the first attempt's last polyline.  One
+    call site of the inlined :func:`_walk_some_plan` in a loop of two attempts: numba types an
+    inlined function once per call site."""
+    px, py = sx, sy
+    first_poly = np.empty((0, 2))
+    rejected = 0
+    for attempt in range(2):
+        w, poly, rej, found = _walk_some_plan(px, py, gx, gy, params, iparams, bounds, ca, state)
+        rejected += rej
         if not found:
-            return rest, rejected, 0, False
-        if rest.shape[0] > 0:
-            out = np.empty((rest.shape[0] + 1, 2))
+            return w, rejected, 0, False
+        if attempt == 0:
+            first_poly = poly
+            if w.shape[0] > 0:
+                return w, rejected, 0, True
+            ok, px, py = escape_move(sx, sy, gx, gy, params[3], bounds, ca)
+            if not ok:
+                break
+        elif w.shape[0] > 0:
+            out = np.empty((w.shape[0] + 1, 2))
             out[0, 0], out[0, 1] = sx, sy
-            copy_rows(out, 1, rest, 0, rest.shape[0])
+            copy_rows(out, 1, w, 0, w.shape[0])
             return out, rejected, 0, True
-    w, irregular = walk_on_path(poly, params[3], ca)
+    w, irregular = walk_on_path(first_poly, params[3], ca)
     return w, rejected, irregular, True
 
 

@@ -12,6 +12,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from planners.paths.argsort import STACK_ROWS, quick_argsort
 from planners.paths.polyline import cumulative, locate, point_at
 from pursuit_env.city_arrays import CityArrays
 from pursuit_env.geometry import (
@@ -233,7 +234,11 @@ def _alternatives(
             if dist <= 0.9 * speed and s >= s_cur + 0.05 * speed:
                 tmp[n_all, 0], tmp[n_all, 1], tmp[n_all, 2] = s, px, py
                 n_all += 1
-    order = np.argsort(-tmp[:n_all, 0])
+    keys = np.empty(n_all)  # best progress first: ascending -s, in np.argsort's order
+    for q in range(n_all):
+        keys[q] = -tmp[q, 0]
+    order = np.empty(n_all, dtype=np.int64)
+    quick_argsort(keys, n_all, order, np.empty((STACK_ROWS, 2), dtype=np.int64))
     n = min(n_all, cand.shape[0])
     for q in range(n):
         for j in range(3):

@@ -28,6 +28,8 @@ PRECOMPILE = "planners/precompile.py"
 VECTOR = "pursuit_env/vector.py"
 THREADS = "pursuit_env/threads.py"
 PCG64 = "pursuit_env/pcg64.py"
+BATCH = "planners/paths/batch.py"
+ARGSORT = "planners/paths/argsort.py"
 
 # the relevant tests per module, fast and pinpointed first (pytest stops at the first failure);
 # tests/test_mutation_kills.py holds the tests written for the survivors of the first run
@@ -57,6 +59,9 @@ MODEL_TESTS = ("tests/test_models.py", KILLS)
 CLEARANCE_TESTS = ("tests/test_clearance.py", *GEOMETRY_TESTS)
 PRECOMPILE_TESTS = ("tests/test_precompile.py",)
 VECTOR_THREAD_TESTS = ("tests/test_vector_threads.py",)
+HARD_START_TESTS = (
+    "tests/test_rrt.py::test_hard_starts_reach_the_escape_and_the_fallback_walk_unchanged",
+)
 PCG64_TESTS = ("tests/test_pcg64.py", "tests/test_vector_env.py")
 
 MUTANTS: tuple[Mutant, ...] = (
@@ -667,6 +672,22 @@ MUTANTS: tuple[Mutant, ...] = (
         "vis = visible(self.city, c, gaze, r, cfg.fov_deg)",
         "the models' visibility ignores their view range (unlimited)",
         MODEL_TESTS,
+    ),
+    Mutant(
+        "pk-escape-walk-loses-its-start",
+        BATCH,
+        "            copy_rows(out, 1, w, 0, w.shape[0])\n            return out, rejected, 0, True",
+        "            copy_rows(out, 1, w, 0, w.shape[0])\n            return w, rejected, 0, True",
+        "a walk from the escape move's end is returned without the start it escaped from",
+        HARD_START_TESTS,
+    ),
+    Mutant(
+        "pk-argsort-moves-equal-keys",
+        ARGSORT,
+        "while j > low and _lt(v, keys[order[j - 1]]):",
+        "while j > low and not _lt(keys[order[j - 1]], v):",
+        "the insertion sort moves a key past equal ones (ties ordered otherwise than numba's)",
+        ("tests/test_argsort.py",),
     ),
     Mutant(
         "pk-helper-ignores-its-stamp",
