@@ -1,7 +1,7 @@
 """Rows of a batch spread over threads, each block in one compiled call with the GIL released.
 
-:func:`run_blocks` is how the batched env (:mod:`pursuit_env.vector`) and the planners' batch
-of plans (:mod:`planners.paths.batch`) use more than one core: Python threads from one pool per
+:func:`run_blocks` is how the batched env (:mod:`pursuit_env.vector`), and any package built on
+the env that batches rows of its own, use more than one core: Python threads from one pool per
 process, each calling a ``nogil`` numba kernel on a block of rows, rather than numba's
 ``prange`` (the same parallelism, without a ``parallel=True`` compile of the kernel).  The
 number of threads is numba's: ``numba.get_num_threads()`` (``numba.set_num_threads(1)`` or
