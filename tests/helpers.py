@@ -19,6 +19,7 @@ __all__ = [
     "SMALL",
     "TINY_LANDMARKS",
     "FakeWindow",
+    "digests_per_thread_count",
     "holed_city",
     "run_script",
 ]
@@ -74,3 +75,18 @@ def run_script(name: str, *args: str, timeout: float = 600, cwd: str | None = No
         env=env,
         cwd=cwd,
     )
+
+
+def digests_per_thread_count(child: str, threads: int = 4) -> list[str]:
+    """Run ``child`` (Python source printing one ``<threads> <digest>`` line per numba thread
+    count from 1 to ``NUMBA_NUM_THREADS``) in a fresh interpreter with ``NUMBA_NUM_THREADS =
+    threads`` (a pool's size is fixed at import); returns the digests, checking that every
+    count from 1 to ``threads`` printed one."""
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(threads), PYTHONPATH=str(ROOT))
+    done = subprocess.run(
+        [sys.executable, "-c", child], env=env, capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    rows = [line.split() for line in done.stdout.splitlines()]
+    assert [r[0] for r in rows] == [str(t) for t in range(1, threads + 1)]
+    return [r[1] for r in rows]

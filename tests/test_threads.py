@@ -4,20 +4,14 @@ sequential kernel (``sample_batch`` then ``pad_paths``)."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import numba
 import numpy as np
 import pytest
+from helpers import digests_per_thread_count
 
 from planners.paths import batch as kernels
 from planners.rrt import PathSampler, PlanningError
 from pursuit_env.city import load_city
-
-ROOT = Path(__file__).resolve().parents[1]
 
 # Runs in a fresh interpreter (the thread pool's size is fixed at import): the digest of one
 # batch at every thread count from 1 up to NUMBA_NUM_THREADS.
@@ -80,14 +74,7 @@ def test_threaded_kernel_same_for_one_and_all_threads(sampler: PathSampler) -> N
 
 
 def test_one_two_and_four_threads_give_the_same_paths() -> None:
-    env = dict(os.environ, NUMBA_NUM_THREADS="4", PYTHONPATH=str(ROOT))
-    done = subprocess.run(
-        [sys.executable, "-c", _CHILD], env=env, capture_output=True, text=True, timeout=600
-    )
-    assert done.returncode == 0, done.stderr
-    rows = [line.split() for line in done.stdout.splitlines()]
-    assert [r[0] for r in rows] == ["1", "2", "3", "4"]
-    assert len({r[1] for r in rows}) == 1
+    assert len(set(digests_per_thread_count(_CHILD))) == 1
 
 
 def test_threaded_kernel_reports_the_first_failed_pair() -> None:

@@ -4,21 +4,16 @@ bit, for any number of threads."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 import threading
-from pathlib import Path
 
 import numba
 import numpy as np
 import pytest
+from helpers import digests_per_thread_count
 
 from pursuit_env import pursuit_v0
 from pursuit_env import vector as vec
 from pursuit_env.threads import run_blocks
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _record(n: int, block: int) -> tuple[np.ndarray, list[tuple[int, int]]]:
@@ -130,11 +125,4 @@ for th in range(1, numba.config.NUMBA_NUM_THREADS + 1):
 
 
 def test_one_to_four_threads_give_the_same_runs() -> None:
-    env = dict(os.environ, NUMBA_NUM_THREADS="4", PYTHONPATH=str(ROOT))
-    done = subprocess.run(
-        [sys.executable, "-c", _CHILD], env=env, capture_output=True, text=True, timeout=600
-    )
-    assert done.returncode == 0, done.stderr
-    rows = [line.split() for line in done.stdout.splitlines()]
-    assert [r[0] for r in rows] == ["1", "2", "3", "4"]
-    assert len({r[1] for r in rows}) == 1
+    assert len(set(digests_per_thread_count(_CHILD))) == 1
