@@ -68,7 +68,8 @@ def use_kernel_cache(*package_dirs: str | os.PathLike[str]) -> Path:
 
 class _CompileTimes(numba.core.event.Listener):
     """Wall time of each numba compile (a cache miss), inclusive and exclusive of the compiles
-    it triggers (a kernel compiles the kernels it calls first)."""
+    it triggers (a kernel compiles the kernels it calls first), and when it started (Unix
+    time)."""
 
     def __init__(self) -> None:
         self.stack: list[list[Any]] = []
@@ -78,19 +79,26 @@ class _CompileTimes(numba.core.event.Listener):
         disp = (event.data or {}).get("dispatcher")
         name = getattr(getattr(disp, "py_func", None), "__qualname__", str(disp))
         module = getattr(getattr(disp, "py_func", None), "__module__", "")
-        self.stack.append([f"{module}.{name}", time.perf_counter(), 0.0])
+        self.stack.append([f"{module}.{name}", time.perf_counter(), 0.0, time.time()])
 
     def on_end(self, event: Any) -> None:
-        name, t0, children = self.stack.pop()
+        name, t0, children, started = self.stack.pop()
         took = time.perf_counter() - t0
         if self.stack:
             self.stack[-1][2] += took
-        self.rows.append({"kernel": name, "inclusive_s": took, "exclusive_s": took - children})
+        self.rows.append(
+            {
+                "kernel": name,
+                "inclusive_s": took,
+                "exclusive_s": took - children,
+                "started_unix": started,  # wall clock: the rows of two processes line up
+            }
+        )
 
 
 def record_compile_times(path: str | os.PathLike[str]) -> None:
     """From now on, record each numba compile of this process (kernel, inclusive and exclusive
-    seconds) and write them to ``path`` as JSON at exit.  ``pursuit_env`` calls it on import
+    seconds, start as Unix time) and write them to ``path`` as JSON at exit.  ``pursuit_env`` calls it on import
     when ``$PURSUIT_COMPILE_LOG`` names a file (the cold-start benchmark does)."""
     listener = _CompileTimes()
     numba.core.event.register("numba:compile", listener)
