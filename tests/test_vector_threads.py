@@ -126,3 +126,31 @@ for th in range(1, numba.config.NUMBA_NUM_THREADS + 1):
 
 def test_one_to_four_threads_give_the_same_runs() -> None:
     assert len(set(digests_per_thread_count(_CHILD))) == 1
+
+
+def _step_in_child(q: object) -> None:
+    venv = pursuit_v0.vector_env(2 * vec.MIN_WORLDS_PER_THREAD)
+    venv.reset(seed=1)
+    for _ in range(3):
+        venv.step({a: np.zeros((venv.num_envs, 3)) for a in venv.possible_agents})
+    q.put(venv.num_envs)  # type: ignore[attr-defined]
+
+
+def test_a_forked_child_steps_the_env_after_its_parent_did() -> None:
+    """The reason for Python threads over numba's OpenMP prange: a child forked after the
+    parent stepped the env (on its threads) can step one itself (Gymnasium's AsyncVectorEnv
+    forks on Linux)."""
+    import multiprocessing as mp
+
+    if "fork" not in mp.get_all_start_methods():
+        pytest.skip("no fork on this platform")
+    venv = pursuit_v0.vector_env(2 * vec.MIN_WORLDS_PER_THREAD)
+    venv.reset(seed=0)
+    venv.step({a: np.zeros((venv.num_envs, 3)) for a in venv.possible_agents})
+    ctx = mp.get_context("fork")
+    q = ctx.Queue()
+    child = ctx.Process(target=_step_in_child, args=(q,))
+    child.start()
+    child.join(120)
+    assert child.exitcode == 0
+    assert q.get(timeout=5) == venv.num_envs
