@@ -141,55 +141,71 @@ def _grid_nearest(
         ring += 1
 
 
-@numba.njit(cache=True)
-def rrt_query(
-    sx: float,
-    sy: float,
+class _Tree(NamedTuple):
+    """An RRT query's tree: node positions ``(cap, 2)``, each node's parent and, once the
+    nearest-node grid is built, the next node in its cell (int64), and the grid's first node
+    per cell (int64, ``gw * gh``)."""
+
+    nodes: np.ndarray
+    parent: np.ndarray
+    nxt: np.ndarray
+    head: np.ndarray
+
+
+class _LoopState(NamedTuple):
+    """Where :func:`_grow` stopped: ``counts`` (int64: ``_IT`` iterations made, ``_N`` nodes,
+    ``_GK`` the node nearest the goal, ``_BLOCKED`` the node whose extension toward the goal was
+    blocked or -1, ``_INDEXED`` whether the nearest-node grid is built) and ``gbest[0]``, the
+    squared distance from the goal of node ``_GK``."""
+
+    counts: np.ndarray
+    gbest: np.ndarray
+
+
+_IT, _N, _GK, _BLOCKED, _INDEXED = 0, 1, 2, 3, 4
+_OUT, _REACHED, _FULL = 0, 1, 2  # _grow's outcomes: budget spent, goal reached, arrays full
+
+
+@numba.njit(**LEAF)
+def _grow(
     gx: float,
     gy: float,
     budget: int,
     bounds: np.ndarray,
     rrt: RRTParams,
     ca: CityArrays,
-    state: np.ndarray,
-) -> tuple[np.ndarray, int]:
-    """One RRT query as OMPL's ``RRT::solve`` (this module's docstring), at most ``budget``
-    motion checks.  Returns (path from the start to the node within ``rrt.tolerance`` of the
-    goal, motion checks made); the path is empty when the budget ran out.
+    rng_state: np.ndarray,
+    tree: _Tree,
+    grid: _Grid,
+    st: _LoopState,
+) -> int:
+    """The RRT's iterations (see :func:`rrt_query`) on ``tree`` and the loop state ``st``,
+    updated in place, until the budget is spent
+    (``_OUT``), a new node is within the goal tolerance (``_REACHED``: the last node) or the
+    arrays are full before an iteration (``_FULL``: the caller grows them and calls again,
+    which then goes on exactly where this call stopped).
 
-    The nearest node is found by a scan of all nodes while the tree is small, then by a
-    uniform grid of cells of side ``range`` (the same node: exact, same tie rule)."""
+    A leaf kernel: the tree's arrays are its caller's, so the loop makes no reference counts
+    (a loop that rebinds an array, as growing it does, counts references on every pass)."""
     step, goal_bias, tolerance = rrt
-    cap = 256
-    nodes = np.empty((cap, 2))
-    parent = np.empty(cap, dtype=np.int64)
-    nxt = np.empty(cap, dtype=np.int64)
-    nodes[0, 0], nodes[0, 1] = sx, sy
-    parent[0] = -1
-    n = 1
+    nodes, parent, nxt, head = tree
+    loop, gbest = st
     lox, loy, hix, hiy = bounds[0], bounds[1], bounds[2], bounds[3]
-    size = step * _CELL
-    gw = max(1, min(1024, int(math.ceil((hix - lox) / size))))
-    gh = max(1, min(1024, int(math.ceil((hiy - loy) / size))))
-    size = max((hix - lox) / gw, (hiy - loy) / gh)
-    grid = _Grid(lox, loy, size, gw, gh)
-    head = np.empty(0, dtype=np.int64)
-    it = 0
-    # The nearest node to the goal, kept as nodes are added (the same node and tie rule as a
-    # scan: only a strictly nearer node replaces it), and the node whose extension toward the
-    # goal was found blocked: a goal sample that picks it again makes the same motion check,
-    # so its answer is known (the iteration still counts).
-    gk = 0
-    gdx, gdy = sx - gx, sy - gy
-    gbest = gdx * gdx + gdy * gdy
-    blocked_k = -1
+    _, _, size, gw, gh = grid
+    cap = nodes.shape[0]
+    it, n, gk, blocked_k = loop[_IT], loop[_N], loop[_GK], loop[_BLOCKED]
+    indexed = loop[_INDEXED] != 0
+    outcome = _OUT
     while it < budget:
-        to_goal = uniform01(state) < goal_bias
+        if n == cap:
+            outcome = _FULL
+            break
+        to_goal = uniform01(rng_state) < goal_bias
         if to_goal:
             rx, ry = gx, gy
         else:
-            rx = (hix - lox) * uniform01(state) + lox
-            ry = (hiy - loy) * uniform01(state) + loy
+            rx = (hix - lox) * uniform01(rng_state) + lox
+            ry = (hiy - loy) * uniform01(rng_state) + loy
         if to_goal:
             k = gk
         elif n < _GRID_FROM:
@@ -203,8 +219,10 @@ def rrt_query(
                     best = d2
                     k = i
         else:
-            if head.shape[0] == 0:  # the tree got big: index it
-                head = np.full(gw * gh, -1, dtype=np.int64)
+            if not indexed:  # the tree got big: index it
+                indexed = True
+                for c in range(gw * gh):
+                    head[c] = -1
                 for i in range(n):
                     c = _cell(nodes[i, 1], loy, size, gh) * gw + _cell(nodes[i, 0], lox, size, gw)
                     nxt[i] = head[c]
@@ -225,42 +243,98 @@ def rrt_query(
             if to_goal:
                 blocked_k = k
             continue
-        if n == cap:
-            cap *= 2
-            grown = np.empty((cap, 2))
-            copy_rows(grown, 0, nodes, 0, n)
-            nodes = grown
-            grown_p = np.empty(cap, dtype=np.int64)
-            grown_n = np.empty(cap, dtype=np.int64)
-            for i in range(n):
-                grown_p[i] = parent[i]
-                grown_n[i] = nxt[i]
-            parent, nxt = grown_p, grown_n
         nodes[n, 0], nodes[n, 1] = x, y
         parent[n] = k
-        if head.shape[0] > 0:
+        if indexed:
             c = _cell(y, loy, size, gh) * gw + _cell(x, lox, size, gw)
             nxt[n] = head[c]
             head[c] = n
         gdx, gdy = x - gx, y - gy
         d2_goal = gdx * gdx + gdy * gdy
-        if d2_goal < gbest:
-            gbest = d2_goal
+        if d2_goal < gbest[0]:
+            gbest[0] = d2_goal
             gk = n
         n += 1
         if math.sqrt(d2_goal) <= tolerance:
-            length = 0
-            j = n - 1
-            while j >= 0:
-                length += 1
-                j = parent[j]
-            path = np.empty((length, 2))
-            j = n - 1
-            for q in range(length - 1, -1, -1):
-                path[q, 0], path[q, 1] = nodes[j, 0], nodes[j, 1]
-                j = parent[j]
-            return path, it
-    return np.empty((0, 2)), it
+            outcome = _REACHED
+            break
+    loop[_IT], loop[_N], loop[_GK], loop[_BLOCKED] = it, n, gk, blocked_k
+    loop[_INDEXED] = 1 if indexed else 0
+    return outcome
+
+
+@numba.njit(cache=True)
+def rrt_query(
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    budget: int,
+    bounds: np.ndarray,
+    rrt: RRTParams,
+    ca: CityArrays,
+    state: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    """One RRT query as OMPL's ``RRT::solve`` (this module's docstring), at most ``budget``
+    motion checks.  Returns (path from the start to the node within ``rrt.tolerance`` of the
+    goal, motion checks made); the path is empty when the budget ran out.
+
+    The nearest node is found by a scan of all nodes while the tree is small, then by a
+    uniform grid of cells of side ``range`` (the same node: exact, same tie rule).  The nearest
+    node to the goal is kept as nodes are added (the same node and tie rule as a scan: only a
+    strictly nearer node replaces it), and so is the node whose extension toward the goal was
+    found blocked: a goal sample that picks it again makes the same motion check, so its answer
+    is known (the iteration still counts).  The iterations run in :func:`_grow`; this kernel
+    owns the tree's arrays and doubles them when they are full."""
+    step = rrt[0]
+    cap = 256
+    nodes = np.empty((cap, 2))
+    parent = np.empty(cap, dtype=np.int64)
+    nxt = np.empty(cap, dtype=np.int64)
+    nodes[0, 0], nodes[0, 1] = sx, sy
+    parent[0] = -1
+    lox, loy, hix, hiy = bounds[0], bounds[1], bounds[2], bounds[3]
+    size = step * _CELL
+    gw = max(1, min(1024, int(math.ceil((hix - lox) / size))))
+    gh = max(1, min(1024, int(math.ceil((hiy - loy) / size))))
+    size = max((hix - lox) / gw, (hiy - loy) / gh)
+    grid = _Grid(lox, loy, size, gw, gh)
+    head = np.empty(gw * gh, dtype=np.int64)  # filled when the tree is indexed
+    loop = np.zeros(5, dtype=np.int64)
+    loop[_N], loop[_GK], loop[_BLOCKED] = 1, 0, -1
+    gbest = np.empty(1)
+    gdx, gdy = sx - gx, sy - gy
+    gbest[0] = gdx * gdx + gdy * gdy
+    while True:
+        tree = _Tree(nodes, parent, nxt, head)
+        outcome = _grow(gx, gy, budget, bounds, rrt, ca, state, tree, grid, _LoopState(loop, gbest))
+        if outcome != _FULL:
+            break
+        n = loop[_N]
+        cap *= 2
+        grown = np.empty((cap, 2))
+        copy_rows(grown, 0, nodes, 0, n)
+        nodes = grown
+        grown_p = np.empty(cap, dtype=np.int64)
+        grown_n = np.empty(cap, dtype=np.int64)
+        for i in range(n):
+            grown_p[i] = parent[i]
+            grown_n[i] = nxt[i]
+        parent, nxt = grown_p, grown_n
+    it = loop[_IT]
+    if outcome == _OUT:
+        return np.empty((0, 2)), it
+    length = 0
+    j = loop[_N] - 1
+    while j >= 0:
+        length += 1
+        j = parent[j]
+    path = np.empty((length, 2))
+    j = loop[_N] - 1
+    for q in range(length - 1, -1, -1):
+        path[q, 0], path[q, 1] = nodes[j, 0], nodes[j, 1]
+        j = parent[j]
+    return path, it
 
 
 @numba.njit(cache=True)

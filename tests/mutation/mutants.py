@@ -468,8 +468,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-goal-bias-flipped",
         RRT_KERNEL,
-        "to_goal = uniform01(state) < goal_bias",
-        "to_goal = uniform01(state) > goal_bias",
+        "to_goal = uniform01(rng_state) < goal_bias",
+        "to_goal = uniform01(rng_state) > goal_bias",
         "the RRT samples the goal with probability 1 - goal_bias",
         RRT_TESTS,
     ),
@@ -484,8 +484,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-goal-nearest-stale",
         RRT_KERNEL,
-        "        if d2_goal < gbest:",
-        "        if d2_goal < gbest and n < 64:",
+        "        if d2_goal < gbest[0]:",
+        "        if d2_goal < gbest[0] and n < 64:",
         "the nearest node to the goal stops being updated once the tree has 64 nodes",
         RRT_LOOP_TESTS,
     ),
@@ -672,6 +672,14 @@ MUTANTS: tuple[Mutant, ...] = (
         "vis = visible(self.city, c, gaze, r, cfg.fov_deg)",
         "the models' visibility ignores their view range (unlimited)",
         MODEL_TESTS,
+    ),
+    Mutant(
+        "pk-rrt-growth-drops-a-node",
+        RRT_KERNEL,
+        "copy_rows(grown, 0, nodes, 0, n)",
+        "copy_rows(grown, 0, nodes, 0, n - 1)",
+        "a tree that outgrows its arrays loses the position of its newest node",
+        RRT_LOOP_TESTS,
     ),
     Mutant(
         "pk-escape-walk-loses-its-start",
