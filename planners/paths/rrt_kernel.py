@@ -9,8 +9,8 @@ The compiled RRT follows OMPL's ``geometric::RRT::solve`` (``RRT.cpp``) step by 
   copy of the goal); otherwise a uniform state in the bounds, x then y, each
   ``(high - low) * uniform01() + low`` (OMPL: ``RealVectorStateSampler::sampleUniform``);
 * the nearest tree node by Euclidean distance, exactly (OMPL: ``nn_->nearest``, GNAT, exact;
-  we scan all nodes, through a uniform grid of cells of side ``range`` once the tree has
-  ``_GRID_FROM`` nodes, and keep the first of equal distances, a tie OMPL may break
+  we scan all nodes, through a uniform grid of cells of side ``_CELL * range`` once the tree
+  has ``_GRID_FROM`` nodes, and keep the first of equal distances, a tie OMPL may break
   otherwise);
 * for a goal sample the nearest node is the nearest node to the goal, kept up to date as nodes
   are added (the node a scan would find: only a strictly nearer node replaces it);
@@ -59,7 +59,7 @@ class RRTParams(NamedTuple):
 
 
 _GRID_FROM = 128  # tree size from which the nearest-node search uses the grid (below: a scan)
-_CELL = 1.0  # grid cell side, in units of the RRT range
+_CELL = 2.0  # grid cell side, in units of the RRT range (chosen by measurement: results/README.md)
 
 
 class _Grid(NamedTuple):
@@ -280,7 +280,7 @@ def rrt_query(
     goal, motion checks made); the path is empty when the budget ran out.
 
     The nearest node is found by a scan of all nodes while the tree is small, then by a
-    uniform grid of cells of side ``range`` (the same node: exact, same tie rule).  The nearest
+    uniform grid of cells of side ``_CELL * range`` (the same node: exact, same tie rule).  The nearest
     node to the goal is kept as nodes are added (the same node and tie rule as a scan: only a
     strictly nearer node replaces it), and so is the node whose extension toward the goal was
     found blocked: a goal sample that picks it again makes the same motion check, so its answer
