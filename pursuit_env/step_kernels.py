@@ -419,18 +419,19 @@ def done_kernel(t: int, detected: bool, max_cycles: int) -> tuple[bool, bool]:
 def _step_world(
     s: BatchState,
     k: int,
-    act: np.ndarray,
+    acts: np.ndarray,
     p: np.ndarray,
     ca: CityArrays,
     out_pos: np.ndarray,
     out_gaze: np.ndarray,
     cand: np.ndarray,
 ) -> tuple[bool, bool, float, float, bool, bool, bool]:
-    """One step of world ``k`` of ``s`` with its actions ``act`` (2, 3): move -> gaze ->
+    """One step of world ``k`` of ``s`` with its actions ``acts[k]`` (2, 3): move -> gaze ->
     observe -> detect -> reward -> done.  Writes the new positions and gaze into ``out_pos``
     and ``out_gaze`` and the observations into ``s.obs[k]``; returns (chaser_sees, detected,
-    chaser reward, runner reward, terminated, truncated, at_goal)."""
-    pos, gaze, goal = s.pos[k], s.gaze[k], s.goal[k]
+    chaser reward, runner reward, terminated, truncated, at_goal).  The rows of world ``k`` are
+    taken here, in a leaf: a view made by the caller would count a reference per world."""
+    pos, gaze, goal, act = s.pos[k], s.gaze[k], s.goal[k], acts[k]
     move_kernel(out_pos, pos, act, p, goal, ca, cand)
     _gaze_kernel(out_gaze, pos, out_pos, gaze, act, p)
     sees = sees_kernel(out_pos, out_gaze, p, ca)
@@ -495,9 +496,7 @@ def step_batch(
             continue
         if mode[k] != BATCH_STEP:
             continue
-        sees, det, rc, rr, term, trunc, ag = _step_world(
-            s, k, act[k], p, own, new_pos, new_gaze, cand
-        )
+        sees, det, rc, rr, term, trunc, ag = _step_world(s, k, act, p, own, new_pos, new_gaze, cand)
         for i in range(2):  # element by element: an array assignment costs seconds to compile
             s.pos[k, i, 0], s.pos[k, i, 1] = new_pos[i, 0], new_pos[i, 1]
             s.gaze[k, i] = new_gaze[i]
