@@ -572,8 +572,9 @@ def test_grid_nearest_node_is_the_scans_answer() -> None:
     from planners.paths.rrt_kernel import _cell, _Grid, _grid_nearest
 
     rng = np.random.default_rng(7)
-    for size, n in ((1.0, 40), (0.25, 90), (0.05, 300)):
-        gw = gh = max(1, int(np.ceil(1.0 / size)))
+    # square grids, and oblong ones (wide and tall: a ring's rows and columns clip differently)
+    for size, n, gw, gh in ((1.0, 40, 1, 1), (0.25, 90, 4, 4), (0.05, 300, 20, 20),
+                            (0.1, 200, 10, 3), (0.1, 200, 2, 9)):  # fmt: skip
         side = max(1.0 / gw, 1.0 / gh)
         grid = _Grid(0.0, 0.0, side, gw, gh)
         pts = rng.integers(0, 21, size=(n, 2)).astype(np.float64) * 0.05

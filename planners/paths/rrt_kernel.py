@@ -80,6 +80,30 @@ def _cell(x: float, lo: float, size: float, n: int) -> int:
 
 
 @numba.njit(**LEAF)
+def _cell_nearest(
+    rx: float,
+    ry: float,
+    nodes: np.ndarray,
+    first: int,
+    nxt: np.ndarray,
+    best: float,
+    k: int,
+) -> tuple[float, int]:
+    """(best, k) after the nodes of one cell's list (from node ``first``): the smallest
+    squared distance to (rx, ry), the smallest index among equal ones."""
+    i = first
+    while i >= 0:
+        dx = nodes[i, 0] - rx
+        dy = nodes[i, 1] - ry
+        d2 = dx * dx + dy * dy
+        if d2 < best or (d2 == best and i < k):
+            best = d2
+            k = i
+        i = nxt[i]
+    return best, k
+
+
+@numba.njit(**LEAF)
 def _grid_nearest(
     rx: float,
     ry: float,
@@ -90,7 +114,9 @@ def _grid_nearest(
 ) -> int:
     """Exact nearest node to (rx, ry) (smallest index among equal distances, as the scan):
     rings of grid cells around the query's cell until no unvisited cell can hold a nearer
-    node (the distance to the visited block's border, less 1e-12, exceeds the best)."""
+    node (the distance to the visited block's border, less 1e-12, exceeds the best).  The
+    minimum of (distance, index) does not depend on the order the cells are visited in: a ring
+    is its two rows, then its two columns between them, clipped to the grid."""
     lox, loy, size, gw, gh = grid
     cx = _cell(rx, lox, size, gw)
     cy = _cell(ry, loy, size, gh)
@@ -98,32 +124,19 @@ def _grid_nearest(
     k = -1
     ring = 0
     while True:
-        for q in range(8 * ring if ring > 0 else 1):
-            # the 8 * ring cells at Chebyshev distance `ring`: four sides of 2 * ring cells
-            if ring == 0:
-                x, y = cx, cy
-            else:
-                side = q // (2 * ring)
-                off = q % (2 * ring)
-                if side == 0:
-                    x, y = cx - ring + off, cy - ring
-                elif side == 1:
-                    x, y = cx + ring, cy - ring + off
-                elif side == 2:
-                    x, y = cx + ring - off, cy + ring
-                else:
-                    x, y = cx - ring, cy + ring - off
-            if x < 0 or x >= gw or y < 0 or y >= gh:
-                continue
-            i = head[y * gw + x]
-            while i >= 0:
-                dx = nodes[i, 0] - rx
-                dy = nodes[i, 1] - ry
-                d2 = dx * dx + dy * dy
-                if d2 < best or (d2 == best and i < k):
-                    best = d2
-                    k = i
-                i = nxt[i]
+        if ring == 0:
+            best, k = _cell_nearest(rx, ry, nodes, head[cy * gw + cx], nxt, best, k)
+        else:
+            x0, x1 = max(cx - ring, 0), min(cx + ring, gw - 1)
+            for y in (cy - ring, cy + ring):
+                if 0 <= y < gh:
+                    for x in range(x0, x1 + 1):
+                        best, k = _cell_nearest(rx, ry, nodes, head[y * gw + x], nxt, best, k)
+            y0, y1 = max(cy - ring + 1, 0), min(cy + ring - 1, gh - 1)
+            for x in (cx - ring, cx + ring):
+                if 0 <= x < gw:
+                    for y in range(y0, y1 + 1):
+                        best, k = _cell_nearest(rx, ry, nodes, head[y * gw + x], nxt, best, k)
         bound = math.inf
         if cx - ring > 0:
             bound = min(bound, rx - (lox + (cx - ring) * size))

@@ -682,6 +682,14 @@ MUTANTS: tuple[Mutant, ...] = (
         RRT_LOOP_TESTS,
     ),
     Mutant(
+        "pk-grid-ring-column-short",
+        RRT_KERNEL,
+        "                    for y in range(y0, y1 + 1):",
+        "                    for y in range(y0, y1):",
+        "the nearest-node grid skips the last cell of each column of a ring",
+        RRT_TESTS,
+    ),
+    Mutant(
         "pk-escape-walk-loses-its-start",
         BATCH,
         "            copy_rows(out, 1, w, 0, w.shape[0])\n            return out, rejected, 0, True",
