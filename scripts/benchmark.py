@@ -58,6 +58,7 @@ from planners.experiments.benchmarks import (
     bench_vector_section,
     check_targets,
     machine,
+    measure_without_helper,
 )
 from planners.experiments.cli import add_debug_flag, run_cli
 
@@ -121,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     add_debug_flag(p)
     args = p.parse_args(argv)
+    measure_without_helper()
     todo = args.only or [b for b in BENCHES]
     results: dict[str, Any] = {"machine": machine(), "date": time.strftime("%Y-%m-%dT%H:%M:%S")}
     if "env" in todo:

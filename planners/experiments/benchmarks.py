@@ -49,6 +49,7 @@ __all__ = [
     "bench_gym_opponents",
     "bench_vector",
     "bench_vector_section",
+    "measure_without_helper",
     "random_joint_actions",
 ]
 
@@ -628,6 +629,15 @@ def bench_gym_opponents(
             }
         )
     return rows
+
+
+def measure_without_helper() -> None:
+    """Keep this process, and the worker processes it starts, from starting the compile helper
+    (:func:`planners.compile_helper.start_helper`, ``PURSUIT_PRECOMPILE=0``): after a source
+    change the kernel cache is cold, and a helper compiling on the other core would disturb the
+    measurements.  The cold-start benchmark sets the variable itself for the commands it
+    times."""
+    os.environ[PRECOMPILE_ENV] = "0"
 
 
 # -- the batched env ---------------------------------------------------------------------
