@@ -18,7 +18,7 @@ from concurrent.futures import ThreadPoolExecutor, wait
 
 import numba
 
-__all__ = ["run_blocks", "thread_pool"]
+__all__ = ["run_blocks", "thread_count", "thread_pool"]
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid, pool): a forked child makes its own
 
@@ -33,9 +33,19 @@ def thread_pool() -> ThreadPoolExecutor:
     return _POOL[1]
 
 
+def thread_count() -> int:
+    """``numba.get_num_threads()``, or 1 when numba's threading layer cannot be loaded (say
+    ``NUMBA_THREADING_LAYER=tbb`` without TBB installed): the blocks need Python threads only,
+    so a layer that numba cannot start costs the env its threads, not its steps."""
+    try:
+        return int(numba.get_num_threads())
+    except ValueError:  # numba: "No threading layer could be loaded"
+        return 1
+
+
 def run_blocks(work: Callable[[int, int], None], n: int, block: int) -> None:
     """Call ``work(lo, hi)`` over ``[0, n)`` in blocks of ``block`` rows (the last one shorter)
-    on up to ``numba.get_num_threads()`` threads (the caller's among them), each taking the
+    on up to :func:`thread_count` threads (the caller's among them), each taking the
     next block when it is done.
 
     With one thread (or ``n <= block``) it is the single call ``work(0, n)``, in the caller's
@@ -45,7 +55,7 @@ def run_blocks(work: Callable[[int, int], None], n: int, block: int) -> None:
     """
     if block < 1:
         raise ValueError(f"block must be >= 1, got {block}")
-    threads = min(numba.get_num_threads(), -(-n // block))
+    threads = min(thread_count(), -(-n // block))
     if threads <= 1:
         work(0, n)
         return

@@ -52,7 +52,6 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
 import gymnasium as gym
-import numba
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
@@ -80,7 +79,7 @@ from pursuit_env.step_kernels import (
     step_batch,
     step_params,
 )
-from pursuit_env.threads import run_blocks
+from pursuit_env.threads import run_blocks, thread_count
 from pursuit_env.validation import (
     check_seed,
     validate_action,
@@ -169,7 +168,7 @@ class _Worlds:
         (each world's rows depend on its own rows only, so the result does not depend on the
         thread count)."""
         s, params, ca = self.state, self.params, self.config.arrays
-        block = max(MIN_WORLDS_PER_THREAD, -(-self.n // numba.get_num_threads()))
+        block = max(MIN_WORLDS_PER_THREAD, -(-self.n // thread_count()))
 
         def work(lo: int, hi: int) -> None:
             rows = BatchState(*(f[lo:hi] for f in s))

@@ -154,3 +154,21 @@ def test_a_forked_child_steps_the_env_after_its_parent_did() -> None:
     child.join(120)
     assert child.exitcode == 0
     assert q.get(timeout=5) == venv.num_envs
+
+
+def test_no_threading_layer_steps_on_one_thread(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where numba cannot load a threading layer (NUMBA_THREADING_LAYER naming one that is not
+    installed), the env steps all its worlds in the caller's thread, the same run."""
+    from pursuit_env import threads
+
+    reference = _raw_run(2 * vec.MIN_WORLDS_PER_THREAD, 5)
+
+    def no_layer() -> int:
+        raise ValueError("No threading layer could be loaded.")
+
+    monkeypatch.setattr(threads.numba, "get_num_threads", no_layer)
+    assert threads.thread_count() == 1
+    calls = []
+    threads.run_blocks(lambda lo, hi: calls.append((lo, hi)), 100, 10)
+    assert calls == [(0, 100)]
+    _assert_same(reference, _raw_run(2 * vec.MIN_WORLDS_PER_THREAD, 5))
