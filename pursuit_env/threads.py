@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import os
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor, wait
+from contextlib import contextmanager
 
 import numba
 
-__all__ = ["run_blocks", "thread_count", "thread_pool"]
+__all__ = ["numba_threads", "run_blocks", "thread_count", "thread_pool"]
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (pid, pool): a forked child makes its own
 
@@ -41,6 +42,20 @@ def thread_count() -> int:
         return int(numba.get_num_threads())
     except ValueError:  # numba: "No threading layer could be loaded"
         return 1
+
+
+@contextmanager
+def numba_threads(threads: int | None) -> Iterator[int]:
+    """numba's thread count set to ``threads`` (None: all of ``NUMBA_NUM_THREADS``; at most
+    that) inside the block, which gets the count used; restored after it, also on an error."""
+    before = numba.get_num_threads()
+    most = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    used = most if threads is None else min(threads, most)
+    numba.set_num_threads(used)
+    try:
+        yield used
+    finally:
+        numba.set_num_threads(before)
 
 
 def run_blocks(work: Callable[[int, int], None], n: int, block: int) -> None:

@@ -21,8 +21,6 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,6 +31,7 @@ from planners.compile_helper import PRECOMPILE_ENV, helper_log
 from planners.errors import ExperimentConfigError
 from pursuit_env.config import DEFAULT_MAX_CYCLES
 from pursuit_env.kernel_cache import COMPILE_LOG_ENV
+from pursuit_env.threads import numba_threads
 
 __all__ = [
     "TARGETS",
@@ -316,63 +315,60 @@ def bench_agents(
         "rrt_backend": rrt_backend,
         "runs": [],
     }
-    threads_before = numba.get_num_threads()
-    most = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
     for w, threads in workers:
-        numba.set_num_threads(min(threads, most))
-        t0 = time.perf_counter()
-        agent = make_agent(
-            "chaser",
-            "smartest",
-            K=K,
-            L=L,
-            max_cycles=T,
-            workers=w,
-            runner_path_bank=path_bank,
-            rrt_backend=rrt_backend,
-        )
-        build_s = time.perf_counter() - t0
-        env = pursuit_v0.parallel_env(max_cycles=T)
-        obs, infos = env.reset(seed=seed, options=opts)
-        agent.reset(seed=seed)
-        agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up: worker start-up, JIT caches
-        times = []
-        for rep in range(3):
-            agent.reset(seed=seed + 1 + rep)
+        with numba_threads(threads):
             t0 = time.perf_counter()
-            agent.act(obs["chaser_0"], infos["chaser_0"])
-            times.append(time.perf_counter() - t0)
-        if w == 1:
-            clock = _StageClock(agent)
-            t0 = time.perf_counter()
+            agent = make_agent(
+                "chaser",
+                "smartest",
+                K=K,
+                L=L,
+                max_cycles=T,
+                workers=w,
+                runner_path_bank=path_bank,
+                rrt_backend=rrt_backend,
+            )
+            build_s = time.perf_counter() - t0
+            env = pursuit_v0.parallel_env(max_cycles=T)
+            obs, infos = env.reset(seed=seed, options=opts)
+            agent.reset(seed=seed)
+            agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up: worker start-up, JIT caches
+            times = []
             for rep in range(3):
                 agent.reset(seed=seed + 1 + rep)
+                t0 = time.perf_counter()
                 agent.act(obs["chaser_0"], infos["chaser_0"])
-            split: dict[str, float] | None = clock.split(time.perf_counter() - t0, 3)
-        else:
-            split = None  # the pool's workers plan: not timed here
-        row: dict[str, Any] = {
-            "workers": w,
-            "threads": numba.get_num_threads(),
-            "split_per_decision": split,
-            "decision_s": float(np.median(times)),
-            "decision_runs_s": times,
-            "agent_build_s": build_s,
-        }
-        if episode:
-            traj = rollout(
-                lambda **kw: pursuit_v0.parallel_env(max_cycles=T, **kw),
-                agent,
-                "chaser",
-                seed,
-                opts,
-            )
-            row["episode_s"] = traj.runtime_s
-            row["episode_steps"] = len(traj.positions) - 1
-        agent.close()
-        out["runs"].append(row)
-        print(f"agents ({rrt_backend}, bank={path_bank}): workers={w}: {row}", flush=True)
-    numba.set_num_threads(threads_before)
+                times.append(time.perf_counter() - t0)
+            if w == 1:
+                clock = _StageClock(agent)
+                t0 = time.perf_counter()
+                for rep in range(3):
+                    agent.reset(seed=seed + 1 + rep)
+                    agent.act(obs["chaser_0"], infos["chaser_0"])
+                split: dict[str, float] | None = clock.split(time.perf_counter() - t0, 3)
+            else:
+                split = None  # the pool's workers plan: not timed here
+            row: dict[str, Any] = {
+                "workers": w,
+                "threads": numba.get_num_threads(),
+                "split_per_decision": split,
+                "decision_s": float(np.median(times)),
+                "decision_runs_s": times,
+                "agent_build_s": build_s,
+            }
+            if episode:
+                traj = rollout(
+                    lambda **kw: pursuit_v0.parallel_env(max_cycles=T, **kw),
+                    agent,
+                    "chaser",
+                    seed,
+                    opts,
+                )
+                row["episode_s"] = traj.runtime_s
+                row["episode_steps"] = len(traj.positions) - 1
+            agent.close()
+            out["runs"].append(row)
+            print(f"agents ({rrt_backend}, bank={path_bank}): workers={w}: {row}", flush=True)
     return out
 
 
@@ -424,35 +420,32 @@ def bench_smart(seed: int, K: int = 16, L: int = 4, decisions: int = 50) -> dict
     """Smart-chaser decisions at (K, L) on one core (one worker, one numba thread):
     ``decisions`` first decisions (t = 0) of fresh episodes, after a warm-up; median and p95
     milliseconds."""
-    import numba
     import numpy as np
 
     from planners import make_agent
     from pursuit_env import pursuit_v0
 
     opts = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
-    threads_before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    agent = make_agent("chaser", "smart", K=K, L=L, max_cycles=DEFAULT_MAX_CYCLES, workers=1)
-    env = pursuit_v0.parallel_env(max_cycles=DEFAULT_MAX_CYCLES)
-    obs, infos = env.reset(seed=seed, options=opts)
-    agent.reset(seed=seed)
-    agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up
-    times = []
-    for rep in range(decisions):
-        agent.reset(seed=seed + 1 + rep)
-        t0 = time.perf_counter()
-        agent.act(obs["chaser_0"], infos["chaser_0"])
-        times.append(time.perf_counter() - t0)
-    clock = _StageClock(agent)  # then the same decisions again, split into their stages
-    t_all = 0.0
-    for rep in range(decisions):
-        agent.reset(seed=seed + 1 + rep)
-        t0 = time.perf_counter()
-        agent.act(obs["chaser_0"], infos["chaser_0"])
-        t_all += time.perf_counter() - t0
-    agent.close()
-    numba.set_num_threads(threads_before)
+    with numba_threads(1):
+        agent = make_agent("chaser", "smart", K=K, L=L, max_cycles=DEFAULT_MAX_CYCLES, workers=1)
+        env = pursuit_v0.parallel_env(max_cycles=DEFAULT_MAX_CYCLES)
+        obs, infos = env.reset(seed=seed, options=opts)
+        agent.reset(seed=seed)
+        agent.act(obs["chaser_0"], infos["chaser_0"])  # warm-up
+        times = []
+        for rep in range(decisions):
+            agent.reset(seed=seed + 1 + rep)
+            t0 = time.perf_counter()
+            agent.act(obs["chaser_0"], infos["chaser_0"])
+            times.append(time.perf_counter() - t0)
+        clock = _StageClock(agent)  # then the same decisions again, split into their stages
+        t_all = 0.0
+        for rep in range(decisions):
+            agent.reset(seed=seed + 1 + rep)
+            t0 = time.perf_counter()
+            agent.act(obs["chaser_0"], infos["chaser_0"])
+            t_all += time.perf_counter() - t0
+        agent.close()
     ms = np.array(times) * 1e3
     return {
         "K": K,
@@ -641,22 +634,6 @@ def measure_without_helper() -> None:
 
 
 # -- the batched env ---------------------------------------------------------------------
-@contextmanager
-def numba_threads(threads: int | None) -> Iterator[int]:
-    """numba's thread count set to ``threads`` (None: all of ``NUMBA_NUM_THREADS``; at most
-    that) inside the block, which gets the count used; restored after it."""
-    import numba
-
-    before = numba.get_num_threads()
-    most = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
-    used = most if threads is None else min(threads, most)
-    numba.set_num_threads(used)
-    try:
-        yield used
-    finally:
-        numba.set_num_threads(before)
-
-
 def random_joint_actions(n: int, rng: np.random.Generator) -> list[dict[str, np.ndarray]]:
     """A pool of random joint actions for ``vector_env(n)``: ``max(4, 4096 // n)`` dicts of
     float32 ``(n, 3)`` arrays, uniform in [-1, 1] (about 4,096 worlds' worth), drawn from

@@ -50,6 +50,7 @@ from pursuit_env.city import load_city
 from pursuit_env.city_arrays import CityArrays, city_arrays, clearance_of, scan_only
 from pursuit_env.clearance import BLOCKED, FREE, UNKNOWN, grid_verdicts
 from pursuit_env.geometry import _blocked_kernel, points_status
+from pursuit_env.threads import numba_threads
 
 __all__ = [
     "bench_backend",
@@ -131,17 +132,13 @@ def bench_backend(
         sampler.sample(starts[k], goals[k], None, rng)
         times[k] = time.perf_counter() - t0
     threads = numba.get_num_threads()
-    try:
-        numba.set_num_threads(1)
+    with numba_threads(1):
         t0 = time.perf_counter()
         sampler.sample_many(starts, goals, 28, rng)
         batch_s = time.perf_counter() - t0
-        numba.set_num_threads(threads)
-        t0 = time.perf_counter()
-        sampler.sample_many(starts, goals, 28, rng)
-        batch_threads_s = time.perf_counter() - t0
-    finally:
-        numba.set_num_threads(threads)
+    t0 = time.perf_counter()
+    sampler.sample_many(starts, goals, 28, rng)
+    batch_threads_s = time.perf_counter() - t0
     ms = times * 1e3
     return {
         "backend": sampler.backend,
@@ -219,9 +216,7 @@ def bench_stages(
     shares of them the clearance grid answers."""
     p, ip, arrays = sampler._params, sampler._iparams, sampler._arrays
     seed64 = np.uint64(seed + 11)
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
+    with numba_threads(1):
         raw_batch(starts[:3], goals[:3], seed64, p, ip, *arrays)  # warm-ups (compile)
         sample_padded(starts[:3], goals[:3], seed64, 28, p, ip, *arrays)
         fl, off, _, _ = raw_batch(starts[:3], goals[:3], seed64, p, ip, *arrays)
@@ -237,8 +232,6 @@ def bench_stages(
         t3 = time.process_time()
         sample_padded(starts, goals, seed64, 28, p, ip, *arrays)
         t4 = time.process_time()
-    finally:
-        numba.set_num_threads(threads)
     it = np.sort(iterations)
     tail = it[int(0.95 * n) :].sum() / it.sum()
     segment_ns, grid_answers = _segment_tests(sampler.city, 200_000, seed)
