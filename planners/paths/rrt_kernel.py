@@ -165,16 +165,9 @@ class _Tree(NamedTuple):
     head: np.ndarray
 
 
-class _LoopState(NamedTuple):
-    """Where :func:`_grow` stopped: ``counts`` (int64: ``_IT`` iterations made, ``_N`` nodes,
-    ``_GK`` the node nearest the goal, ``_BLOCKED`` the node whose extension toward the goal was
-    blocked or -1, ``_INDEXED`` whether the nearest-node grid is built) and ``gbest[0]``, the
-    squared distance from the goal of node ``_GK``."""
-
-    counts: np.ndarray
-    gbest: np.ndarray
-
-
+# Where _grow stopped, an int64 array: _IT iterations made, _N nodes, _GK the node nearest the
+# goal, _BLOCKED the node whose extension toward the goal was blocked (or -1), _INDEXED whether
+# the nearest-node grid is built
 _IT, _N, _GK, _BLOCKED, _INDEXED = 0, 1, 2, 3, 4
 _OUT, _REACHED, _FULL = 0, 1, 2  # _grow's outcomes: budget spent, goal reached, arrays full
 
@@ -190,24 +183,26 @@ def _grow(
     rng_state: np.ndarray,
     tree: _Tree,
     grid: _Grid,
-    st: _LoopState,
+    loop: np.ndarray,
 ) -> int:
-    """The RRT's iterations (see :func:`rrt_query`) on ``tree`` and the loop state ``st``,
-    updated in place, until the budget is spent
-    (``_OUT``), a new node is within the goal tolerance (``_REACHED``: the last node) or the
-    arrays are full before an iteration (``_FULL``: the caller grows them and calls again,
-    which then goes on exactly where this call stopped).
+    """The RRT's iterations (see :func:`rrt_query`) on ``tree`` and the loop state ``loop``
+    (``_IT`` ... ``_INDEXED``), updated in place, until the budget is spent (``_OUT``), a new
+    node is within the goal tolerance (``_REACHED``: the last node) or the arrays are full
+    before an iteration (``_FULL``: the caller grows them and calls again, which then goes on
+    exactly where this call stopped).  The squared distance of node ``_GK`` to the goal is
+    computed again from its position, with the same arithmetic as when it was added.
 
     A leaf kernel: the tree's arrays are its caller's, so the loop makes no reference counts
     (a loop that rebinds an array, as growing it does, counts references on every pass)."""
     step, goal_bias, tolerance = rrt
     nodes, parent, nxt, head = tree
-    loop, gbest = st
     lox, loy, hix, hiy = bounds[0], bounds[1], bounds[2], bounds[3]
     _, _, size, gw, gh = grid
     cap = nodes.shape[0]
     it, n, gk, blocked_k = loop[_IT], loop[_N], loop[_GK], loop[_BLOCKED]
     indexed = loop[_INDEXED] != 0
+    gdx, gdy = nodes[gk, 0] - gx, nodes[gk, 1] - gy
+    gbest = gdx * gdx + gdy * gdy
     outcome = _OUT
     while it < budget:
         if n == cap:
@@ -264,8 +259,8 @@ def _grow(
             head[c] = n
         gdx, gdy = x - gx, y - gy
         d2_goal = gdx * gdx + gdy * gdy
-        if d2_goal < gbest[0]:
-            gbest[0] = d2_goal
+        if d2_goal < gbest:
+            gbest = d2_goal
             gk = n
         n += 1
         if math.sqrt(d2_goal) <= tolerance:
@@ -293,12 +288,12 @@ def rrt_query(
     goal, motion checks made); the path is empty when the budget ran out.
 
     The nearest node is found by a scan of all nodes while the tree is small, then by a
-    uniform grid of cells of side ``_CELL * range`` (the same node: exact, same tie rule).  The nearest
-    node to the goal is kept as nodes are added (the same node and tie rule as a scan: only a
-    strictly nearer node replaces it), and so is the node whose extension toward the goal was
-    found blocked: a goal sample that picks it again makes the same motion check, so its answer
-    is known (the iteration still counts).  The iterations run in :func:`_grow`; this kernel
-    owns the tree's arrays and doubles them when they are full."""
+    uniform grid of cells of side ``_CELL * range`` (the same node: exact, same tie rule).  The
+    nearest node to the goal is kept as nodes are added (the same node and tie rule as a scan:
+    only a strictly nearer node replaces it), and so is the node whose extension toward the goal
+    was found blocked: a goal sample that picks it again makes the same motion check, so its
+    answer is known (the iteration still counts).  The iterations run in :func:`_grow`; this
+    kernel owns the tree's arrays and doubles them when they are full."""
     step = rrt[0]
     cap = 256
     nodes = np.empty((cap, 2))
@@ -315,12 +310,9 @@ def rrt_query(
     head = np.empty(gw * gh, dtype=np.int64)  # filled when the tree is indexed
     loop = np.zeros(5, dtype=np.int64)
     loop[_N], loop[_GK], loop[_BLOCKED] = 1, 0, -1
-    gbest = np.empty(1)
-    gdx, gdy = sx - gx, sy - gy
-    gbest[0] = gdx * gdx + gdy * gdy
     while True:
         tree = _Tree(nodes, parent, nxt, head)
-        outcome = _grow(gx, gy, budget, bounds, rrt, ca, state, tree, grid, _LoopState(loop, gbest))
+        outcome = _grow(gx, gy, budget, bounds, rrt, ca, state, tree, grid, loop)
         if outcome != _FULL:
             break
         n = loop[_N]

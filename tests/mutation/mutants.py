@@ -484,8 +484,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-goal-nearest-stale",
         RRT_KERNEL,
-        "        if d2_goal < gbest[0]:",
-        "        if d2_goal < gbest[0] and n < 64:",
+        "        if d2_goal < gbest:",
+        "        if d2_goal < gbest and n < 64:",
         "the nearest node to the goal stops being updated once the tree has 64 nodes",
         RRT_LOOP_TESTS,
     ),
