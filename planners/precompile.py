@@ -97,10 +97,10 @@ def _groups() -> dict[str, Callable[[], None]]:
 def precompile(part: str = "all", helper: bool = False) -> list[str]:
     """Compile the kernels of ``part`` into the kernel cache: ``"helper"`` the groups of
     :data:`HELPER_GROUPS`, ``"all"`` those, a whole plan through
-    :meth:`planners.rrt.PathSampler.sample_many` and the renderer's isovist. Writes the part's stamp in the cache folder
-    when done and returns the groups compiled; returns ``[]`` while another live process holds
-    the part's lock. ``helper=True``: this process is the helper that a sampler claimed the lock
-    for. Raises ``ValueError`` for an unknown part."""
+    :meth:`planners.rrt.PathSampler.sample_many` and the renderer's isovist. Writes the part's
+    stamp in the cache folder when done and returns the groups compiled; returns ``[]`` while
+    another live process holds the part's lock. ``helper=True``: this process is the helper
+    that a sampler claimed the lock for. Raises ``ValueError`` for an unknown part."""
     if part not in PARTS:
         raise ValueError(f"part must be one of {', '.join(PARTS)}, got {part!r}")
     cache = cache_dir()

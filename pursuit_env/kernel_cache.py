@@ -98,8 +98,9 @@ class _CompileTimes(numba.core.event.Listener):
 
 def record_compile_times(path: str | os.PathLike[str]) -> None:
     """From now on, record each numba compile of this process (kernel, inclusive and exclusive
-    seconds, start as Unix time) and write them to ``path`` as JSON at exit.  ``pursuit_env`` calls it on import
-    when ``$PURSUIT_COMPILE_LOG`` names a file (the cold-start benchmark does)."""
+    seconds, start as Unix time) and write them to ``path`` as JSON at exit.  ``pursuit_env``
+    calls it on import when ``$PURSUIT_COMPILE_LOG`` names a file (the cold-start benchmark
+    does)."""
     listener = _CompileTimes()
     numba.core.event.register("numba:compile", listener)
 
