@@ -101,11 +101,14 @@ def _bounded(g: np.ndarray, rng: np.uint64) -> Any:  # numba: uint64
 
 
 @numba.njit(**LEAF)
-def _hashmix(value: np.uint64, hc: np.ndarray) -> Any:  # numba: uint64
-    value = (value ^ hc[0]) & _M32
-    hc[0] = (hc[0] * _MULT_A) & _M32
-    value = (value * hc[0]) & _M32
-    return value ^ (value >> _U(16))
+def _hashmix(value: np.uint64, h: np.uint64, mult: np.uint64) -> tuple[Any, Any]:  # uint64s
+    """SeedSequence's 32-bit hash of ``value`` with the running constant ``h``, which it
+    multiplies by ``mult`` first: (hashed value, next constant).  ``mult`` is ``MULT_A`` when
+    mixing the entropy into the pool and ``MULT_B`` when drawing words from it."""
+    value = (value ^ h) & _M32
+    h = (h * mult) & _M32
+    value = (value * h) & _M32
+    return value ^ (value >> _U(16)), h
 
 
 @numba.njit(**LEAF)
@@ -119,31 +122,23 @@ def seeded_state(seed: np.uint64, g: np.ndarray) -> None:
     """Write into ``g`` the state of ``np.random.PCG64(seed)`` for a seed below 2**64
     (``SeedSequence(seed)``: its 32-bit words hashed into a pool of four, four uint64 drawn from
     the pool, the LCG seeded with them)."""
-    words = np.zeros(2, dtype=np.uint64)
-    words[0] = seed & _M32
-    words[1] = seed >> _U(32)
-    n_words = 2 if words[1] != _U(0) else 1
-    hc = np.empty(1, dtype=np.uint64)
-    hc[0] = _INIT_A
+    # the seed's 32-bit words, low first (one word below 2**32: the missing one hashes as 0)
+    lo, hi = seed & _M32, seed >> _U(32)
+    h = _INIT_A
     pool = np.empty(_POOL, dtype=np.uint64)
     for i in range(_POOL):
-        pool[i] = _hashmix(words[i] if i < n_words else _U(0), hc)
+        pool[i], h = _hashmix(lo if i == 0 else (hi if i == 1 else _U(0)), h, _MULT_A)
     for i_src in range(_POOL):
         for i_dst in range(_POOL):
             if i_src != i_dst:
-                pool[i_dst] = _mix(pool[i_dst], _hashmix(pool[i_src], hc))
+                v, h = _hashmix(pool[i_src], h, _MULT_A)
+                pool[i_dst] = _mix(pool[i_dst], v)
     # generate_state(4, uint64): eight 32-bit words, little-endian pairs
-    out = np.empty(4, dtype=np.uint64)
+    out = np.zeros(4, dtype=np.uint64)
     h = _INIT_B
     for k in range(8):
-        v = (pool[k % _POOL] ^ h) & _M32
-        h = (h * _MULT_B) & _M32
-        v = (v * h) & _M32
-        v ^= v >> _U(16)
-        if k % 2 == 0:
-            out[k // 2] = v
-        else:
-            out[k // 2] |= v << _U(32)
+        v, h = _hashmix(pool[k % _POOL], h, _MULT_B)
+        out[k // 2] |= v << _U(32 * (k % 2))
     # pcg64_set_seed: state 0, inc = (stream << 1) | 1, step, state += seed, step
     g[0], g[1] = _U(0), _U(0)
     g[2] = (out[2] << _U(1)) | (out[3] >> _U(63))
