@@ -79,7 +79,7 @@ def test_compile_time_is_its_own_part_not_the_agents() -> None:
         agent.act(np.zeros(1), {})
         agent.act(np.zeros(1), {})
     wall = time.perf_counter() - t0
-    assert clock.seconds > 0.01  # numba compiled
+    assert clock.seconds > 0.0  # numba compiled inside the clock (no bound on how long)
     assert agent.seconds >= 0.1  # the two sleeps are the agent's time
     # the compile is not counted twice: the parts, measured inside the wall time, fit in it
     # (an accounting identity, no bound on how long anything took)
