@@ -589,6 +589,33 @@ def test_grid_nearest_node_is_the_scans_answer() -> None:
             assert got == int(np.argmin(d2)), (size, n, rx, ry)
 
 
+def test_vectorized_scan_is_the_sequential_first_minimum() -> None:
+    """The small tree's three-pass scan (squared distances, their minimum read as int64, the
+    smallest index holding it) gives the sequential pass's node: random nodes, lattice nodes
+    with many equal distances, duplicates, zero distances, every tree size up to the grid's."""
+    from planners.paths.rrt_kernel import _GRID_FROM, _scan_nearest
+
+    rng = np.random.default_rng(11)
+    scan = np.empty((3, _GRID_FROM))
+    bits = scan[2].view(np.int64)
+    for n in range(1, _GRID_FROM + 1):
+        for kind in ("random", "lattice"):
+            if kind == "random":
+                pts = rng.random((n, 2))
+            else:
+                pts = rng.integers(0, 6, size=(n, 2)).astype(np.float64) * 0.125
+            scan[0, :n], scan[1, :n] = pts[:, 0], pts[:, 1]
+            queries = [tuple(pts[rng.integers(n)]), tuple(rng.integers(0, 6, 2) * 0.125)]
+            queries.append((float(rng.random()), float(rng.random())))
+            for rx, ry in queries:
+                best, want = math.inf, 0
+                for i in range(n):  # the sequential pass the scan replaces
+                    dx, dy = pts[i, 0] - rx, pts[i, 1] - ry
+                    if dx * dx + dy * dy < best:
+                        best, want = dx * dx + dy * dy, i
+                assert _scan_nearest(float(rx), float(ry), scan, bits, n) == want, (n, kind)
+
+
 def test_hard_starts_reach_the_escape_and_the_fallback_walk_unchanged() -> None:
     """Plans between free points within 0.01 of building edges (slots and corners): some plans
     are rejected as not walkable, the fallback walk along the path's vertices is reached, and

@@ -58,7 +58,8 @@ class RRTParams(NamedTuple):
     tolerance: float
 
 
-_GRID_FROM = 128  # tree size from which the nearest-node search uses the grid (below: a scan)
+_GRID_FROM = 256  # tree size from which the nearest-node search uses the grid (below: a scan)
+_SCAN_WIDE = 24  # tree size from which the scan runs in three passes (_scan_nearest)
 _CELL = 2.0  # grid cell side, in units of the RRT range (chosen by measurement: results/README.md)
 
 
@@ -154,15 +155,42 @@ def _grid_nearest(
         ring += 1
 
 
+@numba.njit(**LEAF)
+def _scan_nearest(rx: float, ry: float, scan: np.ndarray, bits: np.ndarray, n: int) -> int:
+    """The first of the nodes ``0 .. n - 1`` nearest to (rx, ry), from the scan's copies of
+    their x and y (``scan[0]``, ``scan[1]``), in three passes that the compiler vectorizes:
+    the squared distances into ``scan[2]``, their minimum, the first index holding it.
+
+    ``bits`` is ``scan[2]`` read as int64: squared distances are never negative or NaN, and
+    non-negative doubles order as their bit patterns, so the integer minimum is the float one
+    (the same node as the sequential pass with ``<``, ties to the smallest index)."""
+    xs, ys, d2 = scan[0], scan[1], scan[2]
+    for i in range(n):
+        dx = xs[i] - rx
+        dy = ys[i] - ry
+        d2[i] = dx * dx + dy * dy
+    m = bits[0]
+    for i in range(1, n):
+        v = bits[i]
+        m = v if v < m else m
+    k = n
+    for i in range(n):
+        j = i if bits[i] == m else n
+        k = j if j < k else k
+    return k
+
+
 class _Tree(NamedTuple):
     """An RRT query's tree: node positions ``(cap, 2)``, each node's parent and, once the
-    nearest-node grid is built, the next node in its cell (int64), and the grid's first node
-    per cell (int64, ``gw * gh``)."""
+    nearest-node grid is built, the next node in its cell (int64), the grid's first node
+    per cell (int64, ``gw * gh``), and the scan's scratch ``(3, _GRID_FROM)`` (the first
+    nodes' x and y, their squared distances: :func:`_scan_nearest`)."""
 
     nodes: np.ndarray
     parent: np.ndarray
     nxt: np.ndarray
     head: np.ndarray
+    scan: np.ndarray
 
 
 # Where _grow stopped, an int64 array: _IT iterations made, _N nodes, _GK the node nearest the
@@ -195,7 +223,8 @@ def _grow(
     A leaf kernel: the tree's arrays are its caller's, so the loop makes no reference counts
     (a loop that rebinds an array, as growing it does, counts references on every pass)."""
     step, goal_bias, tolerance = rrt
-    nodes, parent, nxt, head = tree
+    nodes, parent, nxt, head, scan = tree
+    bits = scan[2].view(np.int64)
     lox, loy, hix, hiy = bounds[0], bounds[1], bounds[2], bounds[3]
     _, _, size, gw, gh = grid
     cap = nodes.shape[0]
@@ -216,6 +245,8 @@ def _grow(
             ry = (hiy - loy) * uniform01(rng_state) + loy
         if to_goal:
             k = gk
+        elif n >= _SCAN_WIDE and n < _GRID_FROM:
+            k = _scan_nearest(rx, ry, scan, bits, n)
         elif n < _GRID_FROM:
             best = math.inf
             k = 0
@@ -252,6 +283,8 @@ def _grow(
                 blocked_k = k
             continue
         nodes[n, 0], nodes[n, 1] = x, y
+        if n < _GRID_FROM:
+            scan[0, n], scan[1, n] = x, y
         parent[n] = k
         if indexed:
             c = _cell(y, loy, size, gh) * gw + _cell(x, lox, size, gw)
@@ -301,6 +334,8 @@ def rrt_query(
     nxt = np.empty(cap, dtype=np.int64)
     nodes[0, 0], nodes[0, 1] = sx, sy
     parent[0] = -1
+    scan = np.empty((3, _GRID_FROM))
+    scan[0, 0], scan[1, 0] = sx, sy
     lox, loy, hix, hiy = bounds[0], bounds[1], bounds[2], bounds[3]
     size = step * _CELL
     gw = max(1, min(1024, int(math.ceil((hix - lox) / size))))
@@ -311,7 +346,7 @@ def rrt_query(
     loop = np.zeros(5, dtype=np.int64)
     loop[_N], loop[_GK], loop[_BLOCKED] = 1, 0, -1
     while True:
-        tree = _Tree(nodes, parent, nxt, head)
+        tree = _Tree(nodes, parent, nxt, head, scan)
         outcome = _grow(gx, gy, budget, bounds, rrt, ca, state, tree, grid, loop)
         if outcome != _FULL:
             break

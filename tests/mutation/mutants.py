@@ -521,7 +521,7 @@ MUTANTS: tuple[Mutant, ...] = (
         "the nearest-node scan keeps the last of equal distances, not the first",
         RRT_TESTS,
         equivalent=(
-            "practically equivalent: the scan (trees below 128 nodes) sees a tie only when "
+            "practically equivalent: the sequential scan (trees below 24 nodes) sees a tie only when "
             "two nodes are at exactly the same float distance from the sample; a duplicate "
             "node needs a sample equal to a node, probability ~0 for the uniform samples, and "
             "never the goal sample (a node at the goal ends the query at once); distinct "
@@ -688,6 +688,22 @@ MUTANTS: tuple[Mutant, ...] = (
         "                    for y in range(y0, y1):",
         "the nearest-node grid skips the last cell of each column of a ring",
         RRT_TESTS,
+    ),
+    Mutant(
+        "pk-scan-min-skips-a-node",
+        RRT_KERNEL,
+        "    for i in range(1, n):\n        v = bits[i]",
+        "    for i in range(2, n):\n        v = bits[i]",
+        "the small tree's vectorized scan leaves the second node out of the minimum",
+        RRT_LOOP_TESTS,
+    ),
+    Mutant(
+        "pk-scan-tie-to-the-last",
+        RRT_KERNEL,
+        "        k = j if j < k else k",
+        "        k = j if j != n else k",
+        "the small tree's vectorized scan breaks ties to the largest index, not the smallest",
+        RRT_LOOP_TESTS,
     ),
     Mutant(
         "pk-escape-walk-loses-its-start",
