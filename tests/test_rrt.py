@@ -616,6 +616,38 @@ def test_vectorized_scan_is_the_sequential_first_minimum() -> None:
                 assert _scan_nearest(float(rx), float(ry), scan, bits, n) == want, (n, kind)
 
 
+def test_a_skipped_bisection_could_not_have_ended_near_the_path() -> None:
+    """The walk skips a bisection when ``_may_end_near_path`` says that no direction within one
+    scan step of the free one gives a chord end within ``_NEAR_PATH * speed`` of the path
+    window. Checked on random polylines, positions near them, windows and directions: wherever
+    it says no, every direction of the step (both ends and points between) is farther; and it
+    says no often enough for the check to mean something."""
+    from planners.paths import walk
+    from planners.paths.polyline import cumulative
+
+    rng = np.random.default_rng(3)
+    speed = 0.0583
+    step = 2.0 * math.pi / walk._N_DIRECTIONS
+    limit = walk._NEAR_PATH * speed
+    skipped = 0
+    for _ in range(400):
+        pts = np.cumsum(rng.normal(0.0, 0.05, size=(rng.integers(2, 8), 2)), axis=0)
+        cum = cumulative(pts)
+        s0 = float(rng.uniform(0.0, cum[-1]))
+        s1 = float(min(cum[-1], s0 + rng.uniform(0.0, 3.0 * speed)))
+        for _ in range(20):
+            x, y = pts[0] + rng.normal(0.0, 0.05, size=2)
+            ang = float(rng.uniform(-math.pi, 3.0 * math.pi))
+            if walk._may_end_near_path(float(x), float(y), ang, speed, pts, cum, s0, s1):
+                continue
+            skipped += 1
+            for theta in ang + step * np.concatenate(([-1.0, 1.0], rng.uniform(-1, 1, 30))):
+                px, py = x + speed * math.cos(theta), y + speed * math.sin(theta)
+                _, dist = walk._nearest_in_window(pts, cum, s0, s1, px, py)
+                assert dist > limit, (x, y, ang, theta)
+    assert skipped > 1000
+
+
 def test_hard_starts_reach_the_escape_and_the_fallback_walk_unchanged() -> None:
     """Plans between free points within 0.01 of building edges (slots and corners): some plans
     are rejected as not walkable, the fallback walk along the path's vertices is reached, and

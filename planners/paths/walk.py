@@ -33,6 +33,13 @@ MAX_REPLANS = 10  # RRT paths rejected as not walkable before the fallback walk
 # it only (the same booleans, pursuit_env.geometry.nearby_buildings), in a square a little
 # larger than speed so that rounding never leaves a chord's end outside it.
 _NEAR_MARGIN = 1.001
+# A move is kept when its end lies within _NEAR_PATH * speed of the path (and makes progress).
+_NEAR_PATH = 0.9
+# A bisection between two directions one scan step apart ends at a direction between them,
+# whose chord end lies within speed * step of the free one's.  The distance to the path is
+# 1-Lipschitz, so a free end farther than _NEAR_PATH * speed + _ARC_SLACK * speed * step from
+# the path leaves no bisection's end near enough: the bisection is skipped, with the same moves.
+_ARC_SLACK = 1.25
 
 
 @numba.njit(**LEAF)
@@ -127,16 +134,17 @@ def _bisect_free(
 
 
 @numba.njit(**LEAF)
-def _nearest_free_direction(
+def _first_free_direction(
     x: float,
     y: float,
     theta0: float,
     speed: float,
     bounds: np.ndarray,
     near: Nearby,
-) -> tuple[bool, float]:
+) -> tuple[bool, float, float]:
     """The free chord direction closest to theta0 (blocked), scanning 5-degree steps to either
-    side alternately and refining the first free one by bisection."""
+    side alternately: (found, that direction, its blocked neighbour one step nearer theta0),
+    for :func:`_bisect_free` to refine."""
     step = 2.0 * math.pi / _N_DIRECTIONS
     for k in range(1, _N_DIRECTIONS // 2 + 1):
         for sgn in (1.0, -1.0):
@@ -149,8 +157,29 @@ def _nearest_free_direction(
                 bounds,
                 near,
             ):
-                return True, _bisect_free(x, y, ang - sgn * step, ang, speed, bounds, near)
-    return False, theta0
+                return True, ang, ang - sgn * step
+    return False, theta0, theta0
+
+
+@numba.njit(**LEAF)
+def _may_end_near_path(
+    x: float,
+    y: float,
+    ang: float,
+    speed: float,
+    pts: np.ndarray,
+    cum: np.ndarray,
+    s0: float,
+    s1: float,
+) -> bool:
+    """Can a bisection that ends within one scan step of direction ``ang`` give a chord end
+    within ``_NEAR_PATH * speed`` of the path's window [s0, s1]?  False only where the end of
+    ang's own chord is farther than that by more than ``_ARC_SLACK`` times the chord ends'
+    largest separation (speed * step): then no bisection's end passes the test."""
+    step = 2.0 * math.pi / _N_DIRECTIONS
+    px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
+    _, dist = _nearest_in_window(pts, cum, s0, s1, px, py)
+    return dist <= (_NEAR_PATH + _ARC_SLACK * step) * speed
 
 
 class _Standpoint(NamedTuple):
@@ -179,9 +208,10 @@ def _alternatives(
     Scans ``_N_DIRECTIONS`` directions starting at theta0; every maximal run of free directions
     yields up to three candidates (its two ends, refined by bisection towards the blocked
     neighbours so that the chord grazes the obstacle, and its middle).  A candidate must lie
-    within 0.9 * speed of the path and advance along it (arc length of its nearest path point,
-    searched in [s_cur, s_hi]) by at least 5% of speed.  Writes rows (progress, x, y) into
-    ``cand`` sorted by progress, best first; returns their number.
+    within ``_NEAR_PATH * speed`` of the path and advance along it (arc length of its nearest
+    path point, searched in [s_cur, s_hi]) by at least 5% of speed; a run end whose candidate
+    cannot pass the distance test is not bisected (:func:`_may_end_near_path`).  Writes rows
+    (progress, x, y) into ``cand`` sorted by progress, best first; returns their number.
     """
     x, y, s_cur, s_hi, theta0 = at
     nd = _N_DIRECTIONS
@@ -223,6 +253,8 @@ def _alternatives(
                 angs[n_ang] = a_free
                 n_ang += 1
                 continue
+            if not _may_end_near_path(x, y, a_free, speed, pts, cum, s_cur, s_hi):
+                continue  # its candidate would fail the distance test below
             angs[n_ang] = _bisect_free(x, y, a_free + outward * step, a_free, speed, bounds, near)
             n_ang += 1
         if run1 - run0 >= 2:
@@ -231,7 +263,7 @@ def _alternatives(
         for q in range(n_ang):
             px, py = x + speed * math.cos(angs[q]), y + speed * math.sin(angs[q])
             s, dist = _nearest_in_window(pts, cum, s_cur, s_hi, px, py)
-            if dist <= 0.9 * speed and s >= s_cur + 0.05 * speed:
+            if dist <= _NEAR_PATH * speed and s >= s_cur + 0.05 * speed:
                 tmp[n_all, 0], tmp[n_all, 1], tmp[n_all, 2] = s, px, py
                 n_all += 1
     keys = np.empty(n_all)  # best progress first: ascending -s, in np.argsort's order
@@ -312,11 +344,12 @@ def walk_path(
             if phase[depth] == 1:  # the free chord closest in direction
                 phase[depth] = 2
                 near = nearby_buildings(x, y, _NEAR_MARGIN * speed, ca, sel)
-                ok, ang = _nearest_free_direction(x, y, theta0, speed, bounds, near)
-                if ok:
+                ok, a_free, a_blocked = _first_free_direction(x, y, theta0, speed, bounds, near)
+                if ok and _may_end_near_path(x, y, a_free, speed, pts, cum, s_cur, s_hi):
+                    ang = _bisect_free(x, y, a_blocked, a_free, speed, bounds, near)
                     px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
                     s, dist = _nearest_in_window(pts, cum, s_cur, s_hi, px, py)
-                    if dist <= 0.9 * speed and s >= s_cur + 0.05 * speed:
+                    if dist <= _NEAR_PATH * speed and s >= s_cur + 0.05 * speed:
                         depth += 1
                         pos[depth, 0], pos[depth, 1] = px, py
                         arc[depth] = s

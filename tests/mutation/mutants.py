@@ -706,6 +706,22 @@ MUTANTS: tuple[Mutant, ...] = (
         RRT_LOOP_TESTS,
     ),
     Mutant(
+        "pk-walk-skip-slack-halved",
+        WALK,
+        "    return dist <= (_NEAR_PATH + _ARC_SLACK * step) * speed",
+        "    return dist <= (_NEAR_PATH + 0.5 * step) * speed",
+        "the walk skips bisections whose end could still come near enough to the path",
+        RRT_TESTS,
+    ),
+    Mutant(
+        "pk-walk-first-bisection-reversed",
+        WALK,
+        "ang = _bisect_free(x, y, a_blocked, a_free, speed, bounds, near)",
+        "ang = _bisect_free(x, y, a_free, a_blocked, speed, bounds, near)",
+        "the walk's nearest free direction is refined from the wrong side",
+        RRT_TESTS,
+    ),
+    Mutant(
         "pk-escape-walk-loses-its-start",
         BATCH,
         "            copy_rows(out, 1, w, 0, w.shape[0])\n            return out, rejected, 0, True",
