@@ -26,6 +26,7 @@ import numba.core.event
 
 __all__ = [
     "COMPILE_LOG_ENV",
+    "CompileTimer",
     "LEAF",
     "kernel_cache_dir",
     "record_compile_times",
@@ -66,14 +67,15 @@ def use_kernel_cache(*package_dirs: str | os.PathLike[str]) -> Path:
     return path
 
 
-class _CompileTimes(numba.core.event.Listener):
-    """Wall time of each numba compile (a cache miss), inclusive and exclusive of the compiles
-    it triggers (a kernel compiles the kernels it calls first), and when it started (Unix
-    time)."""
+class CompileTimer(numba.core.event.Listener):  # type: ignore[misc]
+    """A listener for numba's ``numba:compile`` events (each a cache miss) that times every
+    compile, inclusive and exclusive of the compiles it triggers (a kernel compiles the kernels
+    it calls first), and hands each to :meth:`compiled` as it ends.  Subclasses keep what they
+    need: :func:`record_compile_times` a row per kernel, ``planners.experiments.episodes.
+    CompileClock`` a running total of the outermost compiles."""
 
     def __init__(self) -> None:
         self.stack: list[list[Any]] = []
-        self.rows: list[dict[str, Any]] = []
 
     def on_start(self, event: Any) -> None:
         disp = (event.data or {}).get("dispatcher")
@@ -82,16 +84,38 @@ class _CompileTimes(numba.core.event.Listener):
         self.stack.append([f"{module}.{name}", time.perf_counter(), 0.0, time.time()])
 
     def on_end(self, event: Any) -> None:
+        if not self.stack:  # installed while a compile was under way
+            return
         name, t0, children, started = self.stack.pop()
         took = time.perf_counter() - t0
         if self.stack:
             self.stack[-1][2] += took
+        self.compiled(name, took, took - children, started, nested=bool(self.stack))
+
+    def compiled(
+        self, kernel: str, inclusive_s: float, exclusive_s: float, started_unix: float, nested: bool
+    ) -> None:
+        """One compile ended: ``kernel``'s qualified name, its seconds with and without the
+        compiles it triggered, when it started (Unix time: the rows of two processes line up)
+        and whether it ran inside another compile."""
+
+
+class _CompileTimes(CompileTimer):
+    """Each compile as a row (kernel, inclusive and exclusive seconds, start as Unix time)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: list[dict[str, Any]] = []
+
+    def compiled(
+        self, kernel: str, inclusive_s: float, exclusive_s: float, started_unix: float, nested: bool
+    ) -> None:
         self.rows.append(
             {
-                "kernel": name,
-                "inclusive_s": took,
-                "exclusive_s": took - children,
-                "started_unix": started,  # wall clock: the rows of two processes line up
+                "kernel": kernel,
+                "inclusive_s": inclusive_s,
+                "exclusive_s": exclusive_s,
+                "started_unix": started_unix,
             }
         )
 

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from planners.errors import PlannerError
+from pursuit_env.kernel_cache import CompileTimer
 
 __all__ = [
     "CompileClock",
@@ -49,8 +50,8 @@ class CompileClock:
     nested compiles counted once) while this clock is entered as a context manager.
 
     ``seconds`` grows as each compile ends; :meth:`since` gives the compile time after an
-    earlier reading.  Without numba it stays 0.  Compiles in other processes (a worker pool's)
-    are not seen: they count in the time of whoever waits for them.
+    earlier reading.  Compiles in other processes (a worker pool's) are not seen: they count in
+    the time of whoever waits for them.
     """
 
     def __init__(self) -> None:
@@ -62,11 +63,9 @@ class CompileClock:
         return self.seconds - start
 
     def __enter__(self) -> CompileClock:
-        try:
-            from numba.core import event
-        except ImportError:  # pragma: no cover - numba is a dependency
-            return self
-        self._installed = event.install_listener("numba:compile", _compile_listener(self))
+        from numba.core import event
+
+        self._installed = event.install_listener("numba:compile", _ClockTimer(self))
         self._installed.__enter__()
         return self
 
@@ -76,25 +75,18 @@ class CompileClock:
             installed.__exit__(*exc)
 
 
-def _compile_listener(clock: CompileClock) -> Any:
-    from numba.core import event
+class _ClockTimer(CompileTimer):
+    """Adds each outermost compile's seconds to a :class:`CompileClock`."""
 
-    class _Timer(event.Listener):  # type: ignore[misc]
-        def __init__(self) -> None:
-            self.depth = 0
-            self.t0 = 0.0
+    def __init__(self, clock: CompileClock) -> None:
+        super().__init__()
+        self.clock = clock
 
-        def on_start(self, ev: Any) -> None:
-            if self.depth == 0:
-                self.t0 = time.perf_counter()
-            self.depth += 1
-
-        def on_end(self, ev: Any) -> None:
-            self.depth = max(self.depth - 1, 0)
-            if self.depth == 0:
-                clock.seconds += time.perf_counter() - self.t0
-
-    return _Timer()
+    def compiled(
+        self, kernel: str, inclusive_s: float, exclusive_s: float, started_unix: float, nested: bool
+    ) -> None:
+        if not nested:
+            self.clock.seconds += inclusive_s
 
 
 class TimedAgent:
