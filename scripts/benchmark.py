@@ -107,6 +107,11 @@ def main(argv: list[str] | None = None) -> int:
         "--breakdown", action="store_true", help="rrt: also OMPL's cost per iteration (slower)"
     )
     p.add_argument(
+        "--no-profile",
+        action="store_true",
+        help="rrt: skip the perf profile of a plan by stage (a child process compiles afresh)",
+    )
+    p.add_argument(
         "--agents-backends",
         nargs="+",
         choices=("compiled", "ompl"),
@@ -140,7 +145,12 @@ def main(argv: list[str] | None = None) -> int:
     if "rrt" in todo:
         from planners.experiments.rrt_benchmark import bench_rrt
 
-        results["rrt"] = bench_rrt(n_plans=args.rrt_plans, seed=args.seed, breakdown=args.breakdown)
+        results["rrt"] = bench_rrt(
+            n_plans=args.rrt_plans,
+            seed=args.seed,
+            breakdown=args.breakdown,
+            profile=not args.no_profile,
+        )
         print("rrt:", {k: v for k, v in results["rrt"].items() if k != "backends"}, flush=True)
     if "gym" in todo:
         results["gym"] = bench_gym_opponents(seed=args.seed)

@@ -115,6 +115,24 @@ def test_profile_kernels_script_names_the_compiled_kernels(tmp_path: Path) -> No
     assert any(n.startswith("planners.paths.") for n in names), names
 
 
+@pytest.mark.slow
+@pytest.mark.skipif(sys.platform != "linux", reason="Linux perf")
+def test_the_benchmarks_plan_profile_groups_every_sample() -> None:
+    """``plans_profile`` (the RRT benchmark's ``profile``) runs the script in a child and
+    groups its samples by stage: every symbol falls in a stage, so the shares add up to the
+    profile's, and the nearest-node search and the segment tests both hold samples."""
+    if not _perf_can_record():
+        assert "skipped" in profiling.plans_profile(30, 1, 0)
+        return
+    result = profiling.plans_profile(300, 3, 0)
+    assert "skipped" not in result, result
+    shares = result["stage_percent"]
+    assert set(shares) == {name for name, _ in profiling.PLAN_STAGES} | {"other"}
+    assert 95.0 < sum(shares.values()) <= 100.5
+    assert shares["nearest_node"] > 0 and shares["segment_test"] > 0
+    assert result["us_per_plan_under_perf"] > 0 and result["top"]
+
+
 def test_the_vector_workload_steps_the_batched_env() -> None:
     """The batched env's workload steps ``vector_env(n)`` ``steps`` times; its units are env
     steps."""
@@ -134,3 +152,39 @@ def test_profile_kernels_refuses_a_vector_size_below_one(flag: str) -> None:
         timeout=300,
     )
     assert out.returncode == 2 and f"{flag} must be >= 1" in out.stderr
+
+
+def test_stage_shares_group_a_plans_symbols_by_stage() -> None:
+    """The benchmark's breakdown of a plan's profile: the nearest-node search before the rest
+    of the RRT's kernel, libm by its library, reference counts apart from other NRT calls,
+    and every other symbol in ``other``; the shares add up to the rows'."""
+    rows = [
+        (20.0, "planners.paths.rrt_kernel._scan_nearest"),
+        (5.0, "planners.paths.rrt_kernel._grid_nearest"),
+        (15.0, "planners.paths.rrt_kernel._grow"),
+        (2.0, "planners.paths.rng.uniform01"),
+        (18.0, "pursuit_env.geometry._segment_blocked_by"),
+        (12.0, "pursuit_env.clearance.grid_verdict"),
+        (4.0, "planners.paths.simplify._partial_shortcut"),
+        (6.0, "planners.paths.walk.walk_path"),
+        (1.0, "planners.paths.argsort.quick_argsort"),
+        (5.0, "__sincos_fma (libm.so.6)"),
+        (2.0, "NRT_incref"),
+        (1.0, "NRT_MemInfo_alloc_aligned (_nrt_python.cpython-311-x86_64-linux-gnu.so)"),
+        (1.0, "malloc (libc.so.6)"),
+        (3.0, "_PyEval_EvalFrameDefault (libpython3.11.so.1.0)"),
+    ]
+    shares = profiling.stage_shares(rows)
+    assert shares == {
+        "nearest_node": 25.0,
+        "rrt_loop": 17.0,
+        "segment_test": 30.0,
+        "simplify": 4.0,
+        "walk": 7.0,
+        "batch": 0.0,
+        "libm": 5.0,
+        "reference_counts": 2.0,
+        "allocation": 2.0,
+        "other": 3.0,
+    }
+    assert sum(shares.values()) == pytest.approx(sum(p for p, _ in rows))

@@ -32,14 +32,17 @@ from planners.errors import ExperimentConfigError
 from pursuit_env.config import DEFAULT_MAX_CYCLES
 
 __all__ = [
+    "PLAN_STAGES",
     "Workload",
     "compiled_functions",
     "demangle",
     "perf_libraries",
     "perf_report",
+    "plans_profile",
     "plans_workload",
     "profile_window",
     "smart_workload",
+    "stage_shares",
     "vector_workload",
     "write_perf_map",
 ]
@@ -178,6 +181,74 @@ def perf_report(data: str | os.PathLike[str], top: int = 25) -> list[tuple[float
             name = f"{symbol} ({dso})"
         rows.append((float(fields[0].rstrip("%")), name))
     return rows[:top]
+
+
+# What each symbol of a plan's profile is part of, for the benchmark's breakdown: the first
+# stage with a matching prefix wins (the nearest-node search before the rest of the RRT's
+# kernel; the scan of trees below 24 nodes is inlined into the RRT's loop, ``_grow``).
+PLAN_STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    (
+        "nearest_node",
+        ("planners.paths.rrt_kernel._scan_nearest", "planners.paths.rrt_kernel._grid_nearest"),
+    ),
+    ("rrt_loop", ("planners.paths.rrt_kernel.", "planners.paths.rng.")),
+    ("segment_test", ("pursuit_env.geometry.", "pursuit_env.clearance.")),
+    ("simplify", ("planners.paths.simplify.",)),
+    ("walk", ("planners.paths.walk.", "planners.paths.argsort.", "planners.paths.polyline.")),
+    ("batch", ("planners.paths.batch.",)),
+    ("libm", ("(libm",)),
+    ("reference_counts", ("NRT_incref", "NRT_decref")),
+    ("allocation", ("NRT_", "malloc", "_int_malloc", "_int_free", "cfree", "free (")),
+)
+
+
+def stage_shares(rows: list[tuple[float, str]]) -> dict[str, float]:
+    """The percent of a profile's samples in each of :data:`PLAN_STAGES` (and ``other``), from
+    :func:`perf_report`'s ``(percent, name)`` rows; a symbol's library counts for the libm
+    stage (``name (libm.so.6)``)."""
+    out = {name: 0.0 for name, _ in PLAN_STAGES}
+    out["other"] = 0.0
+    for pct, name in rows:
+        for stage, prefixes in PLAN_STAGES:
+            if any(name.startswith(p) or (p.startswith("(") and p in name) for p in prefixes):
+                out[stage] += pct
+                break
+        else:
+            out["other"] += pct
+    return {name: round(pct, 2) for name, pct in out.items()}
+
+
+def plans_profile(n_plans: int, repeat: int, seed: int, timeout_s: float = 900.0) -> dict[str, Any]:
+    """Where a plan's time goes, for the benchmark's breakdown: ``scripts/profile_kernels.py
+    --workload plans`` in a child process (it compiles the kernels afresh, so that perf can
+    name them), its samples grouped by :func:`stage_shares` (``stage_percent``: the
+    nearest-node search's share among them), its µs per plan under the profiler and its top
+    symbols.  ``{"skipped": reason}`` where perf cannot record (not installed, not permitted)
+    or the child fails."""
+    import json
+    import sys
+
+    script = Path(__file__).resolve().parents[2] / "scripts" / "profile_kernels.py"
+    cmd = [sys.executable, str(script), "--workload", "plans", "--plans", str(n_plans)]
+    cmd += ["--repeat", str(repeat), "--seed", str(seed), "--top", "1000"]
+    try:
+        res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        return {"skipped": f"the profile did not finish in {timeout_s:.0f} s"}
+    if res.returncode != 0:
+        lines = res.stderr.strip().splitlines()
+        return {"skipped": lines[-1] if lines else f"exit status {res.returncode}"}
+    result = json.loads(res.stdout)
+    rows = [(row["percent"], row["symbol"]) for row in result["top"]]
+    return {
+        "command": " ".join(["python", "scripts/profile_kernels.py", *cmd[2:]]),
+        "us_per_plan_under_perf": result["us_per_unit"],
+        "stage_percent": stage_shares(rows),
+        "jit_percent": next(
+            (r["percent"] for r in result["by_library"] if r["library"] == "[JIT]"), 0.0
+        ),
+        "top": [{"percent": pct, "symbol": name} for pct, name in rows[:12]],
+    }
 
 
 # -- the workloads of scripts/profile_kernels.py ----------------------------------------------
