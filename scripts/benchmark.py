@@ -145,12 +145,12 @@ def main(argv: list[str] | None = None) -> int:
     if "rrt" in todo:
         from planners.experiments.rrt_benchmark import bench_rrt
 
-        results["rrt"] = bench_rrt(
-            n_plans=args.rrt_plans,
-            seed=args.seed,
-            breakdown=args.breakdown,
-            profile=not args.no_profile,
-        )
+        results["rrt"] = bench_rrt(n_plans=args.rrt_plans, seed=args.seed, breakdown=args.breakdown)
+        if not args.no_profile:  # where a plan's time goes, by stage (perf, in a child process)
+            from planners.experiments.profiling import plans_profile
+
+            results["rrt"]["profile"] = plans_profile(args.rrt_plans, 10, args.seed)
+            print("rrt profile:", results["rrt"]["profile"], flush=True)
         print("rrt:", {k: v for k, v in results["rrt"].items() if k != "backends"}, flush=True)
     if "gym" in todo:
         results["gym"] = bench_gym_opponents(seed=args.seed)

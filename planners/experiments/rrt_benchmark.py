@@ -13,9 +13,8 @@ checks, shortcutting, smoothing and the constant-speed walk, for each backend (`
   path (``batch_plans_per_s``, one numba thread; ``batch_plans_per_s_all_threads``);
 * **stages** (compiled backend): the plan split into the RRT, shortcut + smoothing and the
   walk, one thread, CPU time (:func:`bench_stages`);
-* **profile** (compiled backend, with ``profile=True``): a perf profile of the same plans
-  grouped by stage (the nearest-node search, the RRT's loop, the segment tests, the
-  simplification, the walk, libm, reference counts, allocation), where perf can record;
+* **profile** (added by ``scripts/benchmark.py``, compiled backend): a perf profile of the
+  same plans grouped by stage (:func:`planners.experiments.profiling.plans_profile`);
 * **breakdown** (``breakdown``, OMPL backend, with ``breakdown=True``): the same pairs planned
   by OMPL's RRT alone (exact motion checks, no shortcutting, smoothing or walk), then once more
   with the same OMPL seed and a motion validator that only replays the answers recorded in the
@@ -47,7 +46,6 @@ import numba
 import numpy as np
 
 from planners.errors import ExperimentConfigError
-from planners.experiments.profiling import plans_profile
 from planners.paths.batch import raw_batch, sample_padded, smooth_batch, walk_batch
 from planners.rrt import BACKENDS, PathSampler
 from pursuit_env.city import load_city
@@ -79,11 +77,8 @@ def bench_rrt(
     city: str = "bremen",
     backends: tuple[str, ...] = BACKENDS,
     breakdown: bool = False,
-    profile: bool = False,
 ) -> dict[str, Any]:
-    """Time ``n_plans`` plans between random landmark pairs per backend; a JSON-able dict.
-    With ``profile``, also where a compiled plan's time goes by stage, from a perf profile in
-    a child process (``profile``: :func:`planners.experiments.profiling.plans_profile`)."""
+    """Time ``n_plans`` plans between random landmark pairs per backend; a JSON-able dict."""
     if n_plans < 1:
         raise ExperimentConfigError(f"n_plans must be >= 1, got {n_plans}")
     town = load_city(city)
@@ -98,9 +93,6 @@ def bench_rrt(
         sampler = PathSampler(town, backend="compiled")
         out["stages"] = bench_stages(sampler, xy[pairs[:, 0]], xy[pairs[:, 1]], seed)
         print(f"rrt stages: {out['stages']}", file=sys.stderr, flush=True)
-        if profile:
-            out["profile"] = plans_profile(n_plans, 10, seed)
-            print(f"rrt profile: {out['profile']}", file=sys.stderr, flush=True)
     if "compiled" in out["backends"] and "ompl" in out["backends"]:
         rows = out["backends"]
         out["compiled_over_ompl"] = rows["compiled"]["plans_per_s"] / rows["ompl"]["plans_per_s"]
