@@ -36,9 +36,10 @@ import numpy as np
 import shapely
 
 from pursuit_env.city import City
-from pursuit_env.city_arrays import CityArrays, city_arrays
+from pursuit_env.city_arrays import CityArrays, city_arrays, with_scratch
 from pursuit_env.clearance import BLOCKED, grid_verdict
 from pursuit_env.kernel_cache import LEAF
+from pursuit_env.threads import run_blocks
 
 __all__ = [
     "EPS",
@@ -53,6 +54,7 @@ __all__ = [
     "point_strictly_inside",
     "visible_kernel",
     "visible_pair",
+    "visible_rows",
     "free_fraction_bisect",
     "sort_prefix",
     # compiled kernels on a city's CityArrays (numba; points_status is callable from Python)
@@ -382,6 +384,30 @@ def visible_kernel(
     return out
 
 
+@numba.njit(cache=True, nogil=True)
+def visible_rows(
+    obs: np.ndarray,
+    gaze: np.ndarray,
+    tgt: np.ndarray,
+    cos_half_fov: float,
+    range2: float,
+    ca: CityArrays,
+    lo: int,
+    hi: int,
+    out: np.ndarray,
+) -> None:
+    """:func:`visible_kernel`'s rows ``lo:hi`` into ``out[lo:hi]``, with segment-test scratch
+    of its own and the GIL released: several threads may fill disjoint rows at once."""
+    own = with_scratch(ca)
+    for i in range(lo, hi):
+        out[i] = visible_pair(
+            obs[i, 0], obs[i, 1], gaze[i], tgt[i, 0], tgt[i, 1], cos_half_fov, range2, own
+        )
+
+
+_VISIBLE_BLOCK = 4096  # pairs a thread takes at a time in visible() (far above a thread's wake-up)
+
+
 @numba.njit(cache=True)
 def _ray_kernel(
     origins: np.ndarray, angles: np.ndarray, max_dist: np.ndarray, edges: np.ndarray
@@ -542,7 +568,9 @@ def visible(
     Returns
     -------
     Boolean array of the broadcast shape ``(...)``.  Cone and range are tested first so that
-    only the surviving pairs pay for the exact line-of-sight test.
+    only the surviving pairs pay for the exact line-of-sight test.  Many pairs are split over
+    numba's threads (:func:`visible_rows`, blocks of ``_VISIBLE_BLOCK`` pairs); each pair's
+    answer is its own, so the result is the same for any thread count.
     """
     if not (0.0 < fov_deg <= 360.0):
         raise ValueError(f"fov_deg must be in (0, 360], got {fov_deg}")
@@ -560,14 +588,16 @@ def visible(
     cos_half = -1.0 if fov_deg >= 360.0 else math.cos(math.radians(fov_deg) / 2.0)
     range2 = math.inf if math.isinf(view_range) else view_range * view_range
     # C-contiguous and writable (copies where needed): one compiled specialization
-    out = visible_kernel(
-        np.require(p, requirements=("C", "W")),
-        np.require(g, requirements=("C", "W")),
-        np.require(q, requirements=("C", "W")),
-        cos_half,
-        range2,
-        city_arrays(city),
-    )
+    p = np.require(p, requirements=("C", "W"))
+    g = np.require(g, requirements=("C", "W"))
+    q = np.require(q, requirements=("C", "W"))
+    ca = city_arrays(city)
+    out = np.empty(p.shape[0], dtype=np.bool_)
+
+    def work(lo: int, hi: int) -> None:
+        visible_rows(p, g, q, cos_half, range2, ca, lo, hi, out)
+
+    run_blocks(work, p.shape[0], _VISIBLE_BLOCK)  # each pair is its own: any thread count
     return out.reshape(shape)
 
 

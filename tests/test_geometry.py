@@ -12,7 +12,7 @@ import numba
 import numpy as np
 import pytest
 import shapely
-from helpers import holed_city
+from helpers import digests_per_thread_count, holed_city
 
 from pursuit_env import geometry as geo
 from pursuit_env.city import load_city
@@ -251,3 +251,34 @@ def test_nearby_buildings_give_the_segment_test_s_booleans(name, two_city):
     assert bad == 0
     assert 0 < n_blocked < len(origins)  # both answers occur
     assert left_out > 0  # the shortcut leaves buildings out
+
+
+# Runs in a fresh interpreter (the thread pool's size is fixed at import): visible() over many
+# pairs (several blocks of _VISIBLE_BLOCK) at every thread count from 1 to NUMBA_NUM_THREADS.
+_VISIBLE_CHILD = r"""
+import hashlib, numba, numpy as np
+from pursuit_env import geometry as geo
+from pursuit_env.city import load_city
+city = load_city("bremen")
+rng = np.random.default_rng(4)
+n = 5 * geo._VISIBLE_BLOCK + 17
+p, q, g = rng.random((n, 2)), rng.random((n, 2)), rng.uniform(-np.pi, np.pi, n)
+for th in range(1, numba.config.NUMBA_NUM_THREADS + 1):
+    numba.set_num_threads(th)
+    v = geo.visible(city, p, g, q, 45.0, 0.5)
+    print(th, hashlib.sha256(v.tobytes()).hexdigest())
+"""
+
+
+def test_visible_is_the_kernels_answer_for_any_thread_count() -> None:
+    """visible() splits its pairs over numba's threads in blocks: the same booleans as the
+    one-call kernel over all pairs, and for 1 to 4 threads."""
+    city = load_city("bremen")
+    rng = np.random.default_rng(4)
+    n = 3 * geo._VISIBLE_BLOCK + 5
+    p, q, g = rng.random((n, 2)), rng.random((n, 2)), rng.uniform(-np.pi, np.pi, n)
+    got = geo.visible(city, p, g, q, 45.0, 0.5)
+    want = geo.visible_kernel(p, g, q, math.cos(math.radians(22.5)), 0.25, city_arrays(city))
+    np.testing.assert_array_equal(got, want)
+    assert 0 < got.sum() < n
+    assert len(set(digests_per_thread_count(_VISIBLE_CHILD))) == 1
