@@ -544,6 +544,13 @@ def in_view_cone(
     return in_cone & (dist <= view_range)
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a`` (``a`` itself keeps its flags)."""
+    view = a.view()
+    view.flags.writeable = False
+    return view
+
+
 def visible(
     city: City,
     observers: np.ndarray,
@@ -587,10 +594,8 @@ def visible(
     g = np.broadcast_to(g, shape).reshape(-1)
     cos_half = -1.0 if fov_deg >= 360.0 else math.cos(math.radians(fov_deg) / 2.0)
     range2 = math.inf if math.isinf(view_range) else view_range * view_range
-    # C-contiguous and writable (copies where needed): one compiled specialization
-    p = np.require(p, requirements=("C", "W"))
-    g = np.require(g, requirements=("C", "W"))
-    q = np.require(q, requirements=("C", "W"))
+    # C-contiguous (copies only where needed) and seen read-only: one compiled specialization
+    p, g, q = (_read_only(np.ascontiguousarray(a)) for a in (p, g, q))
     ca = city_arrays(city)
     out = np.empty(p.shape[0], dtype=np.bool_)
 
