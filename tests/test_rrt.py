@@ -648,6 +648,57 @@ def test_a_skipped_bisection_could_not_have_ended_near_the_path() -> None:
     assert skipped > 1000
 
 
+def test_nearest_in_window_passes_over_far_segments_with_the_same_answer() -> None:
+    """The walk's nearest point of a path window skips the ``hypot`` of segments clearly
+    farther than the best so far; its answers are those of the loop that takes every
+    ``hypot``: random polylines and windows, points on and beside them, repeated vertices,
+    and points equidistant from two segments (ties keep the first)."""
+    import numba
+
+    from planners.paths import walk
+    from planners.paths.polyline import cumulative, locate
+
+    @numba.njit(cache=False)
+    def every_hypot(pts, cum, s0, s1, x, y):  # noqa: ANN001, ANN202 - the loop before the skip
+        m = pts.shape[0]
+        best, best_s = math.inf, s0
+        for j in range(locate(cum, m, s0), locate(cum, m, s1) + 1):
+            ax, ay = pts[j, 0], pts[j, 1]
+            dx, dy = pts[j + 1, 0] - ax, pts[j + 1, 1] - ay
+            seg = cum[j + 1] - cum[j]
+            lo = max(s0 - cum[j], 0.0)
+            hi = min(s1 - cum[j], seg)
+            s = lo if seg * seg == 0.0 else ((x - ax) * dx + (y - ay) * dy) / seg
+            s = min(max(s, lo), hi)
+            f = s / seg if seg > 0.0 else 0.0
+            d = math.hypot(ax + f * dx - x, ay + f * dy - y)
+            if d < best:
+                best, best_s = d, cum[j] + s
+        return best_s, best
+
+    rng = np.random.default_rng(8)
+    cases = 0
+    for trial in range(3000):
+        k = int(rng.integers(2, 9))
+        pts = np.cumsum(rng.normal(0.0, 0.05, size=(k, 2)), axis=0)
+        if trial % 5 == 0:
+            pts[rng.integers(1, k)] = pts[rng.integers(0, k)]  # a repeated vertex
+        if trial % 7 == 0:  # a symmetric corner: points on its bisector tie
+            pts = np.array([[-0.1, 0.1], [0.0, 0.0], [0.1, 0.1]])
+        cum = cumulative(pts)
+        s0 = float(rng.uniform(0.0, cum[-1]))
+        s1 = float(min(cum[-1], s0 + rng.uniform(0.0, cum[-1])))
+        for _ in range(6):
+            if trial % 7 == 0:
+                x, y = 0.0, float(rng.uniform(0.0, 0.2))
+            else:
+                x, y = pts[rng.integers(k)] + rng.normal(0.0, 0.03, size=2)
+            got = walk._nearest_in_window(pts, cum, s0, s1, float(x), float(y))
+            assert got == every_hypot(pts, cum, s0, s1, float(x), float(y)), (trial, x, y)
+            cases += 1
+    assert cases == 18000
+
+
 def test_hard_starts_reach_the_escape_and_the_fallback_walk_unchanged() -> None:
     """Plans between free points within 0.01 of building edges (slots and corners): some plans
     are rejected as not walkable, the fallback walk along the path's vertices is reached, and

@@ -47,7 +47,9 @@ def _nearest_in_window(
     pts: np.ndarray, cum: np.ndarray, s0: float, s1: float, x: float, y: float
 ) -> tuple[float, float]:
     """Arc length of the point of the polyline with arc length in [s0, s1] nearest to (x, y),
-    and its distance."""
+    and its distance (the first of equal distances).  A segment whose squared distance exceeds
+    the best one's square by a relative 1e-9 is passed over before its ``hypot``, which would
+    exceed the best (its error is below an ulp): the same answer, fewer ``hypot`` calls."""
     m = pts.shape[0]
     best, best_s = math.inf, s0
     for j in range(locate(cum, m, s0), locate(cum, m, s1) + 1):
@@ -60,7 +62,10 @@ def _nearest_in_window(
         s = lo if a == 0.0 else ((x - ax) * dx + (y - ay) * dy) / seg
         s = min(max(s, lo), hi)
         f = s / seg if seg > 0.0 else 0.0
-        d = math.hypot(ax + f * dx - x, ay + f * dy - y)
+        ex, ey = ax + f * dx - x, ay + f * dy - y
+        if ex * ex + ey * ey > best * best * (1.0 + 1e-9):
+            continue  # farther than best by far more than rounding: hypot would be too
+        d = math.hypot(ex, ey)
         if d < best:
             best, best_s = d, cum[j] + s
     return best_s, best

@@ -722,6 +722,14 @@ MUTANTS: tuple[Mutant, ...] = (
         RRT_TESTS,
     ),
     Mutant(
+        "pk-window-skips-nearer-segments",
+        WALK,
+        "if ex * ex + ey * ey > best * best * (1.0 + 1e-9):",
+        "if ex * ex + ey * ey > best * best * 0.25:",
+        "the walk's nearest path point passes over segments nearer than the best so far",
+        RRT_TESTS,
+    ),
+    Mutant(
         "pk-escape-walk-loses-its-start",
         BATCH,
         "            copy_rows(out, 1, w, 0, w.shape[0])\n            return out, rejected, 0, True",
