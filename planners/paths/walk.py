@@ -336,8 +336,6 @@ def walk_path(
                 qx, qy = point_at(pts, cum, s_exit)
             else:
                 qx, qy = gx, gy
-            s_hi = min(max(s_exit, s_cur + 2.0 * speed) if s_exit >= 0.0 else total, total)
-            theta0 = math.atan2(qy - y, qx - x)
             if phase[depth] == 0:  # the plain resampling: where the path leaves the circle
                 phase[depth] = 1
                 if s_exit >= 0.0 and segment_free(x, y, qx, qy, ca):
@@ -346,6 +344,9 @@ def walk_path(
                     arc[depth] = s_exit
                     phase[depth] = 0
                     continue
+            # the window and the direction the scans start at (only past the plain resampling)
+            s_hi = min(max(s_exit, s_cur + 2.0 * speed) if s_exit >= 0.0 else total, total)
+            theta0 = math.atan2(qy - y, qx - x)
             if phase[depth] == 1:  # the free chord closest in direction
                 phase[depth] = 2
                 near = nearby_buildings(x, y, _NEAR_MARGIN * speed, ca, sel)
