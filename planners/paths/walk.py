@@ -234,6 +234,7 @@ def _alternatives(
         )
     n_all = 0
     tmp = np.empty((3 * nd, 3))
+    angs = np.empty(3)  # one run's candidate directions (its ends, its middle)
     if free.all():
         first = 0
     else:
@@ -250,7 +251,6 @@ def _alternatives(
         while d < nd and free[(first + d) % nd]:
             d += 1
         run1 = d - 1
-        angs = np.empty(3)
         n_ang = 0
         for end, outward in ((run0, -1), (run1, 1)):
             a_free = theta0 + ((first + end) % nd) * step
