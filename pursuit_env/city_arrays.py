@@ -20,7 +20,6 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from pursuit_env.building_grid import BuildingGrid, building_grid, empty_building_grid
 from pursuit_env.city import City, CityError
 from pursuit_env.clearance import clearance_grid, empty_clearance
 
@@ -32,9 +31,7 @@ class CityArrays(NamedTuple):
     ``edges``, ``building_edge_start`` and ``building_bboxes`` (read-only, float64 / int64);
     ``touches`` (E + 2,): the segment test's scratch (writable, one per thread); ``clear`` and
     ``frame``: the clearance grid's values and frame (:func:`pursuit_env.clearance.clearance_grid`,
-    read-only; :func:`pursuit_env.clearance.empty_clearance` for none); ``blocks``: the
-    buildings by grid cell (:func:`pursuit_env.building_grid.building_grid`, read-only;
-    :func:`pursuit_env.building_grid.empty_building_grid` for none)."""
+    read-only; :func:`pursuit_env.clearance.empty_clearance` for none)."""
 
     edges: np.ndarray
     starts: np.ndarray
@@ -42,7 +39,6 @@ class CityArrays(NamedTuple):
     touches: np.ndarray
     clear: np.ndarray
     frame: np.ndarray
-    blocks: BuildingGrid
 
 
 # one grid per city object and process (a City compares by identity)
@@ -76,29 +72,14 @@ def city_arrays(city: City) -> CityArrays:
         np.empty(edges.shape[0] + 2),
         clear,
         frame,
-        _blocks_of(city),
     )
 
 
-_BLOCKS: weakref.WeakKeyDictionary[City, BuildingGrid] = weakref.WeakKeyDictionary()
-
-
-def _blocks_of(city: City) -> BuildingGrid:
-    """``city``'s buildings by grid cell, built on first use and kept while the city lives."""
-    grid = _BLOCKS.get(city)
-    if grid is None:
-        _check(city)
-        grid = building_grid(city.building_bboxes, city.bounds)
-        _BLOCKS[city] = grid
-    return grid
-
-
 def scan_only(ca: CityArrays) -> CityArrays:
-    """``ca`` without its clearance grid and its buildings by cell: every segment test scans
-    every building (the brute force the indexes' answers must equal; benchmarks and tests
-    compare the two)."""
+    """``ca`` without its clearance grid: every segment test scans the buildings (the brute
+    force the grid's answers must equal; benchmarks and tests compare the two)."""
     clear, frame = empty_clearance()
-    return ca._replace(clear=clear, frame=frame, blocks=empty_building_grid())
+    return ca._replace(clear=clear, frame=frame)
 
 
 def _check(city: City) -> None:
@@ -113,11 +94,5 @@ def _check(city: City) -> None:
 def with_scratch(ca: CityArrays) -> CityArrays:
     """``ca`` with scratch of its own (for one thread); the city's arrays are shared."""
     return CityArrays(
-        ca.edges,
-        ca.starts,
-        ca.bboxes,
-        np.empty(ca.touches.shape[0]),
-        ca.clear,
-        ca.frame,
-        ca.blocks,
+        ca.edges, ca.starts, ca.bboxes, np.empty(ca.touches.shape[0]), ca.clear, ca.frame
     )

@@ -35,7 +35,6 @@ import numba
 import numpy as np
 import shapely
 
-from pursuit_env.building_grid import cell_of
 from pursuit_env.city import City
 from pursuit_env.city_arrays import CityArrays, city_arrays, with_scratch
 from pursuit_env.clearance import BLOCKED, grid_verdict
@@ -238,45 +237,7 @@ def segment_blocked(ax: float, ay: float, bx: float, by: float, ca: CityArrays) 
     verdict = grid_verdict(ax, ay, bx, by, ca.clear, ca.frame)
     if verdict >= 0:
         return verdict == BLOCKED
-    return _blocked_near(ax, ay, bx, by, ca)
-
-
-@numba.njit(**LEAF)
-def _blocked_near(ax: float, ay: float, bx: float, by: float, ca: CityArrays) -> bool:
-    """:func:`any_blocked` over the buildings listed in the cells of the segment's box
-    (:mod:`pursuit_env.building_grid`), each tested once, by the same box test and exact
-    test: the same boolean.  Without a grid, or for a segment with a non-finite coordinate,
-    :func:`any_blocked` itself."""
-    g = ca.blocks
-    nx = int(g.frame[3])
-    lox, hix = min(ax, bx), max(ax, bx)
-    loy, hiy = min(ay, by), max(ay, by)
-    finite = math.isfinite(lox) and math.isfinite(hix) and math.isfinite(loy)
-    if nx == 0 or not (finite and math.isfinite(hiy)):
-        return any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)
-    ny = int(g.frame[4])
-    x0, y0, inv = g.frame[0], g.frame[1], g.frame[2]
-    cx0, cx1 = cell_of(lox, x0, inv, nx), cell_of(hix, x0, inv, nx)
-    cy0, cy1 = cell_of(loy, y0, inv, ny), cell_of(hiy, y0, inv, ny)
-    edges, starts, bboxes, touches, cells = ca.edges, ca.starts, ca.bboxes, ca.touches, g.cells
-    for cy in range(cy0, cy1 + 1):
-        for cx in range(cx0, cx1 + 1):
-            c = cy * nx + cx
-            for q in range(g.start[c], g.start[c + 1]):
-                k = g.items[q]
-                # once per building: in the first cell of its cells' overlap with the segment's
-                if cx != max(cx0, cells[k, 0]) or cy != max(cy0, cells[k, 1]):
-                    continue
-                if (
-                    bboxes[k, 0] >= hix
-                    or bboxes[k, 2] <= lox
-                    or bboxes[k, 1] >= hiy
-                    or bboxes[k, 3] <= loy
-                ):
-                    continue
-                if _segment_blocked_by(ax, ay, bx, by, edges, starts[k], starts[k + 1], touches):
-                    return True
-    return False
+    return any_blocked(ax, ay, bx, by, ca.edges, ca.starts, ca.bboxes, ca.touches)
 
 
 @numba.njit(**LEAF)

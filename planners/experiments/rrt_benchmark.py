@@ -256,7 +256,6 @@ def bench_stages(
         "segment_test_ns": segment_ns,
         "grid_answers": grid_answers,
         "clearance_grid_bytes": int(sum(a.nbytes for a in clearance_of(sampler.city))),
-        "building_grid_bytes": int(sum(a.nbytes for a in city_arrays(sampler.city).blocks)),
     }
 
 

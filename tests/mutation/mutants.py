@@ -23,7 +23,6 @@ SIMPLIFY = "planners/paths/simplify.py"
 WALK = "planners/paths/walk.py"
 MODELS = "planners/models.py"
 CLEARANCE = "pursuit_env/clearance.py"
-BUILDING_GRID = "pursuit_env/building_grid.py"
 COMPILE_HELPER = "planners/compile_helper.py"
 PRECOMPILE = "planners/precompile.py"
 VECTOR = "pursuit_env/vector.py"
@@ -58,7 +57,6 @@ RRT_LOOP_TESTS = (
 )
 MODEL_TESTS = ("tests/test_models.py", KILLS)
 CLEARANCE_TESTS = ("tests/test_clearance.py", *GEOMETRY_TESTS)
-CELL_TESTS = ("tests/test_building_grid.py", *GEOMETRY_TESTS)
 PRECOMPILE_TESTS = ("tests/test_precompile.py",)
 VECTOR_THREAD_TESTS = ("tests/test_vector_threads.py",)
 HARD_START_TESTS = (
@@ -730,22 +728,6 @@ MUTANTS: tuple[Mutant, ...] = (
         "if ex * ex + ey * ey > best * best * 0.25:",
         "the walk's nearest path point passes over segments nearer than the best so far",
         RRT_TESTS,
-    ),
-    Mutant(
-        "geo-cells-tested-in-their-own-first-cell",
-        GEOMETRY,
-        "if cx != max(cx0, cells[k, 0]) or cy != max(cy0, cells[k, 1]):",
-        "if cx != cells[k, 0] or cy != max(cy0, cells[k, 1]):",
-        "a building is tested only in its own first column, which a segment's cells may not reach",
-        CELL_TESTS,
-    ),
-    Mutant(
-        "geo-cells-last-column-unlisted",
-        BUILDING_GRID,
-        "for cx in range(cx0[k], cx1[k] + 1):",
-        "for cx in range(cx0[k], cx1[k]):",
-        "a building is not listed in the last column its box meets",
-        CELL_TESTS,
     ),
     Mutant(
         "pk-escape-walk-loses-its-start",
