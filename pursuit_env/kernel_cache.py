@@ -71,8 +71,8 @@ class CompileTimer(numba.core.event.Listener):  # type: ignore[misc]
     """A listener for numba's ``numba:compile`` events (each a cache miss) that times every
     compile, inclusive and exclusive of the compiles it triggers (a kernel compiles the kernels
     it calls first), and hands each to :meth:`compiled` as it ends.  Subclasses keep what they
-    need: :func:`record_compile_times` a row per kernel, ``planners.experiments.episodes.
-    CompileClock`` a running total of the outermost compiles."""
+    need: :func:`record_compile_times` a row per kernel, a compile clock a running total of
+    the outermost compiles."""
 
     def __init__(self) -> None:
         self.stack: list[list[Any]] = []
