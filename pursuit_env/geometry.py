@@ -375,12 +375,8 @@ def visible_kernel(
     range2: float,
     ca: CityArrays,
 ) -> np.ndarray:
-    n = obs.shape[0]
-    out = np.zeros(n, dtype=np.bool_)
-    for i in range(n):
-        out[i] = visible_pair(
-            obs[i, 0], obs[i, 1], gaze[i], tgt[i, 0], tgt[i, 1], cos_half_fov, range2, ca
-        )
+    out = np.zeros(obs.shape[0], dtype=np.bool_)
+    visible_rows(obs, gaze, tgt, cos_half_fov, range2, ca, 0, obs.shape[0], out)
     return out
 
 
