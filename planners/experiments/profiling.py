@@ -18,11 +18,13 @@ in the profile.  Nothing here is used by tests to measure speed.
 from __future__ import annotations
 
 import gc
+import json
 import os
 import re
 import shutil
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -225,9 +227,6 @@ def plans_profile(n_plans: int, repeat: int, seed: int, timeout_s: float = 900.0
     nearest-node search's share among them), its µs per plan under the profiler and its top
     symbols.  ``{"skipped": reason}`` where perf cannot record (not installed, not permitted)
     or the child fails."""
-    import json
-    import sys
-
     script = Path(__file__).resolve().parents[2] / "scripts" / "profile_kernels.py"
     cmd = [sys.executable, str(script), "--workload", "plans", "--plans", str(n_plans)]
     cmd += ["--repeat", str(repeat), "--seed", str(seed), "--top", "1000"]
