@@ -13,6 +13,7 @@ import numba
 import numpy as np
 
 from planners.paths.argsort import STACK_ROWS, quick_argsort
+from planners.paths.fan import NEAR_MARGIN, ChordFan, chord_ok, fan_scratch, make_fan
 from planners.paths.polyline import cumulative, locate, point_at
 from pursuit_env.city_arrays import CityArrays
 from pursuit_env.geometry import (
@@ -29,10 +30,6 @@ __all__ = ["MAX_REPLANS", "escape_move", "walk_on_path", "walk_path"]
 _N_DIRECTIONS = 72  # scan resolution of the corner search (5 degrees)
 _MAX_CANDIDATES = 8  # alternative moves kept per position
 MAX_REPLANS = 10  # RRT paths rejected as not walkable before the fallback walk
-# The direction scans test chords of length speed from one point: against the buildings near
-# it only (the same booleans, pursuit_env.geometry.nearby_buildings), in a square a little
-# larger than speed so that rounding never leaves a chord's end outside it.
-_NEAR_MARGIN = 1.001
 # A move is kept when its end lies within _NEAR_PATH * speed of the path (and makes progress).
 _NEAR_PATH = 0.9
 # A bisection between two directions one scan step apart ends at a direction between them,
@@ -110,28 +107,14 @@ def _chord_ok(
 
 
 @numba.njit(**LEAF)
-def _bisect_free(
-    x: float,
-    y: float,
-    blocked: float,
-    free: float,
-    speed: float,
-    bounds: np.ndarray,
-    near: Nearby,
-) -> float:
+def _bisect_free(fan: ChordFan, blocked: float, free: float) -> float:
     """Direction between ``blocked`` and ``free`` (angles) closest to the blocked one whose
-    chord of length speed is free (20 bisection steps, each checked exactly)."""
+    chord of length speed from the fan's point is free (20 bisection steps, each checked
+    exactly)."""
     lo, hi = blocked, free
     for _ in range(20):
         mid = 0.5 * (lo + hi)
-        if _chord_ok(
-            x,
-            y,
-            x + speed * math.cos(mid),
-            y + speed * math.sin(mid),
-            bounds,
-            near,
-        ):
+        if chord_ok(fan, mid):
             hi = mid
         else:
             lo = mid
@@ -139,29 +122,15 @@ def _bisect_free(
 
 
 @numba.njit(**LEAF)
-def _first_free_direction(
-    x: float,
-    y: float,
-    theta0: float,
-    speed: float,
-    bounds: np.ndarray,
-    near: Nearby,
-) -> tuple[bool, float, float]:
-    """The free chord direction closest to theta0 (blocked), scanning 5-degree steps to either
-    side alternately: (found, that direction, its blocked neighbour one step nearer theta0),
-    for :func:`_bisect_free` to refine."""
+def _first_free_direction(fan: ChordFan, theta0: float) -> tuple[bool, float, float]:
+    """The free chord direction from the fan's point closest to theta0 (blocked), scanning
+    5-degree steps to either side alternately: (found, that direction, its blocked neighbour
+    one step nearer theta0), for :func:`_bisect_free` to refine."""
     step = 2.0 * math.pi / _N_DIRECTIONS
     for k in range(1, _N_DIRECTIONS // 2 + 1):
         for sgn in (1.0, -1.0):
             ang = theta0 + sgn * k * step
-            if _chord_ok(
-                x,
-                y,
-                x + speed * math.cos(ang),
-                y + speed * math.sin(ang),
-                bounds,
-                near,
-            ):
+            if chord_ok(fan, ang):
                 return True, ang, ang - sgn * step
     return False, theta0, theta0
 
@@ -203,9 +172,7 @@ def _alternatives(
     at: _Standpoint,
     pts: np.ndarray,
     cum: np.ndarray,
-    speed: float,
-    bounds: np.ndarray,
-    near: Nearby,
+    fan: ChordFan,
     cand: np.ndarray,
 ) -> int:
     """Free chords of length speed from ``at``'s (x, y) that make progress along the path.
@@ -219,19 +186,12 @@ def _alternatives(
     (progress, x, y) into ``cand`` sorted by progress, best first; returns their number.
     """
     x, y, s_cur, s_hi, theta0 = at
+    speed = fan.speed
     nd = _N_DIRECTIONS
     step = 2.0 * math.pi / nd
     free = np.empty(nd, dtype=np.bool_)
     for d in range(nd):
-        ang = theta0 + d * step
-        free[d] = _chord_ok(
-            x,
-            y,
-            x + speed * math.cos(ang),
-            y + speed * math.sin(ang),
-            bounds,
-            near,
-        )
+        free[d] = chord_ok(fan, theta0 + d * step)
     n_all = 0
     tmp = np.empty((3 * nd, 3))
     angs = np.empty(3)  # one run's candidate directions (its ends, its middle)
@@ -260,7 +220,7 @@ def _alternatives(
                 continue
             if not _may_end_near_path(x, y, a_free, speed, pts, cum, s_cur, s_hi):
                 continue  # its candidate would fail the distance test below
-            angs[n_ang] = _bisect_free(x, y, a_free + outward * step, a_free, speed, bounds, near)
+            angs[n_ang] = _bisect_free(fan, a_free + outward * step, a_free)
             n_ang += 1
         if run1 - run0 >= 2:
             angs[n_ang] = theta0 + ((first + (run0 + run1) // 2) % nd) * step
@@ -311,7 +271,7 @@ def walk_path(
     nxt = np.zeros(depth_cap + 2, dtype=np.int64)
     ncand = np.zeros(depth_cap + 2, dtype=np.int64)
     cand = np.empty((depth_cap + 2, _MAX_CANDIDATES, 3))
-    sel = np.empty(ca.bboxes.shape[0], dtype=np.int64)
+    scratch = fan_scratch(ca)
     pos[0, 0], pos[0, 1] = pts[0, 0], pts[0, 1]
     arc[0] = 0.0
     depth = 0
@@ -349,10 +309,10 @@ def walk_path(
             theta0 = math.atan2(qy - y, qx - x)
             if phase[depth] == 1:  # the free chord closest in direction
                 phase[depth] = 2
-                near = nearby_buildings(x, y, _NEAR_MARGIN * speed, ca, sel)
-                ok, a_free, a_blocked = _first_free_direction(x, y, theta0, speed, bounds, near)
+                fan = make_fan(x, y, speed, bounds, ca, scratch)
+                ok, a_free, a_blocked = _first_free_direction(fan, theta0)
                 if ok and _may_end_near_path(x, y, a_free, speed, pts, cum, s_cur, s_hi):
-                    ang = _bisect_free(x, y, a_blocked, a_free, speed, bounds, near)
+                    ang = _bisect_free(fan, a_blocked, a_free)
                     px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
                     s, dist = _nearest_in_window(pts, cum, s_cur, s_hi, px, py)
                     if dist <= _NEAR_PATH * speed and s >= s_cur + 0.05 * speed:
@@ -367,9 +327,7 @@ def walk_path(
                     _Standpoint(x, y, s_cur, s_hi, theta0),
                     pts,
                     cum,
-                    speed,
-                    bounds,
-                    nearby_buildings(x, y, _NEAR_MARGIN * speed, ca, sel),
+                    make_fan(x, y, speed, bounds, ca, scratch),
                     cand[depth],
                 )
                 nxt[depth] = 0
@@ -401,7 +359,7 @@ def escape_move(
     best = math.inf
     bx, by = x, y
     near = nearby_buildings(
-        x, y, _NEAR_MARGIN * speed, ca, np.empty(ca.bboxes.shape[0], dtype=np.int64)
+        x, y, NEAR_MARGIN * speed, ca, np.empty(ca.bboxes.shape[0], dtype=np.int64)
     )
     for d in range(_N_DIRECTIONS):
         ang = d * 2.0 * math.pi / _N_DIRECTIONS

@@ -21,6 +21,7 @@ RNG = "planners/paths/rng.py"
 RRT_KERNEL = "planners/paths/rrt_kernel.py"
 SIMPLIFY = "planners/paths/simplify.py"
 WALK = "planners/paths/walk.py"
+FAN = "planners/paths/fan.py"
 MODELS = "planners/models.py"
 CLEARANCE = "pursuit_env/clearance.py"
 COMPILE_HELPER = "planners/compile_helper.py"
@@ -62,9 +63,67 @@ VECTOR_THREAD_TESTS = ("tests/test_vector_threads.py",)
 HARD_START_TESTS = (
     "tests/test_rrt.py::test_hard_starts_reach_the_escape_and_the_fallback_walk_unchanged",
 )
+FAN_TESTS = ("tests/test_fan.py", "tests/test_rrt.py")
 PCG64_TESTS = ("tests/test_pcg64.py", "tests/test_vector_env.py")
 
 MUTANTS: tuple[Mutant, ...] = (
+    # -- the walk's chord fan: planners/paths/fan.py ------------------------------------------
+    Mutant(
+        "pk-fan-no-end-tangent",
+        FAN,
+        "g1 = math.asin(min(delta / math.sqrt((q1x - x) ** 2 + (q1y - y) ** 2), 1.0)) + pad",
+        "g1 = pad",
+        "an arc is not widened by the tangents to the disc around its first end",
+        FAN_TESTS,
+    ),
+    Mutant(
+        "pk-fan-core-without-margin",
+        FAN,
+        "lo, width = _core_arc(x, y, cx, cy, ex, ey, speed, delta, pad)",
+        "lo, width = _core_arc(x, y, cx, cy, ex, ey, speed, 0.0, pad)",
+        "a core holds crossings whose orientations are within the tolerances of zero",
+        FAN_TESTS,
+    ),
+    Mutant(
+        "pk-fan-core-to-the-chord-s-end",
+        FAN,
+        "far = _SHORT * speed * rho / (rho + 2.0 * margin) * _SHORT",
+        "far = speed",
+        "a core holds chords whose end only just reaches the edge's line",
+        FAN_TESTS,
+    ),
+    Mutant(
+        "pk-fan-core-no-corner-margin",
+        FAN,
+        "g_c = math.asin(min(2.0 * margin / math.sqrt((cx - x) ** 2 + (cy - y) ** 2), 1.0))",
+        "g_c = 0.0",
+        "a core reaches the direction of the edge's first corner",
+        FAN_TESTS,
+    ),
+    Mutant(
+        "pk-fan-inside-a-building",
+        FAN,
+        "        if inside:\n            return -1, 0",
+        "        if inside and n < 0:\n            return -1, 0",
+        "a point strictly inside a building gets a fan",
+        FAN_TESTS,
+    ),
+    Mutant(
+        "pk-fan-on-a-wall",
+        FAN,
+        "close2 = (2.0 * _CLIP * delta) ** 2",
+        "close2 = 0.0",
+        "a point within 2 delta of a wall gets a fan",
+        FAN_TESTS,
+    ),
+    Mutant(
+        "geo-proper-crossing-without-tolerance",
+        GEOMETRY,
+        "    if abs(d1) <= tol_ab or abs(d2) <= tol_ab or abs(d3) <= tol_ce or abs(d4) <= tol_ce:\n        return False\n",
+        "",
+        "the fan's crossing test counts orientations within the tolerances as crossings",
+        FAN_TESTS,
+    ),
     # -- the clearance grid: pursuit_env/clearance.py ------------------------------------------
     Mutant(
         "geo-grid-no-half-diagonal",

@@ -1,0 +1,356 @@
+"""The chord fan of one standpoint of the walk (:mod:`planners.paths.walk`): which chords of
+length ``speed`` from a point are decided without the exact segment test.
+
+The walk's direction scans and bisections test many chords of one length from one point.  The
+fan (:func:`make_fan`) holds, for every nearby building edge that some chord could come near:
+
+* its **arc**: the directions in which a chord can come within ``delta`` of the edge.  A
+  direction outside every arc gives a chord that stays farther than ``delta`` from every edge.
+  It starts at a point outside every building, so it is free.  The exact test says so too: it
+  finds no crossing, no vertex on the chord and a midpoint outside, ``delta`` being far above
+  its tolerances.
+* its **core**: the directions in which the chord crosses the edge with every orientation at
+  least ``2 delta`` from zero (the standpoint that far from the edge's line, the chord's end
+  past the line by as much, and the edge's ends on either side of the chord by as much).  Such
+  a chord is blocked, and the exact test finds that crossing.
+
+A direction in an arc but in no core is blocked where the chord crosses the arc's edge properly
+in the exact test's own arithmetic (:func:`pursuit_env.geometry.properly_crosses`); otherwise
+it gets the exact test.  So :func:`chord_ok` is the exact test's boolean for every direction,
+bit for bit.  The fan only spares the test, and mostly the chord's sine and cosine, where the
+answer is certain.
+
+Why the arcs are safe: a chord point within ``delta`` of an edge point ``Q`` lies within
+``reach + delta`` of the standpoint.  So ``Q`` is on the part of the edge inside the disc the
+arcs are clipped to, and the chord's direction is that of a point within ``delta`` of that
+part: between the tangents to the discs of radius ``delta`` around its two ends.  The arcs and
+cores also keep a pad above the rounding of the angles (it scales as ``1 / distance``, as the
+tangents' angles do).  No fan is made for a standpoint within ``2 delta`` of an edge, strictly
+inside a building, or whose chords could leave the bounds; every chord from it then gets the
+exact test.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from pursuit_env.city_arrays import CityArrays
+from pursuit_env.clearance import BLOCKED, FREE, UNKNOWN
+from pursuit_env.geometry import (
+    Nearby,
+    in_box,
+    nearby_buildings,
+    properly_crosses,
+    segment_free_near,
+)
+from pursuit_env.kernel_cache import LEAF
+
+__all__ = [
+    "BLOCKED",
+    "FREE",
+    "NEAR_MARGIN",
+    "UNKNOWN",
+    "ChordFan",
+    "arc_verdict",
+    "chord_checks",
+    "chord_ok",
+    "FanScratch",
+    "fan_scratch",
+    "fill_arcs",
+    "make_fan",
+]
+
+# The buildings a fan is made of: those whose box meets the square of half-side
+# NEAR_MARGIN * speed around its point (pursuit_env.geometry.nearby_buildings), a little larger
+# than speed so that rounding never leaves a chord's end outside it.
+NEAR_MARGIN = 1.001
+_DELTA = 1e-10  # relative to 1 + |x| + |y|: the clearance that makes a chord free (>> 1e-12)
+_REACH = 1.0 + 1e-9  # a computed chord end lies within _REACH * speed of the standpoint
+_CLIP = 1.0 + 1e-7  # the arcs' disc is this much larger than needed (its roots' rounding)
+_PAD = 1e-12  # radians added to every arc: the rounding of atan2, the wraps and the chord ends
+_SHORT = 1.0 - 1e-9  # a computed chord end lies beyond _SHORT * speed from the standpoint
+_TWO_PI = 2.0 * math.pi
+_INV_TWO_PI = 1.0 / _TWO_PI
+
+
+class ChordFan(NamedTuple):
+    """The chords of length ``speed`` from (x, y) against the buildings of ``near``:
+    ``arcs[:n]`` rows (lo, hi) of directions in [0, 2 pi] where a chord may come near the edge
+    ``arc_edge[:n]``, and ``cores[:n_core]`` where a chord surely crosses an edge properly;
+    ``n == -1``: no fan (every chord gets the exact test)."""
+
+    x: float
+    y: float
+    speed: float
+    bounds: np.ndarray
+    near: Nearby
+    arcs: np.ndarray
+    arc_edge: np.ndarray
+    n: int
+    cores: np.ndarray
+    n_core: int
+
+
+@numba.njit(**LEAF)
+def _wrap(a: float) -> float:
+    """``a`` in [0, 2 pi)."""
+    return a - _TWO_PI * math.floor(a * _INV_TWO_PI)
+
+
+@numba.njit(**LEAF)
+def _signed(a: float) -> float:
+    """``a`` in [-pi, pi)."""
+    return a - _TWO_PI * math.floor(a * _INV_TWO_PI + 0.5)
+
+
+@numba.njit(**LEAF)
+def _put(rows: np.ndarray, n: int, lo: float, width: float) -> int:
+    """Write the arc [lo, lo + width] as rows of [0, 2 pi] (two where it passes 2 pi) at
+    ``rows[n]``; return the new count."""
+    a = _wrap(lo)
+    b = a + width
+    rows[n, 0], rows[n, 1] = a, min(b, _TWO_PI)
+    if b <= _TWO_PI:
+        return n + 1
+    rows[n + 1, 0], rows[n + 1, 1] = 0.0, b - _TWO_PI
+    return n + 2
+
+
+@numba.njit(**LEAF)
+def _near_arc(
+    x: float,
+    y: float,
+    q1x: float,
+    q1y: float,
+    q2x: float,
+    q2y: float,
+    delta: float,
+    pad: float,
+) -> tuple[float, float]:
+    """(lo, width): the directions from (x, y) to the points within ``delta`` of the segment
+    q1-q2 (farther than delta from (x, y)), widened by ``pad``."""
+    a1 = math.atan2(q1y - y, q1x - x)
+    w = _signed(math.atan2(q2y - y, q2x - x) - a1)  # the shorter way: the segment spans < pi
+    # the discs of radius delta around the ends, seen from (x, y), bound the arc
+    g1 = math.asin(min(delta / math.sqrt((q1x - x) ** 2 + (q1y - y) ** 2), 1.0)) + pad
+    g2 = math.asin(min(delta / math.sqrt((q2x - x) ** 2 + (q2y - y) ** 2), 1.0)) + pad
+    lo, hi = min(-g1, w - g2), max(g1, w + g2)  # relative to a1
+    return a1 + lo, hi - lo
+
+
+@numba.njit(**LEAF)
+def _core_arc(
+    x: float,
+    y: float,
+    cx: float,
+    cy: float,
+    ex: float,
+    ey: float,
+    speed: float,
+    margin: float,
+    pad: float,
+) -> tuple[float, float]:
+    """(lo, width; width <= 0 for none): directions whose chord of length speed from (x, y)
+    crosses the edge c-e with every orientation at least ``2 margin`` from zero: (x, y) that far
+    from the edge's line, the chord's end beyond it by as much, and c and e on either side of
+    the chord's line by as much.  Shrunk by ``pad``."""
+    dx, dy = ex - cx, ey - cy
+    le = math.sqrt(dx * dx + dy * dy)
+    if le == 0.0:
+        return 0.0, -1.0
+    h = ((cx - x) * dy - (cy - y) * dx) / le  # signed distance from (x, y) to the line
+    rho = abs(h)
+    # a line hit at distance <= far leaves the chord's end at least 2 margin past the line
+    far = _SHORT * speed * rho / (rho + 2.0 * margin) * _SHORT
+    if rho < 2.0 * margin or rho >= far:
+        return 0.0, -1.0
+    nu = math.atan2(-dx, dy) if h > 0.0 else math.atan2(dx, -dy)  # the normal towards the line
+    half = math.acos(min(rho / far * (1.0 + 1e-12), 1.0))  # rounded down: acos is steep at 1
+    a_c = math.atan2(cy - y, cx - x)
+    w = _signed(math.atan2(ey - y, ex - x) - a_c)
+    # c and e at least 2 margin from the chord's line: each at an angle of at least g from the
+    # chord (relative to a_c).  (At an angle near pi, the cone above keeps them rho away.)
+    g_c = math.asin(min(2.0 * margin / math.sqrt((cx - x) ** 2 + (cy - y) ** 2), 1.0))
+    g_e = math.asin(min(2.0 * margin / math.sqrt((ex - x) ** 2 + (ey - y) ** 2), 1.0))
+    lo, hi = (g_c, w - g_e) if w >= 0.0 else (w + g_e, -g_c)
+    v = _signed(nu - a_c)
+    lo, hi = max(lo, v - half) + pad, min(hi, v + half) - pad
+    return a_c + lo, hi - lo
+
+
+@numba.njit(**LEAF)
+def fill_arcs(
+    x: float,
+    y: float,
+    speed: float,
+    bounds: np.ndarray,
+    near: Nearby,
+    arcs: np.ndarray,
+    arc_edge: np.ndarray,
+    cores: np.ndarray,
+) -> tuple[int, int]:
+    """Write the fan of the chords of length ``speed`` from (x, y) into ``arcs``, ``arc_edge``
+    and ``cores`` ((>= 2 E, 2), (>= 2 E,) and (>= 2 E, 2)); return the numbers of arcs and of
+    cores, or (-1, 0) where no fan applies: the point is within ``2 delta`` of an edge or
+    strictly inside a building, or a chord's end could leave ``bounds``.  ``near``:
+    :func:`pursuit_env.geometry.nearby_buildings` around (x, y) with a half-side of at least
+    ``_REACH * speed``."""
+    delta = _DELTA * (1.0 + abs(x) + abs(y))
+    reach = _REACH * speed
+    room = reach + delta
+    if not (bounds[0] + room < x < bounds[2] - room and bounds[1] + room < y < bounds[3] - room):
+        return -1, 0
+    r_clip = (reach + 2.0 * delta) * _CLIP
+    far2 = r_clip * r_clip  # rounding errs on the side of keeping an edge
+    close2 = (2.0 * _CLIP * delta) ** 2
+    pad = _PAD * (1.0 + (abs(x) + abs(y)) / speed)
+    ca, sel = near.ca, near.sel
+    edges, starts = ca.edges, ca.starts
+    n = n_core = 0
+    for q in range(near.n):
+        k = sel[q]
+        inside = False
+        for e in range(starts[k], starts[k + 1]):
+            cx, cy, ex, ey = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+            # ray casting: exact, the point being far from every edge (else no fan, below)
+            if (cy > y) != (ey > y) and x < cx + (y - cy) * (ex - cx) / (ey - cy):
+                inside = not inside
+            dx, dy = ex - cx, ey - cy
+            fx, fy = cx - x, cy - y
+            l2 = dx * dx + dy * dy
+            b = fx * dx + fy * dy
+            t = 0.0 if l2 == 0.0 else min(max(-b / l2, 0.0), 1.0)
+            ux, uy = fx + t * dx, fy + t * dy
+            rho2 = ux * ux + uy * uy  # the squared distance from (x, y) to the edge
+            if rho2 > far2:
+                continue  # no chord point comes within delta of it
+            if rho2 <= close2:
+                return -1, 0
+            if l2 == 0.0:
+                q1x, q1y, q2x, q2y = cx, cy, cx, cy
+            else:
+                root = math.sqrt(max(b * b - l2 * (fx * fx + fy * fy - far2), 0.0))
+                t1, t2 = (-b - root) / l2, (-b + root) / l2
+                if t1 >= 1.0 or t2 <= 0.0 or t1 > t2:
+                    return -1, 0  # cannot happen for rho < r_clip; no fan rather than a guess
+                q1x, q1y = (cx, cy) if t1 <= 0.0 else (cx + t1 * dx, cy + t1 * dy)
+                q2x, q2y = (ex, ey) if t2 >= 1.0 else (cx + t2 * dx, cy + t2 * dy)
+            lo, width = _near_arc(x, y, q1x, q1y, q2x, q2y, delta, pad)
+            if width >= _TWO_PI:
+                return -1, 0
+            m = _put(arcs, n, lo, width)
+            for i in range(n, m):
+                arc_edge[i] = e
+            n = m
+            lo, width = _core_arc(x, y, cx, cy, ex, ey, speed, delta, pad)
+            if width > 0.0:
+                n_core = _put(cores, n_core, lo, width)
+        if inside:
+            return -1, 0
+    return n, n_core
+
+
+@numba.njit(**LEAF)
+def arc_verdict(fan: ChordFan, ang: float) -> int:
+    """``FREE``, ``BLOCKED`` or ``UNKNOWN`` for the chord in direction ``ang``, from the fan's
+    arcs alone: the exact test's boolean wherever it is not ``UNKNOWN``."""
+    if fan.n < 0:
+        return UNKNOWN
+    t = _wrap(ang)
+    cores = fan.cores
+    for i in range(fan.n_core):
+        if cores[i, 0] <= t <= cores[i, 1]:
+            return BLOCKED
+    arcs = fan.arcs
+    for i in range(fan.n):
+        if arcs[i, 0] <= t <= arcs[i, 1]:
+            return UNKNOWN
+    return FREE
+
+
+@numba.njit(**LEAF)
+def chord_ok(fan: ChordFan, ang: float) -> bool:
+    """Is the chord of length ``fan.speed`` from the fan's point in direction ``ang`` inside the
+    bounds and free?  The exact test's boolean (:func:`pursuit_env.geometry.segment_free_near`
+    and :func:`pursuit_env.geometry.in_box` on its end ``(x + speed cos ang, y + speed sin
+    ang)``), from the arcs where they are certain (this module's docstring), else from a proper
+    crossing of an edge whose arc holds ``ang``, else from the exact test."""
+    verdict = arc_verdict(fan, ang)
+    if verdict >= 0:
+        return verdict == FREE
+    x, y, speed = fan.x, fan.y, fan.speed
+    px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
+    if fan.n < 0:
+        return in_box(px, py, fan.bounds) and segment_free_near(x, y, px, py, fan.near)
+    t = _wrap(ang)
+    arcs, arc_edge, edges = fan.arcs, fan.arc_edge, fan.near.ca.edges
+    for i in range(fan.n):
+        if arcs[i, 0] <= t <= arcs[i, 1]:
+            e = arc_edge[i]
+            if properly_crosses(x, y, px, py, edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]):
+                return False
+    return segment_free_near(x, y, px, py, fan.near)  # in the bounds: fill_arcs checked
+
+
+class FanScratch(NamedTuple):
+    """The arrays a fan is written into, for many fans in turn (:func:`fan_scratch`)."""
+
+    sel: np.ndarray
+    arcs: np.ndarray
+    arc_edge: np.ndarray
+    cores: np.ndarray
+
+
+@numba.njit(cache=True)
+def fan_scratch(ca: CityArrays) -> FanScratch:
+    """Fresh :class:`FanScratch` for the city ``ca``."""
+    e = ca.edges.shape[0]
+    return FanScratch(
+        np.empty(ca.bboxes.shape[0], dtype=np.int64),
+        np.empty((2 * e, 2)),
+        np.empty(2 * e, dtype=np.int64),
+        np.empty((2 * e, 2)),
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def make_fan(
+    x: float, y: float, speed: float, bounds: np.ndarray, ca: CityArrays, scratch: FanScratch
+) -> ChordFan:
+    """The chord fan of (x, y) on the buildings of ``ca`` near it, written into ``scratch``
+    (valid until the next fan made in it)."""
+    near = nearby_buildings(x, y, NEAR_MARGIN * speed, ca, scratch.sel)
+    arcs, arc_edge, cores = scratch.arcs, scratch.arc_edge, scratch.cores
+    n, n_core = fill_arcs(x, y, speed, bounds, near, arcs, arc_edge, cores)
+    return ChordFan(x, y, speed, bounds, near, arcs, arc_edge, n, cores, n_core)
+
+
+@numba.njit(cache=True)
+def chord_checks(
+    pts: np.ndarray, angs: np.ndarray, speed: float, bounds: np.ndarray, ca: CityArrays
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For tests and benchmarks: the fan of each point ``pts[i]`` ((P, 2)) and its chords in
+    the directions ``angs[i]`` ((P, A)).  Returns the number of arcs per point (-1: no fan),
+    and per chord :func:`arc_verdict`, :func:`chord_ok` and the exact test's boolean (int64
+    (P,), (P, A), bool (P, A), bool (P, A))."""
+    p, a = angs.shape
+    scratch = fan_scratch(ca)
+    n_arcs = np.empty(p, dtype=np.int64)
+    verdict = np.empty((p, a), dtype=np.int64)
+    ok = np.empty((p, a), dtype=np.bool_)
+    exact = np.empty((p, a), dtype=np.bool_)
+    for i in range(p):
+        x, y = pts[i, 0], pts[i, 1]
+        fan = make_fan(x, y, speed, bounds, ca, scratch)
+        n_arcs[i] = fan.n
+        for j in range(a):
+            ang = angs[i, j]
+            verdict[i, j] = arc_verdict(fan, ang)
+            ok[i, j] = chord_ok(fan, ang)
+            px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
+            exact[i, j] = in_box(px, py, bounds) and segment_free_near(x, y, px, py, fan.near)
+    return n_arcs, verdict, ok, exact
