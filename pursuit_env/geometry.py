@@ -52,7 +52,6 @@ __all__ = [
     # compiled kernels (numba, scalar arguments) for other compiled code
     "any_blocked",
     "point_strictly_inside",
-    "properly_crosses",
     "visible_kernel",
     "visible_pair",
     "visible_rows",
@@ -204,28 +203,6 @@ def _segment_blocked_by(
                 return True
         prev = nxt
     return False
-
-
-@numba.njit(**LEAF)
-def properly_crosses(
-    ax: float, ay: float, bx: float, by: float, cx: float, cy: float, ex: float, ey: float
-) -> bool:
-    """Does the segment a-b cross the edge c-e properly (each strictly on both sides of the
-    other's line, beyond the tolerances)?  The arithmetic of :func:`_segment_blocked_by`'s
-    crossing test, so where it is True that test finds the crossing and the segment is blocked
-    by any building holding the edge (a proper crossing puts the segment in the building's box
-    and past the edge pre-filter)."""
-    seg_len = abs(bx - ax) + abs(by - ay)
-    edge_len = abs(ex - cx) + abs(ey - cy)
-    tol_ab = EPS * seg_len * (seg_len + edge_len + abs(cx - ax) + abs(cy - ay))
-    tol_ce = EPS * edge_len * (seg_len + edge_len + abs(cx - ax) + abs(cy - ay))
-    d1 = _cross(ax, ay, bx, by, cx, cy)
-    d2 = _cross(ax, ay, bx, by, ex, ey)
-    d3 = _cross(cx, cy, ex, ey, ax, ay)
-    d4 = _cross(cx, cy, ex, ey, bx, by)
-    if abs(d1) <= tol_ab or abs(d2) <= tol_ab or abs(d3) <= tol_ce or abs(d4) <= tol_ce:
-        return False
-    return (d1 > 0) != (d2 > 0) and (d3 > 0) != (d4 > 0)
 
 
 @numba.njit(**LEAF)

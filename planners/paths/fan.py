@@ -14,10 +14,8 @@ fan (:func:`make_fan`) holds, for every nearby building edge that some chord cou
   past the line by as much, and the edge's ends on either side of the chord by as much).  Such
   a chord is blocked, and the exact test finds that crossing.
 
-A direction in an arc but in no core is blocked where the chord crosses the arc's edge properly
-in the exact test's own arithmetic (:func:`pursuit_env.geometry.properly_crosses`); otherwise
-it gets the exact test.  So :func:`chord_ok` is the exact test's boolean for every direction,
-bit for bit.  The fan only spares the test, and mostly the chord's sine and cosine, where the
+A direction in an arc but in no core gets the exact test.  So :func:`chord_ok` is the exact
+test's boolean for every direction, bit for bit.  The fan only spares the test, and mostly the chord's sine and cosine, where the
 answer is certain.
 
 Why the arcs are safe: a chord point within ``delta`` of an edge point ``Q`` lies within
@@ -40,13 +38,7 @@ import numpy as np
 
 from pursuit_env.city_arrays import CityArrays
 from pursuit_env.clearance import BLOCKED, FREE, UNKNOWN
-from pursuit_env.geometry import (
-    Nearby,
-    in_box,
-    nearby_buildings,
-    properly_crosses,
-    segment_free_near,
-)
+from pursuit_env.geometry import Nearby, in_box, nearby_buildings, segment_free_near
 from pursuit_env.kernel_cache import LEAF
 
 __all__ = [
@@ -79,8 +71,8 @@ _INV_TWO_PI = 1.0 / _TWO_PI
 
 class ChordFan(NamedTuple):
     """The chords of length ``speed`` from (x, y) against the buildings of ``near``:
-    ``arcs[:n]`` rows (lo, hi) of directions in [0, 2 pi] where a chord may come near the edge
-    ``arc_edge[:n]``, and ``cores[:n_core]`` where a chord surely crosses an edge properly;
+    ``arcs[:n]`` rows (lo, hi) of directions in [0, 2 pi] where a chord may come near an edge,
+    and ``cores[:n_core]`` where a chord surely crosses one properly;
     ``n == -1``: no fan (every chord gets the exact test)."""
 
     x: float
@@ -89,7 +81,6 @@ class ChordFan(NamedTuple):
     bounds: np.ndarray
     near: Nearby
     arcs: np.ndarray
-    arc_edge: np.ndarray
     n: int
     cores: np.ndarray
     n_core: int
@@ -190,12 +181,10 @@ def fill_arcs(
     bounds: np.ndarray,
     near: Nearby,
     arcs: np.ndarray,
-    arc_edge: np.ndarray,
     cores: np.ndarray,
 ) -> tuple[int, int]:
-    """Write the fan of the chords of length ``speed`` from (x, y) into ``arcs``, ``arc_edge``
-    and ``cores`` ((>= 2 E, 2), (>= 2 E,) and (>= 2 E, 2)); return the numbers of arcs and of
-    cores, or (-1, 0) where no fan applies: the point is within ``2 delta`` of an edge or
+    """Write the fan of the chords of length ``speed`` from (x, y) into ``arcs`` and ``cores``
+    ((>= 2 E, 2) each, E the city's edges); return the numbers of arcs and of cores, or (-1, 0) where no fan applies: the point is within ``2 delta`` of an edge or
     strictly inside a building, or a chord's end could leave ``bounds``.  ``near``:
     :func:`pursuit_env.geometry.nearby_buildings` around (x, y) with a half-side of at least
     ``_REACH * speed``."""
@@ -210,7 +199,7 @@ def fill_arcs(
     pad = _PAD * (1.0 + (abs(x) + abs(y)) / speed)
     ca, sel = near.ca, near.sel
     edges, starts = ca.edges, ca.starts
-    n = n_core = 0
+    n = n_core = np.int64(0)  # not the literal 0: one specialization of _put
     for q in range(near.n):
         k = sel[q]
         inside = False
@@ -242,10 +231,7 @@ def fill_arcs(
             lo, width = _near_arc(x, y, q1x, q1y, q2x, q2y, delta, pad)
             if width >= _TWO_PI:
                 return -1, 0
-            m = _put(arcs, n, lo, width)
-            for i in range(n, m):
-                arc_edge[i] = e
-            n = m
+            n = _put(arcs, n, lo, width)
             lo, width = _core_arc(x, y, cx, cy, ex, ey, speed, delta, pad)
             if width > 0.0:
                 n_core = _put(cores, n_core, lo, width)
@@ -277,23 +263,14 @@ def chord_ok(fan: ChordFan, ang: float) -> bool:
     """Is the chord of length ``fan.speed`` from the fan's point in direction ``ang`` inside the
     bounds and free?  The exact test's boolean (:func:`pursuit_env.geometry.segment_free_near`
     and :func:`pursuit_env.geometry.in_box` on its end ``(x + speed cos ang, y + speed sin
-    ang)``), from the arcs where they are certain (this module's docstring), else from a proper
-    crossing of an edge whose arc holds ``ang``, else from the exact test."""
+    ang)``), from the arcs and cores where they are certain (:func:`arc_verdict`), else from
+    the exact test."""
     verdict = arc_verdict(fan, ang)
     if verdict >= 0:
         return verdict == FREE
     x, y, speed = fan.x, fan.y, fan.speed
     px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
-    if fan.n < 0:
-        return in_box(px, py, fan.bounds) and segment_free_near(x, y, px, py, fan.near)
-    t = _wrap(ang)
-    arcs, arc_edge, edges = fan.arcs, fan.arc_edge, fan.near.ca.edges
-    for i in range(fan.n):
-        if arcs[i, 0] <= t <= arcs[i, 1]:
-            e = arc_edge[i]
-            if properly_crosses(x, y, px, py, edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]):
-                return False
-    return segment_free_near(x, y, px, py, fan.near)  # in the bounds: fill_arcs checked
+    return in_box(px, py, fan.bounds) and segment_free_near(x, y, px, py, fan.near)
 
 
 class FanScratch(NamedTuple):
@@ -301,7 +278,6 @@ class FanScratch(NamedTuple):
 
     sel: np.ndarray
     arcs: np.ndarray
-    arc_edge: np.ndarray
     cores: np.ndarray
 
 
@@ -312,7 +288,6 @@ def fan_scratch(ca: CityArrays) -> FanScratch:
     return FanScratch(
         np.empty(ca.bboxes.shape[0], dtype=np.int64),
         np.empty((2 * e, 2)),
-        np.empty(2 * e, dtype=np.int64),
         np.empty((2 * e, 2)),
     )
 
@@ -324,9 +299,9 @@ def make_fan(
     """The chord fan of (x, y) on the buildings of ``ca`` near it, written into ``scratch``
     (valid until the next fan made in it)."""
     near = nearby_buildings(x, y, NEAR_MARGIN * speed, ca, scratch.sel)
-    arcs, arc_edge, cores = scratch.arcs, scratch.arc_edge, scratch.cores
-    n, n_core = fill_arcs(x, y, speed, bounds, near, arcs, arc_edge, cores)
-    return ChordFan(x, y, speed, bounds, near, arcs, arc_edge, n, cores, n_core)
+    arcs, cores = scratch.arcs, scratch.cores
+    n, n_core = fill_arcs(x, y, speed, bounds, near, arcs, cores)
+    return ChordFan(x, y, speed, bounds, near, arcs, n, cores, n_core)
 
 
 @numba.njit(cache=True)

@@ -307,9 +307,9 @@ def walk_path(
             # the window and the direction the scans start at (only past the plain resampling)
             s_hi = min(max(s_exit, s_cur + 2.0 * speed) if s_exit >= 0.0 else total, total)
             theta0 = math.atan2(qy - y, qx - x)
+            fan = make_fan(x, y, speed, bounds, ca, scratch)  # the chords from here (phases 1, 2)
             if phase[depth] == 1:  # the free chord closest in direction
                 phase[depth] = 2
-                fan = make_fan(x, y, speed, bounds, ca, scratch)
                 ok, a_free, a_blocked = _first_free_direction(fan, theta0)
                 if ok and _may_end_near_path(x, y, a_free, speed, pts, cum, s_cur, s_hi):
                     ang = _bisect_free(fan, a_blocked, a_free)
@@ -327,7 +327,7 @@ def walk_path(
                     _Standpoint(x, y, s_cur, s_hi, theta0),
                     pts,
                     cum,
-                    make_fan(x, y, speed, bounds, ca, scratch),
+                    fan,
                     cand[depth],
                 )
                 nxt[depth] = 0

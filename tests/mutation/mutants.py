@@ -116,14 +116,6 @@ MUTANTS: tuple[Mutant, ...] = (
         "a point within 2 delta of a wall gets a fan",
         FAN_TESTS,
     ),
-    Mutant(
-        "geo-proper-crossing-without-tolerance",
-        GEOMETRY,
-        "    if abs(d1) <= tol_ab or abs(d2) <= tol_ab or abs(d3) <= tol_ce or abs(d4) <= tol_ce:\n        return False\n",
-        "",
-        "the fan's crossing test counts orientations within the tolerances as crossings",
-        FAN_TESTS,
-    ),
     # -- the clearance grid: pursuit_env/clearance.py ------------------------------------------
     Mutant(
         "geo-grid-no-half-diagonal",
@@ -775,8 +767,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-walk-first-bisection-reversed",
         WALK,
-        "ang = _bisect_free(x, y, a_blocked, a_free, speed, bounds, near)",
-        "ang = _bisect_free(x, y, a_free, a_blocked, speed, bounds, near)",
+        "ang = _bisect_free(fan, a_blocked, a_free)",
+        "ang = _bisect_free(fan, a_free, a_blocked)",
         "the walk's nearest free direction is refined from the wrong side",
         RRT_TESTS,
     ),
