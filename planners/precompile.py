@@ -32,20 +32,21 @@ from pathlib import Path
 import numpy as np
 
 from planners.compile_helper import cache_dir, claim, compile_here, finish, hold, release
+from planners.paths.fan import NEAR_MARGIN, ChordFan, chord_ok, fan_scratch, fill_arcs
 from planners.paths.simplify import smooth_path
 from planners.paths.walk import escape_move, walk_on_path
 from planners.rrt import PathSampler
 from pursuit_env import load_city, pursuit_v0
-from pursuit_env.geometry import isovist, visible
+from pursuit_env.geometry import isovist, nearby_buildings, visible
 
 __all__ = ["HELPER_GROUPS", "PARTS", "main", "precompile"]
 
 # The helper's groups in the order it compiles them: first what a first plan reaches soonest
-# (its shortcut and smoothing, after the RRT), then the fallback walks it reaches near its end,
-# then the env's step and the visibility test that follow it. The walk itself (walk_path) is
-# not among them: a first plan reaches it before a helper could finish it, and both would
-# compile it.
-HELPER_GROUPS = ("smooth", "fallbacks", "env_step", "visible")
+# (its shortcut and smoothing, after the RRT), then the walk's chord fan (the leaf kernels the
+# walk reaches after its first steps), the fallback walks it reaches near its end, then the
+# env's step and the visibility test that follow it. The walk itself (walk_path) is not among
+# them: a first plan reaches it before a helper could finish it, and both would compile it.
+HELPER_GROUPS = ("smooth", "fan", "fallbacks", "env_step", "visible")
 _ALL_ONLY = ("plan", "isovist")  # a whole plan through the sampler, the renderer's rays
 PARTS = ("helper", "all")
 
@@ -63,6 +64,20 @@ def _groups() -> dict[str, Callable[[], None]]:
     def smooth() -> None:
         u = np.full(4 * xy.shape[0], 0.5)
         smooth_path(xy, u, True, float(params[4]), int(iparams[2]), float(params[5]), ca)
+
+    def fan() -> None:  # the leaf kernels, with the types walk_path gives them
+        (x0, y0), _ = xy
+        scratch = fan_scratch(ca)
+        near = nearby_buildings(float(x0), float(y0), NEAR_MARGIN * speed, ca, scratch.sel)
+        n, n_core = fill_arcs(
+            float(x0), float(y0), speed, bounds, near, scratch.arcs, scratch.cores
+        )
+        chord_ok(
+            ChordFan(
+                float(x0), float(y0), speed, bounds, near, scratch.arcs, n, scratch.cores, n_core
+            ),
+            0.0,
+        )
 
     def fallbacks() -> None:
         (x0, y0), (x1, y1) = xy
@@ -86,6 +101,7 @@ def _groups() -> dict[str, Callable[[], None]]:
 
     return {
         "smooth": smooth,
+        "fan": fan,
         "fallbacks": fallbacks,
         "env_step": env_step,
         "visible": vis,

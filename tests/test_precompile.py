@@ -213,7 +213,7 @@ def test_a_first_plan_after_the_helper_compiles_none_of_its_kernels(tmp_path: Pa
         timeout=600,
     )
     assert done.returncode == 0, done.stderr
-    assert "compiled smooth, fallbacks, env_step, visible" in done.stdout
+    assert "compiled smooth, fan, fallbacks, env_step, visible" in done.stdout
     assert list((tmp_path / "numba").glob("*/precompiled-helper"))
     assert not list((tmp_path / "numba").glob("*/precompile-*.lock"))
     log = tmp_path / "log.json"
@@ -243,6 +243,9 @@ def test_a_first_plan_after_the_helper_compiles_none_of_its_kernels(tmp_path: Pa
         "_cut_corners",
         "escape_move",
         "walk_on_path",
+        "fill_arcs",
+        "chord_ok",
+        "fan_scratch",
         "transition_kernel",
     }
     assert "sample_rows" in compiled  # the plan itself was compiled here
