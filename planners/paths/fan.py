@@ -113,64 +113,16 @@ def _put(rows: np.ndarray, n: int, lo: float, width: float) -> int:
 
 @numba.njit(**LEAF)
 def _near_arc(
-    x: float,
-    y: float,
-    q1x: float,
-    q1y: float,
-    q2x: float,
-    q2y: float,
-    delta: float,
-    pad: float,
+    a1: float, w: float, d1: float, d2: float, delta: float, pad: float
 ) -> tuple[float, float]:
-    """(lo, width): the directions from (x, y) to the points within ``delta`` of the segment
-    q1-q2 (farther than delta from (x, y)), widened by ``pad``."""
-    a1 = math.atan2(q1y - y, q1x - x)
-    w = _signed(math.atan2(q2y - y, q2x - x) - a1)  # the shorter way: the segment spans < pi
-    # the discs of radius delta around the ends, seen from (x, y), bound the arc
-    g1 = math.asin(min(delta / math.sqrt((q1x - x) ** 2 + (q1y - y) ** 2), 1.0)) + pad
-    g2 = math.asin(min(delta / math.sqrt((q2x - x) ** 2 + (q2y - y) ** 2), 1.0)) + pad
+    """(lo, width): the directions to the points within ``delta`` of a segment, seen from a
+    point farther than delta from it; the segment's ends lie at directions ``a1`` and ``a1 + w``
+    (``w`` in [-pi, pi): it spans less than pi) and distances ``d1`` and ``d2``.  The tangents
+    to the discs of radius delta around the ends bound the arc; it is widened by ``pad``."""
+    g1 = math.asin(min(delta / d1, 1.0)) + pad
+    g2 = math.asin(min(delta / d2, 1.0)) + pad
     lo, hi = min(-g1, w - g2), max(g1, w + g2)  # relative to a1
     return a1 + lo, hi - lo
-
-
-@numba.njit(**LEAF)
-def _core_arc(
-    x: float,
-    y: float,
-    cx: float,
-    cy: float,
-    ex: float,
-    ey: float,
-    speed: float,
-    margin: float,
-    pad: float,
-) -> tuple[float, float]:
-    """(lo, width; width <= 0 for none): directions whose chord of length speed from (x, y)
-    crosses the edge c-e with every orientation at least ``2 margin`` from zero: (x, y) that far
-    from the edge's line, the chord's end beyond it by as much, and c and e on either side of
-    the chord's line by as much.  Shrunk by ``pad``."""
-    dx, dy = ex - cx, ey - cy
-    le = math.sqrt(dx * dx + dy * dy)
-    if le == 0.0:
-        return 0.0, -1.0
-    h = ((cx - x) * dy - (cy - y) * dx) / le  # signed distance from (x, y) to the line
-    rho = abs(h)
-    # a line hit at distance <= far leaves the chord's end at least 2 margin past the line
-    far = _SHORT * speed * rho / (rho + 2.0 * margin) * _SHORT
-    if rho < 2.0 * margin or rho >= far:
-        return 0.0, -1.0
-    nu = math.atan2(-dx, dy) if h > 0.0 else math.atan2(dx, -dy)  # the normal towards the line
-    half = math.acos(min(rho / far * (1.0 + 1e-12), 1.0))  # rounded down: acos is steep at 1
-    a_c = math.atan2(cy - y, cx - x)
-    w = _signed(math.atan2(ey - y, ex - x) - a_c)
-    # c and e at least 2 margin from the chord's line: each at an angle of at least g from the
-    # chord (relative to a_c).  (At an angle near pi, the cone above keeps them rho away.)
-    g_c = math.asin(min(2.0 * margin / math.sqrt((cx - x) ** 2 + (cy - y) ** 2), 1.0))
-    g_e = math.asin(min(2.0 * margin / math.sqrt((ex - x) ** 2 + (ey - y) ** 2), 1.0))
-    lo, hi = (g_c, w - g_e) if w >= 0.0 else (w + g_e, -g_c)
-    v = _signed(nu - a_c)
-    lo, hi = max(lo, v - half) + pad, min(hi, v + half) - pad
-    return a_c + lo, hi - lo
 
 
 @numba.njit(**LEAF)
@@ -184,10 +136,17 @@ def fill_arcs(
     cores: np.ndarray,
 ) -> tuple[int, int]:
     """Write the fan of the chords of length ``speed`` from (x, y) into ``arcs`` and ``cores``
-    ((>= 2 E, 2) each, E the city's edges); return the numbers of arcs and of cores, or (-1, 0) where no fan applies: the point is within ``2 delta`` of an edge or
-    strictly inside a building, or a chord's end could leave ``bounds``.  ``near``:
+    ((>= 2 E, 2) each, E the city's edges); return the numbers of arcs and of cores, or
+    (-1, 0) where no fan applies: the point is within ``2 delta`` of an edge or strictly inside
+    a building, or a chord's end could leave ``bounds``.  ``near``:
     :func:`pursuit_env.geometry.nearby_buildings` around (x, y) with a half-side of at least
-    ``_REACH * speed``."""
+    ``_REACH * speed``.
+
+    An edge's core: the chords that hit its line at most ``far`` away leave their end at least
+    ``2 delta`` past it (where ``rho``, the point's distance to the line, is at least that); of
+    those, the ones at an angle of at least ``asin(2 delta / d)`` from both corners (``d`` their
+    distances) have both corners at least ``2 delta`` from the chord's line.  At an angle near
+    pi from a corner, the hit's cone keeps it ``rho`` away."""
     delta = _DELTA * (1.0 + abs(x) + abs(y))
     reach = _REACH * speed
     room = reach + delta
@@ -219,22 +178,43 @@ def fill_arcs(
                 continue  # no chord point comes within delta of it
             if rho2 <= close2:
                 return -1, 0
+            a_c, d_c = math.atan2(fy, fx), math.sqrt(fx * fx + fy * fy)
+            a_e, d_e = math.atan2(ey - y, ex - x), math.sqrt((ex - x) ** 2 + (ey - y) ** 2)
             if l2 == 0.0:
-                q1x, q1y, q2x, q2y = cx, cy, cx, cy
-            else:
+                a1, a2, d1, d2 = a_c, a_c, d_c, d_c
+            else:  # the part of the edge inside the disc of radius r_clip
                 root = math.sqrt(max(b * b - l2 * (fx * fx + fy * fy - far2), 0.0))
                 t1, t2 = (-b - root) / l2, (-b + root) / l2
                 if t1 >= 1.0 or t2 <= 0.0 or t1 > t2:
                     return -1, 0  # cannot happen for rho < r_clip; no fan rather than a guess
-                q1x, q1y = (cx, cy) if t1 <= 0.0 else (cx + t1 * dx, cy + t1 * dy)
-                q2x, q2y = (ex, ey) if t2 >= 1.0 else (cx + t2 * dx, cy + t2 * dy)
-            lo, width = _near_arc(x, y, q1x, q1y, q2x, q2y, delta, pad)
+                a1, d1, a2, d2 = a_c, d_c, a_e, d_e
+                if t1 > 0.0:
+                    px, py = cx + t1 * dx - x, cy + t1 * dy - y
+                    a1, d1 = math.atan2(py, px), math.sqrt(px * px + py * py)
+                if t2 < 1.0:
+                    px, py = cx + t2 * dx - x, cy + t2 * dy - y
+                    a2, d2 = math.atan2(py, px), math.sqrt(px * px + py * py)
+            lo, width = _near_arc(a1, _signed(a2 - a1), d1, d2, delta, pad)
             if width >= _TWO_PI:
                 return -1, 0
             n = _put(arcs, n, lo, width)
-            lo, width = _core_arc(x, y, cx, cy, ex, ey, speed, delta, pad)
-            if width > 0.0:
-                n_core = _put(cores, n_core, lo, width)
+            if l2 == 0.0:
+                continue
+            h = (fx * dy - fy * dx) / math.sqrt(l2)  # signed distance from (x, y) to the line
+            rho = abs(h)
+            far = _SHORT * speed * rho / (rho + 2.0 * delta) * _SHORT
+            if rho < 2.0 * delta or rho >= far:
+                continue  # no core
+            nu = math.atan2(-dx, dy) if h > 0.0 else math.atan2(dx, -dy)  # towards the line
+            half = math.acos(min(rho / far * (1.0 + 1e-12), 1.0))  # rounded down: steep at 1
+            w = _signed(a_e - a_c)
+            g_c = math.asin(min(2.0 * delta / d_c, 1.0))
+            g_e = math.asin(min(2.0 * delta / d_e, 1.0))
+            lo, hi = (g_c, w - g_e) if w >= 0.0 else (w + g_e, -g_c)  # relative to a_c
+            v = _signed(nu - a_c)
+            lo, hi = max(lo, v - half) + pad, min(hi, v + half) - pad
+            if hi > lo:
+                n_core = _put(cores, n_core, a_c + lo, hi - lo)
         if inside:
             return -1, 0
     return n, n_core

@@ -71,7 +71,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-fan-no-end-tangent",
         FAN,
-        "g1 = math.asin(min(delta / math.sqrt((q1x - x) ** 2 + (q1y - y) ** 2), 1.0)) + pad",
+        "g1 = math.asin(min(delta / d1, 1.0)) + pad",
         "g1 = pad",
         "an arc is not widened by the tangents to the disc around its first end",
         FAN_TESTS,
@@ -79,15 +79,15 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-fan-core-without-margin",
         FAN,
-        "lo, width = _core_arc(x, y, cx, cy, ex, ey, speed, delta, pad)",
-        "lo, width = _core_arc(x, y, cx, cy, ex, ey, speed, 0.0, pad)",
-        "a core holds crossings whose orientations are within the tolerances of zero",
+        "if rho < 2.0 * delta or rho >= far:",
+        "if rho >= far:",
+        "a core is made for a point within 2 delta of the edge's line",
         FAN_TESTS,
     ),
     Mutant(
         "pk-fan-core-to-the-chord-s-end",
         FAN,
-        "far = _SHORT * speed * rho / (rho + 2.0 * margin) * _SHORT",
+        "far = _SHORT * speed * rho / (rho + 2.0 * delta) * _SHORT",
         "far = speed",
         "a core holds chords whose end only just reaches the edge's line",
         FAN_TESTS,
@@ -95,7 +95,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-fan-core-no-corner-margin",
         FAN,
-        "g_c = math.asin(min(2.0 * margin / math.sqrt((cx - x) ** 2 + (cy - y) ** 2), 1.0))",
+        "g_c = math.asin(min(2.0 * delta / d_c, 1.0))",
         "g_c = 0.0",
         "a core reaches the direction of the edge's first corner",
         FAN_TESTS,
