@@ -83,6 +83,13 @@ MUTANTS: tuple[Mutant, ...] = (
         "if rho >= far:",
         "a core is made for a point within 2 delta of the edge's line",
         FAN_TESTS,
+        equivalent=(
+            "practically equivalent: such a point is farther than 2 delta from the edge itself "
+            "(else it gets no fan), so it lies near the line beyond a corner, where the edge "
+            "spans an angle w with w d_c d_e ~ rho |ce| < 2 delta (d_c + d_e), below the two "
+            "corner margins g_c + g_e ~ 2 delta (d_c + d_e) / (d_c d_e): its core is empty "
+            "anyway; the check is an early exit"
+        ),
     ),
     Mutant(
         "pk-fan-core-to-the-chord-s-end",
