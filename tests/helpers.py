@@ -20,6 +20,8 @@ __all__ = [
     "TINY_LANDMARKS",
     "FakeWindow",
     "digests_per_thread_count",
+    "city_named",
+    "far_city",
     "holed_city",
     "run_script",
 ]
@@ -46,6 +48,34 @@ def holed_city():
         buildings=(ring, box(0.05, 0.05, 0.1, 0.9)),
         landmarks={"A": (0.15, 0.1), "B": (0.9, 0.9), "C": (0.5, 0.5)},
     )
+
+
+def far_city():
+    """Bremen moved to x, y ~ 1000 and stretched 3 x 2: for margins that must be relative."""
+    import shapely
+
+    from pursuit_env.city import City, load_city
+
+    town = load_city("bremen")
+
+    def move(p):
+        return shapely.affinity.affine_transform(p, [3.0, 0.0, 0.0, 2.0, 1000.0, 1000.0])
+
+    return City(
+        name="far",
+        buildings=tuple(move(p) for p in town.buildings),
+        landmarks={k: (1000.0 + 3.0 * x, 1000.0 + 2.0 * y) for k, (x, y) in town.landmarks.items()},
+        bounds=(1000.0, 1000.0, 1003.0, 1002.0),
+    )
+
+
+def city_named(name: str, two_city):
+    """``"bremen"``, ``"holed"`` (:func:`holed_city`), ``"far"`` (:func:`far_city`) or ``"two"``
+    (the ``two_city`` fixture, passed in)."""
+    from pursuit_env.city import load_city
+
+    make = {"bremen": lambda: load_city("bremen"), "holed": holed_city, "far": far_city}
+    return two_city if name == "two" else make[name]()
 
 
 class FakeWindow:

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from helpers import SQUARE, holed_city
+from helpers import SQUARE, city_named
 
 from pursuit_env.city import City, load_city
 from pursuit_env.city_arrays import city_arrays, clearance_of, scan_only
@@ -25,26 +25,6 @@ from pursuit_env.clearance import (
     grid_verdicts,
 )
 from pursuit_env.geometry import _blocked_kernel
-
-
-def _far_city() -> City:
-    """Bremen moved to x, y ~ 1000 and stretched 3 x 2: the grid's margins are relative."""
-    town = load_city("bremen")
-
-    def move(p: shapely.Polygon) -> shapely.Polygon:
-        return shapely.affinity.affine_transform(p, [3.0, 0.0, 0.0, 2.0, 1000.0, 1000.0])
-
-    return City(
-        name="far",
-        buildings=tuple(move(p) for p in town.buildings),
-        landmarks={k: (1000.0 + 3.0 * x, 1000.0 + 2.0 * y) for k, (x, y) in town.landmarks.items()},
-        bounds=(1000.0, 1000.0, 1003.0, 1002.0),
-    )
-
-
-def _city(name: str, two_city: City) -> City:
-    make = {"bremen": lambda: load_city("bremen"), "holed": holed_city, "far": _far_city}
-    return two_city if name == "two" else make[name]()
 
 
 def _segments(city: City, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -81,7 +61,7 @@ def _segments(city: City, rng: np.random.Generator, n: int) -> tuple[np.ndarray,
 def test_the_grid_gives_the_scan_s_booleans(name, two_city):
     """1.2e5 segments per city: the segment test with the grid equals the scan of every
     building alone, and the grid answers a share of them both ways."""
-    city = _city(name, two_city)
+    city = city_named(name, two_city)
     ca = city_arrays(city)
     a, b = _segments(city, np.random.default_rng(3), 20_000)
     with_grid = _blocked_kernel(a, b, ca)
@@ -97,7 +77,7 @@ def test_the_grid_gives_the_scan_s_booleans(name, two_city):
 def test_grid_values_bound_the_distance_to_every_edge(name, two_city):
     """At random points, a positive value is free with no edge nearer than the value, a
     negative one strictly inside a building at least |value| from every edge (shapely)."""
-    city = _city(name, two_city)
+    city = city_named(name, two_city)
     clear, frame = clearance_of(city)
     rng = np.random.default_rng(5)
     x0, y0, x1, y1 = city.bounds

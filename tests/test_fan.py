@@ -9,8 +9,7 @@ import math
 
 import numpy as np
 import pytest
-import shapely
-from helpers import holed_city
+from helpers import city_named
 
 from planners.paths.fan import BLOCKED, FREE, UNKNOWN, chord_checks
 from pursuit_env.city import City, load_city
@@ -18,26 +17,6 @@ from pursuit_env.city_arrays import city_arrays
 from pursuit_env.geometry import points_status
 
 WALK_SPEED = 0.0583  # the walk's chord length on the unit map (the planner's default speed)
-
-
-def _far_city() -> City:
-    """Bremen moved to x, y ~ 1000 and stretched 3 x 2: the fan's margins are relative."""
-    town = load_city("bremen")
-
-    def move(p: shapely.Polygon) -> shapely.Polygon:
-        return shapely.affinity.affine_transform(p, [3.0, 0.0, 0.0, 2.0, 1000.0, 1000.0])
-
-    return City(
-        name="far",
-        buildings=tuple(move(p) for p in town.buildings),
-        landmarks={k: (1000.0 + 3.0 * x, 1000.0 + 2.0 * y) for k, (x, y) in town.landmarks.items()},
-        bounds=(1000.0, 1000.0, 1003.0, 1002.0),
-    )
-
-
-def _city(name: str, two_city: City) -> City:
-    make = {"bremen": lambda: load_city("bremen"), "holed": holed_city, "far": _far_city}
-    return two_city if name == "two" else make[name]()
 
 
 def _standpoints(city: City, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -165,15 +144,19 @@ def _bisections(
     return np.ascontiguousarray(np.array(rows))
 
 
-@pytest.mark.parametrize("name", ["bremen", "two", "holed", "far"])
-def test_the_fan_gives_the_exact_test_s_booleans(name, two_city):
-    city = _city(name, two_city)
-    rng = np.random.default_rng(7)
+def _scene(city: City, seed: int, n: int):
+    """The city, the walk's chord length on it, its bounds and arrays, about 3 n free
+    standpoints (:func:`_standpoints`) and the generator that drew them, to draw on."""
+    rng = np.random.default_rng(seed)
     x0, y0, x1, y1 = city.bounds
     speed = WALK_SPEED * max(x1 - x0, y1 - y0)
     bounds = np.asarray(city.bounds, dtype=np.float64)
-    ca = city_arrays(city)
-    pts = _standpoints(city, rng, 400)
+    return city, speed, bounds, city_arrays(city), _standpoints(city, rng, n), rng
+
+
+@pytest.mark.parametrize("name", ["bremen", "two", "holed", "far"])
+def test_the_fan_gives_the_exact_test_s_booleans(name, two_city):
+    city, speed, bounds, ca, pts, rng = _scene(city_named(name, two_city), 7, 400)
     angs = _directions(city, pts, speed, rng)
     n_arcs, verdict, ok, exact = chord_checks(pts, angs, speed, bounds, ca)
     assert np.array_equal(ok, exact)
@@ -194,13 +177,7 @@ def test_the_fan_s_verdicts_keep_their_margins(name, two_city):
     """Its contract, with margins: a chord it calls free stays farther than delta from every
     edge, and one it calls blocked crosses an edge with all four orientation distances at
     least 2 delta; on chords that pass corners and end on walls' lines by 1e-12 to 1e-7."""
-    city = _city(name, two_city)
-    rng = np.random.default_rng(11)
-    x0, y0, x1, y1 = city.bounds
-    speed = WALK_SPEED * max(x1 - x0, y1 - y0)
-    bounds = np.asarray(city.bounds, dtype=np.float64)
-    ca = city_arrays(city)
-    pts = _standpoints(city, rng, 100)
+    city, speed, bounds, ca, pts, rng = _scene(city_named(name, two_city), 11, 100)
     angs = _aimed_at_walls(city, pts, speed, rng)
     n_arcs, verdict, ok, exact = chord_checks(pts, angs, speed, bounds, ca)
     assert np.array_equal(ok, exact)

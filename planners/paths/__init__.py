@@ -2,7 +2,9 @@
 :mod:`~planners.paths.rng` (xoshiro256** streams), :mod:`~planners.paths.rrt_kernel` (the RRT
 of OMPL's ``geometric::RRT``, step 1 of :mod:`planners.rrt`), :mod:`~planners.paths.simplify`
 (shortcut and smoothing, steps 2-3), :mod:`~planners.paths.walk` (the constant-speed walk,
-step 4), :mod:`~planners.paths.polyline` (arc length on polylines) and
+step 4), :mod:`~planners.paths.fan` (the walk's chord fan: which chords from one point its
+nearby walls decide), :mod:`~planners.paths.argsort` (numba's argsort order as a leaf kernel),
+:mod:`~planners.paths.polyline` (arc length on polylines) and
 :mod:`~planners.paths.batch` (the compiled backend's whole-batch pipeline).
 
 :mod:`planners.rrt` and :mod:`planners.ompl_backend` call them with the city's

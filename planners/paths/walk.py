@@ -2,6 +2,10 @@
 (:func:`walk_path`, a depth-first search over free chords of length ``speed``), the step out of
 a slot that no such walk leaves (:func:`escape_move`) and the fallback walk that follows the
 path's vertices (:func:`walk_on_path`).
+
+The search's chords from one position are tested through that position's chord fan
+(:mod:`planners.paths.fan`): the exact test's booleans, most of them decided from the nearby
+walls' arcs without it.
 """
 
 from __future__ import annotations
