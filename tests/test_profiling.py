@@ -166,7 +166,8 @@ def test_stage_shares_group_a_plans_symbols_by_stage() -> None:
         (18.0, "pursuit_env.geometry._segment_blocked_by"),
         (12.0, "pursuit_env.clearance.grid_verdict"),
         (4.0, "planners.paths.simplify._partial_shortcut"),
-        (6.0, "planners.paths.walk.walk_path"),
+        (5.0, "planners.paths.walk.walk_path"),
+        (1.0, "planners.paths.fan.fill_arcs"),
         (1.0, "planners.paths.argsort.quick_argsort"),
         (5.0, "__sincos_fma (libm.so.6)"),
         (2.0, "NRT_incref"),
@@ -188,3 +189,16 @@ def test_stage_shares_group_a_plans_symbols_by_stage() -> None:
         "other": 3.0,
     }
     assert sum(shares.values()) == pytest.approx(sum(p for p, _ in rows))
+
+
+def test_every_path_kernel_module_has_a_stage() -> None:
+    """Each module of ``planners/paths/`` is named by a stage of the plan's breakdown, so that a
+    new kernel module's samples do not fall into ``other``."""
+    from pathlib import Path
+
+    import planners.paths
+
+    folder = Path(planners.paths.__file__).parent
+    modules = {f"planners.paths.{p.stem}." for p in folder.glob("*.py") if p.stem != "__init__"}
+    named = {prefix for _, prefixes in profiling.PLAN_STAGES for prefix in prefixes}
+    assert modules - named == set()

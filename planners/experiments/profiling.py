@@ -196,7 +196,15 @@ PLAN_STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("rrt_loop", ("planners.paths.rrt_kernel.", "planners.paths.rng.")),
     ("segment_test", ("pursuit_env.geometry.", "pursuit_env.clearance.")),
     ("simplify", ("planners.paths.simplify.",)),
-    ("walk", ("planners.paths.walk.", "planners.paths.argsort.", "planners.paths.polyline.")),
+    (
+        "walk",
+        (
+            "planners.paths.walk.",
+            "planners.paths.fan.",
+            "planners.paths.argsort.",
+            "planners.paths.polyline.",
+        ),
+    ),
     ("batch", ("planners.paths.batch.",)),
     ("libm", ("(libm",)),
     ("reference_counts", ("NRT_incref", "NRT_decref")),
