@@ -20,6 +20,7 @@ __all__ = [
     "TINY_LANDMARKS",
     "FakeWindow",
     "digests_per_thread_count",
+    "big_city",
     "city_named",
     "far_city",
     "holed_city",
@@ -69,12 +70,37 @@ def far_city():
     )
 
 
+def big_city():
+    """Bremen scaled by 1e4 about its centre, which becomes the origin: long edges beside
+    small coordinates, for tolerances that grow with the lengths."""
+    import shapely
+
+    from pursuit_env.city import City, load_city
+
+    town = load_city("bremen")
+
+    def scale(p):
+        return shapely.affinity.affine_transform(p, [1e4, 0.0, 0.0, 1e4, -5e3, -5e3])
+
+    return City(
+        name="big",
+        buildings=tuple(scale(p) for p in town.buildings),
+        landmarks={k: (1e4 * x - 5e3, 1e4 * y - 5e3) for k, (x, y) in town.landmarks.items()},
+        bounds=(-5e3, -5e3, 5e3, 5e3),
+    )
+
+
 def city_named(name: str, two_city):
-    """``"bremen"``, ``"holed"`` (:func:`holed_city`), ``"far"`` (:func:`far_city`) or ``"two"``
-    (the ``two_city`` fixture, passed in)."""
+    """``"bremen"``, ``"holed"`` (:func:`holed_city`), ``"far"`` (:func:`far_city`), ``"big"``
+    (:func:`big_city`) or ``"two"`` (the ``two_city`` fixture, passed in)."""
     from pursuit_env.city import load_city
 
-    make = {"bremen": lambda: load_city("bremen"), "holed": holed_city, "far": far_city}
+    make = {
+        "bremen": lambda: load_city("bremen"),
+        "holed": holed_city,
+        "far": far_city,
+        "big": big_city,
+    }
     return two_city if name == "two" else make[name]()
 
 

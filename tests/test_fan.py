@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 from helpers import city_named
+from shapely.geometry import box
 
 from planners.paths.fan import BLOCKED, FREE, UNKNOWN, chord_checks
 from pursuit_env.city import City, load_city
@@ -85,6 +86,13 @@ def _aimed_at_walls(city: City, pts: np.ndarray, speed: float, rng: np.random.Ge
     return np.ascontiguousarray(np.array(rows))
 
 
+_TOL_MARGIN = 1e-10  # a core's margin above the segment test's tolerances (planners.paths.fan)
+
+
+def _l1(v: np.ndarray) -> np.ndarray:
+    return np.abs(v[:, 0]) + np.abs(v[:, 1])
+
+
 def _cross(ax, ay, bx, by, cx, cy):
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
 
@@ -154,7 +162,7 @@ def _scene(city: City, seed: int, n: int):
     return city, speed, bounds, city_arrays(city), _standpoints(city, rng, n), rng
 
 
-@pytest.mark.parametrize("name", ["bremen", "two", "holed", "far"])
+@pytest.mark.parametrize("name", ["bremen", "two", "holed", "far", "big"])
 def test_the_fan_gives_the_exact_test_s_booleans(name, two_city):
     city, speed, bounds, ca, pts, rng = _scene(city_named(name, two_city), 7, 400)
     angs = _directions(city, pts, speed, rng)
@@ -172,11 +180,13 @@ def test_the_fan_gives_the_exact_test_s_booleans(name, two_city):
     assert np.array_equal(verdict_b[decided] == FREE, exact_b[decided])
 
 
-@pytest.mark.parametrize("name", ["bremen", "holed", "far"])
+@pytest.mark.parametrize("name", ["bremen", "holed", "far", "big"])
 def test_the_fan_s_verdicts_keep_their_margins(name, two_city):
     """Its contract, with margins: a chord it calls free stays farther than delta from every
     edge, and one it calls blocked crosses an edge with all four orientation distances at
-    least 2 delta; on chords that pass corners and end on walls' lines by 1e-12 to 1e-7."""
+    least 2 delta, and at least 2e-10 times the chord's and the edge's lengths and the corner's
+    distance (50 times the segment test's tolerances); on chords that pass corners and end on
+    walls' lines by 1e-12 to 1e-7."""
     city, speed, bounds, ca, pts, rng = _scene(city_named(name, two_city), 11, 100)
     angs = _aimed_at_walls(city, pts, speed, rng)
     n_arcs, verdict, ok, exact = chord_checks(pts, angs, speed, bounds, ca)
@@ -194,7 +204,10 @@ def test_the_fan_s_verdicts_keep_their_margins(name, two_city):
             if verdict[i, j] == FREE:
                 assert dist.min() > delta * (1 - 1e-6)
             else:
-                assert ((dist == 0) & (np.abs(o).min(axis=0) >= 2 * delta * (1 - 1e-6))).any()
+                margin = np.maximum(
+                    delta, _TOL_MARGIN * (speed + _l1(e[:, 2:] - e[:, :2]) + _l1(e[:, :2] - (x, y)))
+                )
+                assert ((dist == 0) & (np.abs(o).min(axis=0) >= 2 * margin * (1 - 1e-6))).any()
             checked += 1
     assert checked > 1000
 
@@ -236,3 +249,29 @@ def test_the_fan_by_hand(square_city):
     )
     assert n_arcs.tolist() == [-1, -1]
     assert np.array_equal(ok, exact)
+
+
+def test_a_long_wall_beside_the_origin():
+    """Where the chords and the walls are long and the coordinates small (a city in metres
+    around its centre), the segment test's tolerances pass 1e-10: chords that end on a 10 km
+    wall's line within 1e-14 to 1e-6 rad still get the exact test's booleans (a core of margin
+    1e-10 alone called seven of them blocked that the test calls touching, hence free)."""
+    city = City(
+        name="wide",
+        buildings=(box(-5000.0, 10.0, 5000.0, 30.0), box(-200.0, -400.0, -100.0, -5.0)),
+        landmarks={"A": (0.0, 0.0), "B": (0.0, -1000.0)},
+        bounds=(-5000.0, -5000.0, 5000.0, 5000.0),
+    )
+    rng = np.random.default_rng(0)
+    speed = 583.0
+    pts = np.ascontiguousarray(np.c_[rng.uniform(-50, 50, 400), rng.uniform(-50, 9.0, 400)])
+    land = np.arccos((10.0 - pts[:, 1]) / speed)[:, None]  # the chord's end on y = 10
+    offsets = rng.choice([-1.0, 1.0], (400, 40)) * 10.0 ** rng.uniform(-14, -6, (400, 40))
+    angs = np.ascontiguousarray(0.5 * np.pi + np.c_[land, -land].repeat(20, axis=1) + offsets)
+    bounds = np.asarray(city.bounds, dtype=np.float64)
+    n_arcs, verdict, ok, exact = chord_checks(pts, angs, speed, bounds, city_arrays(city))
+    assert (n_arcs >= 0).all()
+    assert np.array_equal(ok, exact)
+    decided = verdict != UNKNOWN
+    assert np.array_equal(verdict[decided] == FREE, exact[decided])
+    assert (verdict == BLOCKED).sum() > 1000 and (verdict == FREE).sum() > 1000

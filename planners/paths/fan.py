@@ -61,6 +61,10 @@ __all__ = [
 # than speed so that rounding never leaves a chord's end outside it.
 NEAR_MARGIN = 1.001
 _DELTA = 1e-10  # relative to 1 + |x| + |y|: the clearance that makes a chord free (>> 1e-12)
+# A core's orientations are at least 2 max(delta, _TOL * (speed + the edge's and the corner's
+# L1 lengths)) from zero: the segment test's tolerances, as distances, are at most
+# 2 EPS (speed + those lengths) (pursuit_env.geometry: EPS = 1e-12), 50 times less.
+_TOL = 1e-10
 _REACH = 1.0 + 1e-9  # a computed chord end lies within _REACH * speed of the standpoint
 _CLIP = 1.0 + 1e-7  # the arcs' disc is this much larger than needed (its roots' rounding)
 _PAD = 1e-12  # radians added to every arc: the rounding of atan2, the wraps and the chord ends
@@ -143,10 +147,11 @@ def fill_arcs(
     ``_REACH * speed``.
 
     An edge's core: the chords that hit its line at most ``far`` away leave their end at least
-    ``2 delta`` past it (where ``rho``, the point's distance to the line, is at least that); of
-    those, the ones at an angle of at least ``asin(2 delta / d)`` from both corners (``d`` their
-    distances) have both corners at least ``2 delta`` from the chord's line.  At an angle near
-    pi from a corner, the hit's cone keeps it ``rho`` away."""
+    ``2 margin`` past it (where ``rho``, the point's distance to the line, is at least that); of
+    those, the ones at an angle of at least ``asin(2 margin / d)`` from both corners (``d``
+    their distances) have both corners at least ``2 margin`` from the chord's line.  At an
+    angle near pi from a corner, the hit's cone keeps it ``rho`` away.  ``margin`` is ``delta``
+    or, where the chord or the edge is long, more (``_TOL``)."""
     delta = _DELTA * (1.0 + abs(x) + abs(y))
     reach = _REACH * speed
     room = reach + delta
@@ -200,16 +205,19 @@ def fill_arcs(
             n = _put(arcs, n, lo, width)
             if l2 == 0.0:
                 continue
+            # the margin: delta, and above the segment test's tolerances for this edge, which
+            # grow with the chord's and the edge's lengths and the corner's distance
+            margin = max(delta, _TOL * (speed + abs(dx) + abs(dy) + abs(fx) + abs(fy)))
             h = (fx * dy - fy * dx) / math.sqrt(l2)  # signed distance from (x, y) to the line
             rho = abs(h)
-            far = _SHORT * speed * rho / (rho + 2.0 * delta) * _SHORT
-            if rho < 2.0 * delta or rho >= far:
+            far = _SHORT * speed * rho / (rho + 2.0 * margin) * _SHORT
+            if rho < 2.0 * margin or rho >= far:
                 continue  # no core
             nu = math.atan2(-dx, dy) if h > 0.0 else math.atan2(dx, -dy)  # towards the line
             half = math.acos(min(rho / far * (1.0 + 1e-12), 1.0))  # rounded down: steep at 1
             w = _signed(a_e - a_c)
-            g_c = math.asin(min(2.0 * delta / d_c, 1.0))
-            g_e = math.asin(min(2.0 * delta / d_e, 1.0))
+            g_c = math.asin(min(2.0 * margin / d_c, 1.0))
+            g_e = math.asin(min(2.0 * margin / d_e, 1.0))
             lo, hi = (g_c, w - g_e) if w >= 0.0 else (w + g_e, -g_c)  # relative to a_c
             v = _signed(nu - a_c)
             lo, hi = max(lo, v - half) + pad, min(hi, v + half) - pad

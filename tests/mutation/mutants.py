@@ -79,30 +79,40 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "pk-fan-core-without-margin",
         FAN,
-        "if rho < 2.0 * delta or rho >= far:",
+        "if rho < 2.0 * margin or rho >= far:",
         "if rho >= far:",
-        "a core is made for a point within 2 delta of the edge's line",
+        "a core is made for a point within 2 margins of the edge's line",
         FAN_TESTS,
         equivalent=(
             "practically equivalent: such a point is farther than 2 delta from the edge itself "
-            "(else it gets no fan), so it lies near the line beyond a corner, where the edge "
-            "spans an angle w with w d_c d_e ~ rho |ce| < 2 delta (d_c + d_e), below the two "
-            "corner margins g_c + g_e ~ 2 delta (d_c + d_e) / (d_c d_e): its core is empty "
-            "anyway; the check is an early exit"
+            "(else it gets no fan). Beyond a corner, the edge spans an angle w with "
+            "w d_c d_e ~ rho |ce| < 2 margin (d_c + d_e), below the corner margins g_c + g_e, "
+            "so its core is empty. Beside the edge (only where the margin exceeds delta: long "
+            "chords or edges), the core's chords end at least 2 margins past the line, so their "
+            "midpoints lie inside and the exact test calls them blocked too, unless the point "
+            "is within the tolerances of 2 margins from the line; the check is an early exit"
         ),
     ),
     Mutant(
         "pk-fan-core-to-the-chord-s-end",
         FAN,
-        "far = _SHORT * speed * rho / (rho + 2.0 * delta) * _SHORT",
+        "far = _SHORT * speed * rho / (rho + 2.0 * margin) * _SHORT",
         "far = speed",
         "a core holds chords whose end only just reaches the edge's line",
         FAN_TESTS,
     ),
     Mutant(
+        "pk-fan-core-margin-below-the-tolerances",
+        FAN,
+        "margin = max(delta, _TOL * (speed + abs(dx) + abs(dy) + abs(fx) + abs(fy)))",
+        "margin = delta",
+        "a core's margin ignores the segment test's tolerances, which grow with the lengths",
+        FAN_TESTS,
+    ),
+    Mutant(
         "pk-fan-core-no-corner-margin",
         FAN,
-        "g_c = math.asin(min(2.0 * delta / d_c, 1.0))",
+        "g_c = math.asin(min(2.0 * margin / d_c, 1.0))",
         "g_c = 0.0",
         "a core reaches the direction of the edge's first corner",
         FAN_TESTS,
