@@ -32,12 +32,12 @@ from pathlib import Path
 import numpy as np
 
 from planners.compile_helper import cache_dir, claim, compile_here, finish, hold, release
-from planners.paths.fan import NEAR_MARGIN, ChordFan, chord_ok, fan_scratch, fill_arcs
+from planners.paths.fan import chord_ok, fan_scratch, make_fan
 from planners.paths.simplify import smooth_path
 from planners.paths.walk import escape_move, walk_on_path
 from planners.rrt import PathSampler
 from pursuit_env import load_city, pursuit_v0
-from pursuit_env.geometry import isovist, nearby_buildings, visible
+from pursuit_env.geometry import isovist, visible
 
 __all__ = ["HELPER_GROUPS", "PARTS", "main", "precompile"]
 
@@ -65,19 +65,9 @@ def _groups() -> dict[str, Callable[[], None]]:
         u = np.full(4 * xy.shape[0], 0.5)
         smooth_path(xy, u, True, float(params[4]), int(iparams[2]), float(params[5]), ca)
 
-    def fan() -> None:  # the leaf kernels, with the types walk_path gives them
+    def fan() -> None:  # its leaf kernels, with the types walk_path gives them
         (x0, y0), _ = xy
-        scratch = fan_scratch(ca)
-        near = nearby_buildings(float(x0), float(y0), NEAR_MARGIN * speed, ca, scratch.sel)
-        n, n_core = fill_arcs(
-            float(x0), float(y0), speed, bounds, near, scratch.arcs, scratch.cores
-        )
-        chord_ok(
-            ChordFan(
-                float(x0), float(y0), speed, bounds, near, scratch.arcs, n, scratch.cores, n_core
-            ),
-            0.0,
-        )
+        chord_ok(make_fan(float(x0), float(y0), speed, bounds, ca, fan_scratch(ca)), 0.0)
 
     def fallbacks() -> None:
         (x0, y0), (x1, y1) = xy

@@ -50,6 +50,7 @@ __all__ = [
     "arc_verdict",
     "chord_checks",
     "chord_ok",
+    "exact_chord_ok",
     "FanScratch",
     "fan_scratch",
     "fill_arcs",
@@ -247,18 +248,26 @@ def arc_verdict(fan: ChordFan, ang: float) -> int:
 
 
 @numba.njit(**LEAF)
+def exact_chord_ok(
+    x: float, y: float, px: float, py: float, bounds: np.ndarray, near: Nearby
+) -> bool:
+    """The exact test of the chord (x, y)-(px, py): its end inside ``bounds`` and the chord
+    free of the buildings of ``near`` (:func:`pursuit_env.geometry.segment_free_near`)."""
+    return in_box(px, py, bounds) and segment_free_near(x, y, px, py, near)
+
+
+@numba.njit(**LEAF)
 def chord_ok(fan: ChordFan, ang: float) -> bool:
     """Is the chord of length ``fan.speed`` from the fan's point in direction ``ang`` inside the
-    bounds and free?  The exact test's boolean (:func:`pursuit_env.geometry.segment_free_near`
-    and :func:`pursuit_env.geometry.in_box` on its end ``(x + speed cos ang, y + speed sin
-    ang)``), from the arcs and cores where they are certain (:func:`arc_verdict`), else from
+    bounds and free?  The exact test's boolean (:func:`exact_chord_ok` on its end
+    ``(x + speed cos ang, y + speed sin ang)``), from the arcs and cores where they are certain (:func:`arc_verdict`), else from
     the exact test."""
     verdict = arc_verdict(fan, ang)
     if verdict >= 0:
         return verdict == FREE
     x, y, speed = fan.x, fan.y, fan.speed
     px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
-    return in_box(px, py, fan.bounds) and segment_free_near(x, y, px, py, fan.near)
+    return exact_chord_ok(x, y, px, py, fan.bounds, fan.near)
 
 
 class FanScratch(NamedTuple):

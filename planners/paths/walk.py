@@ -17,15 +17,19 @@ import numba
 import numpy as np
 
 from planners.paths.argsort import STACK_ROWS, quick_argsort
-from planners.paths.fan import NEAR_MARGIN, ChordFan, chord_ok, fan_scratch, make_fan
+from planners.paths.fan import (
+    NEAR_MARGIN,
+    ChordFan,
+    chord_ok,
+    exact_chord_ok,
+    fan_scratch,
+    make_fan,
+)
 from planners.paths.polyline import cumulative, locate, point_at
 from pursuit_env.city_arrays import CityArrays
 from pursuit_env.geometry import (
-    Nearby,
-    in_box,
     nearby_buildings,
     segment_free,
-    segment_free_near,
 )
 from pursuit_env.kernel_cache import LEAF
 
@@ -96,18 +100,6 @@ def _circle_exit(
         if s0 - cum[j] < s <= seg:
             return cum[j] + s
     return -1.0
-
-
-@numba.njit(**LEAF)
-def _chord_ok(
-    x: float,
-    y: float,
-    px: float,
-    py: float,
-    bounds: np.ndarray,
-    near: Nearby,
-) -> bool:
-    return in_box(px, py, bounds) and segment_free_near(x, y, px, py, near)
 
 
 @numba.njit(**LEAF)
@@ -368,7 +360,7 @@ def escape_move(
     for d in range(_N_DIRECTIONS):
         ang = d * 2.0 * math.pi / _N_DIRECTIONS
         px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
-        if _chord_ok(x, y, px, py, bounds, near):
+        if exact_chord_ok(x, y, px, py, bounds, near):
             dist = math.hypot(gx - px, gy - py)
             if dist < best:
                 best, bx, by = dist, px, py
