@@ -1,10 +1,12 @@
 """Rows of a batch spread over threads, each block in one compiled call with the GIL released.
 
-:func:`run_blocks` is how the batched env (:mod:`pursuit_env.vector`), and any package built on
-the env that batches rows of its own, use more than one core: Python threads from one pool per
-process, each calling a ``nogil`` numba kernel on a block of rows, rather than numba's
+:func:`run_blocks` is how the planners' batches, the visibility test, and any package built
+on the env that batches rows of its own, use more than one core: Python threads from one pool
+per process, each calling a ``nogil`` numba kernel on a block of rows, rather than numba's
 ``prange`` (the same parallelism, without a ``parallel=True`` compile of the kernel).  The
-number of threads is numba's: ``numba.get_num_threads()`` (``numba.set_num_threads(1)`` or
+batched env steps its worlds on workers of its own that are handed their blocks in compiled
+code (:mod:`pursuit_env.step_workers`), and on :func:`run_blocks` where the platform has none.
+The number of threads is numba's: ``numba.get_num_threads()`` (``numba.set_num_threads(1)`` or
 ``NUMBA_NUM_THREADS=1`` for one).  The kernels write only their own rows, so a batch gives the
 same result, bit for bit, for any number of threads.
 """

@@ -79,6 +79,8 @@ from pursuit_env.step_kernels import (
     step_batch,
     step_params,
 )
+from pursuit_env.step_workers import StepWorkers
+from pursuit_env.step_workers import available as step_workers_available
 from pursuit_env.threads import run_blocks, thread_count
 from pursuit_env.validation import (
     check_seed,
@@ -95,9 +97,9 @@ __all__ = [
     "gym_vector_entry_point",
 ]
 
-# Fewer worlds than this per thread cost more in handing blocks to threads (a round trip of
-# the pool) than the threads save; see results/README.md ("The batched env on two threads").
-MIN_WORLDS_PER_THREAD = 256
+# Fewer worlds than this per thread cost more in handing blocks to threads than the threads
+# save; see results/README.md ("The batched env on two threads", "... on spinning workers").
+MIN_WORLDS_PER_THREAD = 32
 _UNIFORM_BLOCK = 16  # resets' uniforms drawn per Generator call (the same stream as one by one)
 
 
@@ -161,20 +163,37 @@ class _Worlds:
             self.at_goal, self.obs, self.rew, self.term, self.trunc, self.sees,
         ) = self.state  # fmt: skip
         self.no_fix = np.full((n, 3), -1, dtype=np.int64)
+        self.workers: StepWorkers | None = None
 
     def run(self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray) -> None:
-        """One compiled step of every world: with more than one of numba's threads and at
-        least ``2 * MIN_WORLDS_PER_THREAD`` worlds, in equal contiguous blocks, one per thread
-        (each world's rows depend on its own rows only, so the result does not depend on the
-        thread count)."""
+        """One compiled step of every world: with more than one of numba's threads and more
+        than ``MIN_WORLDS_PER_THREAD`` worlds, in equal contiguous blocks of at least that many
+        worlds, one per thread, on the env's spinning workers
+        (:class:`~pursuit_env.step_workers.StepWorkers`; where the platform has none, on
+        :func:`~pursuit_env.threads.run_blocks`).  Each world's rows depend on its own rows
+        only, so the result does not depend on the thread count."""
         s, params, ca = self.state, self.params, self.config.arrays
-        block = max(MIN_WORLDS_PER_THREAD, -(-self.n // thread_count()))
+        threads = thread_count()
+        block = max(MIN_WORLDS_PER_THREAD, -(-self.n // threads))
+        if threads > 1 and self.n > block and step_workers_available():
+            w = self.workers
+            if w is None or w.threads != threads or w.block != block:
+                self.close()
+                w = self.workers = StepWorkers(s, params, ca, threads, MIN_WORLDS_PER_THREAD)
+            w.run(mode, u, fixed, act)
+            return
 
         def work(lo: int, hi: int) -> None:
             rows = BatchState(*(f[lo:hi] for f in s))
             step_batch(mode[lo:hi], u[lo:hi], fixed[lo:hi], act[lo:hi], rows, params, ca)
 
         run_blocks(work, self.n, block)
+
+    def close(self) -> None:
+        """Stop the worker threads, if any (a later step starts new ones)."""
+        if self.workers is not None:
+            self.workers.close()
+            self.workers = None
 
     def states(self) -> np.ndarray:
         """The ``(N, 10)`` float32 states (rows of the single env's ``state()``)."""
@@ -392,7 +411,7 @@ class PursuitVectorEnv:
         return self._w.states()
 
     def close(self) -> None:
-        pass
+        self._w.close()
 
 
 class _Opponent:
@@ -646,6 +665,7 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
 
     def close_extras(self, **kwargs: Any) -> None:
         self._opp.close()
+        self._w.close()
 
 
 _SB3_CLASS: list[type] = []
