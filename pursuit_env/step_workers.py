@@ -33,7 +33,7 @@ import sys
 import threading
 import time
 import weakref
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -45,12 +45,31 @@ from pursuit_env.city_arrays import CityArrays
 from pursuit_env.errors import ConfigError
 from pursuit_env.step_kernels import BatchState, StepParams, step_batch
 
-__all__ = ["DEFAULT_SPIN_US", "SPIN_US_ENV", "StepWorkers", "available", "serve_step", "spin_us"]
+__all__ = [
+    "DEFAULT_SPIN_US",
+    "SPIN_US_ENV",
+    "StepInputs",
+    "StepWorkers",
+    "available",
+    "serve_step",
+    "spin_us",
+]
 
 SPIN_US_ENV = "PURSUIT_SPIN_US"
 DEFAULT_SPIN_US = 500.0  # longer than the env's own Python between two steps
 _POSTED, _DONE, _STOP = 0, 1, 2  # a worker's control row (8 int64: one cache line per worker)
 _ROW = 8
+
+
+class StepInputs(NamedTuple):
+    """A step's inputs for all ``N`` worlds, the workers' buffers: ``mode`` (N,) int8, ``u``
+    (N, 3), ``fixed`` (N, 3) int64 and ``act`` (N, 2, 3), as
+    :func:`~pursuit_env.step_kernels.step_batch` takes them."""
+
+    mode: np.ndarray
+    u: np.ndarray
+    fixed: np.ndarray
+    act: np.ndarray
 
 
 def available() -> bool:
@@ -103,10 +122,7 @@ def wait_for(ctl: np.ndarray, slot: int, value: int, spins: int) -> bool:
 @numba.njit(cache=True, nogil=True)
 def serve_step(
     ctl: np.ndarray,
-    mode: np.ndarray,
-    u: np.ndarray,
-    fixed: np.ndarray,
-    act: np.ndarray,
+    inputs: StepInputs,
     s: BatchState,
     params: StepParams,
     ca: CityArrays,
@@ -115,7 +131,7 @@ def serve_step(
     spins: int,
 ) -> int:
     """A worker's loop: for each generation posted to ``ctl[_POSTED]``, step rows ``lo:hi``
-    of ``s`` from the buffers (:func:`~pursuit_env.step_kernels.step_batch`) and write the
+    of ``s`` from ``inputs`` (:func:`~pursuit_env.step_kernels.step_batch`) and write the
     generation to ``ctl[_DONE]``.  Returns the last generation done when nothing was posted
     for ``spins`` yields, or -1 when ``ctl[_STOP]`` is set."""
     rows = BatchState(
@@ -130,6 +146,7 @@ def serve_step(
         if ctl[_STOP] != 0:
             return -1
         done = ctl[_POSTED]
+        mode, u, fixed, act = inputs
         step_batch(mode[lo:hi], u[lo:hi], fixed[lo:hi], act[lo:hi], rows, params, ca)
         # the rows' stores come before the mark (an OS call: the compiler keeps that order)
         _yield_cpu()  # type: ignore[call-arg]
@@ -200,10 +217,12 @@ class StepWorkers:
         self.state, self.params, self.ca = state, params, ca
         self.n, self.threads = n, threads
         self.block = max(min_block, -(-n // threads))
-        self.mode = np.zeros(n, dtype=np.int8)
-        self.u = np.zeros((n, 3))
-        self.fixed = np.full((n, 3), -1, dtype=np.int64)
-        self.act = np.zeros(state.pos.shape[:1] + (2, 3))
+        self.inputs = StepInputs(
+            np.zeros(n, dtype=np.int8),
+            np.zeros((n, 3)),
+            np.full((n, 3), -1, dtype=np.int64),
+            np.zeros((n, 2, 3)),
+        )
         self._main_rows = BatchState(*(f[: self.block] for f in state))
         self._pid = -1
         self._generation = 0
@@ -219,9 +238,7 @@ class StepWorkers:
         shared = _Shared(len(blocks))
         spins = int(spin_us() / _yield_cost_us())
         for w, (lo, hi) in enumerate(blocks):
-            args = (
-                self.mode, self.u, self.fixed, self.act, self.state, self.params, self.ca, lo, hi
-            )  # fmt: skip
+            args = (self.inputs, self.state, self.params, self.ca, lo, hi)
             t = threading.Thread(
                 target=_worker, args=(shared, w, args, spins), daemon=True,
                 name=f"pursuit-step-{w + 1}",
@@ -241,10 +258,8 @@ class StepWorkers:
         shared = self._shared
         if shared is None or self._pid != os.getpid():
             shared = self._start()  # first use, or a forked child: its own threads
-        np.copyto(self.mode, mode)
-        np.copyto(self.u, u)
-        np.copyto(self.fixed, fixed)
-        np.copyto(self.act, act)
+        for buf, given in zip(self.inputs, (mode, u, fixed, act), strict=True):
+            np.copyto(buf, given)
         self._generation += 1
         g = self._generation
         with shared.cv:
@@ -252,10 +267,10 @@ class StepWorkers:
             if any(shared.asleep):
                 shared.cv.notify_all()
         hi = self.block
+        mode_, u_, fixed_, act_ = self.inputs
         step_batch(
-            self.mode[:hi], self.u[:hi], self.fixed[:hi], self.act[:hi], self._main_rows,
-            self.params, self.ca,
-        )  # fmt: skip
+            mode_[:hi], u_[:hi], fixed_[:hi], act_[:hi], self._main_rows, self.params, self.ca
+        )
         ctl = shared.ctl
         stopped = None
         for w, t in enumerate(shared.threads):

@@ -1,7 +1,7 @@
 """Rows of a batch spread over threads, each block in one compiled call with the GIL released.
 
-:func:`run_blocks` is how the planners' batches, the visibility test, and any package built
-on the env that batches rows of its own, use more than one core: Python threads from one pool
+:func:`run_blocks` is how the visibility test, and any package built on the env that batches
+rows of its own (the path sampler does), use more than one core: Python threads from one pool
 per process, each calling a ``nogil`` numba kernel on a block of rows, rather than numba's
 ``prange`` (the same parallelism, without a ``parallel=True`` compile of the kernel).  The
 batched env steps its worlds on workers of its own that are handed their blocks in compiled
