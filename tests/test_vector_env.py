@@ -274,6 +274,14 @@ def test_bad_actions_raise_the_single_envs_errors_naming_the_world() -> None:
         venv.step({CHASER: ok})
     with pytest.raises(InvalidActionError, match="unknown agent"):
         venv.step({CHASER: ok, RUNNER: ok, "referee": ok})
+    # agent by agent, in the agents' order: the chaser's bad value before the runner's bad
+    # shape or bad value, the runner's bad shape before nothing
+    with pytest.raises(InvalidActionError, match=r"'chaser_0' in env 3 is outside"):
+        venv.step({CHASER: big, RUNNER: ok[:2]})
+    with pytest.raises(InvalidActionError, match=r"'chaser_0' in env 3 is outside"):
+        venv.step({CHASER: big, RUNNER: nan})
+    with pytest.raises(ActionTypeError):
+        venv.step({CHASER: ok, RUNNER: ok.astype(str)})
     # nothing changed: the next good step is the first step of every world
     _, _, _, _, infos = venv.step({CHASER: ok, RUNNER: ok})
     assert (infos[CHASER]["step"] == 1).all()
