@@ -1,33 +1,40 @@
-"""The batched step on persistent worker threads, handed its blocks by spinning:
+"""The batched step on persistent worker threads, handed their blocks in compiled code:
 :class:`StepWorkers`.
 
 :func:`pursuit_env.threads.run_blocks` hands each block of worlds to a pool thread through
 Python: the thread wakes, takes the GIL and calls the kernel, and the caller waits on a future,
-two OS wake-ups per block and step (measured: results/README.md).  Here each of ``threads - 1``
-workers instead stays inside one compiled call (:func:`serve_step`, GIL released) that spins
-on its row of a control array:
+two OS wake-ups per block and step (measured: results/README.md).  Here each of up to
+``threads - 1`` workers instead runs inside one compiled call (:func:`serve_step`, GIL
+released) that watches its row of a control array:
 
-* the caller copies the step's inputs into the workers' buffers, posts a new generation number
-  to every worker's row, steps its own block (the first) and spins until every worker has
-  marked the generation done;
+* the caller copies the step's inputs into the workers' buffers, writes each worker's rows
+  ``lo:hi`` and posts a new generation number to its control row, steps its own block (the
+  first) and spins until every worker it posted to has marked the generation done;
 * a worker sees the post, steps its block of the same buffers with
   :func:`~pursuit_env.step_kernels.step_batch` and marks it done.
 
-Between steps a worker spins (calling ``sched_yield``, so a runnable thread on its core goes
-first) for at most ``PURSUIT_SPIN_US`` microseconds (default :data:`DEFAULT_SPIN_US`), then
-returns to Python and sleeps on a condition variable until the next post; ``0`` never spins.
-Every world is stepped by the same kernel on the same rows as on one thread, so the results are
-the same, bit for bit, for any number of threads.  The blocks are equal and contiguous, as
-:meth:`StepWorkers.blocks` computes them.
+**Spinning or sleeping.**  After its block a worker either spins for the next post (calling
+``sched_yield``, so that a runnable thread on its core goes first) or returns to Python and
+sleeps on a condition variable until one (an OS wake-up).  It spins, for at most
+``PURSUIT_SPIN_US`` microseconds (default :data:`DEFAULT_SPIN_US`; ``0``: never), when the
+caller's last pause between two steps was shorter than that and the process's other threads
+(neither the caller's nor the workers') used less than :data:`_OTHERS_SHARE` of a core in it:
+a loop that steps back to back keeps its workers awake; one that spends longer between steps,
+or runs threads of its own between them (a policy's forward pass on several threads), does not
+have its cores taken by spinning workers.  (Other processes' use of the cores is not seen.)
+Blocks are equal and contiguous, of at least the caller's ``min_block`` worlds
+(:meth:`StepWorkers.blocks`).
 
-The workers are made on first use, again in a forked child (threads do not survive a fork) and
-again when numba's thread count changes; :meth:`StepWorkers.close`, or the object's garbage
-collection, stops them.  Needs ``sched_yield`` (POSIX); elsewhere :func:`available` is False
-and the env uses :func:`~pursuit_env.threads.run_blocks`.
+Every world is stepped by the same kernel on the same rows as on one thread, so the results are
+the same, bit for bit, for any number of threads and any spin.  The workers are made on
+first use and again in a forked child (threads do not survive a fork); :meth:`StepWorkers.close`,
+or the object's garbage collection, stops them.  Needs ``sched_yield`` (POSIX); elsewhere
+:func:`available` is False and the env uses :func:`~pursuit_env.threads.run_blocks`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import threading
@@ -57,7 +64,10 @@ __all__ = [
 
 SPIN_US_ENV = "PURSUIT_SPIN_US"
 DEFAULT_SPIN_US = 500.0  # longer than the env's own Python between two steps
-_POSTED, _DONE, _STOP = 0, 1, 2  # a worker's control row (8 int64: one cache line per worker)
+_OTHERS_SHARE = 0.25  # of a core: other threads busier than this in a pause stop the spin
+# a worker's control row, 8 int64 (one cache line per worker): the generation posted and done,
+# stop, the yields to spin after the block, the block's rows
+_POSTED, _DONE, _STOP, _SPINS, _LO, _HI = 0, 1, 2, 3, 4, 5
 _ROW = 8
 
 
@@ -121,31 +131,27 @@ def wait_for(ctl: np.ndarray, slot: int, value: int, spins: int) -> bool:
 
 @numba.njit(cache=True, nogil=True)
 def serve_step(
-    ctl: np.ndarray,
-    inputs: StepInputs,
-    s: BatchState,
-    params: StepParams,
-    ca: CityArrays,
-    lo: int,
-    hi: int,
-    spins: int,
+    ctl: np.ndarray, inputs: StepInputs, s: BatchState, params: StepParams, ca: CityArrays
 ) -> int:
-    """A worker's loop: for each generation posted to ``ctl[_POSTED]``, step rows ``lo:hi``
-    of ``s`` from ``inputs`` (:func:`~pursuit_env.step_kernels.step_batch`) and write the
-    generation to ``ctl[_DONE]``.  Returns the last generation done when nothing was posted
-    for ``spins`` yields, or -1 when ``ctl[_STOP]`` is set."""
-    rows = BatchState(
-        s.pos[lo:hi], s.gaze[lo:hi], s.goal[lo:hi], s.goal_index[lo:hi], s.t[lo:hi],
-        s.detected[lo:hi], s.at_goal[lo:hi], s.obs[lo:hi], s.rew[lo:hi], s.term[lo:hi],
-        s.trunc[lo:hi], s.sees[lo:hi],
-    )  # fmt: skip
+    """A worker's loop: for each generation posted to ``ctl[_POSTED]``, step the rows
+    ``ctl[_LO]:ctl[_HI]`` of ``s`` from ``inputs``
+    (:func:`~pursuit_env.step_kernels.step_batch`), write the generation to ``ctl[_DONE]`` and
+    wait for the next post for at most ``ctl[_SPINS]`` yields.  Returns the last generation
+    done when nothing was posted in that time, or -1 when ``ctl[_STOP]`` is set."""
     done = ctl[_DONE]
     while True:
-        if not wait_for(ctl, _POSTED, done + 1, spins):
+        if not wait_for(ctl, _POSTED, done + 1, ctl[_SPINS]):
             return done
+        _yield_cpu()  # type: ignore[call-arg]  # the row is read after the post is seen
         if ctl[_STOP] != 0:
             return -1
         done = ctl[_POSTED]
+        lo, hi = ctl[_LO], ctl[_HI]
+        rows = BatchState(
+            s.pos[lo:hi], s.gaze[lo:hi], s.goal[lo:hi], s.goal_index[lo:hi], s.t[lo:hi],
+            s.detected[lo:hi], s.at_goal[lo:hi], s.obs[lo:hi], s.rew[lo:hi], s.term[lo:hi],
+            s.trunc[lo:hi], s.sees[lo:hi],
+        )  # fmt: skip
         mode, u, fixed, act = inputs
         step_batch(mode[lo:hi], u[lo:hi], fixed[lo:hi], act[lo:hi], rows, params, ca)
         # the rows' stores come before the mark (an OS call: the compiler keeps that order)
@@ -179,11 +185,11 @@ class _Shared:
         self.threads: list[threading.Thread] = []
 
 
-def _worker(shared: _Shared, w: int, args: tuple[Any, ...], spins: int) -> None:
+def _worker(shared: _Shared, w: int, args: tuple[Any, ...]) -> None:
     ctl = shared.ctl[w]
     try:
         while True:
-            if serve_step(ctl, *args, spins) < 0:  # type: ignore[call-arg]
+            if serve_step(ctl, *args) < 0:
                 return
             with shared.cv:
                 shared.asleep[w] = True
@@ -206,82 +212,136 @@ def _stop(shared: _Shared) -> None:
 
 
 class StepWorkers:
-    """``threads - 1`` worker threads stepping blocks of the worlds of ``state`` (this
+    """Up to ``threads - 1`` worker threads stepping blocks of the worlds of ``state`` (this
     module's docstring); :meth:`run` is one step of all of them, the caller's thread taking
-    the first block."""
+    the first block.  ``min_block``: the smallest block."""
 
     def __init__(
         self, state: BatchState, params: StepParams, ca: CityArrays, threads: int, min_block: int
     ) -> None:
         n = state.pos.shape[0]
         self.state, self.params, self.ca = state, params, ca
-        self.n, self.threads = n, threads
-        self.block = max(min_block, -(-n // threads))
+        self.n, self.threads, self.min_block = n, threads, min_block
         self.inputs = StepInputs(
             np.zeros(n, dtype=np.int8),
             np.zeros((n, 3)),
             np.full((n, 3), -1, dtype=np.int64),
             np.zeros((n, 2, 3)),
         )
-        self._main_rows = BatchState(*(f[: self.block] for f in state))
+        self._spin_us = spin_us()
+        self._main_rows: dict[int, BatchState] = {}
         self._pid = -1
         self._generation = 0
+        self._last_end = -float("inf")
+        self._others_cpu = 0.0
+        self._clocks: list[int] = []
         self._shared: _Shared | None = None
         self._finalizer: Any = None
 
     def blocks(self) -> list[tuple[int, int]]:
-        """The rows ``(lo, hi)`` of each block: the caller's first, then one per worker."""
-        return [(lo, min(lo + self.block, self.n)) for lo in range(0, self.n, self.block)]
+        """The rows ``(lo, hi)`` of each block, the caller's first: equal and contiguous, at
+        least ``min_block`` worlds, at most one per thread."""
+        block = max(self.min_block, -(-self.n // self.threads))
+        return [(lo, min(lo + block, self.n)) for lo in range(0, self.n, block)]
 
     def _start(self) -> _Shared:
-        blocks = self.blocks()[1:]
-        shared = _Shared(len(blocks))
-        spins = int(spin_us() / _yield_cost_us())
-        for w, (lo, hi) in enumerate(blocks):
-            args = (self.inputs, self.state, self.params, self.ca, lo, hi)
+        shared = _Shared(self.threads - 1)
+        for w in range(self.threads - 1):
+            args = (self.inputs, self.state, self.params, self.ca)
             t = threading.Thread(
-                target=_worker, args=(shared, w, args, spins), daemon=True,
-                name=f"pursuit-step-{w + 1}",
-            )  # fmt: skip
+                target=_worker, args=(shared, w, args), daemon=True, name=f"pursuit-step-{w + 1}"
+            )
             shared.threads.append(t)
         for t in shared.threads:
             t.start()
+        self._clocks = []
+        for t in shared.threads:
+            with contextlib.suppress(OSError):  # a thread that has already ended
+                self._clocks.append(time.pthread_getcpuclockid(t.ident or 0))
         if self._finalizer is not None:
             self._finalizer.detach()  # a parent's workers, not this process's
         self._shared, self._pid, self._generation = shared, os.getpid(), 0
         self._finalizer = weakref.finalize(self, _stop, shared)
         return shared
 
-    def run(self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray) -> None:
-        """Step (or reset, by ``mode``) every world: the arguments of
-        :func:`~pursuit_env.step_kernels.step_batch` for all ``N`` worlds."""
-        shared = self._shared
-        if shared is None or self._pid != os.getpid():
-            shared = self._start()  # first use, or a forked child: its own threads
-        for buf, given in zip(self.inputs, (mode, u, fixed, act), strict=True):
-            np.copyto(buf, given)
+    def _rows(self, hi: int) -> BatchState:
+        rows = self._main_rows.get(hi)
+        if rows is None:
+            rows = self._main_rows[hi] = BatchState(*(f[:hi] for f in self.state))
+        return rows
+
+    def _others(self) -> float:
+        """CPU seconds the process has used so far outside the calling thread and the
+        workers."""
+        cpu = time.process_time() - time.thread_time()
+        for clock in self._clocks:
+            # a thread that ended (in a forked child, the parent's) has no clock
+            with contextlib.suppress(OSError):
+                cpu -= time.clock_gettime(clock)
+        return cpu
+
+    def _pause_ended(self) -> bool:
+        """Whether the workers spin after this step: the pause since the last step was
+        shorter than the spin and the other threads were nearly idle in it."""
+        pause = time.perf_counter() - self._last_end
+        if not pause * 1e6 < self._spin_us:
+            return False
+        return self._others() - self._others_cpu < _OTHERS_SHARE * pause
+
+    def _mark_end(self) -> None:
+        self._others_cpu = self._others() if self._spin_us > 0 else 0.0
+        self._last_end = time.perf_counter()
+
+    def _wait(self, shared: _Shared, w: int, g: int) -> None:
+        """Spin until worker ``w`` has done generation ``g``; raise its error (or that it
+        stopped) after stopping the workers."""
+        while not wait_for(shared.ctl[w], _DONE, g, 100_000):
+            if not shared.threads[w].is_alive():
+                break
+        if shared.error is not None or shared.ctl[w, _DONE] < g:
+            error = shared.error or RuntimeError(f"step worker {w + 1} stopped")
+            self.close()
+            raise error
+
+    def _post(self, shared: _Shared, blocks: list[tuple[int, int]], spins: int) -> int:
+        """Post the next generation to workers ``0 .. len(blocks) - 1``: each its block and
+        the yields to spin after it (each has done its last post: the caller waited for
+        it); returns the generation."""
+        ctl = shared.ctl
         self._generation += 1
         g = self._generation
         with shared.cv:
-            shared.ctl[:, _POSTED] = g
-            if any(shared.asleep):
+            for w, (lo, hi) in enumerate(blocks):
+                ctl[w, _LO], ctl[w, _HI], ctl[w, _SPINS] = lo, hi, spins
+                ctl[w, _POSTED] = g
+            if any(shared.asleep[: len(blocks)]):
                 shared.cv.notify_all()
-        hi = self.block
+        return g
+
+    def run(self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray) -> None:
+        """Step (or reset, by ``mode``) every world: the arguments of
+        :func:`~pursuit_env.step_kernels.step_batch` for all ``N`` worlds."""
+        spins = int(self._spin_us / _yield_cost_us()) if self._pause_ended() else 0
+        blocks = self.blocks()
+        hi = blocks[0][1]
+        if len(blocks) == 1:
+            step_batch(mode, u, fixed, act, self._rows(hi), self.params, self.ca)
+            self._mark_end()
+            return
+        shared = self._shared if self._pid == os.getpid() else None
+        shared = shared or self._start()  # first use, or a forked child: its own threads
+        for w in range(len(blocks) - 1):  # done with the buffers (also after an interrupt)
+            self._wait(shared, w, int(shared.ctl[w, _POSTED]))
+        for buf, given in zip(self.inputs, (mode, u, fixed, act), strict=True):
+            np.copyto(buf, given)
+        g = self._post(shared, blocks[1:], spins)
         mode_, u_, fixed_, act_ = self.inputs
         step_batch(
-            mode_[:hi], u_[:hi], fixed_[:hi], act_[:hi], self._main_rows, self.params, self.ca
+            mode_[:hi], u_[:hi], fixed_[:hi], act_[:hi], self._rows(hi), self.params, self.ca
         )
-        ctl = shared.ctl
-        stopped = None
-        for w, t in enumerate(shared.threads):
-            while not wait_for(ctl[w], _DONE, g, 100_000):
-                if not t.is_alive():
-                    stopped = RuntimeError(f"step worker {w + 1} stopped")
-                    break
-        error = shared.error or stopped
-        if error is not None:
-            self.close()
-            raise error
+        for w in range(len(blocks) - 1):
+            self._wait(shared, w, g)
+        self._mark_end()
 
     def close(self) -> None:
         """Stop the workers (the next :meth:`run` starts new ones)."""

@@ -98,8 +98,8 @@ __all__ = [
 ]
 
 # Fewer worlds than this per thread cost more in handing blocks to threads than the threads
-# save; see results/README.md ("The batched env on two threads", "... on spinning workers").
-MIN_WORLDS_PER_THREAD = 32
+# save; see results/README.md ("The batched env on two threads", "... on step workers").
+MIN_WORLDS_PER_THREAD = 256
 _UNIFORM_BLOCK = 16  # resets' uniforms drawn per Generator call (the same stream as one by one)
 
 
@@ -168,7 +168,7 @@ class _Worlds:
     def run(self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray) -> None:
         """One compiled step of every world: with more than one of numba's threads and more
         than ``MIN_WORLDS_PER_THREAD`` worlds, in equal contiguous blocks of at least that many
-        worlds, one per thread, on the env's spinning workers
+        worlds, one per thread, on the env's step workers
         (:class:`~pursuit_env.step_workers.StepWorkers`; where the platform has none, on
         :func:`~pursuit_env.threads.run_blocks`).  Each world's rows depend on its own rows
         only, so the result does not depend on the thread count."""
@@ -177,7 +177,7 @@ class _Worlds:
         block = max(MIN_WORLDS_PER_THREAD, -(-self.n // threads))
         if threads > 1 and self.n > block and step_workers_available():
             w = self.workers
-            if w is None or w.threads != threads or w.block != block:
+            if w is None or w.threads != threads or w.min_block != MIN_WORLDS_PER_THREAD:
                 self.close()
                 w = self.workers = StepWorkers(s, params, ca, threads, MIN_WORLDS_PER_THREAD)
             w.run(mode, u, fixed, act)
