@@ -172,3 +172,22 @@ def test_no_threading_layer_steps_on_one_thread(monkeypatch: pytest.MonkeyPatch)
     threads.run_blocks(lambda lo, hi: calls.append((lo, hi)), 100, 10)
     assert calls == [(0, 100)]
     _assert_same(reference, _raw_run(2 * vec.MIN_WORLDS_PER_THREAD, 5))
+
+
+def test_the_pool_fallback_gives_the_same_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where the platform has no step workers (no ``sched_yield``), the blocks go to the
+    threads' pool (``run_blocks``): the same runs as one thread."""
+    n = 2 * vec.MIN_WORLDS_PER_THREAD + 37
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = _raw_run(n, 20)
+        monkeypatch.setattr(vec, "step_workers_available", lambda: False)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+        venv = pursuit_v0.vector_env(n)
+        venv.reset(seed=0)
+        assert venv._w.workers is None  # stepped on the pool
+        pool = _raw_run(n, 20)
+    finally:
+        numba.set_num_threads(before)
+    _assert_same(one, pool)

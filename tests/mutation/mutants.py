@@ -28,6 +28,7 @@ COMPILE_HELPER = "planners/compile_helper.py"
 PRECOMPILE = "planners/precompile.py"
 VECTOR = "pursuit_env/vector.py"
 THREADS = "pursuit_env/threads.py"
+STEP_WORKERS = "pursuit_env/step_workers.py"
 PCG64 = "pursuit_env/pcg64.py"
 BATCH = "planners/paths/batch.py"
 ARGSORT = "planners/paths/argsort.py"
@@ -60,6 +61,7 @@ MODEL_TESTS = ("tests/test_models.py", KILLS)
 CLEARANCE_TESTS = ("tests/test_clearance.py", *GEOMETRY_TESTS)
 PRECOMPILE_TESTS = ("tests/test_precompile.py",)
 VECTOR_THREAD_TESTS = ("tests/test_vector_threads.py",)
+STEP_WORKER_TESTS = ("tests/test_step_workers.py", "tests/test_vector_threads.py")
 HARD_START_TESTS = (
     "tests/test_rrt.py::test_hard_starts_reach_the_escape_and_the_fallback_walk_unchanged",
 )
@@ -311,6 +313,30 @@ MUTANTS: tuple[Mutant, ...] = (
         "act[0 : hi - lo], rows, params, ca)",
         "every block of worlds steps with the first block's actions",
         VECTOR_THREAD_TESTS,
+    ),
+    Mutant(
+        "core-step-workers-actions-misaligned",
+        STEP_WORKERS,
+        "act[lo:hi], rows, params, ca)",
+        "act[0 : hi - lo], rows, params, ca)",
+        "a step worker's block steps with the first block's actions",
+        STEP_WORKER_TESTS,
+    ),
+    Mutant(
+        "core-step-workers-caller-block-short",
+        STEP_WORKERS,
+        "hi = blocks[0][1]",
+        "hi = blocks[0][1] - 1",
+        "the caller's block leaves its last world unstepped",
+        STEP_WORKER_TESTS,
+    ),
+    Mutant(
+        "core-step-workers-spin-after-any-pause",
+        STEP_WORKERS,
+        "if not pause * 1e6 < self._spin_us:",
+        "if self._spin_us <= 0.0:",
+        "the workers spin after a pause longer than the spin too",
+        STEP_WORKER_TESTS,
     ),
     Mutant(
         "core-pcg-no-rejection",
