@@ -178,6 +178,7 @@ class _Shared:
     sleeping flags and the first error."""
 
     def __init__(self, workers: int) -> None:
+        self.pid = os.getpid()  # a forked child has none of these threads
         self.ctl = np.zeros((workers, _ROW), dtype=np.int64)
         self.cv = threading.Condition()
         self.asleep = [False] * workers
@@ -202,6 +203,8 @@ def _worker(shared: _Shared, w: int, args: tuple[Any, ...]) -> None:
 
 
 def _stop(shared: _Shared) -> None:
+    if shared.pid != os.getpid():
+        return  # a forked child's copy: no threads, and the lock may have been held at the fork
     with shared.cv:
         shared.ctl[:, _STOP] = 1
         shared.ctl[:, _POSTED] += 1

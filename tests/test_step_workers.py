@@ -144,3 +144,34 @@ def test_a_bad_spin_setting_is_refused(bad: str, monkeypatch: pytest.MonkeyPatch
     assert sw.spin_us() == 250.0
     monkeypatch.delenv(sw.SPIN_US_ENV)
     assert sw.spin_us() == sw.DEFAULT_SPIN_US
+
+
+_FORK_CHILD = r"""
+import os, sys
+import numpy as np
+from pursuit_env import pursuit_v0
+venv = pursuit_v0.vector_env(800)
+venv.reset(seed=0)
+venv.step({a: np.zeros((800, 3)) for a in venv.possible_agents})  # the workers are made
+pid = os.fork()
+if pid == 0:
+    sys.exit(0)  # a normal exit: the finalizers run in the child, on the parent's copies
+_, status = os.waitpid(pid, 0)
+venv.step({a: np.zeros((800, 3)) for a in venv.possible_agents})
+print("child", os.waitstatus_to_exitcode(status))
+"""
+
+
+def test_a_forked_child_exits_normally_and_the_parent_steps_on() -> None:
+    import os
+    import subprocess
+    import sys
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no fork on this platform")
+    env = dict(os.environ, NUMBA_NUM_THREADS="2")
+    done = subprocess.run(
+        [sys.executable, "-c", _FORK_CHILD], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith("child 0")
