@@ -7,11 +7,16 @@ two OS wake-ups per block and step (measured: results/README.md).  Here each of 
 ``threads - 1`` workers instead runs inside one compiled call (:func:`serve_step`, GIL
 released) that watches its row of a control array:
 
-* the caller copies the step's inputs into the workers' buffers, writes each worker's rows
-  ``lo:hi`` and posts a new generation number to its control row, steps its own block (the
-  first) and spins until every worker it posted to has marked the generation done;
-* a worker sees the post, steps its block of the same buffers with
-  :func:`~pursuit_env.step_kernels.step_batch` and marks it done.
+* the caller copies the step's inputs into the workers' buffers, sets the shared chunk counter
+  to 0 and posts a new generation number to every worker's control row;
+* then the caller and the workers take chunks of worlds, each the next ``chunk`` rows that an
+  atomic add on the counter hands out (:func:`step_chunks`), and step them with
+  :func:`~pursuit_env.step_kernels.step_batch` until none is left; a worker then marks the
+  generation done, and the caller spins until every worker has.
+
+Taken as they free up, the chunks balance the threads (the worlds' costs differ: an agent
+against a wall costs more), and a worker that wakes late takes fewer of them instead of
+delaying the step.
 
 **Spinning or sleeping.**  After its block a worker either spins for the next post (calling
 ``sched_yield``, so that a runnable thread on its core goes first) or returns to Python and
@@ -22,8 +27,6 @@ caller's last pause between two steps was shorter than that and the process's ot
 a loop that steps back to back keeps its workers awake; one that spends longer between steps,
 or runs threads of its own between them (a policy's forward pass on several threads), does not
 have its cores taken by spinning workers.  (Other processes' use of the cores is not seen.)
-Blocks are equal and contiguous, of at least the caller's ``min_block`` worlds
-(:meth:`StepWorkers.blocks`).
 
 Every world is stepped by the same kernel on the same rows as on one thread, so the results are
 the same, bit for bit, for any number of threads and any spin.  The workers are made on
@@ -60,15 +63,18 @@ __all__ = [
     "available",
     "serve_step",
     "spin_us",
+    "step_chunks",
 ]
 
 SPIN_US_ENV = "PURSUIT_SPIN_US"
 DEFAULT_SPIN_US = 500.0  # longer than the env's own Python between two steps
 _OTHERS_SHARE = 0.25  # of a core: other threads busier than this in a pause stop the spin
 # a worker's control row, 8 int64 (one cache line per worker): the generation posted and done,
-# stop, the yields to spin after the block, the block's rows
-_POSTED, _DONE, _STOP, _SPINS, _LO, _HI = 0, 1, 2, 3, 4, 5
+# stop, the yields to spin after the step
+_POSTED, _DONE, _STOP, _SPINS = 0, 1, 2, 3
 _ROW = 8
+_CHUNKS_PER_THREAD = 8  # chunks a step is cut into, per thread (fewer: blocks that balance worse)
+_MIN_CHUNK = 16  # fewer worlds than this per chunk cost more in taking it than they balance
 
 
 class StepInputs(NamedTuple):
@@ -119,6 +125,23 @@ def _yield_cpu(typingctx: Any) -> Any:
     return sig, codegen
 
 
+@intrinsic
+def _fetch_add(typingctx: Any, arr: Any, idx: Any, val: Any) -> Any:
+    """``arr[idx] += val`` as one atomic operation (sequentially consistent) on an int64 array;
+    the value before the add."""
+    if not (isinstance(arr, types.Array) and arr.dtype == types.int64 and arr.ndim == 1):
+        return None
+    sig = types.int64(arr, types.intp, types.int64)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]])
+        return builder.atomic_rmw("add", ptr, args[2], "seq_cst")
+
+    return sig, codegen
+
+
 @numba.njit(cache=True, nogil=True)
 def wait_for(ctl: np.ndarray, slot: int, value: int, spins: int) -> bool:
     """Spin until ``ctl[slot] >= value`` (True), at most ``spins`` yields (then False)."""
@@ -130,30 +153,58 @@ def wait_for(ctl: np.ndarray, slot: int, value: int, spins: int) -> bool:
 
 
 @numba.njit(cache=True, nogil=True)
-def serve_step(
-    ctl: np.ndarray, inputs: StepInputs, s: BatchState, params: StepParams, ca: CityArrays
+def step_chunks(
+    counter: np.ndarray,
+    chunk: int,
+    inputs: StepInputs,
+    s: BatchState,
+    params: StepParams,
+    ca: CityArrays,
 ) -> int:
-    """A worker's loop: for each generation posted to ``ctl[_POSTED]``, step the rows
-    ``ctl[_LO]:ctl[_HI]`` of ``s`` from ``inputs``
-    (:func:`~pursuit_env.step_kernels.step_batch`), write the generation to ``ctl[_DONE]`` and
-    wait for the next post for at most ``ctl[_SPINS]`` yields.  Returns the last generation
-    done when nothing was posted in that time, or -1 when ``ctl[_STOP]`` is set."""
-    done = ctl[_DONE]
+    """Step chunks of the worlds of ``s`` from ``inputs``
+    (:func:`~pursuit_env.step_kernels.step_batch`), each the ``chunk`` rows from the value that
+    an atomic add of ``chunk`` to ``counter[0]`` returns, until it is past the last world; the
+    worlds stepped.  Threads that share ``counter`` step every world once between them."""
+    n = s.pos.shape[0]
+    mode, u, fixed, act = inputs
+    done = 0
     while True:
-        if not wait_for(ctl, _POSTED, done + 1, ctl[_SPINS]):
+        lo: int = _fetch_add(counter, 0, chunk)  # type: ignore[call-arg]
+        if lo >= n:
             return done
-        _yield_cpu()  # type: ignore[call-arg]  # the row is read after the post is seen
-        if ctl[_STOP] != 0:
-            return -1
-        done = ctl[_POSTED]
-        lo, hi = ctl[_LO], ctl[_HI]
+        hi = min(lo + chunk, n)
         rows = BatchState(
             s.pos[lo:hi], s.gaze[lo:hi], s.goal[lo:hi], s.goal_index[lo:hi], s.t[lo:hi],
             s.detected[lo:hi], s.at_goal[lo:hi], s.obs[lo:hi], s.rew[lo:hi], s.term[lo:hi],
             s.trunc[lo:hi], s.sees[lo:hi],
         )  # fmt: skip
-        mode, u, fixed, act = inputs
         step_batch(mode[lo:hi], u[lo:hi], fixed[lo:hi], act[lo:hi], rows, params, ca)
+        done += hi - lo
+
+
+@numba.njit(cache=True, nogil=True)
+def serve_step(
+    ctl: np.ndarray,
+    counter: np.ndarray,
+    chunk: int,
+    inputs: StepInputs,
+    s: BatchState,
+    params: StepParams,
+    ca: CityArrays,
+) -> int:
+    """A worker's loop: for each generation posted to ``ctl[_POSTED]``, take and step chunks
+    (:func:`step_chunks`), write the generation to ``ctl[_DONE]`` and wait for the next post
+    for at most ``ctl[_SPINS]`` yields.  Returns the last generation done when nothing was
+    posted in that time, or -1 when ``ctl[_STOP]`` is set."""
+    done = ctl[_DONE]
+    while True:
+        if not wait_for(ctl, _POSTED, done + 1, ctl[_SPINS]):
+            return done
+        _yield_cpu()  # type: ignore[call-arg]  # the buffers are read after the post is seen
+        if ctl[_STOP] != 0:
+            return -1
+        done = ctl[_POSTED]
+        step_chunks(counter, chunk, inputs, s, params, ca)
         # the rows' stores come before the mark (an OS call: the compiler keeps that order)
         _yield_cpu()  # type: ignore[call-arg]
         ctl[_DONE] = done
@@ -174,12 +225,13 @@ def _yield_cost_us() -> float:
 
 class _Shared:
     """What the worker threads and the finalizer share (not the :class:`StepWorkers`, so that
-    its garbage collection can stop them): the control rows, a condition variable, the
-    sleeping flags and the first error."""
+    its garbage collection can stop them): the control rows, the chunk counter, a condition
+    variable, the sleeping flags and the first error."""
 
     def __init__(self, workers: int) -> None:
         self.pid = os.getpid()  # a forked child has none of these threads
         self.ctl = np.zeros((workers, _ROW), dtype=np.int64)
+        self.counter = np.zeros(_ROW, dtype=np.int64)  # the next chunk's first world
         self.cv = threading.Condition()
         self.asleep = [False] * workers
         self.error: BaseException | None = None
@@ -190,7 +242,7 @@ def _worker(shared: _Shared, w: int, args: tuple[Any, ...]) -> None:
     ctl = shared.ctl[w]
     try:
         while True:
-            if serve_step(ctl, *args) < 0:
+            if serve_step(ctl, shared.counter, *args) < 0:
                 return
             with shared.cv:
                 shared.asleep[w] = True
@@ -215,9 +267,9 @@ def _stop(shared: _Shared) -> None:
 
 
 class StepWorkers:
-    """Up to ``threads - 1`` worker threads stepping blocks of the worlds of ``state`` (this
-    module's docstring); :meth:`run` is one step of all of them, the caller's thread taking
-    the first block.  ``min_block``: the smallest block."""
+    """``threads - 1`` worker threads stepping the worlds of ``state`` with the caller's
+    thread, in chunks of :attr:`chunk` worlds (this module's docstring); :meth:`run` is one
+    step of all of them.  The caller uses workers for more than ``min_block`` worlds."""
 
     def __init__(
         self, state: BatchState, params: StepParams, ca: CityArrays, threads: int, min_block: int
@@ -225,6 +277,7 @@ class StepWorkers:
         n = state.pos.shape[0]
         self.state, self.params, self.ca = state, params, ca
         self.n, self.threads, self.min_block = n, threads, min_block
+        self.chunk = max(_MIN_CHUNK, -(-n // (threads * _CHUNKS_PER_THREAD)))
         self.inputs = StepInputs(
             np.zeros(n, dtype=np.int8),
             np.zeros((n, 3)),
@@ -232,7 +285,6 @@ class StepWorkers:
             np.zeros((n, 2, 3)),
         )
         self._spin_us = spin_us()
-        self._main_rows: dict[int, BatchState] = {}
         self._pid = -1
         self._generation = 0
         self._last_end = -float("inf")
@@ -241,16 +293,10 @@ class StepWorkers:
         self._shared: _Shared | None = None
         self._finalizer: Any = None
 
-    def blocks(self) -> list[tuple[int, int]]:
-        """The rows ``(lo, hi)`` of each block, the caller's first: equal and contiguous, at
-        least ``min_block`` worlds, at most one per thread."""
-        block = max(self.min_block, -(-self.n // self.threads))
-        return [(lo, min(lo + block, self.n)) for lo in range(0, self.n, block)]
-
     def _start(self) -> _Shared:
         shared = _Shared(self.threads - 1)
         for w in range(self.threads - 1):
-            args = (self.inputs, self.state, self.params, self.ca)
+            args = (self.chunk, self.inputs, self.state, self.params, self.ca)
             t = threading.Thread(
                 target=_worker, args=(shared, w, args), daemon=True, name=f"pursuit-step-{w + 1}"
             )
@@ -266,12 +312,6 @@ class StepWorkers:
         self._shared, self._pid, self._generation = shared, os.getpid(), 0
         self._finalizer = weakref.finalize(self, _stop, shared)
         return shared
-
-    def _rows(self, hi: int) -> BatchState:
-        rows = self._main_rows.get(hi)
-        if rows is None:
-            rows = self._main_rows[hi] = BatchState(*(f[:hi] for f in self.state))
-        return rows
 
     def _others(self) -> float:
         """CPU seconds the process has used so far outside the calling thread and the
@@ -306,43 +346,29 @@ class StepWorkers:
             self.close()
             raise error
 
-    def _post(self, shared: _Shared, blocks: list[tuple[int, int]], spins: int) -> int:
-        """Post the next generation to workers ``0 .. len(blocks) - 1``: each its block and
-        the yields to spin after it (each has done its last post: the caller waited for
-        it); returns the generation."""
-        ctl = shared.ctl
-        self._generation += 1
-        g = self._generation
-        with shared.cv:
-            for w, (lo, hi) in enumerate(blocks):
-                ctl[w, _LO], ctl[w, _HI], ctl[w, _SPINS] = lo, hi, spins
-                ctl[w, _POSTED] = g
-            if any(shared.asleep[: len(blocks)]):
-                shared.cv.notify_all()
-        return g
-
     def run(self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray) -> None:
         """Step (or reset, by ``mode``) every world: the arguments of
         :func:`~pursuit_env.step_kernels.step_batch` for all ``N`` worlds."""
         spins = int(self._spin_us / _yield_cost_us()) if self._pause_ended() else 0
-        blocks = self.blocks()
-        hi = blocks[0][1]
-        if len(blocks) == 1:
-            step_batch(mode, u, fixed, act, self._rows(hi), self.params, self.ca)
-            self._mark_end()
-            return
         shared = self._shared if self._pid == os.getpid() else None
         shared = shared or self._start()  # first use, or a forked child: its own threads
-        for w in range(len(blocks) - 1):  # done with the buffers (also after an interrupt)
-            self._wait(shared, w, int(shared.ctl[w, _POSTED]))
+        ctl = shared.ctl
+        workers = range(self.threads - 1)
+        for w in workers:  # done with the buffers and the counter (also after an interrupt)
+            self._wait(shared, w, int(ctl[w, _POSTED]))
         for buf, given in zip(self.inputs, (mode, u, fixed, act), strict=True):
             np.copyto(buf, given)
-        g = self._post(shared, blocks[1:], spins)
-        mode_, u_, fixed_, act_ = self.inputs
-        step_batch(
-            mode_[:hi], u_[:hi], fixed_[:hi], act_[:hi], self._rows(hi), self.params, self.ca
-        )
-        for w in range(len(blocks) - 1):
+        shared.counter[0] = 0
+        self._generation += 1
+        g = self._generation
+        with shared.cv:
+            for w in workers:
+                ctl[w, _SPINS] = spins
+                ctl[w, _POSTED] = g
+            if any(shared.asleep):
+                shared.cv.notify_all()
+        step_chunks(shared.counter, self.chunk, self.inputs, self.state, self.params, self.ca)
+        for w in workers:
             self._wait(shared, w, g)
         self._mark_end()
 

@@ -167,10 +167,11 @@ class _Worlds:
 
     def run(self, mode: np.ndarray, u: np.ndarray, fixed: np.ndarray, act: np.ndarray) -> None:
         """One compiled step of every world: with more than one of numba's threads and more
-        than ``MIN_WORLDS_PER_THREAD`` worlds, in equal contiguous blocks of at least that many
-        worlds, one per thread, on the env's step workers
-        (:class:`~pursuit_env.step_workers.StepWorkers`; where the platform has none, on
-        :func:`~pursuit_env.threads.run_blocks`).  Each world's rows depend on its own rows
+        than ``MIN_WORLDS_PER_THREAD`` worlds, on the env's step workers and the caller's
+        thread, in chunks that each takes as it frees up
+        (:class:`~pursuit_env.step_workers.StepWorkers`); where the platform has none, in equal
+        contiguous blocks of at least ``MIN_WORLDS_PER_THREAD`` worlds, one per thread
+        (:func:`~pursuit_env.threads.run_blocks`).  Each world's rows depend on its own rows
         only, so the result does not depend on the thread count."""
         s, params, ca = self.state, self.params, self.config.arrays
         threads = thread_count()

@@ -83,13 +83,35 @@ def test_workers_spin_only_after_short_pauses(
     venv.close()
 
 
-def test_blocks_are_equal_and_at_least_the_smallest() -> None:
+def test_chunks_cut_a_step_into_about_eight_per_thread() -> None:
     venv = pursuit_v0.vector_env(N)
     arrays = (venv._w.state, venv._w.params, venv.config.arrays)
-    half = -(-N // 2)
-    assert sw.StepWorkers(*arrays, 2, 256).blocks() == [(0, half), (half, N)]
-    assert sw.StepWorkers(*arrays, 8, 256).blocks() == [(0, 256), (256, 512), (512, 768), (768, N)]
-    assert sw.StepWorkers(*arrays, 2, 1000).blocks() == [(0, N)]
+    assert sw.StepWorkers(*arrays, 2, 256).chunk == -(-N // 16)
+    assert sw.StepWorkers(*arrays, 64, 256).chunk == 16  # at least 16 worlds
+
+
+def test_threads_sharing_a_counter_step_every_world_once() -> None:
+    """Four threads take chunks of a step from one counter: each world is stepped exactly
+    once (its step counter is 1), whichever thread took it."""
+    import threading
+
+    n = 1000
+    venv = pursuit_v0.vector_env(n)
+    venv.reset(seed=0)
+    w = sw.StepWorkers(venv._w.state, venv._w.params, venv.config.arrays, 1, 256)
+    inputs = w.inputs  # zeros: every world steps (mode 0) with zero actions
+    counter = np.zeros(8, dtype=np.int64)
+    taken: list[int] = []
+    args = (counter, 7, inputs, w.state, w.params, w.ca)
+    threads = [
+        threading.Thread(target=lambda: taken.append(sw.step_chunks(*args))) for _ in range(4)
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sum(taken) == n
+    assert (venv._w.t == 1).all()
 
 
 def test_close_stops_the_workers_and_a_new_thread_count_makes_new_ones(two_threads: int) -> None:
