@@ -324,5 +324,5 @@ def chord_checks(
             verdict[i, j] = arc_verdict(fan, ang)
             ok[i, j] = chord_ok(fan, ang)
             px, py = x + speed * math.cos(ang), y + speed * math.sin(ang)
-            exact[i, j] = in_box(px, py, bounds) and segment_free_near(x, y, px, py, fan.near)
+            exact[i, j] = exact_chord_ok(x, y, px, py, bounds, fan.near)
     return n_arcs, verdict, ok, exact
