@@ -1,4 +1,4 @@
-"""The batched step on persistent worker threads, handed their blocks in compiled code:
+"""The batched step on persistent worker threads, handed each step in compiled code:
 :class:`StepWorkers`.
 
 :func:`pursuit_env.threads.run_blocks` hands each block of worlds to a pool thread through
@@ -18,7 +18,7 @@ Taken as they free up, the chunks balance the threads (the worlds' costs differ:
 against a wall costs more), and a worker that wakes late takes fewer of them instead of
 delaying the step.
 
-**Spinning or sleeping.**  After its block a worker either spins for the next post (calling
+**Spinning or sleeping.**  After a step a worker either spins for the next post (calling
 ``sched_yield``, so that a runnable thread on its core goes first) or returns to Python and
 sleeps on a condition variable until one (an OS wake-up).  It spins, for at most
 ``PURSUIT_SPIN_US`` microseconds (default :data:`DEFAULT_SPIN_US`; ``0``: never), when the
@@ -59,6 +59,7 @@ __all__ = [
     "DEFAULT_SPIN_US",
     "SPIN_US_ENV",
     "StepInputs",
+    "StepJob",
     "StepWorkers",
     "available",
     "serve_step",
@@ -86,6 +87,19 @@ class StepInputs(NamedTuple):
     u: np.ndarray
     fixed: np.ndarray
     act: np.ndarray
+
+
+class StepJob(NamedTuple):
+    """What the threads of one env's step share: the chunk ``counter`` (int64, its first entry
+    the next chunk's first world), the ``chunk`` size, the step's ``inputs``, the worlds'
+    ``state``, and the step's ``params`` and city arrays ``ca``."""
+
+    counter: np.ndarray
+    chunk: int
+    inputs: StepInputs
+    state: BatchState
+    params: StepParams
+    ca: CityArrays
 
 
 def available() -> bool:
@@ -153,18 +167,13 @@ def wait_for(ctl: np.ndarray, slot: int, value: int, spins: int) -> bool:
 
 
 @numba.njit(cache=True, nogil=True)
-def step_chunks(
-    counter: np.ndarray,
-    chunk: int,
-    inputs: StepInputs,
-    s: BatchState,
-    params: StepParams,
-    ca: CityArrays,
-) -> int:
-    """Step chunks of the worlds of ``s`` from ``inputs``
-    (:func:`~pursuit_env.step_kernels.step_batch`), each the ``chunk`` rows from the value that
-    an atomic add of ``chunk`` to ``counter[0]`` returns, until it is past the last world; the
-    worlds stepped.  Threads that share ``counter`` step every world once between them."""
+def step_chunks(job: StepJob) -> int:
+    """Step chunks of the worlds of ``job.state`` from ``job.inputs``
+    (:func:`~pursuit_env.step_kernels.step_batch`), each the ``job.chunk`` rows from the value
+    that an atomic add of ``chunk`` to ``job.counter[0]`` returns, until it is past the last
+    world; the worlds stepped.  Threads that share the counter step every world once between
+    them."""
+    counter, chunk, inputs, s, params, ca = job
     n = s.pos.shape[0]
     mode, u, fixed, act = inputs
     done = 0
@@ -183,19 +192,11 @@ def step_chunks(
 
 
 @numba.njit(cache=True, nogil=True)
-def serve_step(
-    ctl: np.ndarray,
-    counter: np.ndarray,
-    chunk: int,
-    inputs: StepInputs,
-    s: BatchState,
-    params: StepParams,
-    ca: CityArrays,
-) -> int:
+def serve_step(ctl: np.ndarray, job: StepJob) -> int:
     """A worker's loop: for each generation posted to ``ctl[_POSTED]``, take and step chunks
-    (:func:`step_chunks`), write the generation to ``ctl[_DONE]`` and wait for the next post
-    for at most ``ctl[_SPINS]`` yields.  Returns the last generation done when nothing was
-    posted in that time, or -1 when ``ctl[_STOP]`` is set."""
+    of ``job`` (:func:`step_chunks`), write the generation to ``ctl[_DONE]`` and wait for the
+    next post for at most ``ctl[_SPINS]`` yields.  Returns the last generation done when
+    nothing was posted in that time, or -1 when ``ctl[_STOP]`` is set."""
     done = ctl[_DONE]
     while True:
         if not wait_for(ctl, _POSTED, done + 1, ctl[_SPINS]):
@@ -204,7 +205,7 @@ def serve_step(
         if ctl[_STOP] != 0:
             return -1
         done = ctl[_POSTED]
-        step_chunks(counter, chunk, inputs, s, params, ca)
+        step_chunks(job)
         # the rows' stores come before the mark (an OS call: the compiler keeps that order)
         _yield_cpu()  # type: ignore[call-arg]
         ctl[_DONE] = done
@@ -225,24 +226,23 @@ def _yield_cost_us() -> float:
 
 class _Shared:
     """What the worker threads and the finalizer share (not the :class:`StepWorkers`, so that
-    its garbage collection can stop them): the control rows, the chunk counter, a condition
-    variable, the sleeping flags and the first error."""
+    its garbage collection can stop them): the control rows, a condition variable, the
+    sleeping flags and the first error."""
 
     def __init__(self, workers: int) -> None:
         self.pid = os.getpid()  # a forked child has none of these threads
         self.ctl = np.zeros((workers, _ROW), dtype=np.int64)
-        self.counter = np.zeros(_ROW, dtype=np.int64)  # the next chunk's first world
         self.cv = threading.Condition()
         self.asleep = [False] * workers
         self.error: BaseException | None = None
         self.threads: list[threading.Thread] = []
 
 
-def _worker(shared: _Shared, w: int, args: tuple[Any, ...]) -> None:
+def _worker(shared: _Shared, w: int, job: StepJob) -> None:
     ctl = shared.ctl[w]
     try:
         while True:
-            if serve_step(ctl, shared.counter, *args) < 0:
+            if serve_step(ctl, job) < 0:
                 return
             with shared.cv:
                 shared.asleep[w] = True
@@ -269,14 +269,11 @@ def _stop(shared: _Shared) -> None:
 class StepWorkers:
     """``threads - 1`` worker threads stepping the worlds of ``state`` with the caller's
     thread, in chunks of :attr:`chunk` worlds (this module's docstring); :meth:`run` is one
-    step of all of them.  The caller uses workers for more than ``min_block`` worlds."""
+    step of all of them."""
 
-    def __init__(
-        self, state: BatchState, params: StepParams, ca: CityArrays, threads: int, min_block: int
-    ) -> None:
+    def __init__(self, state: BatchState, params: StepParams, ca: CityArrays, threads: int) -> None:
         n = state.pos.shape[0]
-        self.state, self.params, self.ca = state, params, ca
-        self.n, self.threads, self.min_block = n, threads, min_block
+        self.threads = threads
         self.chunk = max(_MIN_CHUNK, -(-n // (threads * _CHUNKS_PER_THREAD)))
         self.inputs = StepInputs(
             np.zeros(n, dtype=np.int8),
@@ -284,6 +281,8 @@ class StepWorkers:
             np.full((n, 3), -1, dtype=np.int64),
             np.zeros((n, 2, 3)),
         )
+        counter = np.zeros(_ROW, dtype=np.int64)  # one cache line
+        self.job = StepJob(counter, self.chunk, self.inputs, state, params, ca)
         self._spin_us = spin_us()
         self._pid = -1
         self._generation = 0
@@ -296,9 +295,11 @@ class StepWorkers:
     def _start(self) -> _Shared:
         shared = _Shared(self.threads - 1)
         for w in range(self.threads - 1):
-            args = (self.chunk, self.inputs, self.state, self.params, self.ca)
             t = threading.Thread(
-                target=_worker, args=(shared, w, args), daemon=True, name=f"pursuit-step-{w + 1}"
+                target=_worker,
+                args=(shared, w, self.job),
+                daemon=True,
+                name=f"pursuit-step-{w + 1}",
             )
             shared.threads.append(t)
         for t in shared.threads:
@@ -358,7 +359,7 @@ class StepWorkers:
             self._wait(shared, w, int(ctl[w, _POSTED]))
         for buf, given in zip(self.inputs, (mode, u, fixed, act), strict=True):
             np.copyto(buf, given)
-        shared.counter[0] = 0
+        self.job.counter[0] = 0
         self._generation += 1
         g = self._generation
         with shared.cv:
@@ -367,7 +368,7 @@ class StepWorkers:
                 ctl[w, _POSTED] = g
             if any(shared.asleep):
                 shared.cv.notify_all()
-        step_chunks(shared.counter, self.chunk, self.inputs, self.state, self.params, self.ca)
+        step_chunks(self.job)
         for w in workers:
             self._wait(shared, w, g)
         self._mark_end()

@@ -178,9 +178,9 @@ class _Worlds:
         block = max(MIN_WORLDS_PER_THREAD, -(-self.n // threads))
         if threads > 1 and self.n > block and step_workers_available():
             w = self.workers
-            if w is None or w.threads != threads or w.min_block != MIN_WORLDS_PER_THREAD:
+            if w is None or w.threads != threads:
                 self.close()
-                w = self.workers = StepWorkers(s, params, ca, threads, MIN_WORLDS_PER_THREAD)
+                w = self.workers = StepWorkers(s, params, ca, threads)
             w.run(mode, u, fixed, act)
             return
 

@@ -86,8 +86,8 @@ def test_workers_spin_only_after_short_pauses(
 def test_chunks_cut_a_step_into_about_eight_per_thread() -> None:
     venv = pursuit_v0.vector_env(N)
     arrays = (venv._w.state, venv._w.params, venv.config.arrays)
-    assert sw.StepWorkers(*arrays, 2, 256).chunk == -(-N // 16)
-    assert sw.StepWorkers(*arrays, 64, 256).chunk == 16  # at least 16 worlds
+    assert sw.StepWorkers(*arrays, 2).chunk == -(-N // 16)
+    assert sw.StepWorkers(*arrays, 64).chunk == 16  # at least 16 worlds
 
 
 def test_threads_sharing_a_counter_step_every_world_once() -> None:
@@ -98,14 +98,10 @@ def test_threads_sharing_a_counter_step_every_world_once() -> None:
     n = 1000
     venv = pursuit_v0.vector_env(n)
     venv.reset(seed=0)
-    w = sw.StepWorkers(venv._w.state, venv._w.params, venv.config.arrays, 1, 256)
-    inputs = w.inputs  # zeros: every world steps (mode 0) with zero actions
-    counter = np.zeros(8, dtype=np.int64)
+    w = sw.StepWorkers(venv._w.state, venv._w.params, venv.config.arrays, 1)
+    job = w.job._replace(chunk=7)  # inputs of zeros: every world steps with zero actions
     taken: list[int] = []
-    args = (counter, 7, inputs, w.state, w.params, w.ca)
-    threads = [
-        threading.Thread(target=lambda: taken.append(sw.step_chunks(*args))) for _ in range(4)
-    ]
+    threads = [threading.Thread(target=lambda: taken.append(sw.step_chunks(job))) for _ in range(4)]
     for t in threads:
         t.start()
     for t in threads:
