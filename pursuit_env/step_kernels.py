@@ -477,37 +477,38 @@ def step_batch(
     xy = params.landmark_xy
     n_landmarks = xy.shape[0]
     runner_sees = p[P_RUNNER_SEES] != 0.0
+    # the fields bound once: a field read from ``s`` inside the loop counts a reference to
+    # its array on every pass (an atomic increment and decrement per world)
+    pos, gaze, goal, goal_index, t, detected, at_goal, obs, rew, term, trunc, sees_ = s
     for k in range(n):
         if mode[k] == BATCH_RESET:
             ic, ir, ig = sample_landmarks(u[k], fixed[k], n_landmarks)
-            s.at_goal[k] = initial_state_kernel(s.pos[k], s.gaze[k], s.goal[k], ic, ir, ig, xy, p)
-            s.goal_index[k] = ig
-            s.t[k] = 0
-            s.detected[k] = False
+            at_goal[k] = initial_state_kernel(pos[k], gaze[k], goal[k], ic, ir, ig, xy, p)
+            goal_index[k] = ig
+            t[k] = 0
+            detected[k] = False
             # t[k] / detected[k] (0 / False), not literals: one compiled specialization
-            observe_kernel(
-                s.obs[k], s.pos[k], s.gaze[k], s.goal[k], s.t[k], s.detected[k], runner_sees
-            )
-            s.rew[k, 0] = 0.0
-            s.rew[k, 1] = 0.0
-            s.term[k] = False
-            s.trunc[k] = False
-            s.sees[k] = False
+            observe_kernel(obs[k], pos[k], gaze[k], goal[k], t[k], detected[k], runner_sees)
+            rew[k, 0] = 0.0
+            rew[k, 1] = 0.0
+            term[k] = False
+            trunc[k] = False
+            sees_[k] = False
             continue
         if mode[k] != BATCH_STEP:
             continue
-        sees, det, rc, rr, term, trunc, ag = _step_world(s, k, act, p, own, new_pos, new_gaze, cand)
+        sees, det, rc, rr, tm, tr, ag = _step_world(s, k, act, p, own, new_pos, new_gaze, cand)
         for i in range(2):  # element by element: an array assignment costs seconds to compile
-            s.pos[k, i, 0], s.pos[k, i, 1] = new_pos[i, 0], new_pos[i, 1]
-            s.gaze[k, i] = new_gaze[i]
-        s.t[k] += 1
-        s.detected[k] = det
-        s.at_goal[k] = ag
-        s.rew[k, 0] = rc
-        s.rew[k, 1] = rr
-        s.term[k] = term
-        s.trunc[k] = trunc
-        s.sees[k] = sees
+            pos[k, i, 0], pos[k, i, 1] = new_pos[i, 0], new_pos[i, 1]
+            gaze[k, i] = new_gaze[i]
+        t[k] += 1
+        detected[k] = det
+        at_goal[k] = ag
+        rew[k, 0] = rc
+        rew[k, 1] = rr
+        term[k] = tm
+        trunc[k] = tr
+        sees_[k] = sees
 
 
 @numba.njit(cache=True)
