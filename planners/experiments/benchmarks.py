@@ -29,6 +29,7 @@ import numpy as np
 
 from planners.compile_helper import PRECOMPILE_ENV, helper_log
 from planners.errors import ExperimentConfigError
+from planners.experiments.bottlenecks import held_by
 from pursuit_env.config import DEFAULT_MAX_CYCLES
 from pursuit_env.kernel_cache import COMPILE_LOG_ENV
 from pursuit_env.threads import numba_threads
@@ -48,6 +49,7 @@ __all__ = [
     "bench_gym_opponents",
     "bench_vector",
     "bench_vector_section",
+    "vector_step_split",
     "measure_without_helper",
     "random_joint_actions",
 ]
@@ -267,15 +269,22 @@ TARGETS: dict[str, Target] = {
 """Every speed target, by the name the benchmark JSON's ``targets`` gives it."""
 
 
-def check_target(name: str, measured: float | None) -> dict[str, Any]:
+def check_target(
+    name: str, measured: float | None, results: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """The JSON row of target ``name``: the target, the measured value (None: not run) and
-    whether it was met."""
+    whether it was met; for a target missed in the benchmark run ``results``, also the stage
+    that holds it (``held_by``, :func:`planners.experiments.bottlenecks.held_by`; None where
+    the run has no breakdown for it)."""
     t = TARGETS[name]
-    return {
+    row: dict[str, Any] = {
         "target": f"{t.op} {t.value:g}",
         "measured": measured,
         "met": None if measured is None else t.met(measured),
     }
+    if row["met"] is False and results is not None:
+        row["held_by"] = held_by(name, t.value, results)
+    return row
 
 
 def targets_markdown() -> str:
@@ -572,7 +581,7 @@ def check_targets(results: dict[str, Any]) -> dict[str, Any]:
         measured["smart_decision_ms"] = results["smart"]["decision_ms"]
     if "cold_start" in results:
         measured["cold_start_s"] = results["cold_start"]["cold_start_s"]
-    return {name: check_target(name, value) for name, value in measured.items()}
+    return {name: check_target(name, value, results) for name, value in measured.items()}
 
 
 GYM_OPPONENTS = (
@@ -752,6 +761,50 @@ def bench_vector(
     }
 
 
+def vector_step_split(n: int, seconds: float, seed: int) -> dict[str, Any]:
+    """Where a ``vector_env(n)`` step goes, on all of numba's threads (random actions, about
+    ``seconds``): the compiled step of every world (the env's internal ``_Worlds.run``: the
+    hand-off to the step workers and their step, timed by a wrapper on this instance) against
+    the env's Python around it (action validation, reset draws, copies of the outputs, infos),
+    in µs per step."""
+    from pursuit_env import pursuit_v0
+    from pursuit_env.threads import thread_count
+
+    venv = pursuit_v0.vector_env(n)
+    venv.reset(seed=seed)
+    pool = random_joint_actions(n, np.random.default_rng(seed))
+    worlds = venv._w  # the env's own state and step (private: timed, not changed)
+    run = worlds.run
+    spent = [0.0]
+
+    def timed_run(*args: Any) -> None:
+        t0 = time.perf_counter()
+        run(*args)
+        spent[0] += time.perf_counter() - t0
+
+    for i in range(20):  # warm-up, as _rate's
+        venv.step(pool[i % len(pool)])
+    worlds.run = timed_run  # type: ignore[method-assign]
+    calls = 0
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for _ in range(50):
+            venv.step(pool[calls % len(pool)])
+            calls += 1
+    elapsed = time.perf_counter() - start
+    venv.close()
+    step_us = elapsed / calls * 1e6
+    compiled_us = spent[0] / calls * 1e6
+    return {
+        "num_envs": n,
+        "threads": thread_count(),
+        "steps": calls,
+        "step_us": step_us,
+        "compiled_us": compiled_us,
+        "python_us": step_us - compiled_us,
+    }
+
+
 def bench_vector_section(seconds: float, seed: int) -> dict[str, Any]:
     """The batched env at N = 1, 64, 1024, the single env (PettingZoo dict API; ``bench_env``
     and the batched benchmark's own harness, ``batched.single``, which the ratios use) and
@@ -782,5 +835,7 @@ def bench_vector_section(seconds: float, seed: int) -> dict[str, Any]:
         )
         if mpe.get("steps_per_s"):
             out["ratio_1024_over_simple_tag"] = top["env_steps_per_s"] / mpe["steps_per_s"]
+        with numba_threads(most):
+            out["step_split"] = vector_step_split(1024, seconds, seed)
     print("vector:", {k: v for k, v in out.items() if not isinstance(v, dict)}, flush=True)
     return out
