@@ -77,6 +77,37 @@ def test_one_two_and_four_threads_give_the_same_paths() -> None:
     assert len(set(digests_per_thread_count(_CHILD))) == 1
 
 
+# A whole decision at each thread count: the smartest chaser's first and third decisions of one
+# episode (its plans, imagined runners and scoring), digested with the typed record's weights.
+_DECISION_CHILD = r"""
+import hashlib, numba, numpy as np
+from planners import make_agent
+from pursuit_env import pursuit_v0
+opts = {"chaser_start": "I", "runner_start": "E", "runner_goal": "I"}
+for th in range(1, numba.config.NUMBA_NUM_THREADS + 1):
+    numba.set_num_threads(th)
+    agent = make_agent("chaser", "smartest", K=12, L=4, max_cycles=28, workers=1)
+    env = pursuit_v0.parallel_env(max_cycles=28)
+    obs, infos = env.reset(seed=3, options=opts)
+    agent.reset(seed=7)
+    h = hashlib.sha256()
+    for t in range(3):
+        act = agent.act(obs["chaser_0"], infos["chaser_0"])
+        d = agent.decision
+        h.update(act.tobytes())
+        h.update(repr((d.log_z, d.ess, d.n_weights, d.chosen, d.gaze)).encode())
+        h.update(np.asarray(d.step.log_weights).tobytes())
+        runner = np.zeros(3, dtype=np.float32)
+        obs, _, _, _, infos = env.step({"chaser_0": act, "runner_0": runner})
+    agent.close()
+    print(th, h.hexdigest())
+"""
+
+
+def test_one_two_and_four_threads_give_the_same_decisions() -> None:
+    assert len(set(digests_per_thread_count(_DECISION_CHILD))) == 1
+
+
 def test_threaded_kernel_reports_the_first_failed_pair() -> None:
     # a goal that no path reaches within the iteration cap: the error names that pair
     from planners.rrt import RRTConfig
