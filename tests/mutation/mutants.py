@@ -32,6 +32,7 @@ STEP_WORKERS = "pursuit_env/step_workers.py"
 PCG64 = "pursuit_env/pcg64.py"
 BATCH = "planners/paths/batch.py"
 ARGSORT = "planners/paths/argsort.py"
+BOTTLENECKS = "planners/experiments/bottlenecks.py"
 
 # the relevant tests per module, fast and pinpointed first (pytest stops at the first failure);
 # tests/test_mutation_kills.py holds the tests written for the survivors of the first run
@@ -67,6 +68,11 @@ HARD_START_TESTS = (
 )
 FAN_TESTS = ("tests/test_fan.py", "tests/test_rrt.py")
 PCG64_TESTS = ("tests/test_pcg64.py", "tests/test_vector_env.py")
+BOTTLENECK_TESTS = (  # (its README test needs the README, which the copy does not hold)
+    "tests/test_benchmark_targets.py::test_a_missed_target_names_the_stage_that_holds_it",
+    "tests/test_benchmark_targets.py::test_scoring_beyond_the_target_and_runs_without_breakdowns",
+)
+VECTOR_STEP_TESTS = ("tests/test_vector_env.py", "tests/test_regression.py", *ENV_TESTS)
 
 MUTANTS: tuple[Mutant, ...] = (
     # -- the walk's chord fan: planners/paths/fan.py ------------------------------------------
@@ -321,6 +327,15 @@ MUTANTS: tuple[Mutant, ...] = (
         "act[0 : hi - lo], rows, params, ca)",
         "a chunk of a step steps with the first chunk's actions",
         STEP_WORKER_TESTS,
+    ),
+    Mutant(
+        "core-step-batch-flags-swapped",
+        STEP_KERNELS,
+        "rew, term, trunc, sees_ = s",
+        "rew, trunc, term, sees_ = s",
+        "the batched step writes its terminated flags into truncated and back (the state's "
+        "fields unpacked in the wrong order)",
+        VECTOR_STEP_TESTS,
     ),
     Mutant(
         "core-step-workers-chunk-short",
@@ -863,6 +878,25 @@ MUTANTS: tuple[Mutant, ...] = (
         "the helper compiles the walk's fallbacks for read-only paths, a specialization no "
         "plan uses",
         PRECOMPILE_TESTS,
+    ),
+)
+
+MUTANTS += (
+    Mutant(
+        "pk-bottleneck-smallest-stage",
+        BOTTLENECKS,
+        "name = max(parts, key=lambda k: parts[k])",
+        "name = min(parts, key=lambda k: parts[k])",
+        "a missed target is said to be held by its smallest stage",
+        BOTTLENECK_TESTS,
+    ),
+    Mutant(
+        "pk-bottleneck-threads-ignored",
+        BOTTLENECKS,
+        'per_plan = parts["plans"] * threads / plans * 1e6',
+        'per_plan = parts["plans"] / plans * 1e6',
+        "a two-thread decision's cost per plan is not scaled to one thread's",
+        BOTTLENECK_TESTS,
     ),
 )
 
