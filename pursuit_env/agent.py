@@ -16,6 +16,11 @@ class Agent(Protocol):
     ``reset(seed)`` starts a new episode (all randomness of the agent must come from a
     Generator seeded by ``seed``); ``act(observation, info)`` gets the agent's own observation
     (``float32 (14,)``) and info dict and returns an action ``(3,)`` in ``[-1, 1]``.
+
+    Optional: an attribute ``parallel_safe`` that is True says that ``act`` shares no mutable
+    state with other agents, so the batched role env may call the agents of its worlds from
+    several threads at once (:class:`~pursuit_env.vector.PursuitRoleVectorEnv`); without it
+    they act one by one.
     """
 
     def reset(self, seed: int | None = None) -> None: ...

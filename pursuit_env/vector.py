@@ -81,7 +81,7 @@ from pursuit_env.step_kernels import (
 )
 from pursuit_env.step_workers import StepWorkers
 from pursuit_env.step_workers import available as step_workers_available
-from pursuit_env.threads import run_blocks, thread_count
+from pursuit_env.threads import numba_threads, run_blocks, thread_count
 from pursuit_env.validation import (
     check_seed,
     validate_action,
@@ -446,6 +446,10 @@ class _Opponent:
                     "opponent must be 'scripted', 'random', a planner level name or a "
                     f"factory(i) -> agent (one agent per world), got {opponent!r}"
                 )
+        # agents that share nothing act in parallel, world by world (:meth:`_act`)
+        self.parallel = bool(self.agents) and all(
+            getattr(a, "parallel_safe", False) is True for a in self.agents
+        )
         x0, y0, x1, y1 = config.resolved_city.bounds
         self.centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))  # as resolve_opponent's GreedyAgent
         self.fov = math.radians(45.0)  # GreedyAgent's default sweep
@@ -492,9 +496,37 @@ class _Opponent:
             return out.astype(np.float64)
         out64 = np.zeros((self.n, ACT_DIM))
         got = infos(rows)
-        for i in np.flatnonzero(rows).tolist():
-            out64[i] = validate_action(other, self.agents[i].act(obs[i].copy(), got[i]))
+        worlds = np.flatnonzero(rows).tolist()
+        for i, action in zip(worlds, self._act(worlds, obs, got), strict=True):
+            out64[i] = validate_action(other, action)
         return out64
+
+    def _act(self, worlds: list[int], obs: np.ndarray, got: Any) -> list[Any]:
+        """The agents' actions in ``worlds``, in order. Agents that are all ``parallel_safe``
+        act on :func:`~pursuit_env.threads.thread_count` threads, a world at a time each, and
+        each agent on one numba thread: one world's Python runs while another's compiled
+        plans do. An agent's action depends on its own seed and inputs only, so the actions
+        are the same as one by one; the first world's error (in world order) is raised after
+        every world has acted."""
+        if not self.parallel or len(worlds) < 2 or thread_count() < 2:
+            return [self.agents[i].act(obs[i].copy(), got[i]) for i in worlds]
+        results: list[Any] = [None] * len(worlds)
+        errors: list[BaseException | None] = [None] * len(worlds)
+
+        def work(lo: int, hi: int) -> None:
+            with numba_threads(1):
+                for j in range(lo, hi):
+                    i = worlds[j]
+                    try:
+                        results[j] = self.agents[i].act(obs[i].copy(), got[i])
+                    except Exception as exc:  # raised below, in world order
+                        errors[j] = exc
+
+        run_blocks(work, len(worlds), 1)
+        for exc in errors:
+            if exc is not None:
+                raise exc
+        return results
 
     def close(self) -> None:
         for a in self.agents:
@@ -514,6 +546,9 @@ class PursuitRoleVectorEnv(gym.vector.VectorEnv):  # type: ignore[misc]
     planner level name (one planner per world, resolved as by
     :func:`~pursuit_env.opponents.resolve_opponent`), or a callable ``factory(i)`` returning
     world ``i``'s agent; planner opponents and agent objects act in Python, one call per world.
+    Agents whose ``parallel_safe`` attribute is True (:class:`~pursuit_env.agent.Agent`: they
+    share no mutable state) act on all of numba's threads, a world at a time each, with the
+    same actions as one by one.
     """
 
     def __init__(

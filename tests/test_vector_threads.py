@@ -191,3 +191,79 @@ def test_the_pool_fallback_gives_the_same_runs(monkeypatch: pytest.MonkeyPatch) 
     finally:
         numba.set_num_threads(before)
     _assert_same(one, pool)
+
+
+# -- planner opponents of the role env, world by world on the threads ---------------------------
+def _planner_run(n: int, steps: int, **kw: object) -> list[np.ndarray]:
+    venv = pursuit_v0.vector_env(
+        n, role="runner", opponent="smart", opponent_options={"K": 8, "L": 2}, max_cycles=6, **kw
+    )
+    out = list(venv.reset(seed=4))
+    rng = np.random.default_rng(5)
+    for _ in range(steps):
+        out.extend(x for x in venv.step(rng.uniform(-1, 1, (n, 3)))[:4])
+    venv.close()
+    return [x for x in out if isinstance(x, np.ndarray)]
+
+
+def test_planner_opponents_act_in_parallel_with_the_same_runs(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Planner opponents that share nothing (``parallel_safe``) act a world at a time on every
+    thread, each on one numba thread: the run is the one of one thread, and of the agents acting
+    one by one; the caller's numba thread count is left as it was."""
+    from planners.agents import make_agent
+
+    assert make_agent("chaser", "smart").parallel_safe
+    assert not make_agent("chaser", "smart", rrt_backend="ompl").parallel_safe
+    assert not make_agent("chaser", "smart", workers=2).parallel_safe
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = _planner_run(3, 8)
+        numba.set_num_threads(max(2, before))
+        blocks: list[int] = []
+        real = vec.run_blocks
+
+        def counting(work, n, block):  # type: ignore[no-untyped-def]
+            blocks.append(n)
+            return real(work, n, block)
+
+        monkeypatch.setattr(vec, "run_blocks", counting)
+        every = _planner_run(3, 8)
+        assert numba.get_num_threads() == max(2, before)
+    finally:
+        numba.set_num_threads(before)
+    if numba.config.NUMBA_NUM_THREADS >= 2:  # type: ignore[attr-defined]
+        assert blocks and max(blocks) == 3  # the three worlds' agents went to the threads
+    _assert_same(one, every)
+
+
+class _Failing:
+    """An agent that may act in parallel and fails in the worlds of ``bad``."""
+
+    parallel_safe = True
+
+    def __init__(self, i: int, bad: tuple[int, ...]) -> None:
+        self.i, self.bad = i, bad
+
+    def reset(self, seed: object = None) -> None:
+        pass
+
+    def act(self, obs: np.ndarray, info: object = None) -> np.ndarray:
+        if self.i in self.bad:
+            raise RuntimeError(f"world {self.i}")
+        return np.zeros(3, dtype=np.float32)
+
+
+def test_parallel_opponents_raise_the_first_world_s_error() -> None:
+    venv = pursuit_v0.vector_env(4, role="chaser", opponent=lambda i: _Failing(i, (2, 1)))
+    assert venv._opp.parallel
+    venv.reset(seed=0)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+        with pytest.raises(RuntimeError, match="world 1"):
+            venv.step(np.zeros((4, 3), dtype=np.float32))
+    finally:
+        numba.set_num_threads(before)

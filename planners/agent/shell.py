@@ -85,6 +85,15 @@ class PlannerAgent:
         self.decision: Decision | None = None
         self._mem = Memory()
 
+    @property
+    def parallel_safe(self) -> bool:
+        """Whether :meth:`act` may run at the same time as another agent's in other threads
+        (the batched role env's opponents, one agent per world): it shares no mutable state
+        with them. True for the compiled RRT backend without a process pool or a path bank;
+        OMPL's random numbers are global, a pool and a bank are shared."""
+        c = self.config
+        return c.rrt_backend == "compiled" and c.workers == 1 and c.runner_path_bank is None
+
     # -- the agent interface ---------------------------------------------------------------
     def reset(self, seed: int | np.random.SeedSequence | None = None) -> None:
         """Start a new episode; ``seed`` fixes every draw the agent makes."""
