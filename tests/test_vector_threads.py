@@ -194,16 +194,31 @@ def test_the_pool_fallback_gives_the_same_runs(monkeypatch: pytest.MonkeyPatch) 
 
 
 # -- planner opponents of the role env, world by world on the threads ---------------------------
-def _planner_run(n: int, steps: int, **kw: object) -> list[np.ndarray]:
+def _planner_run(n: int, steps: int) -> tuple[list[np.ndarray], int]:
+    """A run of the runner against the smart opponent (a small budget, a wide cone so that
+    detections end episodes at different steps), and how many steps began with an earlier
+    world resetting while a later one acted (where a world's row and its rank differ)."""
     venv = pursuit_v0.vector_env(
-        n, role="runner", opponent="smart", opponent_options={"K": 8, "L": 2}, max_cycles=6, **kw
+        n,
+        role="runner",
+        opponent="smart",
+        opponent_options={"K": 8, "L": 2},
+        max_cycles=8,
+        fov_deg=300.0,
     )
     out = list(venv.reset(seed=4))
     rng = np.random.default_rng(5)
+    mixed = 0
+    done = np.zeros(n, dtype=bool)
     for _ in range(steps):
-        out.extend(x for x in venv.step(rng.uniform(-1, 1, (n, 3)))[:4])
+        resetting = np.flatnonzero(done)
+        acting = np.flatnonzero(~done)
+        mixed += int(resetting.size > 0 and acting.size > 0 and acting.max() > resetting.min())
+        obs, rew, term, trunc, _ = venv.step(rng.uniform(-1, 1, (n, 3)))
+        out.extend((obs, rew, term, trunc))
+        done = term | trunc
     venv.close()
-    return [x for x in out if isinstance(x, np.ndarray)]
+    return [x for x in out if isinstance(x, np.ndarray)], mixed
 
 
 def test_planner_opponents_act_in_parallel_with_the_same_runs(
@@ -220,7 +235,7 @@ def test_planner_opponents_act_in_parallel_with_the_same_runs(
     before = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        one = _planner_run(3, 8)
+        one, mixed = _planner_run(4, 16)
         numba.set_num_threads(max(2, before))
         blocks: list[int] = []
         real = vec.run_blocks
@@ -230,12 +245,13 @@ def test_planner_opponents_act_in_parallel_with_the_same_runs(
             return real(work, n, block)
 
         monkeypatch.setattr(vec, "run_blocks", counting)
-        every = _planner_run(3, 8)
+        every, _ = _planner_run(4, 16)
         assert numba.get_num_threads() == max(2, before)
     finally:
         numba.set_num_threads(before)
     if numba.config.NUMBA_NUM_THREADS >= 2:  # type: ignore[attr-defined]
-        assert blocks and max(blocks) == 3  # the three worlds' agents went to the threads
+        assert blocks and max(blocks) == 4  # the four worlds' agents went to the threads
+    assert mixed > 0  # a world acted after an earlier one that was resetting
     _assert_same(one, every)
 
 

@@ -338,6 +338,15 @@ MUTANTS: tuple[Mutant, ...] = (
         VECTOR_STEP_TESTS,
     ),
     Mutant(
+        "core-opponents-parallel-world-index",
+        VECTOR,
+        "results[j] = self.agents[i].act(obs[i].copy(), got[i])",
+        "results[j] = self.agents[i].act(obs[j].copy(), got[i])",
+        "an opponent acting in parallel gets the observation of the j-th acting world, not its "
+        "own (the two differ once a world is resetting)",
+        ("tests/test_vector_threads.py",),
+    ),
+    Mutant(
         "core-step-workers-chunk-short",
         STEP_WORKERS,
         "hi = min(lo + chunk, n)",
