@@ -446,9 +446,12 @@ class _Opponent:
                     "opponent must be 'scripted', 'random', a planner level name or a "
                     f"factory(i) -> agent (one agent per world), got {opponent!r}"
                 )
-        # agents that share nothing act in parallel, world by world (:meth:`_act`)
-        self.parallel = bool(self.agents) and all(
-            getattr(a, "parallel_safe", False) is True for a in self.agents
+        # agents that share nothing act in parallel, world by world (:meth:`_act`); one object
+        # handed to several worlds never does
+        self.parallel = (
+            bool(self.agents)
+            and len({id(a) for a in self.agents}) == len(self.agents)
+            and all(getattr(a, "parallel_safe", False) is True for a in self.agents)
         )
         x0, y0, x1, y1 = config.resolved_city.bounds
         self.centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1))  # as resolve_opponent's GreedyAgent

@@ -275,6 +275,8 @@ class _Failing:
 def test_parallel_opponents_raise_the_first_world_s_error() -> None:
     venv = pursuit_v0.vector_env(4, role="chaser", opponent=lambda i: _Failing(i, (2, 1)))
     assert venv._opp.parallel
+    shared = _Failing(0, ())
+    assert not pursuit_v0.vector_env(2, role="chaser", opponent=lambda i: shared)._opp.parallel
     venv.reset(seed=0)
     before = numba.get_num_threads()
     try:
