@@ -2,6 +2,7 @@
 
     python scripts/bench_vector.py --seconds 3 --seed 0 --sizes 1 64 1024   # prints JSON
     python scripts/bench_vector.py --sizes 1024 --threads 1 2              # numba thread counts
+    python scripts/bench_vector.py --planner-sizes 4 16    # the runner vs a smart chaser per world
 
 The measurement is :func:`planners.experiments.benchmarks.bench_vector`; ``scripts/benchmark.py
 --only vector`` puts it side by side with the single env and mpe2's ``simple_tag``.
@@ -32,6 +33,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024])
     parser.add_argument(
+        "--planner-sizes",
+        type=int,
+        nargs="*",
+        default=[16],
+        help="N of the runner role against a smart chaser per world (default 16; none: skip)",
+    )
+    parser.add_argument(
         "--threads",
         nargs="+",
         default=["1", "all"],
@@ -41,7 +49,17 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     threads = tuple(None if t == "all" else _count(t) for t in args.threads)
     sizes = tuple(args.sizes)
-    out = bench_vector(args.seconds, args.seed, sizes, sizes, thread_counts=threads)
+    bad = [n for n in args.planner_sizes if n < 1]
+    if bad or any(n < 1 for n in sizes):
+        raise ExperimentConfigError(f"sizes must be >= 1, got {[*sizes, *args.planner_sizes]}")
+    out = bench_vector(
+        args.seconds,
+        args.seed,
+        sizes,
+        sizes,
+        thread_counts=threads,
+        planner_sizes=tuple(args.planner_sizes),
+    )
     print(json.dumps(out, indent=2))
     return 0
 

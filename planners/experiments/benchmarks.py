@@ -684,13 +684,15 @@ def bench_vector(
     sizes: tuple[int, ...] = (1, 64, 1024),
     role_sizes: tuple[int, ...] = (1, 64, 1024),
     thread_counts: tuple[int | None, ...] = (1, None),
+    planner_sizes: tuple[int, ...] = (16,),
     **env_kwargs: Any,
 ) -> dict[str, Any]:
     """Env steps/s of ``vector_env(N)`` (both agents, random actions) for each ``N`` in
     ``sizes``, of the single parallel env through the same harness (``single``), and of the
-    chaser role against the batched scripted runner for each ``N`` in ``role_sizes`` (about
-    ``seconds`` each), once per numba thread count in ``thread_counts`` (None: all of
-    ``NUMBA_NUM_THREADS``; each row's ``threads``).  Each run reports wall-clock
+    chaser role against the batched scripted runner for each ``N`` in ``role_sizes`` and the
+    runner role against the smart chaser (a planner per world, at its RL budget) for each ``N``
+    in ``planner_sizes`` (about ``seconds`` each), once per numba thread count in
+    ``thread_counts`` (None: all of ``NUMBA_NUM_THREADS``; each row's ``threads``).  Each run reports wall-clock
     (``env_steps_per_s``) and process CPU time (``env_steps_per_cpu_s``: CPU-seconds of all
     threads, less sensitive to a loaded machine)."""
     from pursuit_env import pursuit_v0
@@ -719,7 +721,7 @@ def bench_vector(
     single = _rate(single_step, 1, pool1, seconds)
     single["form"] = "pursuit_v0.parallel_env (dict API), random actions"
     print(f"single env: {single['env_steps_per_s']:,.0f} env steps/s", flush=True)
-    runs, role_runs = [], []
+    runs, role_runs, planner_runs = [], [], []
     for threads in thread_counts:
         with numba_threads(threads) as used:
             for n in sizes:
@@ -749,11 +751,28 @@ def bench_vector(
                     f"{row['env_steps_per_s']:,.0f} env steps/s",
                     flush=True,
                 )
+            for n in planner_sizes:
+                penv = pursuit_v0.vector_env(n, role="runner", opponent="smart", **env_kwargs)
+                penv.reset(seed=seed)
+                pool_p = [rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32) for _ in range(4)]
+                row = _rate(penv.step, n, pool_p, seconds)
+                penv.close()
+                row["form"] = (
+                    "Gymnasium VectorEnv, runner vs a smart chaser per world, random actions"
+                )
+                row["threads"] = used
+                planner_runs.append(row)
+                print(
+                    f"vector runner-vs-smart N={n}, {used} thread(s): "
+                    f"{row['env_steps_per_s']:,.1f} env steps/s",
+                    flush=True,
+                )
     return {
         "benchmark": "pursuit_v0.vector_env: N worlds per compiled step, no rendering",
         "single": single,
         "runs": runs,
         "role_runs": role_runs,
+        "planner_runs": planner_runs,
         "seed": seed,
         "env_kwargs": {k: repr(v) for k, v in env_kwargs.items()},
         "python": platform.python_version(),
