@@ -49,9 +49,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     threads = tuple(None if t == "all" else _count(t) for t in args.threads)
     sizes = tuple(args.sizes)
-    bad = [n for n in args.planner_sizes if n < 1]
-    if bad or any(n < 1 for n in sizes):
-        raise ExperimentConfigError(f"sizes must be >= 1, got {[*sizes, *args.planner_sizes]}")
     out = bench_vector(
         args.seconds,
         args.seed,

@@ -202,3 +202,13 @@ def test_vector_step_split_adds_up() -> None:
     assert split["num_envs"] == 8 and split["steps"] >= 50 and split["threads"] >= 1
     assert 0.0 < split["compiled_us"] < split["step_us"]
     assert split["python_us"] == pytest.approx(split["step_us"] - split["compiled_us"])
+
+
+def test_bench_vector_refuses_bad_sizes_and_thread_counts_before_running() -> None:
+    from planners.errors import ExperimentConfigError
+    from planners.experiments.benchmarks import bench_vector
+
+    with pytest.raises(ExperimentConfigError, match="sizes must be >= 1"):
+        bench_vector(0.01, 0, sizes=(4,), role_sizes=(4,), planner_sizes=(0,))
+    with pytest.raises(ExperimentConfigError, match="thread counts"):
+        bench_vector(0.01, 0, sizes=(4,), thread_counts=(0,))

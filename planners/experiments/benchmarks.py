@@ -655,9 +655,16 @@ def random_joint_actions(n: int, rng: np.random.Generator) -> list[dict[str, np.
     ]
 
 
-def _rate(step: Any, n: int, pool: list[Any], seconds: float) -> dict[str, Any]:
+def _rate(
+    step: Any, n: int, pool: list[Any], seconds: float, on_warm: Any = None
+) -> dict[str, Any]:
+    """``step`` called on the actions of ``pool`` in turn for about ``seconds``, after 20
+    warm-up calls (then ``on_warm()``, when given, before the clock starts): the rates of ``n``
+    env steps a call."""
     for i in range(20):  # warm-up: compile / load the kernels
         step(pool[i % len(pool)])
+    if on_warm is not None:
+        on_warm()
     calls = 0
     start, cpu_start = time.perf_counter(), time.process_time()
     elapsed = 0.0
@@ -700,6 +707,9 @@ def bench_vector(
 
     if not seconds > 0:
         raise ExperimentConfigError(f"seconds must be > 0, got {seconds}")
+    all_sizes = [*sizes, *role_sizes, *planner_sizes]
+    if any(isinstance(n, bool) or n < 1 for n in all_sizes):
+        raise ExperimentConfigError(f"sizes must be >= 1, got {all_sizes}")
     bad = [t for t in thread_counts if t is not None and (isinstance(t, bool) or t < 1)]
     if bad or not thread_counts:
         raise ExperimentConfigError(
@@ -801,18 +811,13 @@ def vector_step_split(n: int, seconds: float, seed: int) -> dict[str, Any]:
         run(*args)
         spent[0] += time.perf_counter() - t0
 
-    for i in range(20):  # warm-up, as _rate's
-        venv.step(pool[i % len(pool)])
-    worlds.run = timed_run  # type: ignore[method-assign]
-    calls = 0
-    start = time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        for _ in range(50):
-            venv.step(pool[calls % len(pool)])
-            calls += 1
-    elapsed = time.perf_counter() - start
+    def time_the_runs() -> None:  # from the end of the warm-up
+        worlds.run = timed_run  # type: ignore[method-assign]
+
+    row = _rate(venv.step, n, pool, seconds, on_warm=time_the_runs)
     venv.close()
-    step_us = elapsed / calls * 1e6
+    calls = row["env_steps"] // n
+    step_us = row["seconds"] / calls * 1e6
     compiled_us = spent[0] / calls * 1e6
     return {
         "num_envs": n,
