@@ -29,7 +29,7 @@ import numpy as np
 
 from planners.compile_helper import PRECOMPILE_ENV, helper_log
 from planners.errors import ExperimentConfigError
-from planners.experiments.bottlenecks import held_by
+from planners.experiments.bottlenecks import agent_run, held_by
 from pursuit_env.config import DEFAULT_MAX_CYCLES
 from pursuit_env.kernel_cache import COMPILE_LOG_ENV
 from pursuit_env.threads import numba_threads
@@ -566,17 +566,12 @@ def check_targets(results: dict[str, Any]) -> dict[str, Any]:
         measured["rrt_compiled_plans_per_s"] = rrt["compiled"]["batch_plans_per_s"]
     if "compiled" in rrt and "ompl" in rrt:
         measured["rrt_compiled_over_ompl"] = results["rrt"]["compiled_over_ompl_batch"]
-    for block in results.get("agents", []):
-        if block["rrt_backend"] != "compiled" or block["path_bank"] is not None:
-            continue
-        for run in block["runs"]:
-            if run["workers"] != 1:
-                continue
-            if run["threads"] == 1:
-                measured["smartest_decision_1_core_s"] = run["decision_s"]
-            if run["threads"] == 2:
-                measured["smartest_decision_2_cores_s"] = run["decision_s"]
-                measured["smartest_episode_2_cores_s"] = run.get("episode_s")
+    one, two = agent_run(results, 1), agent_run(results, 2)
+    if one is not None:
+        measured["smartest_decision_1_core_s"] = one["decision_s"]
+    if two is not None:
+        measured["smartest_decision_2_cores_s"] = two["decision_s"]
+        measured["smartest_episode_2_cores_s"] = two.get("episode_s")
     if "smart" in results:
         measured["smart_decision_ms"] = results["smart"]["decision_ms"]
     if "cold_start" in results:

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["held_by"]
+__all__ = ["agent_run", "held_by"]
 
 
 def _largest(parts: dict[str, float]) -> tuple[str, float]:
@@ -97,19 +97,22 @@ def _decision(
     return out
 
 
-def _agent_run(results: dict[str, Any], threads: int) -> dict[str, Any] | None:
+def agent_run(results: dict[str, Any], threads: int) -> dict[str, Any] | None:
+    """The ``agents`` run that the targets read: compiled backend, fresh paths (no path bank),
+    one worker, ``threads`` numba threads (the last such run, if several); None if none."""
+    found = None
     for block in results.get("agents", []):
         if block["rrt_backend"] != "compiled" or block["path_bank"] is not None:
             continue
         for run in block["runs"]:
             if run["workers"] == 1 and run["threads"] == threads:
-                return dict(run)
-    return None
+                found = run
+    return found
 
 
 def _smartest(threads: int) -> Callable[[dict[str, Any], float], dict[str, Any] | None]:
     def held(results: dict[str, Any], target: float) -> dict[str, Any] | None:
-        run = _agent_run(results, threads)
+        run = agent_run(results, threads)
         if run is None:
             return None
         return _decision(run.get("split_per_decision"), run["decision_s"], target, threads)
@@ -118,7 +121,7 @@ def _smartest(threads: int) -> Callable[[dict[str, Any], float], dict[str, Any] 
 
 
 def _episode(results: dict[str, Any], target: float) -> dict[str, Any] | None:
-    run = _agent_run(results, 2)
+    run = agent_run(results, 2)
     if run is None or not run.get("episode_s") or not run.get("episode_steps"):
         return None
     steps = run["episode_steps"]
