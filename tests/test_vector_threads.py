@@ -233,10 +233,11 @@ def test_planner_opponents_act_in_parallel_with_the_same_runs(
     assert not make_agent("chaser", "smart", rrt_backend="ompl").parallel_safe
     assert not make_agent("chaser", "smart", workers=2).parallel_safe
     before = numba.get_num_threads()
+    most = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
     try:
         numba.set_num_threads(1)
         one, mixed = _planner_run(4, 16)
-        numba.set_num_threads(max(2, before))
+        numba.set_num_threads(most)  # (more than NUMBA_NUM_THREADS would be refused)
         blocks: list[int] = []
         real = vec.run_blocks
 
@@ -246,10 +247,10 @@ def test_planner_opponents_act_in_parallel_with_the_same_runs(
 
         monkeypatch.setattr(vec, "run_blocks", counting)
         every, _ = _planner_run(4, 16)
-        assert numba.get_num_threads() == max(2, before)
+        assert numba.get_num_threads() == most
     finally:
         numba.set_num_threads(before)
-    if numba.config.NUMBA_NUM_THREADS >= 2:  # type: ignore[attr-defined]
+    if most >= 2:
         assert blocks and max(blocks) == 4  # the four worlds' agents went to the threads
     assert mixed > 0  # a world acted after an earlier one that was resetting
     _assert_same(one, every)
