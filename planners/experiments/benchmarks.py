@@ -727,51 +727,39 @@ def bench_vector(
     single["form"] = "pursuit_v0.parallel_env (dict API), random actions"
     print(f"single env: {single['env_steps_per_s']:,.0f} env steps/s", flush=True)
     runs, role_runs, planner_runs = [], [], []
+
+    def measure(env: Any, pool: list[Any], n: int, used: int, form: str, label: str) -> Any:
+        row = _rate(env.step, n, pool, seconds)
+        env.close()
+        row["form"] = form
+        row["threads"] = used
+        rate = row["env_steps_per_s"]
+        shown = f"{rate:,.1f}" if rate < 1000 else f"{rate:,.0f}"
+        print(f"vector {label}N={n}, {used} thread(s): {shown} env steps/s", flush=True)
+        return row
+
+    def role_pool(n: int) -> list[np.ndarray]:
+        return [rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32) for _ in range(4)]
+
     for threads in thread_counts:
         with numba_threads(threads) as used:
             for n in sizes:
                 venv = pursuit_v0.vector_env(n, **env_kwargs)
                 venv.reset(seed=seed)
-                pool = random_joint_actions(n, rng)
-                row = _rate(venv.step, n, pool, seconds)
-                row["form"] = "multi-agent (dict of (N, 14) arrays), random actions"
-                row["threads"] = used
-                runs.append(row)
-                print(
-                    f"vector N={n}, {used} thread(s): {row['env_steps_per_s']:,.0f} env steps/s",
-                    flush=True,
-                )
+                form = "multi-agent (dict of (N, 14) arrays), random actions"
+                runs.append(measure(venv, random_joint_actions(n, rng), n, used, form, ""))
             for n in role_sizes:
                 renv = pursuit_v0.vector_env(n, role="chaser", opponent="scripted", **env_kwargs)
                 renv.reset(seed=seed)
-                pool_r = [rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32) for _ in range(4)]
-                row = _rate(renv.step, n, pool_r, seconds)
-                row["form"] = (
-                    "Gymnasium VectorEnv, chaser vs batched scripted runner, random actions"
-                )
-                row["threads"] = used
+                form = "Gymnasium VectorEnv, chaser vs batched scripted runner, random actions"
+                row = measure(renv, role_pool(n), n, used, form, "chaser-vs-scripted ")
                 role_runs.append(row)
-                print(
-                    f"vector chaser-vs-scripted N={n}, {used} thread(s): "
-                    f"{row['env_steps_per_s']:,.0f} env steps/s",
-                    flush=True,
-                )
             for n in planner_sizes:
                 penv = pursuit_v0.vector_env(n, role="runner", opponent="smart", **env_kwargs)
                 penv.reset(seed=seed)
-                pool_p = [rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32) for _ in range(4)]
-                row = _rate(penv.step, n, pool_p, seconds)
-                penv.close()
-                row["form"] = (
-                    "Gymnasium VectorEnv, runner vs a smart chaser per world, random actions"
-                )
-                row["threads"] = used
+                form = "Gymnasium VectorEnv, runner vs a smart chaser per world, random actions"
+                row = measure(penv, role_pool(n), n, used, form, "runner-vs-smart ")
                 planner_runs.append(row)
-                print(
-                    f"vector runner-vs-smart N={n}, {used} thread(s): "
-                    f"{row['env_steps_per_s']:,.1f} env steps/s",
-                    flush=True,
-                )
     return {
         "benchmark": "pursuit_v0.vector_env: N worlds per compiled step, no rendering",
         "single": single,
